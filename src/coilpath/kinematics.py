@@ -1,0 +1,310 @@
+"""Chain kinematics: where every handle is, and how fast it moves.
+
+The lead handle is placed by its arc-length coordinate ``s0``; handle ``k + 1`` is
+the first point *behind* handle ``k`` on the path whose chord distance to it is the
+link length ``L_k``. Because a chord is never longer than its arc, that root lies
+at least ``L_k`` of arc behind; the solver steps backwards from there until the
+chord reaches ``L_k`` and then solves on that bracket (safeguarded Newton), so it
+never takes a later root.
+
+Speeds are exact: a rigid link keeps its length, so the velocity components along
+the link agree at both ends, ``v_{k+1} = v_k (T_k·u)/(T_{k+1}·u)`` with
+``u = (Γ_k − Γ_{k+1}) / L_k`` and unit tangents ``T``.
+
+Everything is vectorised over time; the only Python loop is over handles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError, PlacementError, check_finite, check_positive
+from .formation import Formation
+from .paths import CompositePath, polar_frame, polar_step_back
+
+__all__ = ["ChainState", "place_chain", "simulate", "time_grid"]
+
+FloatArray = NDArray[np.float64]
+
+# Arc step (as a fraction of the link) when stepping back to bracket the root.
+_STEP_FRACTION = 0.25
+_MAX_NEWTON = 100
+# The ufunc reductions directly: ndarray.min() adds wrapper overhead in the hot loop.
+_min = np.minimum.reduce
+_max = np.maximum.reduce
+
+
+@dataclass(frozen=True)
+class ChainState:
+    """Positions and speeds of every handle at a batch of instants.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Times (s); NaN when the state was placed by lead arc position only.
+    s : ndarray, shape (T, H)
+        Arc-length coordinate of every handle (m).
+    xy : ndarray, shape (T, H, 2)
+        Positions (m).
+    tangent : ndarray, shape (T, H, 2)
+        Unit path tangents at the handles (direction of travel).
+    speed : ndarray, shape (T, H)
+        Speeds (m/s) for the lead speed used; ``speed / speed[:, :1]`` is the speed ratio.
+    segment : ndarray of int, shape (T, H)
+        Index of the path segment each handle is on.
+    """
+
+    t: FloatArray
+    s: FloatArray
+    xy: FloatArray
+    tangent: FloatArray
+    speed: FloatArray
+    segment: NDArray[np.intp]
+
+    @property
+    def n_times(self) -> int:
+        return self.s.shape[0]
+
+    @property
+    def n_handles(self) -> int:
+        return self.s.shape[1]
+
+
+def time_grid(t_start: float, t_end: float, dt: float) -> FloatArray:
+    """Times ``t_start, t_start + dt, …`` up to ``t_end`` inclusive (s).
+
+    Computed as ``t_start + i·dt`` so that whole-second grids are exact.
+    """
+    t0 = check_finite("t_start", t_start)
+    t1 = check_finite("t_end", t_end)
+    step = check_positive("dt", dt, "s")
+    if t1 < t0:
+        raise InputError("t_end", f">= t_start = {t0:g} s", t1)
+    n = int(np.floor((t1 - t0) / step + 1e-9)) + 1
+    return t0 + step * np.arange(n)
+
+
+def _follow(
+    path: CompositePath,
+    seg: NDArray[np.intp],
+    q: FloatArray,
+    px: FloatArray,
+    py: FloatArray,
+    L: float,
+    handle: int,
+    times: FloatArray,
+    where_label: str = "t = {:.6g} s",
+) -> tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray]:
+    """Place the handle behind the one at (``seg``, ``q``) = (``px``, ``py``) at chord ``L``.
+
+    Whole-array operations over time only: segments are told apart by per-time
+    coefficients, not by grouping. Returns segment indices, native parameters and
+    the point coordinates x, y of the new handle, each of shape (T,).
+    """
+    L2 = L * L
+    q_start = path._q_start
+    # Bracket [lo, hi] on segment cs with g(lo) >= 0 > g(hi), g = |Γ − P|² − L².
+    # The chord of an arc no longer than L is shorter than L, so every root lies at
+    # least L of arc behind. First try the arc of a circular chord at the leader's
+    # curvature, L(1 + L²κ²/24); if the chord is still short, step on by L/4.
+    cs, hi = seg, q
+    polar = path._coef is not None
+    coef = path._coef_at(cs) if polar else None
+    lo = hi - (polar_step_back(coef, hi, L) if polar else path.step_back_q(cs, hi, L))
+    # Common case first, with as few array operations as possible: the first step
+    # stays on the leader's segment and already reaches the chord everywhere.
+    if len(q_start) == 1:
+        inside = _min(lo) > q_start[0]
+    else:
+        inside = _min(lo - q_start[cs]) > 0
+    if inside:
+        X, Y, DX, DY = polar_frame(coef, lo) if polar else path.frame_q(cs, lo)
+        ex, ey = X - px, Y - py
+        g = ex * ex + ey * ey - L2
+    if not inside or _min(g) < 0:
+        cs, lo, hi, X, Y, DX, DY = _bracket(path, seg, q, lo, px, py, L, handle, times, where_label)
+        coef = path._coef_at(cs) if polar else None
+        ex, ey = X - px, Y - py
+        g = ex * ex + ey * ey - L2
+
+    # Newton from lo with whole-array operations; fall back to a safeguarded
+    # (bracketed) iteration wherever it leaves the bracket or stalls.
+    # Newton on the chord itself, |Γ − P| − L, which is nearly linear in arc length.
+    d = np.sqrt(g + L2)
+    x = lo - (d - L) * d / (ex * DX + ey * DY)
+    xscale = path.q_scale
+    for _ in range(12):
+        X, Y, DX, DY = polar_frame(coef, x) if polar else path.frame_q(cs, x)
+        ex, ey = X - px, Y - py
+        d = np.sqrt(ex * ex + ey * ey)
+        step = (d - L) * d / (ex * DX + ey * DY)
+        x = x - step
+        # Quadratic convergence: once every step is below 1e-9 the error left is
+        # ~1e-17, and the point moves by the same first-order step.
+        if _max(np.abs(step)) <= 1e-9 * xscale:
+            if _min((x - lo) * (hi - x)) >= 0:
+                return cs, x, X - step * DX, Y - step * DY
+            break
+    x = _safe_newton(path, cs, lo, hi, px, py, L2)
+    X, Y, _, _ = path.frame_q(cs, x)
+    return cs, x, X, Y
+
+
+def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
+    """Step back from each leader until the chord reaches ``L``; cross joints as needed.
+
+    Returns ``cs, lo, hi`` and the frame at ``lo`` with ``g(lo) >= 0 > g(hi)`` on
+    segment ``cs``, for every time.
+    """
+    L2 = L * L
+    q_start, q_end = path._q_start, path._q_end
+    cs, hi = seg, q
+    pending = None
+    while True:
+        qs = q_start[cs]
+        clamped = lo <= qs
+        lo = np.where(clamped, qs, lo)
+        X, Y, DX, DY = path.frame_q(cs, lo)
+        ex, ey = X - px, Y - py
+        short = ex * ex + ey * ey < L2
+        more = short if pending is None else pending & short
+        if not more.any():
+            return cs, lo, hi, X, Y, DX, DY
+        # Still short: step on along this segment, or cross into the previous one.
+        cross = more & clamped
+        if cross.any():
+            if np.any(cs[cross] == 0):
+                i = int(np.flatnonzero(cross & (cs == 0))[0])
+                raise PlacementError(
+                    f"handle {handle + 1} cannot be placed at {where_label.format(times[i])}: the path ends "
+                    f"less than one link ({L:g} m chord) behind handle {handle}"
+                )
+            cs = np.where(cross, cs - 1, cs)
+        hi = np.where(more, np.where(cross, q_end[cs], lo), hi)
+        lo = np.where(more, hi - (_STEP_FRACTION * L) / path.speed_q(cs, hi), lo)
+        pending = more
+
+
+def _safe_newton(path, cs, lo, hi, px, py, L2):
+    """Newton kept inside the bracket (bisection when a step leaves it), to full precision."""
+    lo, hi = lo.copy(), hi.copy()
+    x = 0.5 * (lo + hi)
+    tol = 4e-16 * (1.0 + np.abs(x))
+    for _ in range(_MAX_NEWTON):
+        X, Y, DX, DY = path.frame_q(cs, x)
+        ex, ey = X - px, Y - py
+        g = ex * ex + ey * ey - L2
+        dg = 2.0 * (ex * DX + ey * DY)
+        pos = g >= 0
+        lo = np.where(pos, x, lo)
+        hi = np.where(pos, hi, x)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nx = x - g / dg
+        bad = ~np.isfinite(nx) | (nx < lo) | (nx > hi)
+        nx = np.where(bad, 0.5 * (lo + hi), nx)
+        done = (np.abs(nx - x) <= tol) | (g == 0) | (hi - lo <= tol)
+        x = nx
+        if done.all():
+            break
+    return x
+
+
+def place_chain(
+    path: CompositePath,
+    formation: Formation,
+    s_head: ArrayLike,
+    head_speed: float | ArrayLike = 1.0,
+    t: ArrayLike | None = None,
+) -> ChainState:
+    """Place the whole formation behind the lead at arc positions ``s_head``.
+
+    Parameters
+    ----------
+    path : CompositePath
+        The path; the formation trails behind the lead along decreasing ``s``.
+    formation : Formation
+    s_head : array_like, shape (T,)
+        Lead arc-length coordinates (m).
+    head_speed : float or array_like of shape (T,), default 1
+        Lead speed (m/s); all speeds scale with it.
+    t : array_like, shape (T,), optional
+        Times, carried along for error messages and the result.
+
+    Returns
+    -------
+    ChainState
+
+    Raises
+    ------
+    PathDomainError
+        If a lead position lies off the path.
+    PlacementError
+        If a follower has no point on the path (the path ends behind the lead too soon).
+    """
+    s_head = np.atleast_1d(np.asarray(s_head, dtype=float))
+    times = np.full(s_head.shape, np.nan) if t is None else np.atleast_1d(np.asarray(t, dtype=float))
+    T, H = s_head.shape[0], formation.n_handles
+    # Handle-major storage, so each handle's row is written contiguously.
+    seg = np.empty((H, T), dtype=np.intp)
+    q = np.empty((H, T))
+    x = np.empty((H, T))
+    y = np.empty((H, T))
+    seg[0], q[0] = path.locate(s_head)
+    x[0], y[0], _, _ = path.frame_q(seg[0], q[0])
+    where, label = (times, "t = {:.6g} s") if t is not None else (s_head, "lead s = {:.6g} m")
+    for k, L in enumerate(formation.links):
+        seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = _follow(path, seg[k], q[k], x[k], y[k], float(L), k, where, label)
+    seg, q, x, y = seg.T, q.T, x.T, y.T
+    # Arc length, tangents and speeds for all handles at once.
+    s = path.arc_length(seg, q)
+    _, _, dx, dy = path.frame_q(seg, q)
+    norm = np.sqrt(dx * dx + dy * dy)
+    tx, ty = dx / norm, dy / norm
+    # Along-link velocity components agree: v_{k+1} (T_{k+1}·u) = v_k (T_k·u).
+    ux = x[:, :-1] - x[:, 1:]
+    uy = y[:, :-1] - y[:, 1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = (tx[:, :-1] * ux + ty[:, :-1] * uy) / (tx[:, 1:] * ux + ty[:, 1:] * uy)
+    speed = np.empty((T, H))
+    speed[:, 0] = 1.0
+    np.cumprod(ratio, axis=1, out=speed[:, 1:])
+    speed *= np.asarray(head_speed, dtype=float).reshape(-1, 1) if np.ndim(head_speed) else float(head_speed)
+    tan = np.stack((tx, ty), axis=-1)
+    xy = np.stack((x, y), axis=-1)
+    seg = np.ascontiguousarray(seg)
+    return ChainState(t=times, s=s, xy=xy, tangent=tan, speed=speed, segment=seg)
+
+
+def simulate(
+    path: CompositePath,
+    formation: Formation,
+    t: ArrayLike,
+    head_speed: float = 1.0,
+    s0: float = 0.0,
+) -> ChainState:
+    """The formation at times ``t`` with the lead at constant speed.
+
+    Parameters
+    ----------
+    path : CompositePath
+    formation : Formation
+    t : array_like, shape (T,)
+        Times (s).
+    head_speed : float, default 1
+        Lead speed (m/s), > 0.
+    s0 : float, default 0
+        Lead arc-length coordinate at ``t = 0`` (m).
+
+    Returns
+    -------
+    ChainState
+        With the lead at ``s0 + head_speed * t``.
+    """
+    v = check_positive("head_speed", head_speed, "m/s")
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    if not np.all(np.isfinite(t)):
+        raise InputError("t", "finite times (s)", t[~np.isfinite(t)][0])
+    return place_chain(path, formation, s0 + v * t, head_speed=v, t=t)

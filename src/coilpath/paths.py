@@ -1,0 +1,626 @@
+"""Plane curves parametrised by arc length: spirals, arcs, lines and composite paths.
+
+Every segment has a *native parameter* ``q`` in which it is cheap to evaluate (the
+unrolled angle of a spiral, the arc length of an arc or a line, the curve parameter
+of a Bézier). ``q`` increases in the direction of travel. The kinematics solver
+works in ``q`` and converts to arc length ``s`` only at the end, because inverting
+a spiral's arc length costs a Newton solve.
+
+A :class:`CompositePath` joins segments with G1 continuity and is evaluated at
+arrays of arc length ``s`` (metres), increasing in the direction of travel. Arc
+lengths outside ``[s_min, s_max]`` raise :class:`~coilpath.errors.PathDomainError`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError, PathDomainError, check_finite, check_positive
+
+__all__ = [
+    "Segment",
+    "PolarSegment",
+    "ArchimedeanSpiral",
+    "CircularArc",
+    "LineSegment",
+    "CompositePath",
+    "spiral_arc_length",
+    "spiral_arc_length_inverse",
+    "inward_spiral",
+    "polar_frame",
+]
+
+FloatArray = NDArray[np.float64]
+
+# Joints closer than this (m) and tangents closer than this (rad) count as G1.
+G1_POSITION_TOL = 1e-9
+G1_ANGLE_TOL = 1e-9
+
+
+def spiral_arc_length(phi: ArrayLike, b: float) -> FloatArray:
+    """Arc length of ``r = b φ`` from the centre to unrolled angle ``φ``.
+
+    Parameters
+    ----------
+    phi : array_like
+        Unrolled angle(s) ``φ >= 0`` (rad).
+    b : float
+        Spiral constant ``pitch / 2π`` (m/rad).
+
+    Returns
+    -------
+    ndarray
+        ``S(φ) = (b/2)(φ√(1+φ²) + asinh φ)`` in metres, same shape as ``phi``.
+    """
+    phi = np.asarray(phi, dtype=float)
+    return 0.5 * b * (phi * np.sqrt(1.0 + phi * phi) + np.arcsinh(phi))
+
+
+def spiral_arc_length_inverse(s: ArrayLike, b: float) -> FloatArray:
+    """Invert :func:`spiral_arc_length`: the unrolled angle ``φ`` with ``S(φ) = s``.
+
+    Newton's method from ``φ = √(2s/b)``, which lies right of the root because
+    ``S(φ) >= bφ²/2``; ``S`` is increasing and convex, so the iteration decreases
+    monotonically to the root.
+
+    Parameters
+    ----------
+    s : array_like
+        Arc length(s) from the centre, ``s >= 0`` (m).
+    b : float
+        Spiral constant ``pitch / 2π`` (m/rad).
+
+    Returns
+    -------
+    ndarray
+        ``φ`` (rad), same shape as ``s``.
+    """
+    s = np.asarray(s, dtype=float)
+    phi = np.sqrt(2.0 * np.maximum(s, 0.0) / b)
+    for _ in range(60):
+        root = np.sqrt(1.0 + phi * phi)
+        step = (0.5 * b * (phi * root + np.arcsinh(phi)) - s) / (b * root)
+        phi = phi - step
+        if np.all(np.abs(step) <= 1e-15 * (1.0 + phi)):
+            break
+    return np.maximum(phi, 0.0)
+
+
+class Segment(ABC):
+    """One smooth piece of a path.
+
+    Subclasses define the native parameter ``q`` on ``[q_start, q_end]`` (increasing
+    with travel), the point and its derivative in ``q``, and the conversion between
+    ``q`` and the local arc length ``u`` in ``[0, length]``.
+    """
+
+    q_start: float
+    q_end: float
+    length: float
+
+    @abstractmethod
+    def point_q(self, q: FloatArray) -> FloatArray:
+        """Points at native parameter ``q``; shape ``q.shape + (2,)`` (m)."""
+
+    @abstractmethod
+    def deriv_q(self, q: FloatArray) -> FloatArray:
+        """Derivative ``dΓ/dq``; shape ``q.shape + (2,)``."""
+
+    @abstractmethod
+    def curvature_q(self, q: FloatArray) -> FloatArray:
+        """Signed curvature (1/m, positive when turning left) at ``q``."""
+
+    @abstractmethod
+    def u_of_q(self, q: FloatArray) -> FloatArray:
+        """Local arc length (m) from the segment start to ``q``."""
+
+    @abstractmethod
+    def q_of_u(self, u: FloatArray) -> FloatArray:
+        """Native parameter at local arc length ``u`` (m)."""
+
+    def speed_q(self, q: FloatArray) -> FloatArray:
+        """``du/dq = |dΓ/dq|``."""
+        return np.linalg.norm(self.deriv_q(q), axis=-1)
+
+    def frame_q(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Point and derivative at ``q`` as four arrays ``(x, y, dx/dq, dy/dq)``.
+
+        The hot loop of the follower solver calls this; segments override it to
+        avoid stacking (…, 2) arrays.
+        """
+        p, d = self.point_q(q), self.deriv_q(q)
+        return p[..., 0], p[..., 1], d[..., 0], d[..., 1]
+
+    # Arc-length interface (local u in [0, length]).
+    def point(self, u: ArrayLike) -> FloatArray:
+        """Points at local arc length ``u`` (m); shape ``u.shape + (2,)``."""
+        return self.point_q(self.q_of_u(np.asarray(u, dtype=float)))
+
+    def tangent(self, u: ArrayLike) -> FloatArray:
+        """Unit tangents in the direction of travel at local arc length ``u``."""
+        d = self.deriv_q(self.q_of_u(np.asarray(u, dtype=float)))
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def curvature(self, u: ArrayLike) -> FloatArray:
+        """Signed curvature (1/m) at local arc length ``u``."""
+        return self.curvature_q(self.q_of_u(np.asarray(u, dtype=float)))
+
+    @property
+    def start(self) -> FloatArray:
+        """First point, shape (2,)."""
+        return self.point_q(np.array(self.q_start))
+
+    @property
+    def end(self) -> FloatArray:
+        """Last point, shape (2,)."""
+        return self.point_q(np.array(self.q_end))
+
+    def start_tangent(self) -> FloatArray:
+        d = self.deriv_q(np.array(self.q_start))
+        return d / np.linalg.norm(d)
+
+    def end_tangent(self) -> FloatArray:
+        d = self.deriv_q(np.array(self.q_end))
+        return d / np.linalg.norm(d)
+
+
+class PolarSegment(Segment):
+    """A segment of the family ``Γ(q) = C + (ρ0 + βq)(cos(ωq + a0), sin(ωq + a0))``.
+
+    Spirals (``C = 0, ρ0 = 0``), circular arcs (``β = 0``) and lines (``ω = 0``) all
+    belong to it, so a composite path of them is evaluated at mixed segments in one
+    vectorised expression with per-point coefficients (no grouping by segment).
+    Subclasses set :attr:`coef` ``= (Cx, Cy, ρ0, β, ω, a0)``.
+    """
+
+    coef: tuple[float, float, float, float, float, float]
+
+    def frame_q(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        return polar_frame(self.coef, np.asarray(q, dtype=float))
+
+    def point_q(self, q: FloatArray) -> FloatArray:
+        x, y, _, _ = self.frame_q(q)
+        return np.stack((x, y), axis=-1)
+
+    def deriv_q(self, q: FloatArray) -> FloatArray:
+        _, _, dx, dy = self.frame_q(q)
+        return np.stack((dx, dy), axis=-1)
+
+    def speed_q(self, q: FloatArray) -> FloatArray:
+        return polar_speed(self.coef, np.asarray(q, dtype=float))
+
+    def curvature_q(self, q: FloatArray) -> FloatArray:
+        return polar_curvature(self.coef, np.asarray(q, dtype=float))
+
+
+def polar_frame(coef, q):
+    """``(x, y, dx/dq, dy/dq)`` of the polar family at ``q``; ``coef`` entries may be arrays."""
+    cx, cy, rho0, beta, omega, a0 = coef
+    a = omega * q + a0
+    c, s = np.cos(a), np.sin(a)
+    if type(rho0) is float and rho0 == 0.0:  # spirals: skip adding zeros (hot loop)
+        rho = beta * q
+        x, y = rho * c, rho * s
+    else:
+        rho = rho0 + beta * q
+        x, y = cx + rho * c, cy + rho * s
+    rw = rho * omega
+    return x, y, beta * c - rw * s, beta * s + rw * c
+
+
+def polar_step_back(coef, q, L):
+    """Native-parameter step back from ``q`` by the arc of a circular chord of length ``L``.
+
+    The arc of a chord ``L`` on a circle of curvature κ is about ``L(1 + L²κ²/24)``;
+    this uses the curvature at ``q`` and divides by ``ds/dq`` there.
+    """
+    _, _, rho0, beta, omega, _ = coef
+    if type(rho0) is float and rho0 == 0.0:
+        rw = (beta * omega) * q
+    else:
+        rw = (rho0 + beta * q) * omega
+    rw2 = rw * rw
+    b2 = beta * beta
+    v2 = b2 + rw2
+    num = 2.0 * b2 + rw2
+    return L * (1.0 + (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)) / np.sqrt(v2)
+
+
+def polar_speed(coef, q):
+    """``|dΓ/dq| = √(β² + ρ²ω²)`` of the polar family."""
+    _, _, rho0, beta, omega, _ = coef
+    rw = (rho0 + beta * q) * omega
+    return np.sqrt(beta * beta + rw * rw)
+
+
+def polar_curvature(coef, q):
+    """Signed curvature ``ω(2β² + ρ²ω²)/(β² + ρ²ω²)^{3/2}`` of the polar family."""
+    _, _, rho0, beta, omega, _ = coef
+    rw = (rho0 + beta * q) * omega
+    b2 = beta * beta
+    v2 = b2 + rw * rw
+    return omega * (2.0 * b2 + rw * rw) / (v2 * np.sqrt(v2))
+
+
+@dataclass(frozen=True)
+class ArchimedeanSpiral(PolarSegment):
+    """Piece of the Archimedean spiral ``r = r0 + bθ`` with ``b = pitch/2π``.
+
+    The point at spiral angle ``θ`` is ``r(θ)(cos α, sin α)`` with polar angle
+    ``α = rotation ± θ``, the sign chosen so that the curve turns clockwise or
+    counter-clockwise as it is travelled from ``theta_start`` to ``theta_end``.
+    Travel is inward when ``theta_end < theta_start``.
+
+    Parameters
+    ----------
+    pitch : float
+        Distance between successive turns (m), > 0.
+    theta_start, theta_end : float
+        Spiral angle where travel starts and ends (rad); ``r`` must be >= 0 on the range.
+    r0 : float, default 0
+        Radius at ``θ = 0`` (m).
+    clockwise : bool, default True
+        Rotation sense during travel.
+    rotation : float, default 0
+        Rotation of the whole spiral about the origin (rad).
+
+    Notes
+    -----
+    Native parameter: ``q = ±φ`` with the unrolled angle ``φ = θ + r0/b`` (``r = bφ``),
+    the sign making ``q`` increase with travel. Arc length uses the closed form
+    :func:`spiral_arc_length`.
+    """
+
+    pitch: float
+    theta_start: float
+    theta_end: float
+    r0: float = 0.0
+    clockwise: bool = True
+    rotation: float = 0.0
+    b: float = field(init=False, repr=False)
+    _d: float = field(init=False, repr=False)  # +1 outward, -1 inward
+    q_start: float = field(init=False, repr=False)
+    q_end: float = field(init=False, repr=False)
+    length: float = field(init=False, repr=False)
+    coef: tuple = field(init=False, repr=False)
+    _S_start: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_positive("pitch", self.pitch, "m")
+        ts = check_finite("theta_start", self.theta_start)
+        te = check_finite("theta_end", self.theta_end)
+        check_finite("r0", self.r0)
+        check_finite("rotation", self.rotation)
+        if ts == te:
+            raise InputError("theta_end", "!= theta_start (a spiral piece of zero length)", te)
+        b = self.pitch / (2.0 * np.pi)
+        phi0 = self.r0 / b
+        for name, th in (("theta_start", ts), ("theta_end", te)):
+            if th + phi0 < 0:
+                raise InputError(name, f">= {-phi0:g} rad (radius r0 + bθ must be >= 0)", th)
+        d = 1.0 if te > ts else -1.0
+        m = -d if self.clockwise else d  # polar angle = rotation + m θ
+        set_ = object.__setattr__
+        set_(self, "b", b)
+        set_(self, "_d", d)
+        set_(self, "q_start", d * (ts + phi0))
+        set_(self, "q_end", d * (te + phi0))
+        # r = bφ = (b d) q and α = (d m) q + rotation − m φ0.
+        set_(self, "coef", (0.0, 0.0, 0.0, b * d, d * m, self.rotation - m * phi0))
+        S_start = float(spiral_arc_length(ts + phi0, b))
+        set_(self, "_S_start", S_start)
+        set_(self, "length", abs(float(spiral_arc_length(te + phi0, b)) - S_start))
+
+    def speed_q(self, q: FloatArray) -> FloatArray:
+        q = np.asarray(q, dtype=float)
+        return self.b * np.sqrt(1.0 + q * q)
+
+    def u_of_q(self, q: FloatArray) -> FloatArray:
+        phi = self._d * np.asarray(q, dtype=float)
+        return self._d * (spiral_arc_length(phi, self.b) - self._S_start)
+
+    def q_of_u(self, u: FloatArray) -> FloatArray:
+        target = self._S_start + self._d * np.asarray(u, dtype=float)
+        return self._d * spiral_arc_length_inverse(target, self.b)
+
+    def theta_of_q(self, q: ArrayLike) -> FloatArray:
+        """Spiral angle θ (rad) at native parameter ``q``."""
+        return self._d * np.asarray(q, dtype=float) - self.r0 / self.b
+
+    def q_of_theta(self, theta: ArrayLike) -> FloatArray:
+        """Native parameter at spiral angle θ (rad)."""
+        return self._d * (np.asarray(theta, dtype=float) + self.r0 / self.b)
+
+
+@dataclass(frozen=True)
+class CircularArc(PolarSegment):
+    """Circular arc about ``center`` of ``radius``, from polar angle ``start_angle``
+    through the signed ``sweep`` (rad, positive counter-clockwise).
+
+    Native parameter: local arc length.
+    """
+
+    center: tuple[float, float]
+    radius: float
+    start_angle: float
+    sweep: float
+    q_start: float = field(init=False, repr=False, default=0.0)
+    q_end: float = field(init=False, repr=False)
+    length: float = field(init=False, repr=False)
+    coef: tuple = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_positive("radius", self.radius, "m")
+        a0 = check_finite("start_angle", self.start_angle)
+        if check_finite("sweep", self.sweep) == 0:
+            raise InputError("sweep", "!= 0 rad", self.sweep)
+        c = (check_finite("center.x", self.center[0]), check_finite("center.y", self.center[1]))
+        object.__setattr__(self, "center", c)
+        length = self.radius * abs(self.sweep)
+        sigma = 1.0 if self.sweep > 0 else -1.0
+        object.__setattr__(self, "q_end", length)
+        object.__setattr__(self, "length", length)
+        object.__setattr__(self, "coef", (c[0], c[1], float(self.radius), 0.0, sigma / self.radius, a0))
+
+    def u_of_q(self, q: FloatArray) -> FloatArray:
+        return np.asarray(q, dtype=float)
+
+    def q_of_u(self, u: FloatArray) -> FloatArray:
+        return np.asarray(u, dtype=float)
+
+
+@dataclass(frozen=True)
+class LineSegment(PolarSegment):
+    """Straight segment from ``start_point`` to ``end_point``. Native parameter: arc length."""
+
+    start_point: tuple[float, float]
+    end_point: tuple[float, float]
+    q_start: float = field(init=False, repr=False, default=0.0)
+    q_end: float = field(init=False, repr=False)
+    length: float = field(init=False, repr=False)
+    coef: tuple = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        p0 = (check_finite("start_point.x", self.start_point[0]), check_finite("start_point.y", self.start_point[1]))
+        p1 = (check_finite("end_point.x", self.end_point[0]), check_finite("end_point.y", self.end_point[1]))
+        length = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
+        if length == 0:
+            raise InputError("end_point", "!= start_point (a line of zero length)", p1)
+        set_ = object.__setattr__
+        set_(self, "start_point", p0)
+        set_(self, "end_point", p1)
+        set_(self, "q_end", length)
+        set_(self, "length", length)
+        set_(self, "coef", (p0[0], p0[1], 0.0, 1.0, 0.0, float(np.arctan2(p1[1] - p0[1], p1[0] - p0[0]))))
+
+    def u_of_q(self, q: FloatArray) -> FloatArray:
+        return np.asarray(q, dtype=float)
+
+    def q_of_u(self, u: FloatArray) -> FloatArray:
+        return np.asarray(u, dtype=float)
+
+
+class CompositePath:
+    """Segments joined end to start with G1 continuity, parametrised by arc length.
+
+    Parameters
+    ----------
+    segments : sequence of Segment
+        In travel order. Each joint must match in position (within 1e-9 m) and
+        tangent direction (within 1e-9 rad).
+    s_start : float, default 0
+        Arc-length coordinate of the first point (m), so that ``s = 0`` can be put
+        anywhere, e.g. at the lead's start or at the entry of a turn.
+
+    Raises
+    ------
+    InputError
+        If there are no segments or a joint is not G1.
+    """
+
+    def __init__(self, segments: Sequence[Segment], s_start: float = 0.0) -> None:
+        segments = tuple(segments)
+        if not segments:
+            raise InputError("segments", "at least one segment", segments)
+        for i in range(len(segments) - 1):
+            a, b = segments[i], segments[i + 1]
+            gap = float(np.linalg.norm(a.end - b.start))
+            if gap > G1_POSITION_TOL:
+                raise InputError(f"segments[{i + 1}]", f"to start where segments[{i}] ends (gap {gap:.3g} m)", b)
+            ta, tb = a.end_tangent(), b.start_tangent()
+            angle = float(np.arctan2(ta[0] * tb[1] - ta[1] * tb[0], ta @ tb))
+            if abs(angle) > G1_ANGLE_TOL:
+                raise InputError(
+                    f"segments[{i + 1}]", f"tangent to segments[{i}] at the joint (angle {angle:.3g} rad)", b
+                )
+        self.segments = segments
+        lengths = np.array([seg.length for seg in segments])
+        self._offsets = float(check_finite("s_start", s_start)) + np.concatenate(([0.0], np.cumsum(lengths)))
+        self._q_start = np.array([seg.q_start for seg in segments])
+        self._q_end = np.array([seg.q_end for seg in segments])
+        polar = all(isinstance(seg, PolarSegment) for seg in segments)
+        self._coef = np.array([seg.coef for seg in segments]) if polar else None
+        # Scale of |q| over the path, for relative convergence tests.
+        self.q_scale = 1.0 + float(max(np.abs(self._q_start).max(), np.abs(self._q_end).max()))
+
+    @property
+    def s_min(self) -> float:
+        """First arc-length coordinate (m)."""
+        return float(self._offsets[0])
+
+    @property
+    def s_max(self) -> float:
+        """Last arc-length coordinate (m)."""
+        return float(self._offsets[-1])
+
+    @property
+    def length(self) -> float:
+        return self.s_max - self.s_min
+
+    @property
+    def joints(self) -> FloatArray:
+        """Arc-length coordinates of the joints between segments, shape (n_segments - 1,)."""
+        return self._offsets[1:-1].copy()
+
+    def _check_domain(self, s: FloatArray) -> FloatArray:
+        eps = 1e-12 * (1.0 + abs(self.s_min) + abs(self.s_max))
+        if s.size and (not np.all(np.isfinite(s)) or s.min() < self.s_min - eps or s.max() > self.s_max + eps):
+            bad = s[~np.isfinite(s) | (s < self.s_min - eps) | (s > self.s_max + eps)]
+            raise PathDomainError(
+                f"arc length s = {bad.flat[0]!r} m is off the path: allowed [{self.s_min:.6f}, {self.s_max:.6f}] m"
+            )
+        return np.clip(s, self.s_min, self.s_max)
+
+    def locate(self, s: ArrayLike) -> tuple[NDArray[np.intp], FloatArray]:
+        """Segment index and native parameter at arc length ``s``.
+
+        Returns
+        -------
+        seg : ndarray of int, shape of ``s``
+        q : ndarray of float, shape of ``s``
+        """
+        s = self._check_domain(np.asarray(s, dtype=float))
+        seg = np.clip(np.searchsorted(self._offsets, s, side="right") - 1, 0, len(self.segments) - 1)
+        if len(self.segments) == 1:
+            return seg, self.segments[0].q_of_u(s - self._offsets[0])
+        q = np.empty_like(s)
+        for j in np.unique(seg):
+            m = seg == j
+            q[m] = self.segments[j].q_of_u(s[m] - self._offsets[j])
+        return seg, q
+
+    def arc_length(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
+        """Arc-length coordinate (m) of native parameters ``q`` on segments ``seg``."""
+        return self._per_segment(seg, q, lambda g, qq, j: g.u_of_q(qq) + self._offsets[j], ())
+
+    def _per_segment(self, seg, q, fn, tail):
+        q = np.asarray(q, dtype=float)
+        if len(self.segments) == 1:
+            return fn(self.segments[0], q, 0)
+        out = np.empty(q.shape + tail)
+        for j in np.unique(seg):
+            m = seg == j
+            out[m] = fn(self.segments[j], q[m], j)
+        return out
+
+    def _coef_at(self, seg):
+        if len(self.segments) == 1:
+            return self.segments[0].coef
+        c = self._coef[seg]
+        return tuple(c[..., i] for i in range(6))
+
+    def frame_q(self, seg: NDArray[np.intp], q: FloatArray) -> tuple[FloatArray, ...]:
+        """``(x, y, dx/dq, dy/dq)`` at native parameters ``q`` on segments ``seg``.
+
+        One vectorised expression when every segment is a :class:`PolarSegment`.
+        """
+        q = np.asarray(q, dtype=float)
+        if self._coef is not None:
+            return polar_frame(self._coef_at(seg), q)
+        f = self._per_segment(seg, q, lambda g, qq, j: np.stack(g.frame_q(qq), axis=-1), (4,))
+        return f[..., 0], f[..., 1], f[..., 2], f[..., 3]
+
+    def point_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
+        """Points (m) at native parameters ``q`` on segments ``seg``; shape ``q.shape + (2,)``."""
+        x, y, _, _ = self.frame_q(seg, q)
+        return np.stack((x, y), axis=-1)
+
+    def deriv_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
+        """``dΓ/dq`` at native parameters ``q`` on segments ``seg``; shape ``q.shape + (2,)``."""
+        _, _, dx, dy = self.frame_q(seg, q)
+        return np.stack((dx, dy), axis=-1)
+
+    def speed_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
+        """``ds/dq`` at native parameters ``q`` on segments ``seg``."""
+        if self._coef is not None:
+            return polar_speed(self._coef_at(seg), np.asarray(q, dtype=float))
+        return self._per_segment(seg, q, lambda g, qq, j: g.speed_q(qq), ())
+
+    def step_back_q(self, seg: NDArray[np.intp], q: FloatArray, L: float) -> FloatArray:
+        """Estimated native-parameter distance back to a chord of length ``L`` (see :func:`polar_step_back`)."""
+        if self._coef is not None:
+            return polar_step_back(self._coef_at(seg), np.asarray(q, dtype=float), L)
+        kappa = self.curvature_q(seg, q)
+        return L * (1.0 + (L * L / 24.0) * kappa * kappa) / self.speed_q(seg, q)
+
+    def curvature_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
+        """Signed curvature (1/m) at native parameters ``q`` on segments ``seg``."""
+        if self._coef is not None:
+            return polar_curvature(self._coef_at(seg), np.asarray(q, dtype=float))
+        return self._per_segment(seg, q, lambda g, qq, j: g.curvature_q(qq), ())
+
+    def point(self, s: ArrayLike) -> FloatArray:
+        """Points (m) at arc length ``s``; shape ``s.shape + (2,)``."""
+        return self.point_q(*self.locate(s))
+
+    def tangent(self, s: ArrayLike) -> FloatArray:
+        """Unit tangents in the direction of travel at arc length ``s``; shape ``s.shape + (2,)``."""
+        d = self.deriv_q(*self.locate(s))
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def curvature(self, s: ArrayLike) -> FloatArray:
+        """Signed curvature (1/m, positive turning left) at arc length ``s``."""
+        return self.curvature_q(*self.locate(s))
+
+    def sample(self, n: int = 2000) -> FloatArray:
+        """``n`` points evenly spaced in arc length over the whole path, shape (n, 2)."""
+        return self.point(np.linspace(self.s_min, self.s_max, n))
+
+
+def inward_spiral(
+    pitch: float,
+    theta_head: float,
+    trail: float,
+    *,
+    r0: float = 0.0,
+    clockwise: bool = True,
+    theta_end: float | None = None,
+) -> CompositePath:
+    """An inward spiral path with ``s = 0`` at spiral angle ``theta_head``.
+
+    The path starts ``trail`` metres of arc behind the head's start (so a formation
+    whose links add up to at most ``trail`` fits behind it) and runs in to
+    ``theta_end`` (default: the centre, ``r = 0``).
+
+    Parameters
+    ----------
+    pitch : float
+        Spiral pitch (m), > 0.
+    theta_head : float
+        Spiral angle of the lead at ``s = 0`` (rad), e.g. ``32π`` for the 16th turn.
+    trail : float
+        Arc length (m) the path must extend behind ``s = 0``, >= 0.
+    r0 : float, default 0
+        Radius at θ = 0 (m).
+    clockwise : bool, default True
+        Rotation sense while coiling in.
+    theta_end : float, optional
+        Where the path ends (rad), < ``theta_head``.
+
+    Returns
+    -------
+    CompositePath
+        One :class:`ArchimedeanSpiral` segment; ``s`` increases inward.
+    """
+    pitch = check_positive("pitch", pitch, "m")
+    theta_head = check_finite("theta_head", theta_head)
+    trail = check_finite("trail", trail)
+    if trail < 0:
+        raise InputError("trail", ">= 0 m", trail)
+    b = pitch / (2.0 * np.pi)
+    phi0 = r0 / b
+    if theta_head + phi0 <= 0:
+        raise InputError("theta_head", f"> {-phi0:g} rad (the head must start off the spiral centre)", theta_head)
+    theta_end = -phi0 if theta_end is None else check_finite("theta_end", theta_end)
+    if theta_end >= theta_head:
+        raise InputError("theta_end", f"< theta_head = {theta_head:g} rad", theta_end)
+    S_head = float(spiral_arc_length(theta_head + phi0, b))
+    # 1 m of slack so a lead at s = 0 never sits on the path's first point.
+    phi_far = float(spiral_arc_length_inverse(S_head + trail + 1.0, b))
+    seg = ArchimedeanSpiral(pitch, phi_far - phi0, theta_end, r0=r0, clockwise=clockwise)
+    return CompositePath([seg], s_start=-(float(spiral_arc_length(phi_far, b)) - S_head))
