@@ -132,11 +132,15 @@ def handle_labels(n_bodies: int, lang: str = "zh") -> list[str]:
     """
     if lang not in ("zh", "en"):
         raise InputError("lang", "'zh' or 'en'", lang)
-    head, mid, tail, rear = ("龙头", "第{}节龙身", "龙尾", "龙尾（后）") if lang == "zh" else (
-        "head",
-        "body {}",
-        "tail",
-        "tail (rear)",
+    head, mid, tail, rear = (
+        ("龙头", "第{}节龙身", "龙尾", "龙尾（后）")
+        if lang == "zh"
+        else (
+            "head",
+            "body {}",
+            "tail",
+            "tail (rear)",
+        )
     )
     if n_bodies == 1:
         return [head, rear]

@@ -247,6 +247,14 @@ def place_chain(
     s_head = np.atleast_1d(np.asarray(s_head, dtype=float))
     times = np.full(s_head.shape, np.nan) if t is None else np.atleast_1d(np.asarray(t, dtype=float))
     T, H = s_head.shape[0], formation.n_handles
+    off = ~((s_head >= path.s_min) & (s_head <= path.s_max))
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        when = f"t = {times[i]:.6g} s" if t is not None else f"lead s = {s_head[i]:.6g} m"
+        raise PlacementError(
+            f"the lead is off the path at {when}: its arc position {s_head[i]:.6g} m is outside "
+            f"[{path.s_min:.6g}, {path.s_max:.6g}] m"
+        )
     # Handle-major storage, so each handle's row is written contiguously.
     seg = np.empty((H, T), dtype=np.intp)
     q = np.empty((H, T))

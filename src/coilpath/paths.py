@@ -23,16 +23,16 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError, PathDomainError, check_finite, check_positive
 
 __all__ = [
-    "Segment",
-    "PolarSegment",
     "ArchimedeanSpiral",
     "CircularArc",
-    "LineSegment",
     "CompositePath",
-    "spiral_arc_length",
-    "spiral_arc_length_inverse",
+    "LineSegment",
+    "PolarSegment",
+    "Segment",
     "inward_spiral",
     "polar_frame",
+    "spiral_arc_length",
+    "spiral_arc_length_inverse",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -203,7 +203,7 @@ def polar_frame(coef, q):
     cx, cy, rho0, beta, omega, a0 = coef
     a = omega * q + a0
     c, s = np.cos(a), np.sin(a)
-    if type(rho0) is float and rho0 == 0.0:  # spirals: skip adding zeros (hot loop)
+    if type(rho0) is float and rho0 == 0.0 and cx == 0.0 and cy == 0.0:  # spirals: skip adding zeros
         rho = beta * q
         x, y = rho * c, rho * s
     else:
@@ -472,7 +472,8 @@ class CompositePath:
         if s.size and (not np.all(np.isfinite(s)) or s.min() < self.s_min - eps or s.max() > self.s_max + eps):
             bad = s[~np.isfinite(s) | (s < self.s_min - eps) | (s > self.s_max + eps)]
             raise PathDomainError(
-                f"arc length s = {bad.flat[0]!r} m is off the path: allowed [{self.s_min:.6f}, {self.s_max:.6f}] m"
+                f"arc length s = {float(bad.flat[0]):.9g} m is off the path: "
+                f"allowed [{self.s_min:.6f}, {self.s_max:.6f}] m"
             )
         return np.clip(s, self.s_min, self.s_max)
 

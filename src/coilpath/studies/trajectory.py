@@ -11,7 +11,7 @@ from ..formation import Formation, bench_dragon
 from ..kinematics import ChainState, simulate, time_grid
 from ..paths import CompositePath, inward_spiral
 
-__all__ = ["TrajectoryResult", "default_spiral_path", "trajectory", "DEFAULT_THETA_HEAD"]
+__all__ = ["DEFAULT_THETA_HEAD", "TrajectoryResult", "default_spiral_path", "trajectory"]
 
 #: The lead starts on the 16th turn, θ = 32π (point (8.8, 0) for pitch 0.55 m).
 DEFAULT_THETA_HEAD = 32.0 * np.pi

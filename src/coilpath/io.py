@@ -1,0 +1,206 @@
+"""Writers: tidy CSV tables, the contest workbooks, summary.json, and safe publishing.
+
+Everything is first written into a staging folder; only a complete set of files is
+moved into place, so a failed run never leaves half a workbook or destroys an
+earlier result.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+import xlsxwriter
+
+from .errors import CoilpathError
+from .kinematics import ChainState
+
+__all__ = [
+    "OutputError",
+    "position_labels",
+    "speed_labels",
+    "staged_output",
+    "time_labels",
+    "write_snapshot_workbook",
+    "write_state_csv",
+    "write_summary",
+    "write_table_workbook",
+]
+
+DECIMALS = 6
+
+
+class OutputError(CoilpathError):
+    """The output folder cannot be written."""
+
+
+def position_labels(names: Sequence[str]) -> list[str]:
+    """Row labels of the ``位置`` sheet: ``"<name>x (m)"``, ``"<name>y (m)"`` per handle."""
+    return [f"{n}{axis} (m)" for n in names for axis in "xy"]
+
+
+def speed_labels(names: Sequence[str]) -> list[str]:
+    """Row labels of the ``速度`` sheet, exactly as in the contest templates.
+
+    The templates put two spaces before ``(m/s)`` for the body handles and ``龙尾``,
+    one for ``龙头`` and ``龙尾（后）``.
+    """
+    out = []
+    for i, n in enumerate(names):
+        one_space = i == 0 or i == len(names) - 1
+        out.append(f"{n} (m/s)" if one_space else f"{n}  (m/s)")
+    return out
+
+
+def time_labels(t: np.ndarray) -> list[str]:
+    """Column labels ``"0 s"``, ``"1 s"``, …, ``"-100 s"`` (``%g`` for fractional times)."""
+    return [f"{x:.0f} s" if float(x).is_integer() else f"{x:g} s" for x in np.asarray(t, dtype=float) + 0.0]
+
+
+def _round(a: np.ndarray) -> np.ndarray:
+    # +0.0 turns -0.0 into 0.0 so that tables never show "-0.000000".
+    return np.round(np.asarray(a, dtype=float), DECIMALS) + 0.0
+
+
+def write_state_csv(path: Path, state: ChainState, labels: Sequence[str]) -> None:
+    """Tidy CSV: one row per (time, handle) with ``t_s, handle, label, x_m, y_m, speed_mps``."""
+    T, H = state.n_times, state.n_handles
+    t = np.repeat(state.t, H)
+    handle = np.tile(np.arange(H), T)
+    lab = np.tile(np.asarray(labels, dtype=object), T)
+    x = _round(state.xy[..., 0]).ravel()
+    y = _round(state.xy[..., 1]).ravel()
+    v = _round(state.speed).ravel()
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "handle", "label", "x_m", "y_m", "speed_mps"])
+        w.writerows(
+            zip(
+                (f"{a:g}" for a in t),
+                handle.tolist(),
+                lab.tolist(),
+                (f"{a:.6f}" for a in x),
+                (f"{a:.6f}" for a in y),
+                (f"{a:.6f}" for a in v),
+                strict=True,
+            )
+        )
+
+
+def write_table_workbook(path: Path, state: ChainState, names: Sequence[str]) -> None:
+    """Contest workbook with sheets ``位置`` and ``速度`` (result1.xlsx, result4.xlsx).
+
+    Rows are handles (x and y rows for positions), columns are times, values are
+    rounded to 6 decimals.
+    """
+    wb = xlsxwriter.Workbook(str(path), {"constant_memory": True})
+    cols = time_labels(state.t)
+    xy = _round(state.xy)  # (T, H, 2)
+    pos = xy.transpose(1, 2, 0).reshape(-1, state.n_times)  # rows: h0x, h0y, h1x, ...
+    for sheet, labels, values in (
+        ("位置", position_labels(names), pos),
+        ("速度", speed_labels(names), _round(state.speed).T),
+    ):
+        ws = wb.add_worksheet(sheet)
+        ws.write_row(0, 1, cols)
+        for r, (label, row) in enumerate(zip(labels, values, strict=True), start=1):
+            ws.write_string(r, 0, label)
+            ws.write_row(r, 1, row.tolist())
+        ws.set_column(0, 0, 18)
+    wb.close()
+
+
+def write_snapshot_workbook(path: Path, state: ChainState, names: Sequence[str], index: int = 0) -> None:
+    """Contest workbook ``Sheet1`` with one row per handle: x, y and speed at one instant (result2.xlsx)."""
+    wb = xlsxwriter.Workbook(str(path))
+    ws = wb.add_worksheet("Sheet1")
+    ws.write_row(0, 1, ["横坐标x (m)", "纵坐标y (m)", "速度 (m/s)"])
+    xy = _round(state.xy[index])
+    v = _round(state.speed[index])
+    for h, name in enumerate(names):
+        ws.write_string(h + 1, 0, name)
+        ws.write_row(h + 1, 1, [float(xy[h, 0]), float(xy[h, 1]), float(v[h])])
+    ws.set_column(0, 0, 14)
+    wb.close()
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    """summary.json, UTF-8, indented, keys in insertion order."""
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(summary, fh, ensure_ascii=False, indent=2)
+        fh.write("\n")
+
+
+def _check_writable(folder: Path) -> Path:
+    """The nearest existing ancestor of ``folder`` must be a writable directory."""
+    folder = Path(folder).expanduser().absolute()
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"output folder {str(folder)!r} cannot be written: it exists and is not a folder")
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"output folder {str(folder)!r} cannot be written: {str(probe)!r} is not writable")
+    return folder
+
+
+@contextlib.contextmanager
+def staged_output(out_dir: Path | str, *, replace: bool) -> Iterator[Path]:
+    """Stage files in a temporary folder and publish them only if the block succeeds.
+
+    Parameters
+    ----------
+    out_dir : path
+        Destination folder.
+    replace : bool
+        ``True``: the staged folder replaces ``out_dir`` as a whole (``coilpath run``).
+        ``False``: the staged files are moved into ``out_dir``, replacing files of the
+        same name and leaving the others (single-study commands).
+
+    Yields
+    ------
+    Path
+        The staging folder to write into. It is removed if the block raises, and
+        ``out_dir`` is then untouched.
+    """
+    out = _check_writable(Path(out_dir))
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+        # mkdtemp makes the folder private (0700); results should get the usual mode.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(stage, 0o777 & ~umask)
+    except OSError as e:
+        raise OutputError(f"output folder {str(out)!r} cannot be written: {e.strerror or e}") from None
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    try:
+        if replace:
+            old = None
+            if out.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
+                os.rmdir(old)
+                os.replace(out, old)
+            os.replace(stage, out)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        else:
+            out.mkdir(exist_ok=True)
+            for f in sorted(stage.iterdir()):
+                os.replace(f, out / f.name)
+            shutil.rmtree(stage, ignore_errors=True)
+    except OSError as e:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise OutputError(f"output folder {str(out)!r} cannot be written: {e.strerror or e}") from None

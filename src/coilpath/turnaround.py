@@ -1,0 +1,317 @@
+"""Turnaround planning: coil in, an S-curve of two tangent arcs, coil out.
+
+The in-spiral is the clockwise Archimedean spiral ``r = bθ`` (``b = pitch/2π``,
+point ``bθ(cos θ, sin θ)``) travelled inward (θ decreasing). The out-spiral is the
+in-spiral rotated by π about the origin (central symmetry), travelled outward, so
+it turns counter-clockwise.
+
+The S-curve (the paper's Section IV A–B, DESIGN.md §1) starts at the entry point
+``P`` on the in-spiral, at radius ``R'`` (the turning radius ``R`` by default),
+with travel tangent ``T`` and the unit normal ``N ⟂ T`` on the centre side
+(``N·P < 0``). The exit point is ``−P``, where the out-spiral has the same travel
+tangent ``T``. Two arcs with radii ``r1 = k r2`` and centres ``C1 = P + r1 N``,
+``C2 = −P − r2 N`` touch when ``|C1 − C2| = r1 + r2``, which gives
+
+    r2 = −|P|² / ((k + 1)(P·N)),     r1 + r2 = −|P|² / (P·N) = √(R'² + b²).
+
+Arc 1 turns clockwise about ``C1`` from ``P`` to the join point
+``J = (r2 C1 + r1 C2)/(r1 + r2)``, arc 2 counter-clockwise about ``C2`` from ``J``
+to ``−P``; both sweep the same angle φ.
+
+**The length does not depend on k.** With ``D = r1 + r2``, the direction of the
+line of centres ``u = (C2 − C1)/D = −2P/D − N`` depends on ``k`` only through
+``D``, and ``D = −|P|²/(P·N)`` does not depend on ``k``. Arc 1 turns clockwise from
+``−N`` (the direction ``P − C1``) to ``u`` (the direction ``J − C1``), through φ;
+rotating both by π, arc 2 turns counter-clockwise from ``−u`` (``J − C2``) to ``N``
+(``−P − C2``) through the same φ. So φ and the length ``(r1 + r2)φ = Dφ`` are the
+same for every ``k > 0``; only the split of the length between the arcs changes.
+
+The S-curve always stays inside the circle of radius ``R'`` (``|Γ|`` is largest at
+``P`` and ``−P``), hence inside the turning circle for any ``R' <= R``; this is
+checked numerically and reported as :attr:`Turnaround.max_radius`.
+
+A formation can traverse the turn only if its longest link fits as a chord of the
+tighter arc, ``2 min(r1, r2) > L``: otherwise the rigid-link speed formula becomes
+singular. With ``min(r1, r2) = min(k, 1) √(R'² + b²)/(k + 1)`` this gives the
+bound :func:`minimum_turn_radius`, which the studies enforce.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, check_finite, check_positive
+from .paths import ArchimedeanSpiral, CircularArc, CompositePath, spiral_arc_length, spiral_arc_length_inverse
+
+__all__ = ["Turnaround", "minimum_turn_radius", "s_curve", "turnaround_path"]
+
+Vec = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Turnaround:
+    """Geometry of one S-curve turnaround (all lengths in m, angles in rad).
+
+    Attributes
+    ----------
+    pitch : float
+        Spiral pitch ``p`` (m).
+    turn_radius : float
+        Radius ``R`` of the turning circle (m).
+    ratio : float
+        ``k = r1 / r2``.
+    entry_radius : float
+        Radius ``R' <= R`` of the entry point (m).
+    theta_entry : float
+        Spiral angle of the entry point on the in-spiral, ``R'/b`` (rad).
+    entry, exit : tuple of 2 floats
+        Entry point ``P`` and exit point ``−P`` (m).
+    tangent : tuple of 2 floats
+        Unit travel tangent ``T`` at both the entry and the exit.
+    normal : tuple of 2 floats
+        Unit normal ``N`` at the entry, on the centre side (``N·P < 0``).
+    centres : tuple of two points
+        ``C1`` and ``C2`` (m).
+    radii : tuple of 2 floats
+        ``r1`` and ``r2`` (m), ``r1 = k r2``.
+    join : tuple of 2 floats
+        Tangent point of the two arcs (m).
+    sweeps : tuple of 2 floats
+        Signed sweeps of arc 1 and arc 2 (rad, positive counter-clockwise): ``(−φ, +φ)``.
+    arc_lengths : tuple of 2 floats
+        ``r1 φ`` and ``r2 φ`` (m).
+    length : float
+        ``(r1 + r2) φ`` (m).
+    max_radius : float
+        Largest distance of the S-curve from the origin (m).
+    inside : bool
+        Whether the S-curve stays inside the turning circle, ``max_radius <= R``
+        (to 1e-12 relative).
+    """
+
+    pitch: float
+    turn_radius: float
+    ratio: float
+    entry_radius: float
+    theta_entry: float
+    entry: Vec
+    exit: Vec
+    tangent: Vec
+    normal: Vec
+    centres: tuple[Vec, Vec]
+    radii: Vec
+    join: Vec
+    sweeps: Vec
+    arc_lengths: Vec
+    length: float
+    max_radius: float
+    inside: bool
+
+    @property
+    def sweep(self) -> float:
+        """Common sweep angle φ of both arcs (rad)."""
+        return abs(self.sweeps[1])
+
+    @property
+    def s_join(self) -> float:
+        """Arc-length coordinate of the join point on :func:`turnaround_path` (m); s = 0 at the entry."""
+        return self.arc_lengths[0]
+
+    @property
+    def s_exit(self) -> float:
+        """Arc-length coordinate of the exit point on :func:`turnaround_path` (m)."""
+        return self.arc_lengths[0] + self.arc_lengths[1]
+
+    @property
+    def joints(self) -> tuple[float, float, float]:
+        """Arc-length coordinates of the entry, join and exit (m)."""
+        return (0.0, self.s_join, self.s_exit)
+
+    def summary(self) -> dict:
+        """Plain-number summary (m, rad)."""
+        return {
+            "length_m": self.length,
+            "radii_m": list(self.radii),
+            "entry_m": list(self.entry),
+            "exit_m": list(self.exit),
+            "join_m": list(self.join),
+            "centres_m": [list(c) for c in self.centres],
+            "sweeps_rad": list(self.sweeps),
+            "entry_radius_m": self.entry_radius,
+            "max_radius_m": self.max_radius,
+        }
+
+
+def _arc_max_radius(c: np.ndarray, r: float, a0: float, sweep: float) -> float:
+    """Largest ``|C + r e(a)|`` for ``a`` between ``a0`` and ``a0 + sweep``."""
+    ends = [a0, a0 + sweep]
+    best = max(float(np.hypot(c[0] + r * math.cos(a), c[1] + r * math.sin(a))) for a in ends)
+    ac = math.atan2(c[1], c[0])  # |Γ| is largest where e(a) points along C
+    lo = min(a0, a0 + sweep)
+    off = (ac - lo) % (2.0 * math.pi)
+    if off <= abs(sweep):
+        best = max(best, float(np.hypot(c[0], c[1])) + r)
+    return best
+
+
+def minimum_turn_radius(pitch: float, ratio: float, link: float) -> float:
+    """Smallest entry radius for which a link of length ``link`` fits on the tighter arc.
+
+    The S-curve from entry radius ``R'`` has ``min(r1, r2) = min(k, 1)√(R'² + b²)/(k + 1)``;
+    a formation traverses it with finite speeds only if ``2 min(r1, r2) > L``.
+
+    Parameters
+    ----------
+    pitch : float
+        Spiral pitch (m), > 0.
+    ratio : float
+        ``k = r1/r2``, > 0.
+    link : float
+        Longest link of the formation (m), > 0.
+
+    Returns
+    -------
+    float
+        The bound (m); 0 when every entry radius works.
+    """
+    b = check_positive("pitch", pitch, "m") / (2.0 * math.pi)
+    k = check_positive("ratio", ratio)
+    L = check_positive("link", link, "m")
+    d_min = L * (k + 1.0) / (2.0 * min(k, 1.0))  # required r1 + r2
+    return math.sqrt(max(d_min * d_min - b * b, 0.0))
+
+
+def s_curve(
+    pitch: float,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    entry_radius: float | None = None,
+    *,
+    require_inside: bool = True,
+) -> Turnaround:
+    """Construct the two-arc S-curve between the in-spiral and the out-spiral.
+
+    Parameters
+    ----------
+    pitch : float
+        Spiral pitch ``p`` (m), > 0.
+    turn_radius : float, default 4.5
+        Turning-circle radius ``R`` (m), > 0.
+    ratio : float, default 2
+        ``k = r1/r2`` (radius of the first arc over the second), > 0.
+    entry_radius : float, optional
+        Radius ``R'`` of the entry point on the in-spiral (m), in ``(0, R]``; default ``R``.
+    require_inside : bool, default True
+        Raise if the S-curve leaves the turning circle (it never does for ``R' <= R``;
+        the check guards the construction).
+
+    Returns
+    -------
+    Turnaround
+
+    Raises
+    ------
+    InputError
+        ``pitch <= 0``, ``turn_radius <= 0``, ``ratio <= 0``, ``entry_radius`` outside
+        ``(0, R]``, or (with ``require_inside``) an S-curve outside the turning circle.
+    """
+    p = check_positive("pitch", pitch, "m")
+    R = check_positive("turn_radius", turn_radius, "m")
+    k = check_positive("ratio", ratio)
+    if entry_radius is None:
+        Re = R
+    else:
+        Re = check_finite("entry_radius", entry_radius)
+        if not 0.0 < Re <= R:
+            raise InputError("entry_radius", f"(0, {R:g}] m (inside the turning circle, R = turn_radius)", entry_radius)
+    b = p / (2.0 * math.pi)
+    th = Re / b
+    c, s = math.cos(th), math.sin(th)
+    P = np.array([Re * c, Re * s])
+    # Travel (θ decreasing) tangent: −dΓ/dθ = −b((cos θ, sin θ) + θ(−sin θ, cos θ)).
+    T = -np.array([c - th * s, s + th * c])
+    T /= math.hypot(T[0], T[1])
+    N = np.array([T[1], -T[0]])  # right-hand normal: the centre side of a clockwise spiral
+    pn = float(P @ N)
+    if not pn < 0:  # pragma: no cover - impossible for θ > 0
+        raise InputError("entry_radius", "> 0 m (the normal must point to the centre side)", Re)
+    D = -float(P @ P) / pn  # r1 + r2, independent of k
+    r2 = D / (k + 1.0)
+    r1 = k * r2
+    C1 = P + r1 * N
+    C2 = -P - r2 * N
+    J = (r2 * C1 + r1 * C2) / D
+    u = (C2 - C1) / float(np.hypot(*(C2 - C1)))
+    a = -N
+    phi = math.atan2(-(a[0] * u[1] - a[1] * u[0]), float(a @ u)) % (2.0 * math.pi)
+    a1 = math.atan2(-N[1], -N[0])
+    a2 = math.atan2(-u[1], -u[0])
+    rmax = max(_arc_max_radius(C1, r1, a1, -phi), _arc_max_radius(C2, r2, a2, phi))
+    inside = rmax <= R * (1.0 + 1e-12)
+    if require_inside and not inside:  # pragma: no cover - guarded by the geometry (see module notes)
+        raise InputError(
+            "entry_radius", f"an entry radius whose S-curve stays inside R = {R:g} m (it reaches {rmax:.6g} m)", Re
+        )
+
+    def vec(v: np.ndarray) -> Vec:
+        return (float(v[0]), float(v[1]))
+
+    return Turnaround(
+        pitch=p,
+        turn_radius=R,
+        ratio=k,
+        entry_radius=Re,
+        theta_entry=th,
+        entry=vec(P),
+        exit=vec(-P),
+        tangent=vec(T),
+        normal=vec(N),
+        centres=(vec(C1), vec(C2)),
+        radii=(r1, r2),
+        join=vec(J),
+        sweeps=(-phi, phi),
+        arc_lengths=(r1 * phi, r2 * phi),
+        length=D * phi,
+        max_radius=rmax,
+        inside=bool(inside),
+    )
+
+
+def turnaround_path(turn: Turnaround, before: float, after: float) -> CompositePath:
+    """The whole coil-in / S-curve / coil-out path as one composite path.
+
+    Segments: in-spiral (from ``before`` metres of arc outside the entry point, inward
+    to ``P``), arc 1, arc 2, out-spiral (from ``−P`` outward for ``after`` metres).
+    Arc length ``s = 0`` at the entry point; the join is at ``turn.s_join`` and the
+    exit at ``turn.s_exit``. All segments are polar, so evaluation is vectorised.
+
+    Parameters
+    ----------
+    turn : Turnaround
+    before : float
+        Arc length of in-spiral before the entry (m), > 0; e.g. the formation's
+        total link length plus the lead's travel before the entry, with some slack.
+    after : float
+        Arc length of out-spiral after the exit (m), > 0.
+
+    Returns
+    -------
+    CompositePath
+        ``s`` in ``[−before, turn.length + after]`` (to rounding).
+    """
+    before = check_positive("before", before, "m")
+    after = check_positive("after", after, "m")
+    p, b, th = turn.pitch, turn.pitch / (2.0 * math.pi), turn.theta_entry
+    S0 = float(spiral_arc_length(th, b))
+    th_in = float(spiral_arc_length_inverse(S0 + before, b))
+    th_out = float(spiral_arc_length_inverse(S0 + after, b))
+    spiral_in = ArchimedeanSpiral(p, th_in, th, clockwise=True)
+    (c1, c2), (r1, r2) = turn.centres, turn.radii
+    N, J = turn.normal, turn.join
+    arc1 = CircularArc(c1, r1, math.atan2(-N[1], -N[0]), turn.sweeps[0])
+    arc2 = CircularArc(c2, r2, math.atan2(J[1] - c2[1], J[0] - c2[0]), turn.sweeps[1])
+    spiral_out = ArchimedeanSpiral(p, th, th_out, clockwise=False, rotation=math.pi)
+    return CompositePath([spiral_in, arc1, arc2, spiral_out], s_start=-spiral_in.length)

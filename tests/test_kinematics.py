@@ -1,0 +1,193 @@
+"""Tests for coilpath.kinematics: public reference numbers and chain invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coilpath.errors import CoilpathError, InputError, PlacementError
+from coilpath.formation import Body, Formation, bench_dragon
+from coilpath.kinematics import place_chain, simulate, time_grid
+from coilpath.paths import CompositePath, LineSegment, inward_spiral
+from coilpath.studies import trajectory
+
+# DESIGN.md §4 (published answers of the contest problem this scenario shares).
+HEAD_REF = {
+    0: (8.800000, 0.000000),
+    60: (5.799209, -5.771092),
+    120: (-4.084887, -6.304479),
+    180: (-2.963609, 6.094780),
+    240: (2.594494, -5.356743),
+    300: (4.420274, 2.320429),
+}
+
+
+@pytest.fixture(scope="module")
+def default_run():
+    return trajectory()
+
+
+def test_head_positions_match_reference(default_run):
+    xy = default_run.state.xy
+    for t, ref in HEAD_REF.items():
+        np.testing.assert_array_equal(np.round(xy[t, 0], 6) + 0.0, ref)
+
+
+def test_handle1_speeds_match_reference(default_run):
+    v = default_run.state.speed
+    assert round(v[0, 1], 6) == 0.999971
+    assert round(v[300, 1], 6) == 0.999709
+    assert v.shape == (301, 224)
+    np.testing.assert_allclose(v[:, 0], 1.0)
+
+
+def test_default_grid_and_shapes(default_run):
+    st_ = default_run.state
+    np.testing.assert_array_equal(st_.t, np.arange(301.0))
+    assert st_.xy.shape == (301, 224, 2)
+    assert default_run.summary() == {"t_start_s": 0.0, "t_end_s": 300.0, "dt_s": 1.0, "handles": 224}
+
+
+def _first_root_brute_force(path, s_k, L, ds=1e-4):
+    """Scan backwards from s_k on a fine grid for the first chord >= L, then polish by bisection."""
+    p = path.point(s_k)
+    s = np.arange(s_k, max(path.s_min, s_k - 3 * L - 5), -ds)
+    d = np.linalg.norm(path.point(s) - p, axis=1)
+    i = int(np.argmax(d >= L))
+    assert d[i] >= L
+    lo, hi = s[i], s[i - 1]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.linalg.norm(path.point(mid) - p) >= L:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def test_follower_is_the_first_root_behind():
+    # Near the centre of a tight spiral the chord equation has several roots.
+    f = Formation([Body(2.2, 0.3, 0.275)] * 6)
+    path = inward_spiral(0.55, 12 * np.pi, f.total_link_length)
+    st_ = place_chain(path, f, np.array([0.0, 20.0, 40.0, 55.0]))
+    for i in range(st_.n_times):
+        for k in range(f.n_bodies):
+            ref = _first_root_brute_force(path, st_.s[i, k], f.links[k])
+            assert st_.s[i, k + 1] == pytest.approx(ref, abs=1e-9)
+
+
+links_st = st.lists(st.floats(0.5, 4.0), min_size=1, max_size=12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    pitch=st.floats(0.3, 2.0),
+    links=links_st,
+    r_head=st.floats(0.0, 1.0),
+    times=st.lists(st.floats(0.0, 20.0), min_size=1, max_size=8),
+    v=st.floats(0.2, 3.0),
+)
+def test_chain_invariants_on_spirals(pitch, links, r_head, times, v):
+    f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
+    b = pitch / (2 * np.pi)
+    # Start the lead between 2 and 12 link lengths out, so the whole window stays placeable.
+    r0 = 2 * max(links) + 20 * v + r_head * 10 * max(links)
+    path = inward_spiral(pitch, r0 / b, f.total_link_length)
+    t = np.asarray(times)
+    st_ = simulate(path, f, t, head_speed=v)
+    # Links keep their length.
+    chord = np.linalg.norm(st_.xy[:, 1:] - st_.xy[:, :-1], axis=-1)
+    np.testing.assert_allclose(chord, np.broadcast_to(f.links, chord.shape), rtol=0, atol=1e-10)
+    # Handles lie on the path, behind each other.
+    np.testing.assert_allclose(st_.xy, path.point(st_.s), rtol=0, atol=1e-10)
+    assert np.all(np.diff(st_.s, axis=1) < 0)
+    # s is a difference of closed-form arc lengths from the spiral centre: a few ulps of those.
+    np.testing.assert_allclose(st_.s[:, 0], v * t, rtol=0, atol=8 * np.spacing(path.segments[0]._S_start))
+    # Speeds equal a central finite difference of positions.
+    h = 1e-5
+    xp = simulate(path, f, t + h, head_speed=v).xy
+    xm = simulate(path, f, t - h, head_speed=v).xy
+    fd = np.linalg.norm(xp - xm, axis=-1) / (2 * h)
+    np.testing.assert_allclose(st_.speed, fd, rtol=0, atol=1e-6)
+
+
+@settings(max_examples=30, deadline=None)
+@given(links=st.lists(st.floats(0.5, 4.0), min_size=1, max_size=6), s=st.floats(0.0, 30.0))
+def test_chain_on_a_composite_path_straddles_joints(links, s):
+    # Line – arc – line hairpin: links straddle both joints for many lead positions.
+    from coilpath.paths import CircularArc
+
+    path = CompositePath(
+        [
+            LineSegment((-40.0, -5.0), (0.0, -5.0)),
+            CircularArc((0.0, 0.0), 5.0, -np.pi / 2, np.pi),
+            LineSegment((0.0, 5.0), (-40.0, 5.0)),
+        ],
+        s_start=-40.0,
+    )
+    f = Formation([Body(L + 0.2, 0.2, 0.1) for L in links])
+    st_ = place_chain(path, f, np.array([s, s + 1.3]))
+    chord = np.linalg.norm(st_.xy[:, 1:] - st_.xy[:, :-1], axis=-1)
+    np.testing.assert_allclose(chord, np.broadcast_to(f.links, chord.shape), atol=1e-10)
+    np.testing.assert_allclose(st_.xy, path.point(st_.s), atol=1e-10)
+    h = 1e-5
+    fd = np.linalg.norm(place_chain(path, f, [s + h]).xy - place_chain(path, f, [s - h]).xy, axis=-1) / (2 * h)
+    np.testing.assert_allclose(st_.speed[0], fd[0], atol=1e-6)
+
+
+def test_speeds_scale_with_head_speed():
+    f = Formation([Body(2.0, 0.3, 0.2)] * 5)
+    path = inward_spiral(0.7, 30.0, f.total_link_length)
+    a = simulate(path, f, [0.0, 3.0], head_speed=1.0)
+    b = simulate(path, f, [0.0, 1.5], head_speed=2.0)
+    np.testing.assert_allclose(b.speed, 2.0 * a.speed, rtol=1e-13)
+    np.testing.assert_allclose(b.xy, a.xy, atol=1e-12)
+
+
+def test_time_grid():
+    np.testing.assert_array_equal(time_grid(0, 300, 1), np.arange(301.0))
+    np.testing.assert_allclose(time_grid(-100, 100, 0.5), np.arange(-200, 201) / 2)
+    with pytest.raises(InputError, match="dt"):
+        time_grid(0, 1, 0)
+    with pytest.raises(InputError, match="dt"):
+        time_grid(0, 1, -1)
+    with pytest.raises(InputError, match="t_end"):
+        time_grid(2, 1, 1)
+    with pytest.raises(InputError, match="t_start"):
+        time_grid(float("nan"), 1, 1)
+
+
+def test_lead_past_the_centre_names_the_time():
+    with pytest.raises(CoilpathError, match="t_end"):
+        trajectory(t_end=1000.0)
+    f = bench_dragon()
+    path = inward_spiral(0.55, 32 * np.pi, f.total_link_length)
+    with pytest.raises(PlacementError, match=r"t = 1000 s"):
+        simulate(path, f, [0.0, 1000.0])
+
+
+def test_path_too_short_behind_names_time_and_handle():
+    path = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
+    f = Formation([Body(3.0, 0.2, 0.5)] * 3)  # links of 2 m: the third hinge needs 6 m of path
+    with pytest.raises(PlacementError, match=r"handle 2 .* t = 2 s"):
+        simulate(path, f, [8.0, 2.0], s0=0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"pitch": 0.0}, "pitch"),
+        ({"pitch": -0.5}, "pitch"),
+        ({"pitch": float("inf")}, "pitch"),
+        ({"head_speed": 0.0}, "head_speed"),
+        ({"dt": 0.0}, "dt"),
+        ({"dt": -1.0}, "dt"),
+        ({"theta_head": 0.0}, "theta_head"),
+        ({"theta_head": float("nan")}, "theta_head"),
+    ],
+)
+def test_trajectory_bad_input(kwargs, field):
+    with pytest.raises(InputError) as e:
+        trajectory(**kwargs)
+    assert e.value.field == field
+    assert "allowed" in str(e.value)
