@@ -67,15 +67,24 @@ def _headline_table(rows: list[tuple[str, str, str]]) -> Table:
     return table
 
 
+ScenarioArg = Annotated[
+    Path | None,
+    typer.Argument(help="Scenario file (TOML). Default: the paper's 223-agent echelon.", show_default=False),
+]
+
+
 @app.command()
 def run(
+    scenario: ScenarioArg = None,
     out_dir: OutOpt = Path("results"),
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """Run every study on the default scenario (the paper's 223 agents) and write tables and workbooks."""
-    from .runner import run_default
+    """Run every study of a scenario and write tables, workbooks and figures (default: results/)."""
+    from .runner import run_scenario
+    from .scenario import load_scenario
 
+    sc = load_scenario(scenario)
     show = not quiet and not as_json
     with err.status("running", spinner="dots") if show else _nullcontext() as status:
 
@@ -83,13 +92,29 @@ def run(
             if status is not None:
                 status.update(f"running: {msg}")
 
-        report = run_default(out_dir, step=step)
+        report = run_scenario(sc, out_dir, step=step)
     if as_json:
         print(json.dumps(report.summary, ensure_ascii=False))
         return
     if not quiet:
         out.print(_headline_table(report.headlines))
         out.print(f"wrote {len(report.files)} files to {out_dir}/: {', '.join(report.files)}")
+
+
+@app.command()
+def validate(scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML).")]) -> None:
+    """Check a scenario file and report every problem at once (field path and allowed range)."""
+    from .scenario import ScenarioError, load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+    except ScenarioError as e:
+        for line in e.problems:
+            print(line, file=sys.stderr)
+        raise Exit(2) from None
+    f = sc.build_formation()
+    enabled = [name for name, st in sc.studies if st.enabled]
+    print(f"{scenario}: ok — {sc.name!r}, {f.n_bodies} bodies, studies: {', '.join(enabled) or 'none'}")
 
 
 class _nullcontext:
