@@ -103,8 +103,10 @@ def test_chain_invariants_on_spirals(pitch, links, r_head, times, v):
     assert np.all(np.diff(st_.s, axis=1) < 0)
     # s is a difference of closed-form arc lengths from the spiral centre: a few ulps of those.
     np.testing.assert_allclose(st_.s[:, 0], v * t, rtol=0, atol=8 * np.spacing(path.segments[0]._S_start))
-    # Speeds equal a central finite difference of positions.
-    h = 1e-5
+    # Speeds equal a central finite difference of positions. The step balances the
+    # difference's truncation error (~h²) against rounding in positions of spirals up
+    # to ~100 m across (~1e-11 m, divided by 2h).
+    h = 2e-4
     xp = simulate(path, f, t + h, head_speed=v).xy
     xm = simulate(path, f, t - h, head_speed=v).xy
     fd = np.linalg.norm(xp - xm, axis=-1) / (2 * h)
