@@ -35,6 +35,7 @@ _MAX_NEWTON = 100
 # The ufunc reductions directly: ndarray.min() adds wrapper overhead in the hot loop.
 _min = np.minimum.reduce
 _max = np.maximum.reduce
+_any = np.logical_or.reduce
 
 
 @dataclass(frozen=True)
@@ -105,59 +106,112 @@ def _follow(
     the point coordinates x, y of the new handle, each of shape (T,).
     """
     L2 = L * L
-    q_start = path._q_start
-    # Bracket [lo, hi] on segment cs with g(lo) >= 0 > g(hi), g = |Γ − P|² − L².
+    q_start, q_end = path._q_start, path._q_end
     # The chord of an arc no longer than L is shorter than L, so every root lies at
-    # least L of arc behind. First try the arc of a circular chord at the leader's
-    # curvature, L(1 + L²κ²/24); if the chord is still short, step on by L/4.
-    cs, hi = seg, q
+    # least L of arc behind. Step back by the arc of a circular chord at the leader's
+    # curvature, L(1 + L²κ²/24): it usually lands just past the root, which brackets
+    # it; where it falls short, the first Newton step goes on past the root.
     polar = path._coef is not None
-    coef = path._coef_at(cs) if polar else None
-    lo = hi - (polar_step_back(coef, hi, L) if polar else path.step_back_q(cs, hi, L))
-    # Common case first, with as few array operations as possible: the first step
-    # stays on the leader's segment and already reaches the chord everywhere.
-    if len(q_start) == 1:
-        inside = _min(lo) > q_start[0]
+    coef = path._coef_at(seg) if polar else None
+    back = polar_step_back(coef, q, L) if polar else path.step_back_q(seg, q, L)
+    lo = q - back
+    qs = q_start[seg] if len(q_start) > 1 else q_start[0]
+    clamped = lo < qs
+    straddles = bool(_any(clamped))
+    if straddles:  # the step leaves the leader's segment: stop at the joint first
+        lo = np.where(clamped, qs, lo)
+        # A leader exactly on a joint then has lo = q: 0/0 below, redone afterwards.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cs, x, X, Y, redo, short_at_lo = _solve(path, coef, seg, q, lo, px, py, L)
     else:
-        inside = _min(lo - q_start[cs]) > 0
-    if inside:
-        X, Y, DX, DY = polar_frame(coef, lo) if polar else path.frame_q(cs, lo)
-        ex, ey = X - px, Y - py
-        g = ex * ex + ey * ey - L2
-    if not inside or _min(g) < 0:
-        cs, lo, hi, X, Y, DX, DY = _bracket(path, seg, q, lo, px, py, L, handle, times, where_label)
-        coef = path._coef_at(cs) if polar else None
-        ex, ey = X - px, Y - py
-        g = ex * ex + ey * ey - L2
+        cs, x, X, Y, redo, short_at_lo = _solve(path, coef, seg, q, lo, px, py, L)
+    straddle = clamped & short_at_lo if straddles else None  # short at the joint: root on an earlier segment
+    if straddles and _any(straddle):
+        cs = cs.copy()
+        i = np.flatnonzero(straddle)
+        if np.any(seg[i] == 0):
+            j = int(i[seg[i] == 0][0])
+            raise PlacementError(
+                f"handle {handle + 1} cannot be placed at {where_label.format(times[j])}: the path ends "
+                f"less than one link ({L:g} m chord) behind handle {handle}"
+            )
+        # Continue on the previous segment from the joint with the arc left of the step.
+        c_i = seg[i] - 1
+        hi_i = q_end[c_i]
+        left = np.maximum(back[i] - (q[i] - qs[i] if np.ndim(qs) else q[i] - qs), 0.0) * path.speed_q(seg[i], q[i])
+        lo_i = hi_i - np.maximum(left, 1e-3 * L) / path.speed_q(c_i, hi_i)
+        c2, x2, X2, Y2, redo2, _ = _solve(path, path._coef_at(c_i) if polar else None, c_i, hi_i, lo_i, px[i], py[i], L)
+        cs[i], x[i], X[i], Y[i] = c2, x2, X2, Y2
+        if redo is None:
+            redo = np.zeros(x.shape, dtype=bool)
+        redo[i] = False if redo2 is None else redo2
+    if redo is not None and _any(redo):
+        # Double joints, stalls and odd shapes: step back in L/4 steps across joints
+        # and solve on the bracket with safeguarded Newton, for those times only.
+        i = np.flatnonzero(redo)
+        cs = cs.copy()
+        c_i, lo_i, hi_i = _bracket(path, seg[i], q[i], lo[i], px[i], py[i], L, handle, times[i], where_label)
+        x_i = _safe_newton(path, c_i, lo_i, hi_i, px[i], py[i], L2)
+        X_i, Y_i, _, _ = path.frame_q(c_i, x_i)
+        cs[i], x[i], X[i], Y[i] = c_i, x_i, X_i, Y_i
+    return cs, x, X, Y
 
-    # Newton from lo with whole-array operations; fall back to a safeguarded
-    # (bracketed) iteration wherever it leaves the bracket or stalls.
-    # Newton on the chord itself, |Γ − P| − L, which is nearly linear in arc length.
-    d = np.sqrt(g + L2)
+
+def _solve(path, coef, cs, hi, lo, px, py, L):
+    """Whole-array Newton on the chord ``|Γ(q) − P| − L`` on segments ``cs``, from ``lo``.
+
+    ``hi`` is a point known to be short of the chord (the leader, or a joint).
+    Returns ``cs, x, X, Y`` and two masks: ``redo`` where the result is not
+    accepted (it left its bracket or the segment, or did not converge; ``None``
+    when there is no such time), and ``short`` where ``lo`` itself was short of
+    the chord.
+    """
+    polar = coef is not None
+    X, Y, DX, DY = polar_frame(coef, lo) if polar else path.frame_q(cs, lo)
+    ex, ey = X - px, Y - py
+    d = np.sqrt(ex * ex + ey * ey)
+    short = d < L
+    lo_b, hi_b = lo, hi
     x = lo - (d - L) * d / (ex * DX + ey * DY)
     xscale = path.q_scale
-    for _ in range(12):
+    converged = False
+    for it in range(12):
         X, Y, DX, DY = polar_frame(coef, x) if polar else path.frame_q(cs, x)
         ex, ey = X - px, Y - py
         d = np.sqrt(ex * ex + ey * ey)
+        if it == 0 and _any(short):
+            # Where lo was short, Newton goes on backwards (past the root where the
+            # chord is convex in q, monotonically from the short side where it is
+            # concave, as on a circle): the root lies between the segment start and lo.
+            lo_b = np.where(short, path._q_start[cs] if len(path._q_start) > 1 else path._q_start[0], lo)
+            hi_b = np.where(short, lo, hi)
         step = (d - L) * d / (ex * DX + ey * DY)
         x = x - step
         # Quadratic convergence: once every step is below 1e-9 the error left is
         # ~1e-17, and the point moves by the same first-order step.
         if _max(np.abs(step)) <= 1e-9 * xscale:
-            if _min((x - lo) * (hi - x)) >= 0:
-                return cs, x, X - step * DX, Y - step * DY
+            converged = True
             break
-    x = _safe_newton(path, cs, lo, hi, px, py, L2)
-    X, Y, _, _ = path.frame_q(cs, x)
-    return cs, x, X, Y
+    # Off the bracket, or off the segment (the family extends past its ends). The
+    # masks are only built when a scalar test says something is off.
+    redo = None
+    prod = (x - lo_b) * (hi_b - x)
+    if not _min(prod) >= 0:  # also catches NaN
+        redo = ~(prod >= 0)
+    qs = path._q_start
+    if len(qs) > 1 or _min(x) < qs[0]:
+        off = x < qs[cs]
+        redo = off if redo is None else redo | off
+    if not converged:
+        redo = np.ones(x.shape, dtype=bool)
+    X, Y = X - step * DX, Y - step * DY
+    return cs, x, X, Y, redo, short
 
 
 def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
     """Step back from each leader until the chord reaches ``L``; cross joints as needed.
 
-    Returns ``cs, lo, hi`` and the frame at ``lo`` with ``g(lo) >= 0 > g(hi)`` on
-    segment ``cs``, for every time.
+    Returns ``cs, lo, hi`` with ``g(lo) >= 0 > g(hi)`` on segment ``cs``, for every time.
     """
     L2 = L * L
     q_start, q_end = path._q_start, path._q_end
@@ -167,12 +221,12 @@ def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
         qs = q_start[cs]
         clamped = lo <= qs
         lo = np.where(clamped, qs, lo)
-        X, Y, DX, DY = path.frame_q(cs, lo)
+        X, Y, _, _ = path.frame_q(cs, lo)
         ex, ey = X - px, Y - py
         short = ex * ex + ey * ey < L2
         more = short if pending is None else pending & short
         if not more.any():
-            return cs, lo, hi, X, Y, DX, DY
+            return cs, lo, hi
         # Still short: step on along this segment, or cross into the previous one.
         cross = more & clamped
         if cross.any():
@@ -189,26 +243,26 @@ def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
 
 
 def _safe_newton(path, cs, lo, hi, px, py, L2):
-    """Newton kept inside the bracket (bisection when a step leaves it), to full precision."""
+    """Newton on the chord from ``lo``, kept inside the bracket (bisection when a step leaves it)."""
+    L = np.sqrt(L2)
     lo, hi = lo.copy(), hi.copy()
-    x = 0.5 * (lo + hi)
-    tol = 4e-16 * (1.0 + np.abs(x))
-    for _ in range(_MAX_NEWTON):
-        X, Y, DX, DY = path.frame_q(cs, x)
-        ex, ey = X - px, Y - py
-        g = ex * ex + ey * ey - L2
-        dg = 2.0 * (ex * DX + ey * DY)
-        pos = g >= 0
-        lo = np.where(pos, x, lo)
-        hi = np.where(pos, hi, x)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            nx = x - g / dg
-        bad = ~np.isfinite(nx) | (nx < lo) | (nx > hi)
-        nx = np.where(bad, 0.5 * (lo + hi), nx)
-        done = (np.abs(nx - x) <= tol) | (g == 0) | (hi - lo <= tol)
-        x = nx
-        if done.all():
-            break
+    x = lo.copy()
+    tol = 1e-12 * path.q_scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(_MAX_NEWTON):
+            X, Y, DX, DY = path.frame_q(cs, x)
+            ex, ey = X - px, Y - py
+            d = np.sqrt(ex * ex + ey * ey)
+            pos = d >= L
+            lo = np.where(pos, x, lo)
+            hi = np.where(pos, hi, x)
+            nx = x - (d - L) * d / (ex * DX + ey * DY)
+            bad = ~np.isfinite(nx) | (nx < lo) | (nx > hi)
+            nx = np.where(bad, 0.5 * (lo + hi), nx)
+            done = (np.abs(nx - x) <= tol) | (d == L) | (hi - lo <= tol)
+            x = nx
+            if done.all():
+                break
     return x
 
 

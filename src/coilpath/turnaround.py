@@ -190,6 +190,7 @@ def s_curve(
     ratio: float = 2.0,
     entry_radius: float | None = None,
     *,
+    link: float | None = None,
     require_inside: bool = True,
 ) -> Turnaround:
     """Construct the two-arc S-curve between the in-spiral and the out-spiral.
@@ -204,6 +205,10 @@ def s_curve(
         ``k = r1/r2`` (radius of the first arc over the second), > 0.
     entry_radius : float, optional
         Radius ``R'`` of the entry point on the in-spiral (m), in ``(0, R]``; default ``R``.
+    link : float, optional
+        Longest link of the formation that will traverse the turn (m). When given,
+        the entry radius must be at least :func:`minimum_turn_radius` so that the
+        link fits as a chord of the tighter arc.
     require_inside : bool, default True
         Raise if the S-curve leaves the turning circle (it never does for ``R' <= R``;
         the check guards the construction).
@@ -216,7 +221,9 @@ def s_curve(
     ------
     InputError
         ``pitch <= 0``, ``turn_radius <= 0``, ``ratio <= 0``, ``entry_radius`` outside
-        ``(0, R]``, or (with ``require_inside``) an S-curve outside the turning circle.
+        ``(0, R]``, an entry (or turning) radius below :func:`minimum_turn_radius`
+        when ``link`` is given, or (with ``require_inside``) an S-curve outside the
+        turning circle.
     """
     p = check_positive("pitch", pitch, "m")
     R = check_positive("turn_radius", turn_radius, "m")
@@ -227,6 +234,16 @@ def s_curve(
         Re = check_finite("entry_radius", entry_radius)
         if not 0.0 < Re <= R:
             raise InputError("entry_radius", f"(0, {R:g}] m (inside the turning circle, R = turn_radius)", entry_radius)
+    if link is not None:
+        bound = minimum_turn_radius(p, k, link)
+        if Re < bound:
+            name = "turn_radius" if entry_radius is None else "entry_radius"
+            raise InputError(
+                name,
+                f">= {bound:.6f} m for pitch {p:g} m and ratio {k:g}: the tighter arc, radius "
+                f"min(k, 1)·√(R² + b²)/(k + 1), must hold the longest link ({link:g} m) as a chord",
+                Re,
+            )
     b = p / (2.0 * math.pi)
     th = Re / b
     c, s = math.cos(th), math.sin(th)

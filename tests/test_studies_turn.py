@@ -1,0 +1,184 @@
+"""Tests for coilpath.studies.turn: motion through the turn, maximum lead speed, clearance."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from coilpath.errors import InputError
+from coilpath.formation import Formation, bench_dragon
+from coilpath.kinematics import place_chain
+from coilpath.studies.turn import (
+    entry_radius_study,
+    max_head_speed,
+    place_on_turn,
+    turn_clearance,
+    turn_motion,
+    turn_paths,
+    turnaround_geometry,
+)
+from coilpath.turnaround import minimum_turn_radius, s_curve
+
+# DESIGN.md §4.
+MAX_SPEED, PEAK_RATIO, PEAK_TIME, PEAK_HANDLE = 1.246266, 1.604793, 14.48, 3
+
+
+@pytest.fixture(scope="module")
+def motion():
+    return turn_motion()
+
+
+@pytest.fixture(scope="module")
+def fastest():
+    return max_head_speed()
+
+
+def test_geometry_summary():
+    g = turnaround_geometry().summary()
+    assert {"length_m", "radii_m", "entry_m", "exit_m", "join_m", "centres_m", "sweeps_rad"} <= set(g)
+    assert round(g["length_m"], 6) == 13.621245
+    assert [round(r, 6) for r in g["radii_m"]] == [3.005418, 1.502709]
+    assert [round(v, 6) for v in g["entry_m"]] == [-2.711856, -3.591078]
+    assert [round(v, 6) for v in g["exit_m"]] == [2.711856, 3.591078]
+    assert len(g["centres_m"]) == 2 and len(g["join_m"]) == 2
+
+
+def test_motion_table_shape_and_times(motion):
+    st = motion.state
+    assert st.xy.shape == (201, 224, 2) and st.speed.shape == (201, 224)
+    np.testing.assert_array_equal(st.t, np.arange(-100.0, 101.0))
+    np.testing.assert_allclose(st.xy[100, 0], motion.turn.entry, atol=1e-12)  # t = 0 at the entry
+    np.testing.assert_allclose(st.s[:, 0], st.t, atol=1e-12)
+    assert np.all(st.speed[:, 0] == 1.0)
+
+
+def test_motion_four_situations(motion):
+    lead = motion.state.segment[:, 0]
+    t = motion.state.t
+    turn = motion.turn
+    assert np.all(lead[t < 0] == 0)
+    assert np.all(lead[(t >= 0) & (t < turn.s_join)] == 1)
+    assert np.all(lead[(t >= turn.s_join) & (t < turn.s_exit)] == 2)
+    assert np.all(lead[t >= turn.s_exit] == 3)
+
+
+def test_motion_matches_plain_placement(motion):
+    # The split placement (front on the whole path, rear on the in-spiral alone) is exact.
+    ref = place_chain(motion.path, motion.formation, motion.state.t)
+    np.testing.assert_allclose(motion.state.xy, ref.xy, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(motion.state.speed, ref.speed, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(motion.state.s, ref.s, rtol=0, atol=1e-11)
+
+
+def test_motion_chain_invariants(motion):
+    st, f = motion.state, motion.formation
+    chords = np.linalg.norm(st.xy[:, :-1] - st.xy[:, 1:], axis=-1)
+    np.testing.assert_allclose(chords, np.broadcast_to(f.links, chords.shape), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(st.xy, motion.path.point(st.s), rtol=0, atol=1e-10)
+    t = np.array([0.5, 5.0, 9.3, 14.0, 30.0, 77.7])  # includes links across every joint
+    h = 1e-6
+    fwd = place_chain(motion.path, f, t + h).xy
+    bwd = place_chain(motion.path, f, t - h).xy
+    fd = np.linalg.norm((fwd - bwd) / (2 * h), axis=-1)
+    np.testing.assert_allclose(place_chain(motion.path, f, t).speed, fd, rtol=0, atol=1e-6)
+
+
+def test_motion_speed_scales(motion):
+    fast = turn_motion(head_speed=1.5, t_start=-10, t_end=10)
+    # at 1.5 m/s, t = 2 s puts the lead where 1 m/s puts it at t = 3 s
+    np.testing.assert_allclose(fast.state.xy[12], motion.state.xy[103], atol=1e-12)
+    np.testing.assert_allclose(fast.state.speed[12], 1.5 * motion.state.speed[103], atol=1e-12)
+    assert motion.summary()["handles"] == 224
+
+
+def test_max_head_speed_reference(fastest):
+    assert abs(fastest.speed_mps - MAX_SPEED) <= 1e-6
+    assert abs(fastest.peak_ratio - PEAK_RATIO) <= 1e-6
+    assert abs(fastest.at_time_s - PEAK_TIME) <= 0.01
+    assert fastest.handle == PEAK_HANDLE
+    assert fastest.speed_mps == pytest.approx(2.0 / fastest.peak_ratio, rel=1e-15)
+    assert set(fastest.summary()) == {"speed_mps", "peak_ratio", "at_time_s", "handle"}
+
+
+def test_max_head_speed_is_the_peak(fastest):
+    # No handle exceeds the limit at the maximum speed on a fine grid around the peak,
+    # and the peak handle reaches it.
+    paths = turn_paths(fastest.turn, 400.0, 40.0)
+    s = fastest.at_lead_s_m + np.linspace(-0.3, 0.3, 61)
+    r = place_chain(paths.path, Formation(bench_dragon().bodies[:12]), s).speed
+    assert r.max() <= fastest.peak_ratio * (1 + 1e-12)
+    v = place_chain(paths.path, bench_dragon(), [fastest.at_lead_s_m], head_speed=fastest.speed_mps).speed
+    assert v.max() == pytest.approx(2.0, rel=1e-12)
+    assert int(np.argmax(v[0] >= 2.0 * (1 - 1e-9))) == PEAK_HANDLE
+    lo, hi = fastest.window_m
+    assert lo < 0.0 and hi > fastest.turn.length + bench_dragon().total_link_length
+
+
+def test_max_head_speed_scales_with_limit():
+    slow = max_head_speed(Formation(bench_dragon().bodies[:8]), speed_limit=1.0)
+    assert abs(slow.speed_mps - MAX_SPEED / 2) <= 1e-6  # the peak is in the first links
+
+
+def test_default_traversal_is_collision_free():
+    c = turn_clearance()
+    assert c.collision_free and c.min_clearance_m > 0.0
+    assert c.min_speed_ratio > 0.0
+    assert c.window_m[0] < 0.0 < c.turn.length < c.window_m[1]
+
+
+def _stub_clearance(state, formation):
+    # A V-shaped clearance with its minimum, 1 m, when the lead is at s = 20.3 m (off the scan grid).
+    v = 1.0 + 0.01 * np.abs(state.s[:, 0] - 20.3)
+    return SimpleNamespace(value=v, pair=np.tile([0, 2], (v.size, 1)))
+
+
+def test_entry_radius_study_logic():
+    bound = minimum_turn_radius(1.7, 2.0, 2.86)
+    study = entry_radius_study(
+        Formation(bench_dragon().bodies[:6]),
+        entry_radii=(4.5, 4.3, 4.2),
+        clearance_fn=_stub_clearance,
+        scan_step=2.0,
+    )
+    assert [r.entry_radius for r in study.rows] == [4.5, 4.3, 4.2]
+    lengths = [r.length for r in study.rows]
+    assert lengths == sorted(lengths, reverse=True)  # shorter turn for a smaller entry radius
+    assert [r.link_fits for r in study.rows] == [True, True, False]
+    assert all(r.inside for r in study.rows)
+    assert study.rows[0].min_clearance == pytest.approx(1.0, abs=1e-7)  # the stub's minimum, refined
+    assert study.rows[0].at_lead_s == pytest.approx(20.3, abs=1e-5)
+    assert study.link_bound == pytest.approx(bound, rel=1e-15)
+    assert study.shortest.entry_radius == pytest.approx(bound, rel=1e-15)  # the link bound is active
+    assert study.shortest.length == pytest.approx(s_curve(1.7, 4.5, 2.0, bound).length, rel=1e-15)
+    assert study.summary()["shortest"]["feasible"]
+
+
+@pytest.mark.parametrize(
+    ("fn", "kwargs", "field"),
+    [
+        (max_head_speed, {"speed_limit": 0.0}, "speed_limit"),
+        (max_head_speed, {"speed_limit": -2.0}, "speed_limit"),
+        (max_head_speed, {"turn_radius": 4.0}, "turn_radius"),
+        (max_head_speed, {"ratio": 0.0}, "ratio"),
+        (turn_motion, {"turn_radius": 3.0}, "turn_radius"),
+        (turn_motion, {"entry_radius": 4.6}, "entry_radius"),
+        (turn_motion, {"entry_radius": 0.0}, "entry_radius"),
+        (turn_motion, {"ratio": -1.0}, "ratio"),
+        (turn_motion, {"head_speed": 0.0}, "head_speed"),
+        (turnaround_geometry, {"pitch": 0.0}, "pitch"),
+        (entry_radius_study, {"entry_radii": (4.6,), "clearance_fn": _stub_clearance}, "entry_radius"),
+    ],
+)
+def test_bad_inputs(fn, kwargs, field):
+    with pytest.raises(InputError) as err:
+        fn(**kwargs)
+    assert err.value.field == field
+
+
+def test_place_on_turn_matches_place_chain():
+    f = bench_dragon()
+    paths = turn_paths(s_curve(1.7), 450.0, 100.0)
+    s = np.array([-30.0, 0.0, 4.0, 12.0, 60.0])
+    a, b = place_on_turn(paths, f, s), place_chain(paths.path, f, s)
+    np.testing.assert_allclose(a.xy, b.xy, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(a.segment, b.segment)
