@@ -180,6 +180,61 @@ class OutputsSpec(_Model):
     animation: bool = False
 
 
+class GridRange(_Model):
+    """An evenly spaced range: ``num`` values from ``start`` to ``stop`` inclusive."""
+
+    start: Finite
+    stop: Finite
+    num: Annotated[int, Field(ge=1, le=100_000)]
+
+    def values(self) -> list[float]:
+        if self.num == 1:
+            return [self.start]
+        step = (self.stop - self.start) / (self.num - 1)
+        return [self.start + i * step for i in range(self.num)]
+
+
+SWEEP_STUDIES = ("trajectory", "first_contact", "min_pitch", "turnaround", "max_speed")
+
+
+class HeatmapSpec(_Model):
+    x: str
+    y: str
+    value: str
+
+
+class SweepSpec(_Model):
+    """A parameter sweep: a grid over dotted scenario fields and the studies to run at each point.
+
+    ``grid`` maps a field path such as ``"turn.radius"`` or ``"path.pitch"`` to a
+    list of values or a :class:`GridRange`; the points are the Cartesian product.
+    """
+
+    studies: list[Literal["trajectory", "first_contact", "min_pitch", "turnaround", "max_speed"]] = Field(
+        default_factory=lambda: ["turnaround", "max_speed"], min_length=1
+    )
+    grid: dict[str, list[Finite] | GridRange] = Field(default_factory=dict)
+    heatmap: HeatmapSpec | None = None
+
+    @model_validator(mode="after")
+    def _check_grid(self) -> SweepSpec:
+        for name, values in self.grid.items():
+            if not _is_scenario_number(name):
+                raise ValueError(f"unknown parameter {name!r}: allowed a numeric scenario field such as 'path.pitch'")
+            if isinstance(values, list) and not values:
+                raise ValueError(f"empty grid for {name!r}: give at least one value")
+        if self.heatmap is not None:
+            for axis in (self.heatmap.x, self.heatmap.y):
+                if axis not in self.grid:
+                    names = ", ".join(self.grid) or "none"
+                    raise ValueError(f"heatmap axis {axis!r} is not a grid parameter ({names})")
+        return self
+
+    def axes(self) -> dict[str, list[float]]:
+        """Each grid parameter with its list of values, in file order."""
+        return {k: (v.values() if isinstance(v, GridRange) else [float(x) for x in v]) for k, v in self.grid.items()}
+
+
 class Scenario(_Model):
     """A whole scenario. All sections are optional."""
 
@@ -193,6 +248,18 @@ class Scenario(_Model):
     uncertainty: UncertaintySpec = UncertaintySpec()
     studies: StudiesSpec = StudiesSpec()
     outputs: OutputsSpec = OutputsSpec()
+    sweep: SweepSpec | None = None
+
+    def with_values(self, values: dict[str, float]) -> Scenario:
+        """A copy with dotted fields set, e.g. ``{"turn.radius": 4.0}``; validated again."""
+        data = self.model_dump()
+        for name, value in values.items():
+            node = data
+            *head, last = name.split(".")
+            for part in head:
+                node = node[part]
+            node[last] = value
+        return Scenario.model_validate(data)
 
     @property
     def theta_head(self) -> float:
@@ -212,6 +279,26 @@ class Scenario(_Model):
             and self.turn.model_dump(exclude={"entry_radius"}) == contest.turn.model_dump(exclude={"entry_radius"})
             and self.turn.entry_radius in (None, contest.turn.radius)
         )
+
+
+def _is_scenario_number(name: str) -> bool:
+    """Whether a dotted name is a numeric leaf field of :class:`Scenario` (a sweep parameter)."""
+    model: type[BaseModel] = Scenario
+    parts = name.split(".")
+    for i, part in enumerate(parts):
+        field = model.model_fields.get(part)
+        if field is None:
+            return False
+        ann = field.annotation
+        if i == len(parts) - 1:
+            args = getattr(ann, "__args__", ()) or (ann,)
+            metadata_types = [getattr(a, "__origin__", a) for a in args]
+            return any(a in (float, int) for a in metadata_types) and ann is not bool
+        sub = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+        if sub is None:
+            return False
+        model = sub
+    return False
 
 
 def _loc(loc: tuple) -> str:
