@@ -4,6 +4,14 @@ Studies compose the numerical core (paths, formation, kinematics, collision,
 turnaround); they never print or touch files.
 """
 
+from .contact import (
+    FirstContactResult,
+    MinPitchResult,
+    ProbabilityPeakResult,
+    collision_probability_peak,
+    first_contact,
+    min_pitch,
+)
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory
 from .turn import (
     EntryRadiusStudy,
@@ -19,13 +27,19 @@ from .turn import (
 
 __all__ = [
     "EntryRadiusStudy",
+    "FirstContactResult",
     "MaxHeadSpeedResult",
+    "MinPitchResult",
+    "ProbabilityPeakResult",
     "TrajectoryResult",
     "TurnClearanceResult",
     "TurnMotionResult",
+    "collision_probability_peak",
     "default_spiral_path",
     "entry_radius_study",
+    "first_contact",
     "max_head_speed",
+    "min_pitch",
     "trajectory",
     "turn_clearance",
     "turn_motion",

@@ -20,8 +20,20 @@ DEFAULT_THETA_HEAD = 32.0 * np.pi
 def default_spiral_path(
     formation: Formation, pitch: float = 0.55, theta_head: float = DEFAULT_THETA_HEAD
 ) -> CompositePath:
-    """The clockwise inward spiral with ``s = 0`` at the lead's start and room for the whole formation behind it."""
-    return inward_spiral(pitch, theta_head, formation.total_link_length)
+    """The clockwise inward spiral with ``s = 0`` at the lead's start and room for the whole formation behind it.
+
+    A link's arc is longer than its chord. Behind the lead the spiral's curvature
+    only decreases, so no link needs more arc than on a circle of the lead's
+    curvature κ: ``(2/κ) asin(Lκ/2)`` (or ``πL/2`` when ``Lκ >= 2``); the path
+    extends the sum of those behind the lead.
+    """
+    pitch = check_positive("pitch", pitch, "m")
+    b = pitch / (2.0 * np.pi)
+    phi = max(float(theta_head), 1e-9)
+    kappa = (2.0 + phi * phi) / (b * (1.0 + phi * phi) ** 1.5)
+    half = 0.5 * formation.links * kappa
+    arcs = np.where(half < 1.0, 2.0 * np.arcsin(np.minimum(half, 1.0)) / kappa, 0.5 * np.pi * formation.links)
+    return inward_spiral(pitch, theta_head, float(arcs.sum()))
 
 
 @dataclass(frozen=True)

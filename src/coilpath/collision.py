@@ -1,0 +1,1099 @@
+"""Collision model: body rectangles, exact signed separation, clearance, point sets, probability.
+
+Bodies are rectangles. Body ``k`` joins handle ``k`` (front, ``F``) and handle ``k + 1``
+(rear, ``R``); its rectangle reaches the hole offset ``e`` beyond each handle along
+the body axis ``u = (F − R)/|F − R|`` and ``w/2`` to each side. Only bodies whose
+indices differ by at least 2 can collide (hinged neighbours share a handle).
+
+Exact test
+    The separating-axis test (SAT) on the four edge normals of two rectangles gives
+    the *signed separation*
+
+    ``sep = max over the 4 axes n of  max(min_B n·y − max_A n·x,  min_A n·x − max_B n·y)``.
+
+    ``sep > 0``: the rectangles are disjoint; ``sep`` is the gap along the best axis,
+    a lower bound on the Euclidean distance ``δ`` and exact when the closest features
+    are a vertex and a face (always ``δ/√2 <= sep <= δ``, see :func:`separation`).
+    ``sep < 0``: they overlap and ``−sep`` is the penetration depth (the minimum
+    translation distance). ``sep = 0``: they touch. ``sep`` is a continuous
+    (piecewise smooth) function of the corners.
+
+Broad phase
+    Two rectangles whose centres are further apart than the sum of their
+    half-diagonals plus ``√2·horizon`` are at Euclidean distance ``>= √2·horizon``
+    and hence at separation ``>= horizon``. :func:`clearance` finds the candidate
+    pairs with one k-d tree over the points ``(t_index·BIG, x, y)`` for all times at
+    once and evaluates the exact separation only on them, so the clearance
+    *saturated at the horizon* is exact: ``value = min(horizon, min over all
+    non-neighbour pairs of sep)``.
+
+Point-set model (the paper's, Section III)
+    A grid of points in each body, rotated into the other body's frame by the unit
+    quaternion rotation about z (the paper's eq. (10) restricted to
+    ``q = (cos φ/2, 0, 0, sin φ/2)``), then a point-in-rectangle test, after the
+    paper's centre-distance pre-check. See :func:`pointset_overlap` and
+    :func:`pointset_contact`.
+
+Collision probability
+    Independent isotropic Gaussian errors ``N(0, σ² I)`` on every handle.
+    :func:`collision_probability_mc` samples them (seeded, reproducible) and tests
+    overlap exactly (or with point sets); :func:`collision_probability` is the closed
+    form from linearised vertex–face gaps (see its docstring).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+from scipy.special import ndtr, owens_t
+
+from .errors import CoilpathError, InputError, check_finite, check_positive
+from .formation import Formation
+from .kinematics import ChainState
+
+__all__ = [
+    "DEFAULT_HORIZON",
+    "Clearance",
+    "PairSeparations",
+    "PointsetContact",
+    "PointsetGrid",
+    "body_corners",
+    "body_frames",
+    "candidate_pairs",
+    "clearance",
+    "clearance_all_pairs",
+    "collision_probability",
+    "collision_probability_mc",
+    "pair_separation",
+    "pointset_contact",
+    "pointset_grid",
+    "pointset_overlap",
+    "quaternion_z_rotation",
+    "rectangle_params",
+    "separation",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Default saturation level of :func:`clearance` (m): separations at or above it are reported as it.
+DEFAULT_HORIZON = 0.5
+_SQRT2 = math.sqrt(2.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# Rectangles
+# ----------------------------------------------------------------------------------------------
+
+
+def _handles_xy(state: ChainState | ArrayLike) -> FloatArray:
+    xy = state.xy if isinstance(state, ChainState) else np.asarray(state, dtype=float)
+    if xy.ndim < 2 or xy.shape[-1] != 2:
+        raise InputError("state.xy", "an array of handle positions of shape (..., H, 2)", xy.shape)
+    return xy
+
+
+def _check_handles(xy: FloatArray, formation: Formation) -> None:
+    if xy.shape[-2] != formation.n_handles:
+        raise InputError(
+            "state.xy",
+            f"{formation.n_handles} handles (the formation's N + 1), got shape {xy.shape}",
+            xy.shape[-2],
+        )
+
+
+def body_frames(
+    state: ChainState | ArrayLike, formation: Formation
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Centre, axis, half-length and half-width of every body rectangle.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (..., H, 2)
+        Handle positions (m); ``H = N + 1``.
+    formation : Formation
+
+    Returns
+    -------
+    centre : ndarray, shape (..., N, 2)
+        Rectangle centres (m): the midpoint of the two handles.
+    axis : ndarray, shape (..., N, 2)
+        Unit body axes, rear handle to front handle.
+    half_length : ndarray, shape (..., N)
+        ``|F − R|/2 + e`` (m); equals ``l/2`` when the handles are a link apart.
+    half_width : ndarray, shape (N,)
+        ``w/2`` (m).
+    """
+    xy = _handles_xy(state)
+    _check_handles(xy, formation)
+    front, rear = xy[..., :-1, :], xy[..., 1:, :]
+    d = front - rear
+    dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+    if np.any(dist <= 0):
+        raise CoilpathError("a body has coincident handles: its axis is undefined")
+    axis = d / dist[..., None]
+    return 0.5 * (front + rear), axis, 0.5 * dist + formation.holes, 0.5 * formation.widths
+
+
+def rectangle_params(corners: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Centre, unit axis (along edge 0→1), half-length and half-width of rectangles from corners.
+
+    Parameters
+    ----------
+    corners : array_like, shape (..., 4, 2)
+        Corners in order around the rectangle (either sense).
+
+    Returns
+    -------
+    centre (..., 2), axis (..., 2), half_length (...), half_width (...)
+    """
+    c = np.asarray(corners, dtype=float)
+    if c.shape[-2:] != (4, 2):
+        raise InputError("corners", "an array of shape (..., 4, 2)", c.shape)
+    e1 = c[..., 1, :] - c[..., 0, :]
+    e2 = c[..., 2, :] - c[..., 1, :]
+    n1 = np.sqrt(e1[..., 0] ** 2 + e1[..., 1] ** 2)
+    n2 = np.sqrt(e2[..., 0] ** 2 + e2[..., 1] ** 2)
+    if np.any(n1 <= 0) or np.any(n2 <= 0):
+        raise InputError("corners", "rectangles with edges of positive length", "a degenerate rectangle")
+    return 0.5 * (c[..., 0, :] + c[..., 2, :]), e1 / n1[..., None], 0.5 * n1, 0.5 * n2
+
+
+def body_corners(state: ChainState | ArrayLike, formation: Formation) -> FloatArray:
+    """World corners of every body at every time.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (T, H, 2)
+    formation : Formation
+
+    Returns
+    -------
+    ndarray, shape (T, N, 4, 2)
+        Counter-clockwise: front-left, rear-left, rear-right, front-right (m), where
+        "left" is to the left of the axis pointing from the rear handle to the front one.
+    """
+    c, u, a, h = body_frames(state, formation)
+    n = np.stack((-u[..., 1], u[..., 0]), axis=-1)
+    au, hn = a[..., None] * u, h[..., None] * n
+    return np.stack((c + au + hn, c - au + hn, c - au - hn, c + au - hn), axis=-2)
+
+
+def _sep_kernel(cA, uA, aA, hA, cB, uB, aB, hB):
+    """SAT signed separation of rectangles (c, u, a, h); every argument broadcasts.
+
+    With ``cos = uA·uB`` and ``sin = uA×uB`` the projection half-extent of B on A's
+    axis is ``aB|cos| + hB|sin|`` and on A's normal ``aB|sin| + hB|cos|`` (and
+    symmetrically), so each of the four axis gaps is ``|Δc·n| − extents``.
+    """
+    dx = cB[..., 0] - cA[..., 0]
+    dy = cB[..., 1] - cA[..., 1]
+    uax, uay = uA[..., 0], uA[..., 1]
+    ubx, uby = uB[..., 0], uB[..., 1]
+    cs = np.abs(uax * ubx + uay * uby)
+    sn = np.abs(uax * uby - uay * ubx)
+    g1 = np.abs(dx * uax + dy * uay) - aA - aB * cs - hB * sn
+    g2 = np.abs(dy * uax - dx * uay) - hA - aB * sn - hB * cs
+    g3 = np.abs(dx * ubx + dy * uby) - aB - aA * cs - hA * sn
+    g4 = np.abs(dy * ubx - dx * uby) - hB - aA * sn - hA * cs
+    return np.maximum(np.maximum(g1, g2), np.maximum(g3, g4))
+
+
+def separation(A: ArrayLike, B: ArrayLike) -> FloatArray:
+    """Signed separating-axis separation of two batches of rectangles.
+
+    Parameters
+    ----------
+    A, B : array_like, shape (..., 4, 2)
+        Rectangle corners in order around each rectangle (m); the batch shapes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Signed separation (m): the largest gap between the projections of A and B over
+        the four edge normals. Positive: disjoint, and the value is a lower bound on the
+        Euclidean distance ``δ``, exact along the separating axis (``= δ`` when the
+        closest features are a vertex and a face; ``>= δ/√2`` always). Negative: they
+        overlap by that much along the best axis (penetration depth). Exactly zero
+        when they touch.
+
+    Notes
+    -----
+    Why ``sep >= δ/√2``: if the closest points are vertices ``a*``, ``b*`` with
+    direction ``d``, then ``d`` lies in A's normal cone at ``a*`` (between its two
+    perpendicular edge normals, at angle ``θ`` from one of them) and ``−d`` in B's
+    (angle ``φ``); the edge normal of the body with the larger of the two angles
+    gives a gap ``>= δ max(cos φ, sin θ) >= δ/√2``.
+    """
+    return _sep_kernel(*rectangle_params(A), *rectangle_params(B))
+
+
+# ----------------------------------------------------------------------------------------------
+# Broad phase and clearance
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PairSeparations:
+    """Exact separations of the broad-phase candidate pairs.
+
+    Attributes
+    ----------
+    t_index : ndarray of int, shape (M,)
+        Time index of each candidate.
+    i, j : ndarray of int, shape (M,)
+        Body indices, ``j - i >= 2``.
+    sep : ndarray, shape (M,)
+        Signed separation (m).
+    """
+
+    t_index: IntArray
+    i: IntArray
+    j: IntArray
+    sep: FloatArray
+
+
+def candidate_pairs(
+    centre: ArrayLike, radius: ArrayLike, reach: float = 0.0, *, min_gap: int = 2
+) -> tuple[IntArray, IntArray, IntArray]:
+    """Broad phase: body pairs whose circumscribed circles, grown by ``reach``, intersect.
+
+    One k-d tree over the points ``(x + t·BIG, y)`` of all times, so no loop over
+    time. Bodies much larger than the typical one (e.g. a long lead) are queried
+    separately, so they do not inflate the search radius of all the others.
+
+    Parameters
+    ----------
+    centre : array_like, shape (T, N, 2)
+        Body centres (m).
+    radius : array_like, shape (N,) or (T, N)
+        Half-diagonals (m).
+    reach : float, default 0
+        Extra centre distance (m), >= 0.
+    min_gap : int, default 2
+        Only pairs with ``j - i >= min_gap`` (neighbours share a hinge).
+
+    Returns
+    -------
+    t_index, i, j : ndarray of int, shape (M,)
+        With ``i < j`` and ``|c_i − c_j| < r_i + r_j + reach`` at time ``t_index``,
+        in no particular order.
+    """
+    c = np.asarray(centre, dtype=float)
+    T, N = c.shape[0], c.shape[1]
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (T, N))
+    empty = np.empty(0, dtype=np.intp)
+    if N < min_gap + 1 or T == 0:
+        return empty, empty.copy(), empty.copy()
+    r_body = r.max(axis=0)
+    r_typ = float(np.median(r_body))
+    big = r_body > 1.25 * r_typ
+    r_small = float(r_body[~big].max())
+    q = 2.0 * r_small + reach
+    q_big = float(r_body.max()) + float(r_body.max()) + reach
+    span = float(np.ptp(c[..., 0]))
+    shift = span + 2.0 * q_big + 1.0
+    pts = c.reshape(-1, 2).copy()
+    pts[:, 0] += np.repeat(np.arange(T, dtype=float) * shift, N)
+    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False, leafsize=16)
+    pairs = tree.query_pairs(q, output_type="ndarray")
+    a, b = pairs[:, 0], pairs[:, 1]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    tt = lo // N
+    i, j = lo - tt * N, hi - tt * N
+    keep = (j - i >= min_gap) & ~big[i] & ~big[j]
+    tt, i, j = tt[keep], i[keep], j[keep]
+    if big.any():
+        bidx = np.flatnonzero(big)
+        flat_big = (np.arange(T)[:, None] * N + bidx[None, :]).ravel()
+        sub = cKDTree(pts[flat_big], balanced_tree=False, compact_nodes=False)
+        sdm = sub.sparse_distance_matrix(tree, q_big, output_type="ndarray")
+        fa, fb = flat_big[sdm["i"]], sdm["j"].astype(np.intp)
+        ta = fa // N
+        ia, ib = fa - ta * N, fb - ta * N
+        ok = (np.abs(ia - ib) >= min_gap) & (~big[ib] | (ia < ib))
+        ia, ib, ta = ia[ok], ib[ok], ta[ok]
+        tt = np.concatenate((tt, ta))
+        i = np.concatenate((i, np.minimum(ia, ib)))
+        j = np.concatenate((j, np.maximum(ia, ib)))
+    return tt, i, j
+
+
+def pair_separation(
+    state: ChainState | ArrayLike,
+    formation: Formation,
+    i: ArrayLike,
+    j: ArrayLike,
+    t_index: ArrayLike | None = None,
+) -> FloatArray:
+    """Exact signed separation of bodies ``i`` and ``j``.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (T, H, 2)
+    formation : Formation
+    i, j : array_like of int, shape (M,)
+        Body indices.
+    t_index : array_like of int, shape (M,), optional
+        Time index of each pair; if omitted, every pair at every time (result (T, M)).
+
+    Returns
+    -------
+    ndarray, shape (M,) or (T, M)
+        Separation (m).
+    """
+    c, u, a, h = body_frames(state, formation)
+    i = np.asarray(i, dtype=np.intp)
+    j = np.asarray(j, dtype=np.intp)
+    if t_index is None:
+        return _sep_kernel(c[:, i], u[:, i], a[:, i], h[i], c[:, j], u[:, j], a[:, j], h[j])
+    tt = np.asarray(t_index, dtype=np.intp)
+    return _sep_kernel(c[tt, i], u[tt, i], a[tt, i], h[i], c[tt, j], u[tt, j], a[tt, j], h[j])
+
+
+def _pair_separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSeparations:
+    """Exact separations of all broad-phase candidates (all pairs when ``horizon`` is inf)."""
+    c, u, a, h = body_frames(xy, formation)
+    T, N = a.shape
+    if math.isfinite(horizon):
+        radius = np.sqrt(a * a + h * h)
+        tt, i, j = candidate_pairs(c, radius, _SQRT2 * horizon)
+    else:  # all pairs
+        ii, jj = np.triu_indices(N, 2)
+        tt = np.repeat(np.arange(T), ii.size)
+        i, j = np.tile(ii, T), np.tile(jj, T)
+    fi, fj = tt * N + i, tt * N + j
+    cf, uf, af = c.reshape(-1, 2), u.reshape(-1, 2), a.reshape(-1)
+    cx, cy, ux, uy = cf[:, 0].copy(), cf[:, 1].copy(), uf[:, 0].copy(), uf[:, 1].copy()
+    sep = _sep_flat(cx, cy, ux, uy, af, h, fi, fj, i, j)
+    return PairSeparations(tt, i, j, sep)
+
+
+def _sep_flat(cx, cy, ux, uy, af, h, fi, fj, i, j):
+    """:func:`_sep_kernel` on gathered 1-D arrays (flat time×body indices ``fi``, ``fj``)."""
+    take = np.take
+    dx = take(cx, fj) - take(cx, fi)
+    dy = take(cy, fj) - take(cy, fi)
+    uax, uay, ubx, uby = take(ux, fi), take(uy, fi), take(ux, fj), take(uy, fj)
+    aA, aB, hA, hB = take(af, fi), take(af, fj), take(h, i), take(h, j)
+    cs = np.abs(uax * ubx + uay * uby)
+    sn = np.abs(uax * uby - uay * ubx)
+    g = np.abs(dx * uax + dy * uay) - aA - aB * cs - hB * sn
+    np.maximum(g, np.abs(dy * uax - dx * uay) - hA - aB * sn - hB * cs, out=g)
+    np.maximum(g, np.abs(dx * ubx + dy * uby) - aB - aA * cs - hA * sn, out=g)
+    np.maximum(g, np.abs(dy * ubx - dx * uby) - hB - aA * sn - hA * cs, out=g)
+    return g
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Minimum separation between non-neighbour bodies, per time.
+
+    Attributes
+    ----------
+    value : ndarray, shape (T,)
+        ``min(horizon, min over pairs |i − j| >= 2 of sep_ij)`` (m). Negative: overlap;
+        zero: touching. A value equal to ``horizon`` means "no pair closer than the
+        horizon" (``+inf`` when ``horizon = inf`` and there is no pair at all, e.g. a
+        formation of two bodies).
+    pair : ndarray of int, shape (T, 2)
+        Bodies ``(i, j)``, ``i < j``, attaining the value; ``(-1, -1)`` when the value
+        is saturated at the horizon. Ties go to the smallest ``(i, j)``.
+    horizon : float
+        Saturation level (m).
+    """
+
+    value: FloatArray
+    pair: IntArray
+    horizon: float
+
+    @property
+    def contact(self) -> NDArray[np.bool_]:
+        """``value <= 0``: some non-neighbour bodies touch or overlap, shape (T,)."""
+        return self.value <= 0.0
+
+    def summary(self) -> dict:
+        k = int(np.argmin(self.value))
+        return {
+            "min_value_m": float(self.value[k]),
+            "min_time_index": k,
+            "min_pair": [int(self.pair[k, 0]), int(self.pair[k, 1])],
+            "horizon_m": float(self.horizon),
+        }
+
+
+def _reduce_min(T: int, ps: PairSeparations, horizon: float) -> Clearance:
+    value = np.full(T, horizon)
+    pair = np.full((T, 2), -1, dtype=np.intp)
+    if ps.sep.size:
+        np.minimum.at(value, ps.t_index, ps.sep)
+        hit = np.flatnonzero((ps.sep == value[ps.t_index]) & (ps.sep < horizon))
+        # Ties go to the smallest (i, j).
+        order = np.lexsort((ps.j[hit], ps.i[hit], ps.t_index[hit]))
+        hit = hit[order]
+        tt, first = np.unique(ps.t_index[hit], return_index=True)
+        pair[tt, 0] = ps.i[hit[first]]
+        pair[tt, 1] = ps.j[hit[first]]
+    return Clearance(value, pair, horizon)
+
+
+def _check_horizon(horizon: float) -> float:
+    if isinstance(horizon, float | int) and horizon == math.inf:
+        return math.inf
+    return check_positive("horizon", horizon, "m (or inf)")
+
+
+def clearance(state: ChainState | ArrayLike, formation: Formation, *, horizon: float = DEFAULT_HORIZON) -> Clearance:
+    """Minimum signed separation between non-neighbour bodies at every time.
+
+    Broad phase (k-d tree over all times at once: centre distance against the sum of
+    half-diagonals plus ``√2·horizon``), then the exact SAT separation on the
+    candidates only. Because an excluded pair is at Euclidean distance
+    ``>= √2·horizon`` and hence at separation ``>= horizon``, the result equals
+    :func:`clearance_all_pairs` exactly.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (T, H, 2)
+        Handle positions (m).
+    formation : Formation
+    horizon : float, default 0.5
+        Saturation level (m), > 0, or ``inf`` for all pairs (O(N²) per time).
+
+    Returns
+    -------
+    Clearance
+        ``value (T,)`` (m) and ``pair (T, 2)``.
+    """
+    horizon = _check_horizon(horizon)
+    xy = _handles_xy(state)
+    if xy.ndim == 2:
+        xy = xy[None]
+    return _reduce_min(xy.shape[0], _pair_separations(xy, formation, horizon), horizon)
+
+
+def clearance_all_pairs(state: ChainState | ArrayLike, formation: Formation, *, horizon: float = math.inf) -> Clearance:
+    """Reference implementation of :func:`clearance`: SAT on every pair ``j − i >= 2``, no broad phase."""
+    horizon = _check_horizon(horizon)
+    xy = _handles_xy(state)
+    if xy.ndim == 2:
+        xy = xy[None]
+    ps = _pair_separations(xy, formation, math.inf)
+    return _reduce_min(xy.shape[0], ps, horizon)
+
+
+# ----------------------------------------------------------------------------------------------
+# The paper's discrete point-set model
+# ----------------------------------------------------------------------------------------------
+
+
+def quaternion_z_rotation(phi: ArrayLike) -> FloatArray:
+    """Rotation matrices about z from the unit quaternion ``q = (cos φ/2, 0, 0, sin φ/2)``.
+
+    The paper's eq. (10) is the usual quaternion rotation matrix; with ``q1 = q2 = 0``
+    its upper-left 2×2 block is ``[[q0² − q3², −2 q0 q3], [2 q0 q3, q0² − q3²]]``.
+    (The paper prints the (1,1) entry as ``q0² + q1² − q2² + q3²``; the sign of
+    ``q3²`` is a typo — with it the matrix would not be a rotation.)
+
+    Parameters
+    ----------
+    phi : array_like, shape (...)
+        Rotation angle(s) (rad), counter-clockwise.
+
+    Returns
+    -------
+    ndarray, shape (..., 2, 2)
+    """
+    half = 0.5 * np.asarray(phi, dtype=float)
+    q0, q3 = np.cos(half), np.sin(half)
+    c, s = q0 * q0 - q3 * q3, 2.0 * q0 * q3
+    return np.stack((np.stack((c, -s), axis=-1), np.stack((s, c), axis=-1)), axis=-2)
+
+
+@dataclass(frozen=True)
+class PointsetGrid:
+    """A grid of points in each body's own frame.
+
+    Attributes
+    ----------
+    points : ndarray, shape (N, P, 2)
+        Body-frame coordinates (m): ``x`` along the axis from the centre, ``y`` across.
+        Bodies with fewer points are padded by repeating their first point.
+    counts : ndarray of int, shape (N,)
+        Number of distinct points of each body.
+    """
+
+    points: FloatArray
+    counts: IntArray
+
+
+def _grid_counts(field: str, value: int | None) -> int | None:
+    if value is None:
+        return None
+    if int(value) != value or value < 2:
+        raise InputError(field, "an integer >= 2 (points along that side, corners included)", value)
+    return int(value)
+
+
+def pointset_grid(
+    formation: Formation,
+    density: float | None = 20.0,
+    *,
+    nx: int | None = None,
+    ny: int | None = None,
+    layout: str = "centres",
+) -> PointsetGrid:
+    """Regular grid of points covering each body rectangle.
+
+    Parameters
+    ----------
+    formation : Formation
+    density : float, default 20
+        Points per metre (1/m), > 0. Ignored along a side whose count is given.
+    nx, ny : int, optional
+        Fixed numbers of points along the length and across the width (>= 2).
+    layout : {"centres", "boundary"}, default "centres"
+        ``"centres"``: the centres of an ``nx × ny`` raster of equal cells, ``ceil(l·density)``
+        cells along a side of length ``l`` (at least 1), the discrete point set of the
+        paper. ``"boundary"``: ``max(2, ceil(l·density) + 1)`` evenly spaced points per
+        side including the edges and corners; then every vertex–face contact is caught
+        exactly and only edge-crossing contacts are missed.
+
+    Returns
+    -------
+    PointsetGrid
+    """
+    if layout not in ("centres", "boundary"):
+        raise InputError("layout", "'centres' or 'boundary'", layout)
+    nx = _grid_counts("nx", nx)
+    ny = _grid_counts("ny", ny)
+    if nx is None or ny is None:
+        if density is None:
+            raise InputError("density", "> 0 points per metre (or give both nx and ny)", density)
+        density = check_positive("density", density, "points per metre")
+
+    def axis(length: float, count: int | None) -> np.ndarray:
+        if layout == "boundary":
+            m = count if count is not None else max(2, math.ceil(length * density - 1e-9) + 1)
+            return np.linspace(-0.5 * length, 0.5 * length, m)
+        m = count if count is not None else max(1, math.ceil(length * density - 1e-9))
+        return -0.5 * length + (np.arange(m) + 0.5) * (length / m)
+
+    grids = []
+    for body in formation.bodies:
+        gx, gy = axis(body.length, nx), axis(body.width, ny)
+        X, Y = np.meshgrid(gx, gy, indexing="ij")
+        grids.append(np.stack((X.ravel(), Y.ravel()), axis=-1))
+    counts = np.array([g.shape[0] for g in grids], dtype=np.intp)
+    P = int(counts.max())
+    points = np.empty((len(grids), P, 2))
+    for k, g in enumerate(grids):
+        points[k, : g.shape[0]] = g
+        points[k, g.shape[0] :] = g[0]
+    return PointsetGrid(points, counts)
+
+
+def pointset_overlap(
+    cA: ArrayLike,
+    uA: ArrayLike,
+    ptsA: ArrayLike,
+    aA: ArrayLike,
+    hA: ArrayLike,
+    cB: ArrayLike,
+    uB: ArrayLike,
+    ptsB: ArrayLike,
+    aB: ArrayLike,
+    hB: ArrayLike,
+    *,
+    precheck: float | ArrayLike | None = None,
+) -> tuple[NDArray[np.bool_], NDArray[np.intp]]:
+    """The paper's point-set test for batches of rectangle pairs.
+
+    Each body's points are rotated into the other body's frame with the quaternion
+    rotation about z by the relative heading (:func:`quaternion_z_rotation`), shifted,
+    and tested against the other rectangle ``|x| <= a``, ``|y| <= h``. A pair collides
+    when any point of either body lies in the other.
+
+    Parameters
+    ----------
+    cA, cB : array_like, shape (M, 2)
+        Centres (m).
+    uA, uB : array_like, shape (M, 2)
+        Unit axes.
+    ptsA, ptsB : array_like, shape (M, P, 2)
+        Body-frame points (m), e.g. ``PointsetGrid.points[i]``.
+    aA, hA, aB, hB : array_like, shape (M,)
+        Half-lengths and half-widths (m).
+    precheck : float or array_like of shape (M,), optional
+        The paper's pre-check: pairs whose centre distance is not below this (m)
+        are declared clear without testing points.
+
+    Returns
+    -------
+    hit : ndarray of bool, shape (M,)
+    n_inside : ndarray of int, shape (M,)
+        Number of points of either body inside the other.
+    """
+    cA, cB = np.asarray(cA, dtype=float), np.asarray(cB, dtype=float)
+    uA, uB = np.asarray(uA, dtype=float), np.asarray(uB, dtype=float)
+    ptsA, ptsB = np.asarray(ptsA, dtype=float), np.asarray(ptsB, dtype=float)
+    aA, hA = np.asarray(aA, dtype=float), np.asarray(hA, dtype=float)
+    aB, hB = np.asarray(aB, dtype=float), np.asarray(hB, dtype=float)
+    M = cA.shape[0]
+    n_inside = np.zeros(M, dtype=np.intp)
+    test = np.ones(M, dtype=bool)
+    if precheck is not None:
+        d = cB - cA
+        test = np.hypot(d[:, 0], d[:, 1]) < np.broadcast_to(np.asarray(precheck, dtype=float), (M,))
+    if not test.any():
+        return n_inside > 0, n_inside
+    idx = np.flatnonzero(test)
+    # Relative heading of A seen from B, phi = angle(uA) − angle(uB).
+    ua, ub = uA[idx], uB[idx]
+    phi = np.arctan2(ub[:, 0] * ua[:, 1] - ub[:, 1] * ua[:, 0], ub[:, 0] * ua[:, 0] + ub[:, 1] * ua[:, 1])
+    count = np.zeros(idx.size, dtype=np.intp)
+    for pts, c_from, c_to, u_to, a_to, h_to, ang in (
+        (ptsA[idx], cA[idx], cB[idx], ub, aB[idx], hB[idx], phi),
+        (ptsB[idx], cB[idx], cA[idx], ua, aA[idx], hA[idx], -phi),
+    ):
+        Rrel = quaternion_z_rotation(ang)  # body frame of "from" -> body frame of "to"
+        d = c_from - c_to
+        off = np.stack((d[:, 0] * u_to[:, 0] + d[:, 1] * u_to[:, 1], d[:, 1] * u_to[:, 0] - d[:, 0] * u_to[:, 1]), -1)
+        loc = np.einsum("mij,mpj->mpi", Rrel, pts) + off[:, None, :]
+        inside = (np.abs(loc[..., 0]) <= a_to[:, None]) & (np.abs(loc[..., 1]) <= h_to[:, None])
+        count += inside.sum(axis=1)
+    n_inside[idx] = count
+    return n_inside > 0, n_inside
+
+
+@dataclass(frozen=True)
+class PointsetContact:
+    """Point-set collision flag per time.
+
+    Attributes
+    ----------
+    flag : ndarray of bool, shape (T,)
+        Some non-neighbour pair has a point of one body inside the other.
+    pair : ndarray of int, shape (T, 2)
+        The colliding pair with the most points inside; ``(-1, -1)`` when none.
+    n_inside : ndarray of int, shape (T,)
+        Points inside, for that pair.
+    """
+
+    flag: NDArray[np.bool_]
+    pair: IntArray
+    n_inside: IntArray
+
+    def summary(self) -> dict:
+        return {
+            "any_contact": bool(self.flag.any()),
+            "first_index": int(np.argmax(self.flag)) if self.flag.any() else None,
+        }
+
+
+def pointset_contact(
+    state: ChainState | ArrayLike,
+    formation: Formation,
+    density: float | None = 20.0,
+    *,
+    nx: int | None = None,
+    ny: int | None = None,
+    precheck: str = "paper",
+    layout: str = "centres",
+) -> PointsetContact:
+    """The paper's point-set collision flag for every time of a state.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (T, H, 2)
+    formation : Formation
+    density, nx, ny, layout
+        Grid, see :func:`pointset_grid`.
+    precheck : {"paper", "safe"}, default "paper"
+        ``"paper"``: test a pair only when its centre distance is below the mean of the
+        two body lengths (the paper's "distance less than the length of the UAV"; it
+        can miss corner-to-corner contacts, whose centres may be up to the sum of the
+        half-diagonals apart). ``"safe"``: below the sum of the half-diagonals.
+
+    Returns
+    -------
+    PointsetContact
+    """
+    if precheck not in ("paper", "safe"):
+        raise InputError("precheck", "'paper' or 'safe'", precheck)
+    grid = pointset_grid(formation, density, nx=nx, ny=ny, layout=layout)
+    xy = _handles_xy(state)
+    if xy.ndim == 2:
+        xy = xy[None]
+    c, u, a, h = body_frames(xy, formation)
+    T = xy.shape[0]
+    radius = np.sqrt(a * a + h * h)
+    tt, i, j = candidate_pairs(c, radius, 0.0)
+    if precheck == "paper":
+        limit = 0.5 * (formation.lengths[i] + formation.lengths[j])
+    else:
+        limit = radius[tt, i] + radius[tt, j]
+    # The grid is laid out for the nominal body length; scale it to the actual one.
+    # Pairs in batches, so the (pairs, points, 2) arrays stay below ~50 MB.
+    hit = np.zeros(i.size, dtype=bool)
+    n_in = np.zeros(i.size, dtype=np.intp)
+    step = max(1, int(1_500_000 // grid.points.shape[1]))
+    for b0 in range(0, i.size, step):
+        s_ = slice(b0, b0 + step)
+        ti, ii, jj = tt[s_], i[s_], j[s_]
+        ones = np.ones(ii.size)
+        ptsA = grid.points[ii] * np.stack((a[ti, ii] / (0.5 * formation.lengths[ii]), ones), -1)[:, None, :]
+        ptsB = grid.points[jj] * np.stack((a[ti, jj] / (0.5 * formation.lengths[jj]), ones), -1)[:, None, :]
+        hit[s_], n_in[s_] = pointset_overlap(
+            c[ti, ii],
+            u[ti, ii],
+            ptsA,
+            a[ti, ii],
+            h[ii],
+            c[ti, jj],
+            u[ti, jj],
+            ptsB,
+            a[ti, jj],
+            h[jj],
+            precheck=limit[s_],
+        )
+    flag = np.zeros(T, dtype=bool)
+    pair = np.full((T, 2), -1, dtype=np.intp)
+    n_inside = np.zeros(T, dtype=np.intp)
+    if hit.any():
+        tt, i, j, n_in = tt[hit], i[hit], j[hit], n_in[hit]
+        order = np.lexsort((-n_in, tt))
+        tt, i, j, n_in = tt[order], i[order], j[order], n_in[order]
+        ut, first = np.unique(tt, return_index=True)
+        flag[ut] = True
+        pair[ut, 0], pair[ut, 1], n_inside[ut] = i[first], j[first], n_in[first]
+    return PointsetContact(flag, pair, n_inside)
+
+
+# ----------------------------------------------------------------------------------------------
+# Collision probability
+# ----------------------------------------------------------------------------------------------
+
+
+def _check_sigma(sigma: float) -> float:
+    s = check_finite("sigma", sigma)
+    if s < 0:
+        raise InputError("sigma", ">= 0 m (standard deviation of the handle position error)", sigma)
+    return s
+
+
+def _pair_sep_from_handles(hd: FloatArray, formation_e: FloatArray, formation_h: FloatArray) -> FloatArray:
+    """Separation of pairs from their 4 handles ``hd (..., 4, 2)``; ``e, h`` of shape (..., 2)."""
+    rects = []
+    for k in (0, 1):
+        F, R = hd[..., 2 * k, :], hd[..., 2 * k + 1, :]
+        d = F - R
+        dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+        rects.append((0.5 * (F + R), d / dist[..., None], 0.5 * dist + formation_e[..., k], formation_h[..., k]))
+    return _sep_kernel(*rects[0], *rects[1])
+
+
+def _near_pairs(xy: FloatArray, formation: Formation, reach: float) -> PairSeparations:
+    c, u, a, h = body_frames(xy, formation)
+    radius = np.sqrt(a * a + h * h)
+    tt, i, j = candidate_pairs(c, radius, _SQRT2 * reach)
+    sep = _sep_kernel(c[tt, i], u[tt, i], a[tt, i], h[i], c[tt, j], u[tt, j], a[tt, j], h[j])
+    keep = sep < reach
+    return PairSeparations(tt[keep], i[keep], j[keep], sep[keep])
+
+
+def collision_probability_mc(
+    state: ChainState | ArrayLike,
+    formation: Formation,
+    sigma: float,
+    *,
+    n_samples: int = 2000,
+    seed: int = 0,
+    method: str = "exact",
+    density: float = 20.0,
+    pairs: ArrayLike | None = None,
+    z_max: float = 8.0,
+) -> tuple[FloatArray, FloatArray]:
+    """Monte Carlo probability that some non-neighbour bodies overlap.
+
+    Every handle gets an independent ``N(0, σ² I₂)`` error; the perturbed bodies are
+    rebuilt from their perturbed handles (axis through them, reaching ``e`` beyond
+    each, so hinged neighbours stay hinged) and tested exactly (SAT ``sep <= 0``) or
+    with the paper's point sets.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (T, H, 2)
+    formation : Formation
+    sigma : float
+        Standard deviation of each position coordinate (m), >= 0.
+    n_samples : int, default 2000
+    seed : int, default 0
+        Seed of ``numpy.random.default_rng``; the same seed gives the same result.
+    method : {"exact", "pointset"}
+    density : float, default 20
+        Point-set density (points per metre) when ``method="pointset"``.
+    pairs : array_like of int, shape (M, 2), optional
+        Only these body pairs. Default: pairs whose nominal separation is below
+        ``z_max·3σ`` (a pair further away overlaps with probability far below 1e-12;
+        ``3σ`` bounds the gap's standard deviation, see :func:`collision_probability`).
+    z_max : float, default 8
+
+    Returns
+    -------
+    p : ndarray, shape (T,)
+        Estimated probability.
+    stderr : ndarray, shape (T,)
+        Its binomial standard error ``√(p(1−p)/n)``.
+    """
+    sigma = _check_sigma(sigma)
+    if int(n_samples) != n_samples or n_samples < 1:
+        raise InputError("n_samples", "an integer >= 1", n_samples)
+    if method not in ("exact", "pointset"):
+        raise InputError("method", "'exact' or 'pointset'", method)
+    xy = _handles_xy(state)
+    if xy.ndim == 2:
+        xy = xy[None]
+    _check_handles(xy, formation)
+    T = xy.shape[0]
+    if pairs is None:
+        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
+        tt, i, j = ps.t_index, ps.i, ps.j
+    else:
+        pr = np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
+        if pr.size and (np.any(np.abs(pr[:, 1] - pr[:, 0]) < 2) or pr.min() < 0 or pr.max() >= formation.n_bodies):
+            raise InputError("pairs", f"body pairs with |i − j| >= 2 in [0, {formation.n_bodies - 1}]", pr.tolist())
+        i0, j0 = np.minimum(pr[:, 0], pr[:, 1]), np.maximum(pr[:, 0], pr[:, 1])
+        tt = np.repeat(np.arange(T), i0.size)
+        i, j = np.tile(i0, T), np.tile(j0, T)
+    p = np.zeros(T)
+    if i.size == 0:
+        return p, np.zeros(T)
+    rng = np.random.default_rng(seed)
+    # Perturb every handle once per sample (handles are shared between pairs and neighbours).
+    handles = np.unique(np.concatenate((i, i + 1, j, j + 1)))
+    pos = np.searchsorted(handles, np.stack((i, i + 1, j, j + 1), axis=-1))
+    e = np.stack((formation.holes[i], formation.holes[j]), -1)
+    h = np.stack((0.5 * formation.widths[i], 0.5 * formation.widths[j]), -1)
+    hits = np.zeros(T, dtype=np.int64)
+    batch = max(1, int(2_000_000 // max(1, handles.size * T)))
+    grid = pointset_grid(formation, density) if method == "pointset" else None
+    done = 0
+    while done < n_samples:
+        nb = min(batch, n_samples - done)
+        noise = rng.standard_normal((nb, T, handles.size, 2)) * sigma
+        P = xy[:, handles, :][None] + noise  # (nb, T, K, 2)
+        hd = P[:, tt[:, None], pos, :]  # (nb, M, 4, 2)
+        if method == "exact":
+            over = _pair_sep_from_handles(hd, e, h) <= 0.0
+        else:
+            over = _pointset_from_handles(hd, formation, grid, i, j)
+        any_t = np.zeros((nb, T), dtype=bool)
+        for b in range(nb):
+            any_t[b, tt[over[b]]] = True
+        hits += any_t.sum(axis=0)
+        done += nb
+    p = hits / n_samples
+    return p, np.sqrt(p * (1.0 - p) / n_samples)
+
+
+def _pointset_from_handles(hd, formation, grid, i, j):
+    nb, M = hd.shape[0], hd.shape[1]
+    out = np.empty((nb, M), dtype=bool)
+    for b in range(nb):
+        fr = []
+        for k, idx in ((0, i), (1, j)):
+            F, R = hd[b, :, 2 * k, :], hd[b, :, 2 * k + 1, :]
+            d = F - R
+            dist = np.hypot(d[:, 0], d[:, 1])
+            a = 0.5 * dist + formation.holes[idx]
+            pts = grid.points[idx] * np.stack((a / (0.5 * formation.lengths[idx]), np.ones(M)), -1)[:, None, :]
+            fr.append((0.5 * (F + R), d / dist[:, None], pts, a, 0.5 * formation.widths[idx]))
+        out[b] = pointset_overlap(*fr[0], *fr[1])[0]
+    return out
+
+
+# --- closed form -------------------------------------------------------------------------------
+
+# Corner local coordinates relative to the front handle, in units of (axis, normal):
+# front-left, rear-left, rear-right, front-right; "rear" corners sit at −(L + e).
+
+
+def _features(hd: FloatArray, e: FloatArray, h: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Signed vertex–face distances of a pair and where each vertex projects on the face.
+
+    ``hd (..., 4, 2)`` are the handles (F_A, R_A, F_B, R_B). Returns ``dist (..., 32)``
+    (4 vertices of A against the 4 edge lines of B, then B against A; positive
+    outside), ``along (..., 32)``: where the vertex projects along the face (m from
+    its first end), and ``length (..., 32)``: the face length (m).
+    """
+    corners, edges = [], []
+    for k in (0, 1):
+        F, R = hd[..., 2 * k, :], hd[..., 2 * k + 1, :]
+        d = F - R
+        dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)[..., None]
+        u = d / dist
+        n = np.stack((-u[..., 1], u[..., 0]), -1)
+        ee, hh = e[..., k, None], h[..., k, None]
+        cf, cr = F + ee * u, R - ee * u
+        cs = np.stack((cf + hh * n, cr + hh * n, cr - hh * n, cf - hh * n), axis=-2)  # CCW
+        corners.append(cs)
+        edges.append(cs)
+    out_d, out_s, out_l = [], [], []
+    for va, fb in ((0, 1), (1, 0)):
+        V = corners[va]  # (..., 4, 2)
+        C = edges[fb]
+        P0 = C
+        P1 = np.roll(C, -1, axis=-2)
+        ed = P1 - P0
+        el = np.sqrt(ed[..., 0] ** 2 + ed[..., 1] ** 2)
+        # Outward normal of a CCW polygon edge: (dy, −dx)/len.
+        nx, ny = ed[..., 1] / el, -ed[..., 0] / el
+        rel = V[..., :, None, :] - P0[..., None, :, :]  # (..., 4 vertices, 4 edges, 2)
+        dist = rel[..., 0] * nx[..., None, :] + rel[..., 1] * ny[..., None, :]
+        along = (rel[..., 0] * ed[..., None, :, 0] + rel[..., 1] * ed[..., None, :, 1]) / el[..., None, :]
+        out_d.append(dist.reshape(*dist.shape[:-2], 16))
+        out_s.append(along.reshape(*along.shape[:-2], 16))
+        out_l.append(np.broadcast_to(el[..., None, :], along.shape).reshape(*along.shape[:-2], 16))
+    return np.concatenate(out_d, -1), np.concatenate(out_s, -1), np.concatenate(out_l, -1)
+
+
+def _bvn_lower(hh: FloatArray, kk: FloatArray, rho: FloatArray) -> FloatArray:
+    """``P(X <= h, Y <= k)`` for standard bivariate normal with correlation ``rho`` (Owen's T)."""
+    rho = np.clip(rho, -0.999999, 0.999999)
+    # Owen's-T formula is singular at h = 0 or k = 0; the CDF is continuous there.
+    hh = np.where(hh == 0.0, 1e-12, hh)
+    kk = np.where(kk == 0.0, 1e-12, kk)
+    sq = np.sqrt(1.0 - rho * rho)
+    t1 = owens_t(hh, (kk - rho * hh) / (hh * sq))
+    t2 = owens_t(kk, (hh - rho * kk) / (kk * sq))
+    beta = np.where((hh * kk < 0) | ((hh * kk == 0) & (hh + kk < 0)), 0.5, 0.0)
+    return np.clip(0.5 * ndtr(hh) + 0.5 * ndtr(kk) - t1 - t2 - beta, 0.0, 1.0)
+
+
+def _pair_probability(hd: FloatArray, e: FloatArray, h: FloatArray, sigma: float, sep: FloatArray) -> FloatArray:
+    """Closed-form overlap probability of pairs with handles ``hd (M, 4, 2)``."""
+    M = hd.shape[0]
+    if sigma == 0.0:
+        return (sep <= 0.0).astype(float)
+    d0, s0, el = _features(hd, e, h)
+    # Gradients of the 32 vertex–face distances w.r.t. the 8 handle coordinates (central differences).
+    step = 1e-6 * max(1.0, float(np.abs(hd).max()))
+    grad = np.empty((M, 32, 8))
+    for c in range(8):
+        dp = np.zeros((4, 2))
+        dp.flat[c] = step
+        fp = _features(hd + dp, e, h)[0]
+        fm = _features(hd - dp, e, h)[0]
+        grad[:, :, c] = (fp - fm) / (2.0 * step)
+    sd = sigma * np.sqrt((grad * grad).sum(-1))  # (M, 32)
+    # A vertex can cross a face only where it projects onto it (small slack for the
+    # error of its position along the face).
+    valid = (s0 >= -3.0 * sigma) & (s0 <= el + 3.0 * sigma) & (d0 > -1e-12)
+    z = np.where(valid, d0 / sd, np.inf)
+    # Strongest feature, and the strongest one not (almost) the same event as it.
+    k1 = np.argmin(z, axis=1)
+    z1 = z[np.arange(M), k1]
+    g1 = grad[np.arange(M), k1]
+    n1 = np.linalg.norm(g1, axis=-1)
+    corr = (grad @ g1[..., None])[..., 0] / (np.linalg.norm(grad, axis=-1) * n1[:, None])
+    z2m = np.where(corr < 0.98, z, np.inf)
+    k2 = np.argmin(z2m, axis=1)
+    z2 = z2m[np.arange(M), k2]
+    r12 = corr[np.arange(M), k2]
+    # Fall back to the SAT separation with the strongest feature's spread (vertex–vertex cases).
+    z1 = np.where(np.isfinite(z1), z1, sep / (sigma * np.sqrt(8.0)))
+    p1 = ndtr(-z1)
+    finite2 = np.isfinite(z2)
+    z2f = np.where(finite2, z2, 0.0)
+    p2 = np.where(finite2, ndtr(-z2f), 0.0)
+    both = np.where(finite2, _bvn_lower(-z1, -z2f, r12), 0.0)
+    p = np.clip(p1 + p2 - both, 0.0, 1.0)
+    return np.where(sep <= 0.0, np.maximum(p, 0.5), p)
+
+
+def collision_probability(
+    state: ChainState | ArrayLike,
+    formation: Formation,
+    sigma: float,
+    *,
+    pairs: ArrayLike | None = None,
+    z_max: float = 8.0,
+) -> tuple[FloatArray, IntArray]:
+    """Closed-form probability that some non-neighbour bodies overlap, per time.
+
+    Model: every handle has an independent ``N(0, σ² I₂)`` error. When two bodies are
+    disjoint, a small perturbation makes them overlap when a vertex of one crosses
+    the line of a face of the other (where it projects onto that face). Each such
+    vertex–face distance ``g_k`` is a smooth function of the 4 handles of the pair;
+    linearised, ``g_k ~ N(g_k⁰, σ²|∇g_k|²)``, so
+
+    ``σ_eff,k = σ |∇g_k|``  and  ``P_k = Φ(−g_k⁰/σ_eff,k)``.
+
+    The gradient is taken with respect to all 8 handle coordinates (central
+    differences of the exact geometry), so it contains the lever arms: a corner
+    ``e`` beyond its handle moves by ``(1 + e/L)δF − (e/L)δR`` across the face, and
+    a face point at fraction ``λ`` between the other body's handles by
+    ``(1 − λ)δF + λδR``; for two parallel bodies face to face this gives
+    ``σ_eff = σ√((1 + ε)² + ε² + (1 − λ)² + λ²)`` with ``ε = e/L``. Parallel faces
+    have *two* critical features (the two ends of the overlap of the faces); the
+    pair probability is ``P(min(g_1, g_2) <= 0) = P_1 + P_2 − Φ₂(−z_1, −z_2; ρ)``
+    with the correlation ``ρ`` of the two linearised gaps (bivariate normal by
+    Owen's T). Other features are ignored. Across pairs the events are treated as
+    independent: ``P = 1 − Π(1 − P_pair)``. Overlapping pairs (``sep <= 0``) get at
+    least 1/2; for ``σ = 0`` the result is exactly 1 for overlap (touching included)
+    and 0 otherwise.
+
+    Parameters
+    ----------
+    state : ChainState or array_like of shape (T, H, 2)
+    formation : Formation
+    sigma : float
+        Standard deviation of each position coordinate (m), >= 0.
+    pairs : array_like of int, shape (M, 2), optional
+        Only these pairs; default: pairs with separation below ``z_max·3σ``.
+    z_max : float, default 8
+
+    Returns
+    -------
+    p : ndarray, shape (T,)
+    pair : ndarray of int, shape (T, 2)
+        The pair with the largest probability (``(-1, -1)`` when none is near).
+    """
+    sigma = _check_sigma(sigma)
+    xy = _handles_xy(state)
+    if xy.ndim == 2:
+        xy = xy[None]
+    _check_handles(xy, formation)
+    T = xy.shape[0]
+    if pairs is None:
+        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
+        tt, i, j, sep = ps.t_index, ps.i, ps.j, ps.sep
+    else:
+        pr = np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
+        i0, j0 = np.minimum(pr[:, 0], pr[:, 1]), np.maximum(pr[:, 0], pr[:, 1])
+        tt = np.repeat(np.arange(T), i0.size)
+        i, j = np.tile(i0, T), np.tile(j0, T)
+        sep = pair_separation(xy, formation, i, j, tt)
+    p = np.zeros(T)
+    best = np.full((T, 2), -1, dtype=np.intp)
+    if i.size == 0:
+        return p, best
+    hd = np.stack((xy[tt, i], xy[tt, i + 1], xy[tt, j], xy[tt, j + 1]), axis=-2)
+    e = np.stack((formation.holes[i], formation.holes[j]), -1)
+    h = np.stack((0.5 * formation.widths[i], 0.5 * formation.widths[j]), -1)
+    pp = _pair_probability(hd, e, h, sigma, sep)
+    log_q = np.zeros(T)
+    np.add.at(log_q, tt, np.log1p(-np.where(pp < 1.0, pp, 0.0)))
+    p = -np.expm1(log_q)
+    p = np.where(np.bincount(tt[pp >= 1.0], minlength=T) > 0, 1.0, p)
+    order = np.lexsort((-pp, tt))
+    ut, first = np.unique(tt[order], return_index=True)
+    sel = order[first]
+    has = pp[sel] > 0
+    best[ut[has], 0], best[ut[has], 1] = i[sel][has], j[sel][has]
+    return p, best

@@ -1,0 +1,723 @@
+"""Contact studies: first contact on the inward spiral, minimum pitch, peak collision probability.
+
+The contact scan
+----------------
+Contact windows open and close (the lead's corner sweeps past the bodies of the
+next turn out one after another, each giving a parabolic dip of the clearance), so
+the scan never bisects blindly. It works on the *separations of individual pairs*:
+
+1. Level 0, the whole formation: lead positions every ``ds_scan`` metres of lead
+   travel (``dt_scan = ds_scan / v``); exact clearance with the broad phase.
+2. Zoom. A pair can only touch inside ``(t_k, t_k+1)`` if at one of the two samples
+   its separation is at most ``K·dt/2``, where ``K`` bounds how fast a separation
+   can fall (``rate`` m per metre of lead travel, so ``K = rate · v``). Every such
+   pair is re-sampled ``zoom`` times more finely on the neighbouring intervals,
+   using only the front of the formation that the flagged pairs need (handles
+   ``0 … max j + 1``: a body's position depends only on the handles in front of
+   it). This repeats for ``levels`` levels; each level proves the unflagged
+   intervals contact-free (given ``K``) and keeps both sign changes and near-zero
+   local minima (short contact windows) for the next level.
+3. Refinement: the first sign change of any flagged pair at the finest level is
+   refined with :func:`scipy.optimize.brentq` (``xtol`` 1e-10 s) on that pair's
+   exact separation; the earliest root wins. A contact window can only be missed
+   if its penetration is below ``K·dt_min/2`` (1.25e-5 m with the defaults).
+4. Verification: the whole formation at ``t* ± 1e-6 s`` must be clear / in contact.
+
+The default ``rate = 0.1`` is about 3 times the steepest fall of any near-contact
+separation in the default run (see docs/validation_collision.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from ..collision import (
+    Clearance,
+    _pair_separations,
+    _reduce_min,
+    collision_probability,
+    collision_probability_mc,
+    pair_separation,
+)
+from ..errors import CoilpathError, InputError, check_finite, check_positive
+from ..formation import Formation, bench_dragon
+from ..kinematics import ChainState, place_chain
+from ..paths import CompositePath, spiral_arc_length
+from .trajectory import DEFAULT_THETA_HEAD, default_spiral_path
+
+__all__ = [
+    "FirstContactResult",
+    "MinPitchResult",
+    "ProbabilityPeakResult",
+    "collision_probability_peak",
+    "first_contact",
+    "min_pitch",
+    "time_to_radius",
+]
+
+_DS_SCAN = 2.0  # m of lead travel between level-0 samples
+_RATE = 0.1  # m of separation per m of lead travel
+_ZOOM = 10
+_LEVELS = 4
+_VERIFY_DT = 1e-6
+_PITCH_BISECT = 4e-3  # m: bracket width where min_pitch switches from bisection to root finding
+
+
+def _truncate(formation: Formation, n_bodies: int) -> Formation:
+    n = max(1, min(formation.n_bodies, int(n_bodies)))
+    return formation if n == formation.n_bodies else Formation(formation.bodies[:n])
+
+
+def _slice_state(state: ChainState, k: int | slice) -> ChainState:
+    sl = slice(k, k + 1) if isinstance(k, int) else k
+    return ChainState(
+        t=state.t[sl],
+        s=state.s[sl],
+        xy=state.xy[sl],
+        tangent=state.tangent[sl],
+        speed=state.speed[sl],
+        segment=state.segment[sl],
+    )
+
+
+@dataclass(frozen=True)
+class _ScanOutcome:
+    time_s: float | None
+    pair: tuple[int, int] | None
+    t_grid: np.ndarray  # level-0 times (s)
+    clearance: Clearance  # level-0 clearance
+    verified: bool
+    state: ChainState | None  # full formation at the contact time
+
+
+def _contact_scan(
+    path: CompositePath,
+    formation: Formation,
+    head_speed: float,
+    t_start: float,
+    t_end: float,
+    *,
+    dt_scan: float,
+    rate: float,
+    zoom: int = _ZOOM,
+    levels: int = _LEVELS,
+    chunk: int = 512,
+    verify: bool = True,
+) -> _ScanOutcome:
+    """Earliest contact in ``[t_start, t_end]``; see the module docstring."""
+    v = head_speed
+    K = rate * v
+    n = max(1, math.ceil((t_end - t_start) / dt_scan - 1e-9))
+    t_grid = np.linspace(t_start, t_end, n + 1)
+    dt0 = (t_end - t_start) / n
+    horizon = max(0.5 * K * dt0, 1e-3)
+    values, pairs = [], []
+    found = None
+    k0 = 0
+    while k0 < t_grid.size - 1 or (k0 == 0 and t_grid.size == 1):
+        k1 = min(t_grid.size, k0 + chunk + 1)
+        tc = t_grid[k0:k1]
+        st = place_chain(path, formation, v * tc, head_speed=v, t=tc)
+        ps = _pair_separations(st.xy, formation, horizon)
+        cl = _reduce_min(tc.size, ps, horizon)
+        values.append(cl.value if k0 == 0 else cl.value[1:])
+        pairs.append(cl.pair if k0 == 0 else cl.pair[1:])
+        if (k0 == 0 and cl.value[0] <= 0.0) or (levels == 0 and np.any(cl.value <= 0.0)):
+            k = int(np.argmax(cl.value <= 0.0))
+            found = (float(tc[k]), (int(cl.pair[k, 0]), int(cl.pair[k, 1])))
+            break
+        hit = None if levels == 0 else _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels)
+        if hit is not None:
+            found = hit
+            break
+        k0 = k1 - 1
+        if k1 == t_grid.size:
+            break
+    value = np.concatenate(values)
+    pair = np.concatenate(pairs)
+    clr = Clearance(value, pair, horizon)
+    tg = t_grid[: value.size]
+    if found is None:
+        return _ScanOutcome(None, None, tg, clr, True, None)
+    t_star, pr = found
+    # Verify on the whole formation and keep the state at the contact time.
+    tv = np.array([t_star, max(t_start, t_star - _VERIFY_DT), min(t_end, t_star + _VERIFY_DT)])
+    st = place_chain(path, formation, v * tv, head_speed=v, t=tv)
+    ok = True
+    if verify:
+        cv = _reduce_min(3, _pair_separations(st.xy, formation, horizon), horizon)
+        ok = bool((cv.value[1] > 0 or tv[1] == t_start) and cv.value[2] <= 0)
+    return _ScanOutcome(float(t_star), pr, tg, clr, ok, _slice_state(st, 0))
+
+
+def _flag_level0(ps, T, N, horizon, budget):
+    """Level-0 intervals ``[k, k+1]`` (as (i, j, k)) where a pair could touch.
+
+    Flag when ``sep_k + sep_k+1 <= budget = K·dt`` (a pair missing from the broad
+    phase at a sample is at separation >= horizon, and ``horizon >= budget/2``), and
+    every interval that ends in a contact sample.
+    """
+    # A record above the budget cannot be part of a flagged sum; dropping it makes its
+    # neighbours see "missing" (>= horizon), which keeps the test conservative.
+    sm = np.flatnonzero(ps.sep <= budget)
+    pid = ps.i[sm] * N + ps.j[sm]
+    t_sm = ps.t_index[sm]
+    o = np.lexsort((t_sm, pid))
+    tt, pp, ss = t_sm[o], pid[o], ps.sep[sm][o]
+    nxt = np.full(tt.size, horizon)
+    prv_pos = np.ones(tt.size, dtype=bool)
+    if tt.size > 1:
+        same = (pp[1:] == pp[:-1]) & (tt[1:] == tt[:-1] + 1)
+        nxt[:-1] = np.where(same, ss[1:], horizon)
+        prv_pos[1:] = ~same | (ss[:-1] > 0.0)
+    fwd = (ss + nxt <= budget) & (tt + 1 <= T - 1) & (ss > 0.0)
+    back = (ss <= 0.0) & prv_pos & (tt >= 1)
+    k = np.concatenate((tt[fwd], tt[back] - 1))
+    p = np.concatenate((pp[fwd], pp[back]))
+    return p // N, p % N, k
+
+
+def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
+    """Zoom into the flagged pair intervals of one level-0 chunk; ``(t*, (i, j))`` or None."""
+    T, N = tc.size, formation.n_bodies
+    dt = (tc[-1] - tc[0]) / max(1, T - 1)
+    pi, pj, k = _flag_level0(ps, T, N, horizon, K * dt)
+    neg = ps.sep <= 0.0
+    k_neg = int(ps.t_index[neg].min()) if neg.any() else T
+    keep = k < k_neg
+    items = _merge(pi[keep], pj[keep], tc[k[keep]], tc[k[keep] + 1])
+    crossings = None
+    for level in range(levels):
+        pi_, pj_, ta_, tb_ = items
+        if pi_.size == 0:
+            return None
+        dt = dt / zoom
+        last = level == levels - 1
+        # Samples of every item, in time order within the item.
+        n = np.maximum(1, np.ceil((tb_ - ta_) / dt - 1e-9).astype(np.intp))
+        starts = np.concatenate(([0], np.cumsum(n + 1)[:-1]))
+        owner = np.repeat(np.arange(pi_.size), n + 1)
+        kk = np.arange(owner.size) - starts[owner]
+        times = ta_[owner] + (tb_ - ta_)[owner] * (kk / n[owner])
+        tu, inv = np.unique(times, return_inverse=True)
+        f = _truncate(formation, int(pj_.max()) + 1)
+        st = place_chain(path, f, v * tu, head_speed=v, t=tu)
+        sep = pair_separation(st, f, pi_[owner], pj_[owner], inv)
+        big = owner.size
+        first_neg = np.minimum.reduceat(np.where(sep <= 0.0, np.arange(big), big), starts)
+        has_neg = first_neg < big
+        t_first_neg = float(times[first_neg[has_neg]].min()) if has_neg.any() else np.inf
+        cr = has_neg & (first_neg > starts)
+        crossings = (times[first_neg[cr] - 1], times[first_neg[cr]], pi_[cr], pj_[cr])
+        if last:
+            break
+        g = np.arange(big - 1)
+        same = owner[1:] == owner[:-1]
+        fn = first_neg[owner[:-1]]
+        ok = same & (g + 1 <= fn)
+        flag = ok & ((sep[:-1] + sep[1:] <= K * dt) | (g + 1 == fn)) & (times[:-1] < t_first_neg)
+        gf = g[flag]
+        items = _merge(pi_[owner[gf]], pj_[owner[gf]], times[gf], times[gf + 1])
+    if crossings is None or crossings[0].size == 0:
+        return None
+    best = None
+    for c in np.argsort(crossings[0]):
+        ta, tb, i, j = float(crossings[0][c]), float(crossings[1][c]), int(crossings[2][c]), int(crossings[3][c])
+        if best is not None and ta >= best[0]:
+            break
+        f = _truncate(formation, max(i, j) + 1)
+        ii, jj = np.array([i]), np.array([j])
+
+        def g_(t, f=f, ii=ii, jj=jj):
+            s = place_chain(path, f, np.array([v * t]), head_speed=v)
+            return float(pair_separation(s, f, ii, jj)[0, 0])
+
+        root = brentq(g_, ta, tb, xtol=1e-10, rtol=4 * np.finfo(float).eps, maxiter=200)
+        if best is None or root < best[0]:
+            best = (root, (i, j))
+    return best
+
+
+def _merge(pi, pj, ta, tb):
+    """Merge overlapping or touching intervals of the same pair; arrays ``(I, J, A, B)``."""
+    pi, pj = np.asarray(pi, dtype=np.intp), np.asarray(pj, dtype=np.intp)
+    ta, tb = np.asarray(ta, dtype=float), np.asarray(tb, dtype=float)
+    if pi.size == 0:
+        return pi, pj, ta, tb
+    o = np.lexsort((ta, pj, pi))
+    pi, pj, ta, tb = pi[o], pj[o], ta[o], tb[o]
+    newpair = np.ones(pi.size, dtype=bool)
+    newpair[1:] = (pi[1:] != pi[:-1]) | (pj[1:] != pj[:-1])
+    gid = np.cumsum(newpair) - 1
+    span = float(tb.max() - ta.min()) + 1.0
+    base = float(ta.min())
+    cmax = np.maximum.accumulate((tb - base) + gid * 2.0 * span)
+    start = newpair.copy()
+    start[1:] |= (ta[1:] - base) + gid[1:] * 2.0 * span > cmax[:-1]
+    idx = np.flatnonzero(start)
+    return pi[idx], pj[idx], ta[idx], np.maximum.reduceat(tb, idx)
+
+
+def _scan_params(head_speed, dt_scan, rate):
+    v = check_positive("head_speed", head_speed, "m/s")
+    dt = _DS_SCAN / v if dt_scan is None else check_positive("dt_scan", dt_scan, "s")
+    r = _RATE if rate is None else check_positive("rate", rate, "m per m of lead travel")
+    return v, dt, r
+
+
+# ----------------------------------------------------------------------------------------------
+# First contact
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FirstContactResult:
+    """Result of :func:`first_contact`.
+
+    Attributes
+    ----------
+    found : bool
+        False when no non-neighbour bodies touch in the scanned window (a result, not an error).
+    time_s : float or None
+        Earliest contact time (s).
+    bodies : tuple of int or None
+        The two bodies ``(i, j)`` that touch, ``i < j``, 0-based (body 0 is the lead).
+    head_polar_angle_rad : float or None
+        The lead's *spiral angle* θ at contact (rad): the unwrapped polar angle of the
+        spiral ``r = bθ``, which starts at ``theta_head`` (32π) and decreases while coiling in.
+    head_polar_angle_wrapped_rad : float or None
+        The ordinary polar angle ``atan2(y, x)`` of the lead, in ``[0, 2π)``.
+    head_xy_m : tuple of float or None
+        Lead handle position (m).
+    state : ChainState or None
+        Every handle at the contact time (one time), e.g. for result2.xlsx.
+    t_window_s : tuple of float
+        Scanned time window (s).
+    verified : bool
+        The whole formation is clear at ``t − 1e-6 s`` and in contact at ``t + 1e-6 s``.
+    pitch, head_speed, theta_head : float
+    scan_t, scan_clearance : ndarray
+        Level-0 scan times (s) and clearance (m, saturated at the scan horizon).
+    """
+
+    found: bool
+    time_s: float | None
+    bodies: tuple[int, int] | None
+    head_polar_angle_rad: float | None
+    head_polar_angle_wrapped_rad: float | None
+    head_xy_m: tuple[float, float] | None
+    state: ChainState | None
+    t_window_s: tuple[float, float]
+    verified: bool
+    pitch: float
+    head_speed: float
+    theta_head: float
+    scan_t: np.ndarray = field(repr=False)
+    scan_clearance: np.ndarray = field(repr=False)
+
+    def summary(self) -> dict:
+        """The ``"first_contact"`` entry of summary.json."""
+        return {
+            "time_s": self.time_s,
+            "bodies": list(self.bodies) if self.bodies is not None else None,
+            "head_polar_angle_rad": self.head_polar_angle_rad,
+            "head_xy_m": list(self.head_xy_m) if self.head_xy_m is not None else None,
+        }
+
+
+def first_contact(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 0.55,
+    head_speed: float = 1.0,
+    theta_head: float = DEFAULT_THETA_HEAD,
+    t_max: float | None = None,
+    dt_scan: float | None = None,
+    rate: float | None = None,
+) -> FirstContactResult:
+    """Earliest time at which any non-neighbour bodies touch on the inward spiral.
+
+    Parameters
+    ----------
+    formation : Formation, optional
+        Default: the paper's 223-agent echelon.
+    pitch : float, default 0.55
+        Spiral pitch (m), > 0.
+    head_speed : float, default 1
+        Lead speed (m/s), > 0.
+    theta_head : float, default 32π
+        Spiral angle of the lead at t = 0 (rad), > 0.
+    t_max : float, optional
+        End of the scan window (s), > 0. The window also ends when the lead reaches
+        the spiral centre.
+    dt_scan : float, optional
+        Level-0 sampling step (s); default 2 m of lead travel.
+    rate : float, optional
+        Bound on how fast a separation falls, in m per m of lead travel (default 0.1);
+        see the module docstring.
+
+    Returns
+    -------
+    FirstContactResult
+        ``found=False`` when nothing touches in the window.
+    """
+    formation = bench_dragon() if formation is None else formation
+    pitch = check_positive("pitch", pitch, "m")
+    theta_head = check_finite("theta_head", theta_head)
+    if theta_head <= 0:
+        raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
+    v, dt, r = _scan_params(head_speed, dt_scan, rate)
+    path = default_spiral_path(formation, pitch, theta_head)
+    t_end = path.s_max / v
+    if t_max is not None:
+        t_end = min(t_end, check_positive("t_max", t_max, "s"))
+    out = _contact_scan(path, formation, v, 0.0, t_end, dt_scan=dt, rate=r)
+    if out.time_s is None:
+        return FirstContactResult(
+            False,
+            None,
+            None,
+            None,
+            None,
+            None,
+            None,
+            (0.0, t_end),
+            True,
+            pitch,
+            v,
+            theta_head,
+            out.t_grid,
+            out.clearance.value,
+        )
+    st = out.state
+    seg = path.segments[0]
+    _, q = path.locate(st.s[0, :1])
+    theta = float(seg.theta_of_q(q)[0])
+    x, y = (float(c) for c in st.xy[0, 0])
+    wrapped = float(math.atan2(y, x) % (2 * math.pi))
+    return FirstContactResult(
+        True,
+        out.time_s,
+        out.pair,
+        theta,
+        wrapped,
+        (x, y),
+        st,
+        (0.0, t_end),
+        out.verified,
+        pitch,
+        v,
+        theta_head,
+        out.t_grid,
+        out.clearance.value,
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# Minimum pitch
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MinPitchResult:
+    """Result of :func:`min_pitch`.
+
+    Attributes
+    ----------
+    pitch_m : float
+        Smallest pitch (m) for which the lead reaches the turning circle with no
+        contact on the way in (to ``tol``).
+    turn_radius_m : float
+    infeasible_pitch_m : float
+        The largest pitch (m) shown infeasible, ``pitch_m − infeasible_pitch_m <= tol``.
+    scan_pitch_m, scan_margin_m : ndarray
+        Pitch samples of the scan and their clearance margin (m): the minimum level-0
+        clearance on the way in, saturated at the scan horizon; negative (or 0) when
+        infeasible.
+    scan_feasible : ndarray of bool
+    contact_time_s : float or None
+        First contact time just below ``pitch_m`` (at ``infeasible_pitch_m``).
+    contact_bodies : tuple of int or None
+    """
+
+    pitch_m: float
+    turn_radius_m: float
+    infeasible_pitch_m: float
+    scan_pitch_m: np.ndarray = field(repr=False)
+    scan_margin_m: np.ndarray = field(repr=False)
+    scan_feasible: np.ndarray = field(repr=False)
+    contact_time_s: float | None = None
+    contact_bodies: tuple[int, int] | None = None
+
+    def summary(self) -> dict:
+        """The ``"min_pitch"`` entry of summary.json."""
+        return {"pitch_m": self.pitch_m, "turn_radius_m": self.turn_radius_m}
+
+
+def time_to_radius(pitch: float, theta_head: float, radius: float, head_speed: float = 1.0) -> float:
+    """Time (s) at which the lead, starting at spiral angle ``theta_head``, reaches ``radius`` (m)."""
+    b = pitch / (2 * math.pi)
+    s = float(spiral_arc_length(theta_head, b)) - float(spiral_arc_length(radius / b, b))
+    return s / head_speed
+
+
+def _way_in(formation, pitch, theta_head, radius, v, dt, r, levels=_LEVELS):
+    """Contact scan of the way in at one pitch: ``(feasible, margin, outcome)``.
+
+    ``levels = 0``: level-0 samples only (the grid always contains the end, where
+    the lead's radius is ``radius``); otherwise the full zoom of the module docstring.
+    ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon.
+    """
+    path = default_spiral_path(formation, pitch, theta_head)
+    t_r = time_to_radius(pitch, theta_head, radius, v)
+    out = _contact_scan(path, formation, v, 0.0, t_r, dt_scan=dt, rate=r, levels=levels, verify=False)
+    return out.time_s is None, float(out.clearance.value.min()), out
+
+
+def min_pitch(
+    formation: Formation | None = None,
+    *,
+    turn_radius: float = 4.5,
+    pitch_lo: float = 0.35,
+    pitch_hi: float = 0.55,
+    n_scan: int = 6,
+    tol: float = 1e-6,
+    head_speed: float = 1.0,
+    theta_head: float = DEFAULT_THETA_HEAD,
+    dt_scan: float | None = None,
+    rate: float | None = None,
+) -> MinPitchResult:
+    """Smallest spiral pitch for which the lead reaches the turning circle without contact.
+
+    "On the way in" means: from the start (the lead at spiral angle ``theta_head``,
+    16 turns out by default) until the lead's radius equals ``turn_radius``, both
+    ends included; no two non-neighbour bodies may touch at any time in between
+    (first-contact scan of the module docstring on that window).
+
+    Feasibility is not monotone in pitch in general, so pitches are scanned on a grid
+    first; the transition is refined by bisection only on the bracket just below the
+    smallest feasible scan pitch, where the scan shows the switch, and both ends of the
+    final bracket are checked again.
+
+    Parameters
+    ----------
+    formation : Formation, optional
+    turn_radius : float, default 4.5
+        Radius R of the turning circle (m), > 0 and below the lead's start radius
+        ``pitch_lo·theta_head/2π``.
+    pitch_lo, pitch_hi : float
+        Search range (m), ``0 < pitch_lo < pitch_hi``.
+    n_scan : int, default 6
+        Scan pitches (>= 2), evenly spaced; each gets the full contact scan.
+    tol : float, default 1e-6
+        Bracket width (m).
+    head_speed, theta_head, dt_scan, rate
+        As in :func:`first_contact`.
+
+    Returns
+    -------
+    MinPitchResult
+
+    Raises
+    ------
+    InputError
+        On a bad radius or an empty range.
+    CoilpathError
+        If no scanned pitch in the range is feasible.
+    """
+    formation = bench_dragon() if formation is None else formation
+    R = check_positive("turn_radius", turn_radius, "m")
+    lo = check_positive("pitch_lo", pitch_lo, "m")
+    hi = check_positive("pitch_hi", pitch_hi, "m")
+    if lo >= hi:
+        raise InputError("pitch_hi", f"> pitch_lo = {lo:g} m (the pitch range is empty)", hi)
+    theta_head = check_finite("theta_head", theta_head)
+    if theta_head <= 0:
+        raise InputError("theta_head", "> 0 rad", theta_head)
+    r_start_lo = lo * theta_head / (2 * math.pi)
+    if R >= hi * theta_head / (2 * math.pi):
+        raise InputError(
+            "turn_radius",
+            f"< {hi * theta_head / (2 * math.pi):g} m (the lead's start radius at pitch_hi: the circle must lie "
+            "inside the start)",
+            R,
+        )
+    if R >= r_start_lo:
+        raise InputError(
+            "pitch_lo",
+            f"> {2 * math.pi * R / theta_head:g} m (at smaller pitches the lead starts inside the turning circle)",
+            lo,
+        )
+    tol = check_positive("tol", tol, "m")
+    if int(n_scan) != n_scan or n_scan < 2:
+        raise InputError("n_scan", "an integer >= 2", n_scan)
+    v, dt, r = _scan_params(head_speed, dt_scan if dt_scan is not None else 1.0 / head_speed, rate)
+    grid = np.linspace(lo, hi, int(n_scan))
+    feas = np.zeros(grid.size, dtype=bool)
+    margin = np.zeros(grid.size)
+    outs = []
+    for k, p in enumerate(grid):
+        feas[k], margin[k], out = _way_in(formation, float(p), theta_head, R, v, dt, r)
+        outs.append(out)
+    if not feas.any():
+        raise CoilpathError(
+            f"no pitch in [{lo:g}, {hi:g}] m lets the lead reach the turning circle R = {R:g} m without contact; "
+            "raise pitch_hi"
+        )
+    k = int(np.argmax(feas))
+    if k == 0:
+        raise CoilpathError(
+            f"pitch_lo = {lo:g} m is already feasible: the minimum pitch lies below the range; lower pitch_lo"
+        )
+    a, b = float(grid[k - 1]), float(grid[k])  # the switch: infeasible -> feasible
+    out_a = outs[k - 1]
+    # Bisection with the full test while the bracket is wide (contact windows open and
+    # close as the pitch changes, roughly every few mm of pitch) ...
+    while b - a > _PITCH_BISECT:
+        mid = 0.5 * (a + b)
+        ok, _, out = _way_in(formation, mid, theta_head, R, v, dt, r)
+        if ok:
+            b = mid
+        else:
+            a, out_a = mid, out
+    # ... then follow the contact found at the infeasible end: its depth is smooth in pitch.
+    for _ in range(20):
+        # Depth of the contact found at a, as a smooth function of pitch: the minimum
+        # over a window around that contact of the contacting pair's separation.
+        d = _dip_depth(formation, theta_head, R, v, out_a.pair, out_a.time_s)
+        da, db = d(a), d(b)
+        if not (da <= 0.0 < db):
+            break
+        root = brentq(d, a, b, xtol=1e-3 * tol, rtol=4 * np.finfo(float).eps)
+        hi_p = min(b, root + 0.5 * tol)
+        ok_hi, _, out_hi = _way_in(formation, hi_p, theta_head, R, v, dt, r)
+        if ok_hi:
+            lo_p = max(a, root - 0.5 * tol)
+            if d(lo_p) > 0.0:
+                break
+            return MinPitchResult(float(root), R, float(lo_p), grid, margin, feas, out_a.time_s, out_a.pair)
+        # Another contact just above the root: it becomes the new lower end.
+        a, out_a = hi_p, out_hi
+    # Fallback: plain bisection with the full contact scan on the bracket.
+    while b - a > tol:
+        mid = 0.5 * (a + b)
+        ok, _, out = _way_in(formation, mid, theta_head, R, v, dt, r)
+        if ok:
+            b = mid
+        else:
+            a, out_a = mid, out
+    return MinPitchResult(float(b), R, float(a), grid, margin, feas, out_a.time_s, out_a.pair)
+
+
+def _dip_depth(formation, theta_head, R, v, pair, t_contact, window=(3.0, 3.0)):
+    """``d(p)``: minimum of pair ``(i, j)``'s separation over lead travel around ``t_contact`` at pitch p."""
+    i, j = pair
+    f = _truncate(formation, max(i, j) + 1)
+    ii, jj = np.array([i]), np.array([j])
+
+    def d(p: float) -> float:
+        path = default_spiral_path(f, p, theta_head)
+        t_r = time_to_radius(p, theta_head, R, v)
+        lo_t = max(0.0, t_contact - window[0] / v)
+        hi_t = min(t_r, t_contact + window[1] / v)
+        if hi_t <= lo_t:
+            return math.inf
+        ts = np.linspace(lo_t, hi_t, 61)
+        st = place_chain(path, f, v * ts, head_speed=v)
+        sep = pair_separation(st, f, ii, jj)[:, 0]
+        k = int(np.argmin(sep))
+
+        def h(t: float) -> float:
+            s1 = place_chain(path, f, np.array([v * t]), head_speed=v)
+            return float(pair_separation(s1, f, ii, jj)[0, 0])
+
+        a_t, b_t = ts[max(k - 1, 0)], ts[min(k + 1, ts.size - 1)]
+        res = minimize_scalar(h, bounds=(a_t, b_t), method="bounded", options={"xatol": 1e-9})
+        return float(min(res.fun, sep[k]))
+
+    return d
+
+
+# ----------------------------------------------------------------------------------------------
+# Collision probability along a trajectory
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ProbabilityPeakResult:
+    """Result of :func:`collision_probability_peak`.
+
+    Attributes
+    ----------
+    sigma_m : float
+    probability : ndarray, shape (T,)
+        Closed-form probability of any overlap at every time.
+    peak_probability : float
+        Its maximum.
+    peak_index : int
+    peak_time_s : float
+        Time of the peak (NaN if the state has no times).
+    peak_pair : tuple of int
+        The pair contributing most at the peak (``(-1, -1)`` if none).
+    mc_probability, mc_stderr : float
+        Monte Carlo estimate at the peak and its standard error.
+    """
+
+    sigma_m: float
+    probability: np.ndarray = field(repr=False)
+    peak_probability: float = 0.0
+    peak_index: int = 0
+    peak_time_s: float = math.nan
+    peak_pair: tuple[int, int] = (-1, -1)
+    mc_probability: float = 0.0
+    mc_stderr: float = 0.0
+
+    def summary(self) -> dict:
+        return {
+            "sigma_m": self.sigma_m,
+            "peak_probability": self.peak_probability,
+            "peak_time_s": self.peak_time_s,
+            "peak_pair": list(self.peak_pair),
+            "mc_probability": self.mc_probability,
+            "mc_stderr": self.mc_stderr,
+        }
+
+
+def collision_probability_peak(
+    state: ChainState,
+    formation: Formation,
+    sigma: float,
+    *,
+    n_samples: int = 4000,
+    seed: int = 0,
+) -> ProbabilityPeakResult:
+    """Peak collision probability along a trajectory and when it occurs.
+
+    The closed form (:func:`coilpath.collision.collision_probability`) at every time
+    of ``state``, then a seeded Monte Carlo check
+    (:func:`coilpath.collision.collision_probability_mc`) at the peak.
+
+    Parameters
+    ----------
+    state : ChainState
+        The trajectory, shape (T, H).
+    formation : Formation
+    sigma : float
+        Handle position error (m), >= 0.
+    n_samples : int, default 4000
+    seed : int, default 0
+
+    Returns
+    -------
+    ProbabilityPeakResult
+    """
+    p, best = collision_probability(state, formation, sigma)
+    k = int(np.argmax(p)) if p.size else 0
+    t = float(state.t[k]) if p.size else math.nan
+    pk = (int(best[k, 0]), int(best[k, 1])) if p.size else (-1, -1)
+    mc, se = collision_probability_mc(_slice_state(state, k), formation, sigma, n_samples=n_samples, seed=seed)
+    return ProbabilityPeakResult(float(sigma), p, float(p[k]) if p.size else 0.0, k, t, pk, float(mc[0]), float(se[0]))
