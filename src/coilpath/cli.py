@@ -73,32 +73,69 @@ ScenarioArg = Annotated[
 ]
 
 
+class _Stages:
+    """A rich progress bar over named stages (on stderr), or nothing when quiet."""
+
+    def __init__(self, names: tuple[str, ...], enabled: bool) -> None:
+        self.enabled = enabled
+        self.names = names
+        self.progress = None
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.progress = Progress(
+                TextColumn("[bold]{task.description:<22}"), BarColumn(), TimeElapsedColumn(), console=err
+            )
+            self.progress.__enter__()
+            self.task = self.progress.add_task("starting", total=len(self.names))
+        return self
+
+    def step(self, name: str) -> None:
+        if self.progress is not None:
+            done = self.names.index(name) if name in self.names else len(self.names)
+            self.progress.update(self.task, description=name, completed=done)
+
+    def __exit__(self, *exc):
+        if self.progress is not None:
+            if exc[0] is None:
+                self.progress.update(self.task, description="done", completed=len(self.names))
+            self.progress.__exit__(*exc)
+        return False
+
+
+def _emit(data: dict, as_json: bool, quiet: bool, text: str) -> None:
+    if as_json:
+        print(json.dumps(data, ensure_ascii=False))
+    elif not quiet:
+        out.print(text)
+
+
 @app.command()
 def run(
     scenario: ScenarioArg = None,
     out_dir: OutOpt = Path("results"),
+    animate: Annotated[
+        bool, typer.Option("--animate", help="Also write animation.gif (and .mp4 with ffmpeg).")
+    ] = False,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """Run every study of a scenario and write tables, workbooks and figures (default: results/)."""
-    from .runner import run_scenario
+    """Run every study of a scenario; write tables, workbooks and figures (default: results/)."""
+    from .runner import STAGES, run_scenario
     from .scenario import load_scenario
 
     sc = load_scenario(scenario)
-    show = not quiet and not as_json
-    with err.status("running", spinner="dots") if show else _nullcontext() as status:
-
-        def step(msg: str) -> None:
-            if status is not None:
-                status.update(f"running: {msg}")
-
-        report = run_scenario(sc, out_dir, step=step)
+    stages = (*STAGES, "animation") if animate or sc.outputs.animation else STAGES
+    with _Stages(stages, not quiet and not as_json) as bar:
+        report = run_scenario(sc, out_dir, step=bar.step, animate=animate or None)
     if as_json:
         print(json.dumps(report.summary, ensure_ascii=False))
         return
     if not quiet:
         out.print(_headline_table(report.headlines))
-        out.print(f"wrote {len(report.files)} files to {out_dir}/: {', '.join(report.files)}")
+        out.print(f"wrote {len(report.files)} files to {out_dir}/")
 
 
 @app.command()
@@ -117,12 +154,11 @@ def validate(scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML)
     print(f"{scenario}: ok — {sc.name!r}, {f.n_bodies} bodies, studies: {', '.join(enabled) or 'none'}")
 
 
-class _nullcontext:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return False
+PitchOpt = Annotated[float, typer.Option(help="Spiral pitch (m), > 0.")]
+SpeedOpt = Annotated[float, typer.Option("--speed", help="Lead speed (m/s), > 0.")]
+TurnsOpt = Annotated[float, typer.Option("--theta", help="Lead's spiral angle at t = 0, in turns (16 = θ 32π).")]
+RadiusOpt = Annotated[float, typer.Option("--radius", help="Turning-area radius R (m), > 0.")]
+RatioOpt = Annotated[float, typer.Option("--ratio", help="First arc radius over the second, k > 0.")]
 
 
 @app.command("trajectory")
@@ -130,11 +166,12 @@ def trajectory_cmd(
     start: Annotated[float, typer.Option(help="First time (s).")] = 0.0,
     end: Annotated[float, typer.Option(help="Last time (s).")] = 300.0,
     step: Annotated[float, typer.Option(help="Time step (s), > 0.")] = 1.0,
-    pitch: Annotated[float, typer.Option(help="Spiral pitch (m), > 0.")] = 0.55,
-    speed: Annotated[float, typer.Option(help="Lead speed (m/s), > 0.")] = 1.0,
-    theta: Annotated[float, typer.Option(help="Lead's spiral angle at t = 0, in turns (16 = θ 32π).")] = 16.0,
+    pitch: PitchOpt = 0.55,
+    speed: SpeedOpt = 1.0,
+    theta: TurnsOpt = 16.0,
     out_dir: OutOpt = Path("results"),
     quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
 ) -> None:
     """Positions and exact speeds of every handle on the inward spiral: trajectory.csv and result1.xlsx."""
     from .studies import trajectory
@@ -147,12 +184,154 @@ def trajectory_cmd(
     with io.staged_output(out_dir, replace=False) as stage:
         io.write_state_csv(stage / "trajectory.csv", res.state, names)
         io.write_table_workbook(stage / "result1.xlsx", res.state, names)
-    if not quiet:
-        s = res.summary()
-        out.print(
-            f"{s['handles']} handles, t = {s['t_start_s']:g}…{s['t_end_s']:g} s every {s['dt_s']:g} s: "
-            f"wrote trajectory.csv and result1.xlsx to {out_dir}/"
+    s = res.summary()
+    _emit(
+        {"trajectory": s},
+        as_json,
+        quiet,
+        f"{s['handles']} handles, t = {s['t_start_s']:g}…{s['t_end_s']:g} s every {s['dt_s']:g} s: "
+        f"wrote trajectory.csv and result1.xlsx to {out_dir}/",
+    )
+
+
+@app.command("contact")
+def contact_cmd(
+    pitch: PitchOpt = 0.55,
+    speed: SpeedOpt = 1.0,
+    theta: TurnsOpt = 16.0,
+    t_max: Annotated[float | None, typer.Option(help="End of the scanned window (s).")] = None,
+    out_dir: OutOpt = Path("results"),
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """First contact between non-neighbour bodies on the inward spiral; writes result2.xlsx at that instant."""
+    from .studies import first_contact
+
+    formation = bench_dragon()
+    fc = first_contact(formation, pitch=pitch, head_speed=speed, theta_head=2 * np.pi * theta, t_max=t_max)
+    if fc.found:
+        names = formation.labels()
+        with io.staged_output(out_dir, replace=False) as stage:
+            io.write_snapshot_workbook(stage / "result2.xlsx", fc.state, names)
+            io.write_state_csv(stage / "first_contact.csv", fc.state, names)
+        i, j = fc.bodies
+        x, y = fc.head_xy_m
+        text = (
+            f"first contact at t = {fc.time_s:.6f} s between body {i} and body {j}; lead at "
+            f"({x:.6f}, {y:.6f}) m, spiral angle θ = {fc.head_polar_angle_rad:.6f} rad; "
+            f"wrote result2.xlsx and first_contact.csv to {out_dir}/"
         )
+    else:
+        lo, hi = fc.t_window_s
+        text = f"no contact in the scanned window {lo:g}–{hi:g} s"
+    _emit({"first_contact": fc.summary()}, as_json, quiet, text)
+
+
+@app.command("min-pitch")
+def min_pitch_cmd(
+    radius: RadiusOpt = 4.5,
+    pitch_lo: Annotated[float, typer.Option(help="Lower end of the pitch search (m).")] = 0.35,
+    pitch_hi: Annotated[float, typer.Option(help="Upper end of the pitch search (m).")] = 0.55,
+    theta: TurnsOpt = 16.0,
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Smallest spiral pitch that lets the lead reach the turning circle with no contact on the way in."""
+    from .studies import min_pitch
+
+    mp = min_pitch(
+        bench_dragon(), turn_radius=radius, pitch_lo=pitch_lo, pitch_hi=pitch_hi, theta_head=2 * np.pi * theta
+    )
+    _emit({"min_pitch": mp.summary()}, as_json, quiet, f"minimum pitch to reach R = {radius:g} m: {mp.pitch_m:.6f} m")
+
+
+@app.command("turnaround")
+def turnaround_cmd(
+    pitch: PitchOpt = 1.7,
+    radius: RadiusOpt = 4.5,
+    ratio: RatioOpt = 2.0,
+    entry_radius: Annotated[
+        list[float] | None,
+        typer.Option(help="Start the turn further in, at radius R' <= R (m); repeat to compare several."),
+    ] = None,
+    speed: SpeedOpt = 1.0,
+    start: Annotated[float, typer.Option(help="First time (s), 0 = the lead at the entry point.")] = -100.0,
+    end: Annotated[float, typer.Option(help="Last time (s).")] = 100.0,
+    step: Annotated[float, typer.Option(help="Time step (s), > 0.")] = 1.0,
+    out_dir: OutOpt = Path("results"),
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """The S-curve turnaround: geometry, motion through the turn (result4.xlsx); with --entry-radius, shorter turns."""
+    from .studies import entry_radius_study, turn_motion, turnaround_geometry
+
+    formation = bench_dragon()
+    if entry_radius:
+        study = entry_radius_study(formation, pitch=pitch, turn_radius=radius, ratio=ratio, entry_radii=entry_radius)
+        rows = [r.summary() if hasattr(r, "summary") else r for r in study.rows]
+        if as_json:
+            print(json.dumps({"entry_radius_study": rows}, ensure_ascii=False, default=float))
+            return
+        if not quiet:
+            table = Table(title=f"turns starting at R' <= R = {radius:g} m")
+            for col in ("R' (m)", "length (m)", "min clearance (m)", "inside R", "link fits", "feasible"):
+                table.add_column(col, justify="right")
+            yes = {True: "yes", False: "no"}
+            for r in study.rows:
+                clear = "—" if not np.isfinite(r.min_clearance) else f"{r.min_clearance:.6f}"
+                table.add_row(
+                    f"{r.entry_radius:.6f}",
+                    f"{r.length:.6f}",
+                    clear,
+                    yes[bool(r.inside)],
+                    yes[bool(r.link_fits)],
+                    yes[bool(r.feasible)],
+                )
+            out.print(table)
+            if study.shortest is not None:
+                out.print(
+                    f"shortest collision-free turn: R' = {study.shortest.entry_radius:.6f} m, "
+                    f"length {study.shortest.length:.6f} m"
+                )
+        return
+    geo = turnaround_geometry(pitch=pitch, turn_radius=radius, ratio=ratio)
+    tm = turn_motion(
+        formation, pitch=pitch, head_speed=speed, turn_radius=radius, ratio=ratio, t_start=start, t_end=end, dt=step
+    )
+    names = formation.labels()
+    with io.staged_output(out_dir, replace=False) as stage:
+        io.write_table_workbook(stage / "result4.xlsx", tm.state, names)
+        io.write_state_csv(stage / "turnaround.csv", tm.state, names)
+    (ex, ey), (r1, r2) = geo.entry, geo.radii
+    _emit(
+        {"turnaround": geo.summary()},
+        as_json,
+        quiet,
+        f"S-curve: length {geo.length:.6f} m, radii {r1:.6f} / {r2:.6f} m, entry ({ex:.6f}, {ey:.6f}) m; "
+        f"wrote result4.xlsx and turnaround.csv to {out_dir}/",
+    )
+
+
+@app.command("max-speed")
+def max_speed_cmd(
+    pitch: PitchOpt = 1.7,
+    radius: RadiusOpt = 4.5,
+    ratio: RatioOpt = 2.0,
+    limit: Annotated[float, typer.Option(help="Speed limit of every handle (m/s), > 0.")] = 2.0,
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Largest constant lead speed that keeps every handle under the speed limit through the whole turn."""
+    from .studies import max_head_speed
+
+    ms = max_head_speed(bench_dragon(), pitch=pitch, turn_radius=radius, ratio=ratio, speed_limit=limit)
+    _emit(
+        {"max_head_speed": ms.summary()},
+        as_json,
+        quiet,
+        f"maximum lead speed {ms.speed_mps:.6f} m/s (peak speed ratio {ms.peak_ratio:.6f} at handle {ms.handle}, "
+        f"t ≈ {ms.at_time_s:.2f} s at 1 m/s)",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

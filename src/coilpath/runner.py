@@ -272,8 +272,11 @@ def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     if tm is not None and ms is not None:
         from .kinematics import place_chain
 
+        st = tm.state
         # A fine grid of lead positions around the turn: the peaks are narrow.
-        s = np.arange(-0.25 * geo.length, 3.0 * geo.length, geo.length / 400.0)
+        lo = max(-0.25 * geo.length, float(st.s[0, 0]))
+        hi = min(3.0 * geo.length, float(st.s[-1, 0]))
+        s = np.linspace(lo, hi, 1200)
         ratio = place_chain(tm.path, formation, s).speed
         # The x axis is the lead's arc position, i.e. time at 1 m/s (the reference's convention).
         phases = {"arc 1": 0.0, "arc 2": geo.s_join, "out-spiral": geo.length}

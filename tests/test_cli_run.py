@@ -1,0 +1,129 @@
+"""End-to-end: `coilpath run` on scenarios, the study commands, and bad scenario files."""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from coilpath.cli import main
+from coilpath.scenario import load_scenario
+from coilpath.studies import max_head_speed, trajectory, turnaround_geometry
+from conftest import read_sheets
+
+DATA = Path(__file__).parent / "data"
+SMALL = DATA / "small.toml"
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "x"
+    assert main(["run", str(SMALL), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_small_scenario_writes_every_file_it_asks_for(small_run):
+    files = {str(p.relative_to(small_run)) for p in small_run.rglob("*") if p.is_file()}
+    figs = {
+        f"figures/{n}.png"
+        for n in ("formation", "speed_heatmap", "clearance", "pitch_margin", "turnaround", "speed_ratio")
+    }
+    # No contact in this scenario, so there is no result2.xlsx / first_contact.csv.
+    assert files == {"summary.json", "trajectory.csv", "turnaround.csv", "result1.xlsx", "result4.xlsx"} | figs
+    for f in figs:
+        with Image.open(small_run / f) as im:
+            im.verify()
+            assert im.size[0] > 300 and im.size[1] > 200
+
+
+def test_small_scenario_summary_matches_the_studies(small_run):
+    s = json.loads((small_run / "summary.json").read_text(encoding="utf-8"))
+    assert list(s) == ["trajectory", "first_contact", "min_pitch", "turnaround", "max_head_speed"]
+    sc = load_scenario(SMALL)
+    f = sc.build_formation()
+    assert s["trajectory"] == {"t_start_s": 0.0, "t_end_s": 20.0, "dt_s": 0.5, "handles": f.n_handles}
+    assert s["first_contact"] == {"time_s": None, "bodies": None, "head_polar_angle_rad": None, "head_xy_m": None}
+    geo = turnaround_geometry(pitch=1.0, turn_radius=2.5, ratio=2.0)
+    assert s["turnaround"]["length_m"] == geo.length
+    assert set(s["turnaround"]) >= {"length_m", "radii_m", "entry_m", "exit_m", "join_m", "centres_m"}
+    ms = max_head_speed(f, pitch=1.0, turn_radius=2.5, ratio=2.0, speed_limit=1.5)
+    assert s["max_head_speed"] == ms.summary()
+    assert set(s["min_pitch"]) == {"pitch_m", "turn_radius_m"}
+
+
+def test_small_scenario_workbook_labels_and_values(small_run):
+    sc = load_scenario(SMALL)
+    f = sc.build_formation()
+    names = f.labels()
+    sheets = read_sheets(small_run / "result1.xlsx")
+    pos, spd = sheets["位置"], sheets["速度"]
+    assert pos[0][1:4] == ("0 s", "0.5 s", "1 s")
+    assert [r[0] for r in pos[1:]] == [f"{n}{a} (m)" for n in names for a in "xy"]
+    assert spd[1][0] == "龙头 (m/s)" and spd[2][0] == "第1节龙身  (m/s)" and spd[-1][0] == "龙尾（后） (m/s)"
+    ref = trajectory(f, pitch=0.4, theta_head=sc.theta_head, t_end=20.0, dt=0.5).state
+    np.testing.assert_array_equal(np.array(pos[1][1:], dtype=float), np.round(ref.xy[:, 0, 0], 6) + 0.0)
+    np.testing.assert_array_equal(np.array(spd[-1][1:], dtype=float), np.round(ref.speed[:, -1], 6) + 0.0)
+    turn = read_sheets(small_run / "result4.xlsx")["位置"]
+    assert turn[0][1] == "-10 s" and turn[0][-1] == "10 s"
+
+
+def test_study_commands_print_json(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["turnaround", "--out", str(out), "--json", "--start", "-2", "--end", "2"]) == 0
+    t = json.loads(capsys.readouterr().out)["turnaround"]
+    assert round(t["length_m"], 6) == 13.621245
+    assert [round(v, 6) for v in t["radii_m"]] == [3.005418, 1.502709]
+    assert [round(v, 6) for v in t["entry_m"]] == [-2.711856, -3.591078]
+    assert sorted(os.listdir(out)) == ["result4.xlsx", "turnaround.csv"]
+    assert main(["max-speed", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["max_head_speed"]
+    assert round(m["speed_mps"], 6) == 1.246266 and m["handle"] == 3
+    assert main(["contact", "--out", str(out), "--json"]) == 0
+    c = json.loads(capsys.readouterr().out)["first_contact"]
+    assert round(c["time_s"], 6) == 412.473838 and c["bodies"] == [0, 8]
+    assert [round(v, 6) for v in c["head_xy_m"]] == [1.209931, 1.942784]
+    rows = read_sheets(out / "result2.xlsx")["Sheet1"]
+    assert rows[0] == (None, "横坐标x (m)", "纵坐标y (m)", "速度 (m/s)")
+    assert rows[1][1:3] == (1.209931, 1.942784)
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("[path\npitch = 1", "TOML syntax error"),
+        ("[path]\npich = 1", "path.pich: unknown key"),
+        ('[path]\npitch = "x"', "path.pitch"),
+        ("[motion]\nhead_speed = -1", "motion.head_speed"),
+    ],
+)
+def test_bad_scenario_one_line_exit_2_results_untouched(tmp_path, capsys, text, needle):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text, encoding="utf-8")
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    assert main(["run", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.toml" in err[0] and needle in err[0]
+    assert os.listdir(out) == ["summary.json"] and (out / "summary.json").read_text() == "{}"
+    assert sorted(os.listdir(tmp_path)) == ["bad.toml", "results"]
+
+
+def test_validate_lists_every_problem(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[path]\npitch = -1\nfoo = 2\n[turn]\nradius = 0\n", encoding="utf-8")
+    assert main(["validate", str(bad)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 3 and all(line.startswith(str(bad)) for line in lines)
+    assert main(["validate", str(SMALL)]) == 0
+    assert "ok" in capsys.readouterr().out
+
+
+def test_output_folder_that_cannot_be_written(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", str(SMALL), "--out", str(blocker / "sub"), "--quiet"]) == 2
+    assert "cannot be written" in capsys.readouterr().err
+    assert blocker.read_text() == "x"
