@@ -193,3 +193,11 @@ def test_trajectory_bad_input(kwargs, field):
         trajectory(**kwargs)
     assert e.value.field == field
     assert "allowed" in str(e.value)
+
+
+def test_counter_clockwise_is_the_mirror_image():
+    a = trajectory(t_end=20.0).state
+    b = trajectory(t_end=20.0, clockwise=False).state
+    np.testing.assert_array_equal(b.xy[..., 0], a.xy[..., 0])
+    np.testing.assert_array_equal(b.xy[..., 1], -a.xy[..., 1])
+    np.testing.assert_array_equal(b.speed, a.speed)

@@ -97,6 +97,7 @@ def run_scenario(
                 t_start=w.t_start,
                 t_end=w.t_end,
                 dt=w.dt,
+                clockwise=sc.path.clockwise,
             )
             results["trajectory"] = traj
             report.summary["trajectory"] = traj.summary()
@@ -132,6 +133,7 @@ def run_scenario(
                 head_speed=sc.motion.head_speed,
                 theta_head=sc.theta_head,
                 t_max=want.first_contact.t_max,
+                clockwise=sc.path.clockwise,
             )
             results["first_contact"] = fc
             report.summary["first_contact"] = fc.summary()

@@ -338,6 +338,7 @@ def first_contact(
     t_max: float | None = None,
     dt_scan: float | None = None,
     rate: float | None = None,
+    clockwise: bool = True,
 ) -> FirstContactResult:
     """Earliest time at which any non-neighbour bodies touch on the inward spiral.
 
@@ -359,6 +360,8 @@ def first_contact(
     rate : float, optional
         Bound on how fast a separation falls, in m per m of lead travel (default 0.1);
         see the module docstring.
+    clockwise : bool, default True
+        Sense of coiling; the mirror image has the same contact time and bodies.
 
     Returns
     -------
@@ -371,7 +374,7 @@ def first_contact(
     if theta_head <= 0:
         raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
     v, dt, r = _scan_params(head_speed, dt_scan, rate)
-    path = default_spiral_path(formation, pitch, theta_head)
+    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
     t_end = path.s_max / v
     if t_max is not None:
         t_end = min(t_end, check_positive("t_max", t_max, "s"))

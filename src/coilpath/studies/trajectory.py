@@ -18,9 +18,9 @@ DEFAULT_THETA_HEAD = 32.0 * np.pi
 
 
 def default_spiral_path(
-    formation: Formation, pitch: float = 0.55, theta_head: float = DEFAULT_THETA_HEAD
+    formation: Formation, pitch: float = 0.55, theta_head: float = DEFAULT_THETA_HEAD, *, clockwise: bool = True
 ) -> CompositePath:
-    """The clockwise inward spiral with ``s = 0`` at the lead's start and room for the whole formation behind it.
+    """The inward spiral with ``s = 0`` at the lead's start and room for the whole formation behind it.
 
     A link's arc is longer than its chord. Behind the lead the spiral's curvature
     only decreases, so no link needs more arc than on a circle of the lead's
@@ -33,7 +33,7 @@ def default_spiral_path(
     kappa = (2.0 + phi * phi) / (b * (1.0 + phi * phi) ** 1.5)
     half = 0.5 * formation.links * kappa
     arcs = np.where(half < 1.0, 2.0 * np.arcsin(np.minimum(half, 1.0)) / kappa, 0.5 * np.pi * formation.links)
-    return inward_spiral(pitch, theta_head, float(arcs.sum()))
+    return inward_spiral(pitch, theta_head, float(arcs.sum()), clockwise=clockwise)
 
 
 @dataclass(frozen=True)
@@ -86,6 +86,7 @@ def trajectory(
     t_start: float = 0.0,
     t_end: float = 300.0,
     dt: float = 1.0,
+    clockwise: bool = True,
 ) -> TrajectoryResult:
     """Every handle's position and exact speed while the lead coils in at constant speed.
 
@@ -101,6 +102,8 @@ def trajectory(
         Spiral angle of the lead at t = 0 (rad), > 0.
     t_start, t_end, dt : float
         Time grid (s): ``t_start, t_start + dt, …, t_end``; ``dt > 0``.
+    clockwise : bool, default True
+        Sense of coiling in (counter-clockwise gives the mirror image, y → −y).
 
     Returns
     -------
@@ -120,7 +123,7 @@ def trajectory(
     if theta_head <= 0:
         raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
     t = time_grid(t_start, t_end, dt)
-    path = default_spiral_path(formation, pitch, theta_head)
+    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
     if t[-1] * head_speed > path.s_max or t[0] * head_speed < path.s_min:
         bad = t[-1] if t[-1] * head_speed > path.s_max else t[0]
         raise InputError(
