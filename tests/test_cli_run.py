@@ -127,3 +127,55 @@ def test_output_folder_that_cannot_be_written(tmp_path, capsys):
     assert main(["run", str(SMALL), "--out", str(blocker / "sub"), "--quiet"]) == 2
     assert "cannot be written" in capsys.readouterr().err
     assert blocker.read_text() == "x"
+
+
+def test_sweep_command_errors(tmp_path, capsys):
+    import time
+
+    assert main(["sweep", str(SMALL), "--quiet"]) == 2
+    assert "add a [sweep] table" in capsys.readouterr().err
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\ngrid."turn.radius" = [4.5, 5.0]\n', encoding="utf-8")
+    t0 = time.monotonic()
+    assert main(["sweep", str(sweep), "--scheduler", "tcp://127.0.0.1:1", "--quiet", "--out", str(tmp_path / "o")]) == 2
+    assert time.monotonic() - t0 < 15  # a clear error, not a hang
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach the Dask scheduler" in err[0]
+    assert not (tmp_path / "o").exists()
+    bad = tmp_path / "b.toml"
+    bad.write_text('[sweep]\ngrid."turn.radiu" = [4.5]\n', encoding="utf-8")
+    assert main(["sweep", str(bad)]) == 2
+    assert "unknown parameter 'turn.radiu'" in capsys.readouterr().err
+
+
+def test_sweep_command_writes_table_and_heatmap(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        """
+[formation]
+bodies = [
+    { count = 1, length = 3.41, width = 0.30, hole = 0.275 },
+    { count = 30, length = 2.2, width = 0.30, hole = 0.275 },
+]
+[sweep]
+studies = ["turnaround"]
+grid."turn.pitch" = [1.5, 1.7]
+grid."turn.radius" = [4.5, 5.0]
+heatmap = { x = "turn.pitch", y = "turn.radius", value = "turnaround.length_m" }
+[outputs]
+figure_formats = ["png"]
+""",
+        encoding="utf-8",
+    )
+    out = tmp_path / "o"
+    assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["sweep"]
+    assert summary["points"] == 4 and summary["errors"] == 0
+    assert sorted(os.listdir(out)) == ["sweep.csv", "sweep.parquet", "sweep_heatmap.png"]
+    import csv
+
+    with open(out / "sweep.csv", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    geo = turnaround_geometry(pitch=1.7, turn_radius=5.0)
+    row = next(r for r in rows if r["turn.pitch"] == "1.7" and r["turn.radius"] == "5.0")
+    assert float(row["turnaround.length_m"]) == geo.length

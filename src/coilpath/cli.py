@@ -334,6 +334,61 @@ def max_speed_cmd(
     )
 
 
+@app.command("sweep")
+def sweep_cmd(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file with a [sweep] table.")],
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 (default: a local cluster).")
+    ] = None,
+    workers: Annotated[int | None, typer.Option(help="Workers of the local cluster (default: one per core).")] = None,
+    out_dir: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder (default: sweep-<name>).")] = None,
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run the studies of a scenario's [sweep] grid, every point a Dask task; write a table and a heat map."""
+    from .errors import InputError
+    from .scenario import ScenarioError, load_scenario
+    from .sweep import run_sweep
+
+    sc = load_scenario(scenario)
+    if sc.sweep is None:
+        raise ScenarioError([f"{scenario}: sweep: missing: add a [sweep] table with a grid (docs/scenarios.md)"])
+    if workers is not None and workers < 1:
+        raise InputError("--workers", ">= 1", workers)
+    dest = out_dir if out_dir is not None else Path(f"sweep-{sc.name}")
+    show = not quiet and not as_json
+    if show:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        bar = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err)
+    with bar if show else _Stages((), False):
+        task = bar.add_task("sweep", total=None) if show else None
+
+        def progress(done: int, total: int) -> None:
+            if task is not None:
+                bar.update(task, completed=done, total=total)
+
+        res = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress)
+    with io.staged_output(dest, replace=False) as stage:
+        res.to_csv(stage / "sweep.csv")
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            pass
+        else:
+            res.to_parquet(stage / "sweep.parquet")
+        if sc.sweep.heatmap is not None:
+            from .plot import save_figure
+
+            save_figure(res.heatmap_figure(), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
+    _emit(
+        {"sweep": {"points": res.n_points, "errors": res.n_errors, "columns": list(res.columns)}},
+        as_json,
+        quiet,
+        f"{res.n_points} points ({res.n_errors} with errors): wrote sweep.csv to {dest}/",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     try:

@@ -191,7 +191,8 @@ class GridRange(_Model):
         if self.num == 1:
             return [self.start]
         step = (self.stop - self.start) / (self.num - 1)
-        return [self.start + i * step for i in range(self.num)]
+        # Rounded to 12 decimals so that {start = 1.2, stop = 2.1, num = 10} gives 1.7, not 1.7000000000000002.
+        return [round(self.start + i * step, 12) + 0.0 for i in range(self.num)]
 
 
 SWEEP_STUDIES = ("trajectory", "first_contact", "min_pitch", "turnaround", "max_speed")
@@ -251,7 +252,10 @@ class Scenario(_Model):
     sweep: SweepSpec | None = None
 
     def with_values(self, values: dict[str, float]) -> Scenario:
-        """A copy with dotted fields set, e.g. ``{"turn.radius": 4.0}``; validated again."""
+        """A copy with dotted fields set, e.g. ``{"turn.radius": 4.0}``; validated again.
+
+        Raises :class:`ScenarioError` (listing every problem) if the result is invalid.
+        """
         data = self.model_dump()
         for name, value in values.items():
             node = data
@@ -259,6 +263,9 @@ class Scenario(_Model):
             for part in head:
                 node = node[part]
             node[last] = value
+        problems = validation_problems(data, "scenario")
+        if problems:
+            raise ScenarioError(problems)
         return Scenario.model_validate(data)
 
     @property
