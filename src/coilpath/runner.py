@@ -44,6 +44,61 @@ class RunReport:
     headlines: list[tuple[str, str, str]] = field(default_factory=list)  # (quantity, value, reference)
 
 
+def run_study(sc: Scenario, formation, name: str):
+    """Run one study with its parameters taken from the scenario; returns the study's result object.
+
+    ``name`` is one of ``"trajectory"``, ``"first_contact"``, ``"min_pitch"``,
+    ``"turnaround"`` (the S-curve geometry), ``"turn_motion"`` and ``"max_speed"``.
+    The single place where scenario fields become study arguments (``run`` and
+    ``sweep`` both use it).
+    """
+    from . import studies
+
+    turn = dict(
+        pitch=sc.turn.pitch, turn_radius=sc.turn.radius, ratio=sc.turn.arc_ratio, entry_radius=sc.turn.entry_radius
+    )
+    w = sc.studies
+    if name == "trajectory":
+        return studies.trajectory(
+            formation,
+            pitch=sc.path.pitch,
+            head_speed=sc.motion.head_speed,
+            theta_head=sc.theta_head,
+            t_start=w.trajectory.t_start,
+            t_end=w.trajectory.t_end,
+            dt=w.trajectory.dt,
+            clockwise=sc.path.clockwise,
+        )
+    if name == "first_contact":
+        return studies.first_contact(
+            formation,
+            pitch=sc.path.pitch,
+            head_speed=sc.motion.head_speed,
+            theta_head=sc.theta_head,
+            t_max=w.first_contact.t_max,
+            clockwise=sc.path.clockwise,
+        )
+    if name == "min_pitch":
+        return studies.min_pitch(
+            formation,
+            turn_radius=sc.turn.radius,
+            pitch_lo=w.min_pitch.pitch_lo,
+            pitch_hi=w.min_pitch.pitch_hi,
+            head_speed=sc.motion.head_speed,
+            theta_head=sc.theta_head,
+        )
+    if name == "turnaround":
+        return studies.turnaround_geometry(**turn)
+    if name == "turn_motion":
+        m = w.turnaround
+        return studies.turn_motion(
+            formation, head_speed=sc.motion.head_speed, t_start=m.t_start, t_end=m.t_end, dt=m.dt, **turn
+        )
+    if name == "max_speed":
+        return studies.max_head_speed(formation, speed_limit=sc.limits.speed_limit, **turn)
+    raise ValueError(f"unknown study {name!r}")
+
+
 def run_default(out_dir: Path | str, *, step: Callable[[str], None] | None = None) -> RunReport:
     """Run the default scenario (the paper's 223-agent echelon) into ``out_dir``."""
     return run_scenario(Scenario(), out_dir, step=step)
@@ -72,7 +127,6 @@ def run_scenario(
     animate : bool, optional
         Write the animation; default ``scenario.outputs.animation``.
     """
-    from . import studies
     from .studies import contact
 
     step = step or (lambda _msg: None)
@@ -89,16 +143,7 @@ def run_scenario(
         if want.trajectory.enabled:
             step("trajectory")
             w = want.trajectory
-            traj = studies.trajectory(
-                formation,
-                pitch=sc.path.pitch,
-                head_speed=sc.motion.head_speed,
-                theta_head=sc.theta_head,
-                t_start=w.t_start,
-                t_end=w.t_end,
-                dt=w.dt,
-                clockwise=sc.path.clockwise,
-            )
+            traj = run_study(sc, formation, "trajectory")
             results["trajectory"] = traj
             report.summary["trajectory"] = traj.summary()
             if sc.outputs.csv:
@@ -127,14 +172,7 @@ def run_scenario(
 
         if want.first_contact.enabled:
             step("first contact")
-            fc = contact.first_contact(
-                formation,
-                pitch=sc.path.pitch,
-                head_speed=sc.motion.head_speed,
-                theta_head=sc.theta_head,
-                t_max=want.first_contact.t_max,
-                clockwise=sc.path.clockwise,
-            )
+            fc = run_study(sc, formation, "first_contact")
             results["first_contact"] = fc
             report.summary["first_contact"] = fc.summary()
             if fc.found:
@@ -153,30 +191,17 @@ def run_scenario(
 
         if want.min_pitch.enabled:
             step("minimum pitch")
-            mp = contact.min_pitch(
-                formation,
-                turn_radius=sc.turn.radius,
-                pitch_lo=want.min_pitch.pitch_lo,
-                pitch_hi=want.min_pitch.pitch_hi,
-                head_speed=sc.motion.head_speed,
-                theta_head=sc.theta_head,
-            )
+            mp = run_study(sc, formation, "min_pitch")
             results["min_pitch"] = mp
             report.summary["min_pitch"] = mp.summary()
             report.headlines.append(
                 (f"minimum pitch to reach R = {sc.turn.radius:g} m", f"{mp.pitch_m:.6f} m", ref("min_pitch"))
             )
 
-        turn_kw = dict(
-            pitch=sc.turn.pitch, turn_radius=sc.turn.radius, ratio=sc.turn.arc_ratio, entry_radius=sc.turn.entry_radius
-        )
         if want.turnaround.enabled:
             step("turnaround")
-            w = want.turnaround
-            geo = studies.turnaround_geometry(**turn_kw)
-            tm = studies.turn_motion(
-                formation, head_speed=sc.motion.head_speed, t_start=w.t_start, t_end=w.t_end, dt=w.dt, **turn_kw
-            )
+            geo = run_study(sc, formation, "turnaround")
+            tm = run_study(sc, formation, "turn_motion")
             results["turnaround"] = geo
             results["turn_motion"] = tm
             summ = geo.summary()
@@ -192,7 +217,7 @@ def run_scenario(
 
         if want.max_speed.enabled:
             step("maximum lead speed")
-            ms = studies.max_head_speed(formation, speed_limit=sc.limits.speed_limit, **turn_kw)
+            ms = run_study(sc, formation, "max_speed")
             results["max_head_speed"] = ms
             report.summary["max_head_speed"] = ms.summary()
             report.headlines.append(

@@ -293,80 +293,17 @@ def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _study_trajectory(sc: Scenario, formation) -> dict:
-    from .studies import trajectory
+def _summary_of(name: str) -> Callable[[Scenario, Any], dict]:
+    def run(sc: Scenario, formation) -> dict:
+        from .runner import run_study
 
-    w = sc.studies.trajectory
-    res = trajectory(
-        formation,
-        pitch=sc.path.pitch,
-        head_speed=sc.motion.head_speed,
-        theta_head=sc.theta_head,
-        t_start=w.t_start,
-        t_end=w.t_end,
-        dt=w.dt,
-    )
-    return res.summary()
+        return run_study(sc, formation, name).summary()
 
-
-def _study_first_contact(sc: Scenario, formation) -> dict:
-    from .studies.contact import first_contact
-
-    res = first_contact(
-        formation,
-        pitch=sc.path.pitch,
-        head_speed=sc.motion.head_speed,
-        theta_head=sc.theta_head,
-        t_max=sc.studies.first_contact.t_max,
-    )
-    return res.summary()
-
-
-def _study_min_pitch(sc: Scenario, formation) -> dict:
-    from .studies.contact import min_pitch
-
-    w = sc.studies.min_pitch
-    res = min_pitch(
-        formation,
-        turn_radius=sc.turn.radius,
-        pitch_lo=w.pitch_lo,
-        pitch_hi=w.pitch_hi,
-        head_speed=sc.motion.head_speed,
-        theta_head=sc.theta_head,
-    )
-    return res.summary()
-
-
-def _study_turnaround(sc: Scenario, formation) -> dict:
-    from .studies import turnaround_geometry
-
-    t = sc.turn
-    return turnaround_geometry(
-        pitch=t.pitch, turn_radius=t.radius, ratio=t.arc_ratio, entry_radius=t.entry_radius
-    ).summary()
-
-
-def _study_max_speed(sc: Scenario, formation) -> dict:
-    from .studies import max_head_speed
-
-    t = sc.turn
-    res = max_head_speed(
-        formation,
-        pitch=t.pitch,
-        turn_radius=t.radius,
-        ratio=t.arc_ratio,
-        speed_limit=sc.limits.speed_limit,
-        entry_radius=t.entry_radius,
-    )
-    return res.summary()
+    return run
 
 
 _STUDIES: dict[str, Callable[[Scenario, Any], dict]] = {
-    "trajectory": _study_trajectory,
-    "first_contact": _study_first_contact,
-    "min_pitch": _study_min_pitch,
-    "turnaround": _study_turnaround,
-    "max_speed": _study_max_speed,
+    name: _summary_of(name) for name in ("trajectory", "first_contact", "min_pitch", "turnaround", "max_speed")
 }
 
 
