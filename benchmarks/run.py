@@ -5,14 +5,24 @@ Usage::
     python benchmarks/run.py            # all entries
     python benchmarks/run.py -k contact # entries whose name contains "contact"
     python benchmarks/run.py --repeats 7 --no-cli
+    python benchmarks/run.py --large    # large formations only (224, 1,000, 10,000 bodies)
+    python benchmarks/run.py --large -k 1,000
 
 Prints a Markdown table (median, min, target) and the machine it ran on, for
 docs/performance.md. Timings are wall-clock ``time.perf_counter`` around one call.
+
+``--large`` runs each entry of :func:`_large_entries` once, in a fresh subprocess
+(so its peak resident memory, ``ru_maxrss``, is that run's own): kinematics and
+exact collision (:func:`coilpath.collision.clearance_chunked`) of a uniform
+formation on an inward spiral, then the scaling exponent between the 1,000- and
+10,000-body runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
 import platform
 import statistics
@@ -49,6 +59,101 @@ def _entries() -> list[Entry]:
         if fn is not None:
             out.append(Entry(name, fn, target, repeats))
     return out
+
+
+@dataclass
+class LargeEntry:
+    """Kinematics + exact collision of ``n_bodies`` uniform bodies over ``n_times`` steps of 1 s."""
+
+    name: str
+    n_bodies: int
+    n_times: int
+    target_s: float | None
+    target_rss_gib: float | None
+
+
+#: Large-formation spiral: pitch, body length, width, hole (m); the lead speed (m/s) and
+#: where the lead ends after the last step (spiral angle, rad: the 16th turn, r = 8.8 m).
+LARGE_PITCH, LARGE_BODY, LARGE_SPEED, LARGE_THETA_END = 0.55, (2.2, 0.3, 0.275), 1.0, 32.0 * math.pi
+
+
+def _large_entries() -> list[LargeEntry]:
+    return [
+        LargeEntry("kinematics + exact collision, 224 bodies × 1,000 steps", 224, 1000, None, None),
+        LargeEntry("kinematics + exact collision, 1,000 bodies × 1,000 steps", 1000, 1000, None, None),
+        LargeEntry("kinematics + exact collision, 10,000 bodies × 1,000 steps", 10000, 1000, 60.0, 4.0),
+    ]
+
+
+def large_case(n_bodies: int, n_times: int) -> dict:
+    """Run one large case in this process; the time covers the path, the kinematics and the collision."""
+    import resource
+
+    from coilpath.collision import clearance_chunked
+    from coilpath.formation import Formation
+    from coilpath.paths import spiral_arc_length, spiral_arc_length_inverse
+    from coilpath.studies.trajectory import default_spiral_path
+
+    t0 = time.perf_counter()
+    formation = Formation.uniform(n_bodies, *LARGE_BODY)
+    b = LARGE_PITCH / (2.0 * math.pi)
+    travel = LARGE_SPEED * (n_times - 1)
+    theta_head = float(spiral_arc_length_inverse(float(spiral_arc_length(LARGE_THETA_END, b)) + travel, b))
+    path = default_spiral_path(formation, LARGE_PITCH, theta_head)
+    t = np.arange(n_times, dtype=float)
+    cl = clearance_chunked(path, formation, t, LARGE_SPEED)
+    wall = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
+    return {
+        "n_bodies": n_bodies,
+        "n_times": n_times,
+        "wall_s": wall,
+        "peak_rss_bytes": rss,
+        "lead_start_radius_m": b * theta_head,
+        "tail_start_radius_m": float(np.hypot(*path.point(np.array([path.s_min]))[0])),
+        "min_clearance_m": float(cl.value.min()),
+        "contact_steps": int(np.count_nonzero(cl.contact)),
+    }
+
+
+def run_large(k: str) -> bool:
+    """Each large entry in a fresh subprocess; print the table and the scaling exponent."""
+    print("| benchmark | wall time | µs per body-step | peak RSS | target | |")
+    print("|---|---:|---:|---:|---:|---|")
+    ok = True
+    walls: dict[int, float] = {}
+    notes: list[str] = []
+    for e in _large_entries():
+        if k not in e.name:
+            continue
+        out = subprocess.run(
+            [sys.executable, __file__, "--large-child", str(e.n_bodies), str(e.n_times)],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        wall, gib = r["wall_s"], r["peak_rss_bytes"] / 2**30
+        walls[e.n_bodies] = wall
+        good = (e.target_s is None or wall <= e.target_s) and (e.target_rss_gib is None or gib <= e.target_rss_gib)
+        ok &= good
+        tgt = f"≤ {e.target_s:g} s, ≤ {e.target_rss_gib:g} GiB" if e.target_s else ""
+        per = wall / (e.n_bodies * e.n_times) * 1e6
+        print(f"| {e.name} | {wall:.2f} s | {per:.2f} | {gib:.2f} GiB | {tgt} | {'ok' if good else 'MISSED'} |")
+        notes.append(
+            f"- {e.n_bodies} bodies: lead from r = {r['lead_start_radius_m']:.1f} m, tail from r ="
+            f" {r['tail_start_radius_m']:.1f} m; min clearance {r['min_clearance_m']:.4f} m,"
+            f" {r['contact_steps']} steps in contact"
+        )
+        sys.stdout.flush()
+    print("\n" + "\n".join(notes))
+    if 1000 in walls and 10000 in walls:
+        expo = math.log(walls[10000] / walls[1000]) / math.log(10.0)
+        good = expo <= 1.2
+        ok &= good
+        status = "ok" if good else "MISSED"
+        print(f"\nscaling exponent log(t_10k / t_1k) / log 10 = {expo:.3f} (target ≤ 1.2: {status})")
+    return ok
 
 
 def time_call(fn: Callable[[], object], repeats: int) -> list[float]:
@@ -102,8 +207,15 @@ def main() -> int:
     ap.add_argument("-k", default="", help="only entries whose name contains this")
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--no-cli", action="store_true", help="skip the `coilpath run` wall time")
+    ap.add_argument("--large", action="store_true", help="only the large-formation runs (one subprocess each)")
+    ap.add_argument("--large-child", nargs=2, type=int, metavar=("N", "T"), help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.large_child:
+        print(json.dumps(large_case(*a.large_child)))
+        return 0
     print(f"machine: {machine()}\n")
+    if a.large:
+        return 0 if run_large(a.k) else 1
     print("| benchmark | median | min | target | |")
     print("|---|---:|---:|---:|---|")
     ok = True

@@ -22,10 +22,12 @@ Broad phase
     Two rectangles whose centres are further apart than the sum of their
     half-diagonals plus ``√2·horizon`` are at Euclidean distance ``>= √2·horizon``
     and hence at separation ``>= horizon``. :func:`clearance` finds the candidate
-    pairs with one k-d tree over the points ``(t_index·BIG, x, y)`` for all times at
-    once and evaluates the exact separation only on them, so the clearance
-    *saturated at the horizon* is exact: ``value = min(horizon, min over all
-    non-neighbour pairs of sep)``.
+    pairs with one k-d tree over the points ``(t_index·BIG, x, y)`` of a batch of
+    times (about 2¹⁵ bodies × times, so the tree and its pairs stay cache-sized)
+    and evaluates the exact separation only on them, so the clearance *saturated at
+    the horizon* is exact: ``value = min(horizon, min over all non-neighbour pairs
+    of sep)``. :func:`clearance_chunked` also simulates in time chunks, so memory
+    stays bounded for large formations (10,000 bodies × 1,000 steps: 24 s, 0.7 GiB).
 
 Point-set model (the paper's, Section III)
     A grid of points in each body, rotated into the other body's frame by the unit
@@ -53,7 +55,8 @@ from scipy.special import ndtr, owens_t
 
 from .errors import CoilpathError, InputError, check_finite, check_positive
 from .formation import Formation
-from .kinematics import ChainState
+from .kinematics import ChainState, simulate
+from .paths import CompositePath
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -66,6 +69,7 @@ __all__ = [
     "candidate_pairs",
     "clearance",
     "clearance_all_pairs",
+    "clearance_chunked",
     "collision_probability",
     "collision_probability_mc",
     "pair_separation",
@@ -83,6 +87,13 @@ IntArray = NDArray[np.intp]
 #: Default saturation level of :func:`clearance` (m): separations at or above it are reported as it.
 DEFAULT_HORIZON = 0.5
 _SQRT2 = math.sqrt(2.0)
+#: Bodies × times per batch of :func:`clearance`: the k-d tree (and its ~10 candidate
+#: pairs per body on a dense coil) then stays cache-sized; bigger batches are slower.
+_BATCH_BODY_TIMES = 1 << 15
+#: Candidate pairs per batch of the exact separation (its temporaries stay in L2 cache).
+_NARROW_BATCH = 1 << 14
+#: Handles × times simulated at once by :func:`clearance_chunked` (0.7 GiB peak RSS at 10,000 bodies).
+_KINEMATIC_HANDLE_TIMES = 1 << 22
 
 
 # ----------------------------------------------------------------------------------------------
@@ -257,6 +268,50 @@ class PairSeparations:
     sep: FloatArray
 
 
+def _candidates_flat(c: FloatArray, r: FloatArray, reach: float, min_gap: int) -> tuple[IntArray, IntArray]:
+    """Broad phase on centres ``c (T, N, 2)``: flat indices ``t·N + i`` and ``t·N + j``, ``j − i >= min_gap``.
+
+    See :func:`candidate_pairs`. The k-d tree's pairs come out with the first flat
+    index the smaller one, and the time shift keeps every pair within one time, so
+    ``j − i`` is the difference of the flat indices and no division is needed to
+    drop neighbours.
+    """
+    T, N = c.shape[0], c.shape[1]
+    empty = np.empty(0, dtype=np.intp)
+    if N < min_gap + 1 or T == 0:
+        return empty, empty.copy()
+    r_body = r.max(axis=0)
+    r_typ = float(np.median(r_body))
+    big = r_body > 1.25 * r_typ
+    has_big = bool(big.any())
+    r_small = float(r_body[~big].max())
+    q = 2.0 * r_small + reach
+    q_big = float(r_body.max()) + float(r_body.max()) + reach
+    span = float(np.ptp(c[..., 0]))
+    shift = span + 2.0 * q_big + 1.0
+    pts = c.reshape(-1, 2).copy()
+    if T > 1:
+        pts[:, 0] += np.repeat(np.arange(T, dtype=float) * shift, N)
+    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False, leafsize=16)
+    pairs = tree.query_pairs(q, output_type="ndarray")
+    lo, hi = pairs[:, 0], pairs[:, 1]  # lo < hi (query_pairs' own order)
+    keep = (hi - lo) >= min_gap
+    if has_big:
+        keep &= ~big[lo % N] & ~big[hi % N]
+    lo, hi = lo[keep], hi[keep]
+    if has_big:
+        bidx = np.flatnonzero(big)
+        flat_big = (np.arange(T)[:, None] * N + bidx[None, :]).ravel()
+        sub = cKDTree(pts[flat_big], balanced_tree=False, compact_nodes=False)
+        sdm = sub.sparse_distance_matrix(tree, q_big, output_type="ndarray")
+        fa, fb = flat_big[sdm["i"]], sdm["j"].astype(np.intp)
+        ok = (np.abs(fa - fb) >= min_gap) & (~big[fb % N] | (fa < fb))
+        fa, fb = fa[ok], fb[ok]
+        lo = np.concatenate((lo, np.minimum(fa, fb)))
+        hi = np.concatenate((hi, np.maximum(fa, fb)))
+    return lo.astype(np.intp, copy=False), hi.astype(np.intp, copy=False)
+
+
 def candidate_pairs(
     centre: ArrayLike, radius: ArrayLike, reach: float = 0.0, *, min_gap: int = 2
 ) -> tuple[IntArray, IntArray, IntArray]:
@@ -264,7 +319,10 @@ def candidate_pairs(
 
     One k-d tree over the points ``(x + t·BIG, y)`` of all times, so no loop over
     time. Bodies much larger than the typical one (e.g. a long lead) are queried
-    separately, so they do not inflate the search radius of all the others.
+    separately, so they do not inflate the search radius of all the others. The
+    cost is about linear in bodies × times (a tree over ``T·N`` points, and a number
+    of pairs proportional to it for a formation of bounded density); for large
+    ``T·N`` call it on time batches, as :func:`clearance` does.
 
     Parameters
     ----------
@@ -286,41 +344,10 @@ def candidate_pairs(
     c = np.asarray(centre, dtype=float)
     T, N = c.shape[0], c.shape[1]
     r = np.broadcast_to(np.asarray(radius, dtype=float), (T, N))
-    empty = np.empty(0, dtype=np.intp)
-    if N < min_gap + 1 or T == 0:
-        return empty, empty.copy(), empty.copy()
-    r_body = r.max(axis=0)
-    r_typ = float(np.median(r_body))
-    big = r_body > 1.25 * r_typ
-    r_small = float(r_body[~big].max())
-    q = 2.0 * r_small + reach
-    q_big = float(r_body.max()) + float(r_body.max()) + reach
-    span = float(np.ptp(c[..., 0]))
-    shift = span + 2.0 * q_big + 1.0
-    pts = c.reshape(-1, 2).copy()
-    pts[:, 0] += np.repeat(np.arange(T, dtype=float) * shift, N)
-    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False, leafsize=16)
-    pairs = tree.query_pairs(q, output_type="ndarray")
-    a, b = pairs[:, 0], pairs[:, 1]
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    tt = lo // N
-    i, j = lo - tt * N, hi - tt * N
-    keep = (j - i >= min_gap) & ~big[i] & ~big[j]
-    tt, i, j = tt[keep], i[keep], j[keep]
-    if big.any():
-        bidx = np.flatnonzero(big)
-        flat_big = (np.arange(T)[:, None] * N + bidx[None, :]).ravel()
-        sub = cKDTree(pts[flat_big], balanced_tree=False, compact_nodes=False)
-        sdm = sub.sparse_distance_matrix(tree, q_big, output_type="ndarray")
-        fa, fb = flat_big[sdm["i"]], sdm["j"].astype(np.intp)
-        ta = fa // N
-        ia, ib = fa - ta * N, fb - ta * N
-        ok = (np.abs(ia - ib) >= min_gap) & (~big[ib] | (ia < ib))
-        ia, ib, ta = ia[ok], ib[ok], ta[ok]
-        tt = np.concatenate((tt, ta))
-        i = np.concatenate((i, np.minimum(ia, ib)))
-        j = np.concatenate((j, np.maximum(ia, ib)))
-    return tt, i, j
+    lo, hi = _candidates_flat(c, r, reach, min_gap)
+    tt = lo // N if N else lo
+    i = lo - tt * N
+    return tt, i, hi - tt * N
 
 
 def pair_separation(
@@ -355,22 +382,50 @@ def pair_separation(
     return _sep_kernel(c[tt, i], u[tt, i], a[tt, i], h[i], c[tt, j], u[tt, j], a[tt, j], h[j])
 
 
-def _pair_separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSeparations:
-    """Exact separations of all broad-phase candidates (all pairs when ``horizon`` is inf)."""
+def _flat_frames(xy: FloatArray, formation: Formation) -> tuple[tuple[FloatArray, ...], FloatArray, FloatArray]:
+    """Body frames as contiguous flat arrays over ``t·N + i``: ``(cx, cy, ux, uy, a, h)``, plus ``c`` and ``a``."""
     c, u, a, h = body_frames(xy, formation)
+    T = a.shape[0]
+    cf, uf = c.reshape(-1, 2), u.reshape(-1, 2)
+    flat = (cf[:, 0].copy(), cf[:, 1].copy(), uf[:, 0].copy(), uf[:, 1].copy(), a.reshape(-1), np.tile(h, T))
+    return flat, c, a
+
+
+def _flat_pairs(
+    xy: FloatArray, formation: Formation, horizon: float
+) -> tuple[tuple[FloatArray, ...], IntArray, IntArray]:
+    """Flat frames and the flat index pairs to test: broad-phase candidates, or all pairs when ``horizon`` is inf."""
+    flat, c, a = _flat_frames(xy, formation)
     T, N = a.shape
     if math.isfinite(horizon):
-        radius = np.sqrt(a * a + h * h)
-        tt, i, j = candidate_pairs(c, radius, _SQRT2 * horizon)
+        h = 0.5 * formation.widths
+        lo, hi = _candidates_flat(c, np.sqrt(a * a + h * h), _SQRT2 * horizon, 2)
     else:  # all pairs
         ii, jj = np.triu_indices(N, 2)
-        tt = np.repeat(np.arange(T), ii.size)
-        i, j = np.tile(ii, T), np.tile(jj, T)
-    fi, fj = tt * N + i, tt * N + j
-    cf, uf, af = c.reshape(-1, 2), u.reshape(-1, 2), a.reshape(-1)
-    cx, cy, ux, uy = cf[:, 0].copy(), cf[:, 1].copy(), uf[:, 0].copy(), uf[:, 1].copy()
-    sep = _sep_flat(cx, cy, ux, uy, af, h, fi, fj, i, j)
-    return PairSeparations(tt, i, j, sep)
+        base = np.repeat(np.arange(T, dtype=np.intp) * N, ii.size)
+        lo, hi = base + np.tile(ii, T), base + np.tile(jj, T)
+    return flat, lo, hi
+
+
+def _sep_batched(flat: tuple[FloatArray, ...], lo: IntArray, hi: IntArray) -> FloatArray:
+    """:func:`_sep_flat` on flat index pairs, in batches of ``_NARROW_BATCH`` so its temporaries stay in cache."""
+    cx, cy, ux, uy, af, hf = flat
+    if lo.size <= _NARROW_BATCH:
+        return _sep_flat(cx, cy, ux, uy, af, hf, lo, hi, lo, hi)
+    out = np.empty(lo.size)
+    for k in range(0, lo.size, _NARROW_BATCH):
+        lk, hk = lo[k : k + _NARROW_BATCH], hi[k : k + _NARROW_BATCH]
+        out[k : k + _NARROW_BATCH] = _sep_flat(cx, cy, ux, uy, af, hf, lk, hk, lk, hk)
+    return out
+
+
+def _pair_separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSeparations:
+    """Exact separations of all broad-phase candidates (all pairs when ``horizon`` is inf)."""
+    N = formation.n_bodies
+    flat, lo, hi = _flat_pairs(xy, formation, horizon)
+    sep = _sep_batched(flat, lo, hi)
+    tt = lo // N
+    return PairSeparations(tt, lo - tt * N, hi - tt * N, sep)
 
 
 def _sep_flat(cx, cy, ux, uy, af, h, fi, fj, i, j):
@@ -447,14 +502,62 @@ def _check_horizon(horizon: float) -> float:
     return check_positive("horizon", horizon, "m (or inf)")
 
 
-def clearance(state: ChainState | ArrayLike, formation: Formation, *, horizon: float = DEFAULT_HORIZON) -> Clearance:
+def _near_below(xy: FloatArray, formation: Formation, horizon: float) -> PairSeparations:
+    """The pairs with ``sep < horizon`` (all pairs when ``horizon`` is inf): all that :func:`_reduce_min` uses."""
+    N = formation.n_bodies
+    flat, lo, hi = _flat_pairs(xy, formation, horizon)
+    sep = _sep_batched(flat, lo, hi)
+    if math.isfinite(horizon):
+        keep = sep < horizon
+        lo, hi, sep = lo[keep], hi[keep], sep[keep]
+    tt = lo // N
+    return PairSeparations(tt, lo - tt * N, hi - tt * N, sep)
+
+
+def _batch_times(formation: Formation, horizon: float, chunk: int | None) -> int:
+    """Times per batch of :func:`clearance`: given, or about ``_BATCH_BODY_TIMES`` bodies (pairs for all-pairs)."""
+    if chunk is not None:
+        if int(chunk) != chunk or chunk < 1:
+            raise InputError("chunk", "an integer >= 1 (times per batch)", chunk)
+        return int(chunk)
+    N = formation.n_bodies
+    per_time = N if math.isfinite(horizon) else max(1, (N - 1) * (N - 2) // 2)
+    return max(1, _BATCH_BODY_TIMES // max(1, per_time))
+
+
+def _clearance_batched(xy: FloatArray, formation: Formation, horizon: float, chunk: int | None) -> Clearance:
+    """Clearance of ``xy (T, H, 2)`` in time batches (bounded memory, cache-sized broad and narrow phase)."""
+    T = xy.shape[0]
+    step = _batch_times(formation, horizon, chunk)
+    if T <= step:
+        return _reduce_min(T, _near_below(xy, formation, horizon), horizon)
+    value = np.empty(T)
+    pair = np.empty((T, 2), dtype=np.intp)
+    for k in range(0, T, step):
+        part = _reduce_min(min(step, T - k), _near_below(xy[k : k + step], formation, horizon), horizon)
+        value[k : k + step], pair[k : k + step] = part.value, part.pair
+    return Clearance(value, pair, horizon)
+
+
+def clearance(
+    state: ChainState | ArrayLike,
+    formation: Formation,
+    *,
+    horizon: float = DEFAULT_HORIZON,
+    chunk: int | None = None,
+) -> Clearance:
     """Minimum signed separation between non-neighbour bodies at every time.
 
-    Broad phase (k-d tree over all times at once: centre distance against the sum of
-    half-diagonals plus ``√2·horizon``), then the exact SAT separation on the
-    candidates only. Because an excluded pair is at Euclidean distance
+    Broad phase (k-d tree over the times of a batch at once: centre distance against
+    the sum of half-diagonals plus ``√2·horizon``), then the exact SAT separation on
+    the candidates only. Because an excluded pair is at Euclidean distance
     ``>= √2·horizon`` and hence at separation ``>= horizon``, the result equals
     :func:`clearance_all_pairs` exactly.
+
+    Times are processed in batches of about ``2¹⁵`` bodies × times (or ``chunk``
+    times), so the tree, the candidate pairs and the SAT temporaries stay small: the
+    cost is about linear in bodies × times and the working memory does not grow
+    with the number of times. The result does not depend on the batching.
 
     Parameters
     ----------
@@ -463,6 +566,8 @@ def clearance(state: ChainState | ArrayLike, formation: Formation, *, horizon: f
     formation : Formation
     horizon : float, default 0.5
         Saturation level (m), > 0, or ``inf`` for all pairs (O(N²) per time).
+    chunk : int, optional
+        Times per batch (default: about ``2¹⁵ / N``, at least 1).
 
     Returns
     -------
@@ -473,7 +578,8 @@ def clearance(state: ChainState | ArrayLike, formation: Formation, *, horizon: f
     xy = _handles_xy(state)
     if xy.ndim == 2:
         xy = xy[None]
-    return _reduce_min(xy.shape[0], _pair_separations(xy, formation, horizon), horizon)
+    _check_handles(xy, formation)
+    return _clearance_batched(xy, formation, horizon, chunk)
 
 
 def clearance_all_pairs(state: ChainState | ArrayLike, formation: Formation, *, horizon: float = math.inf) -> Clearance:
@@ -482,8 +588,79 @@ def clearance_all_pairs(state: ChainState | ArrayLike, formation: Formation, *, 
     xy = _handles_xy(state)
     if xy.ndim == 2:
         xy = xy[None]
-    ps = _pair_separations(xy, formation, math.inf)
-    return _reduce_min(xy.shape[0], ps, horizon)
+    _check_handles(xy, formation)
+    cl = _clearance_batched(xy, formation, math.inf, None)
+    if math.isfinite(horizon):
+        over = cl.value >= horizon
+        value = np.where(over, horizon, cl.value)
+        pair = np.where(over[:, None], -1, cl.pair)
+        return Clearance(value, pair, horizon)
+    return cl
+
+
+def clearance_chunked(
+    path: CompositePath,
+    formation: Formation,
+    t: ArrayLike,
+    head_speed: float = 1.0,
+    s0: float = 0.0,
+    *,
+    horizon: float = DEFAULT_HORIZON,
+    chunk: int | None = None,
+) -> Clearance:
+    """Simulate the formation and take its :func:`clearance`, a chunk of times at a time.
+
+    Equivalent to ``clearance(simulate(path, formation, t, head_speed, s0), formation,
+    horizon=horizon)``, but only one chunk's :class:`~coilpath.kinematics.ChainState`
+    exists at any moment, so the peak memory is bounded by the chunk, not by the run
+    (the state of 10,000 bodies × 1,000 times alone is about 0.6 GB).
+
+    Parameters
+    ----------
+    path : CompositePath
+    formation : Formation
+    t : array_like, shape (T,)
+        Times (s).
+    head_speed : float, default 1
+        Lead speed (m/s), > 0.
+    s0 : float, default 0
+        Lead arc-length coordinate at ``t = 0`` (m).
+    horizon : float, default 0.5
+        Saturation level (m), > 0, or ``inf``; see :func:`clearance`.
+    chunk : int, optional
+        Times simulated at once (default: about ``2²² / H``, at least 1; 419 for
+        10,001 handles, a peak of about 0.7 GiB).
+
+    Returns
+    -------
+    Clearance
+        ``value (T,)`` (m) and ``pair (T, 2)``.
+
+    Notes
+    -----
+    Every time's follower solve converges on its own (see ``kinematics._solve``), so
+    the positions, and hence the clearance, do not depend on the chunking: the
+    result equals the unchunked one bit for bit (tested), as long as numpy's
+    vectorised ``sin``/``cos`` give an element the same value wherever it sits in
+    an array.
+    """
+    horizon = _check_horizon(horizon)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    if chunk is None:
+        step = max(1, _KINEMATIC_HANDLE_TIMES // formation.n_handles)
+    elif int(chunk) != chunk or chunk < 1:
+        raise InputError("chunk", "an integer >= 1 (times per chunk)", chunk)
+    else:
+        step = int(chunk)
+    T = t.size
+    value = np.empty(T)
+    pair = np.empty((T, 2), dtype=np.intp)
+    for k in range(0, T, step):
+        st = simulate(path, formation, t[k : k + step], head_speed, s0)
+        part = _clearance_batched(st.xy, formation, horizon, None)
+        del st
+        value[k : k + step], pair[k : k + step] = part.value, part.pair
+    return Clearance(value, pair, horizon)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -165,6 +165,11 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     accepted (it left its bracket or the segment, or did not converge; ``None``
     when there is no such time), and ``short`` where ``lo`` itself was short of
     the chord.
+
+    Each time stops iterating at its own first step below the tolerance, so its
+    result does not depend on which other times share the batch (chunking a run
+    over time gives bit-identical positions). In the usual case every time
+    converges at the first step and no subset is ever taken.
     """
     polar = coef is not None
     X, Y, DX, DY = polar_frame(coef, lo) if polar else path.frame_q(cs, lo)
@@ -173,11 +178,15 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     short = d < L
     lo_b, hi_b = lo, hi
     x = lo - (d - L) * d / (ex * DX + ey * DY)
-    xscale = path.q_scale
+    tol = 1e-9 * path.q_scale
+    # Once some (not all) times have converged, iterate on the others only ("act"),
+    # keeping the finished results in full-size outputs.
+    act = None
+    cs_a, coef_a, px_a, py_a = cs, coef, px, py
     converged = False
     for it in range(12):
-        X, Y, DX, DY = polar_frame(coef, x) if polar else path.frame_q(cs, x)
-        ex, ey = X - px, Y - py
+        X, Y, DX, DY = polar_frame(coef_a, x) if polar else path.frame_q(cs_a, x)
+        ex, ey = X - px_a, Y - py_a
         d = np.sqrt(ex * ex + ey * ey)
         if it == 0 and _any(short):
             # Where lo was short, Newton goes on backwards (past the root where the
@@ -187,24 +196,46 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
             hi_b = np.where(short, lo, hi)
         step = (d - L) * d / (ex * DX + ey * DY)
         x = x - step
-        # Quadratic convergence: once every step is below 1e-9 the error left is
-        # ~1e-17, and the point moves by the same first-order step.
-        if _max(np.abs(step)) <= 1e-9 * xscale:
+        # Quadratic convergence: once a step is below 1e-9 the error left is ~1e-17,
+        # and the point moves by the same first-order step.
+        if _max(np.abs(step)) <= tol:  # every time at once (NaN: no)
             converged = True
             break
+        fin = np.abs(step) <= tol  # NaN: not finished
+        if act is None:
+            act = np.arange(x.shape[0])
+            x_out, X_out, Y_out = x.copy(), X - step * DX, Y - step * DY
+        elif _any(fin):
+            done = act[fin]
+            x_out[done], X_out[done], Y_out[done] = x[fin], (X - step * DX)[fin], (Y - step * DY)[fin]
+        if _any(fin):
+            keep = ~fin
+            act, x = act[keep], x[keep]
+            X, Y, DX, DY, step = X[keep], Y[keep], DX[keep], DY[keep], step[keep]
+            px_a, py_a = px_a[keep], py_a[keep]
+            if polar:
+                coef_a = tuple(c[keep] if isinstance(c, np.ndarray) else c for c in coef_a)
+            else:
+                cs_a = cs_a[keep]
+    X, Y = X - step * DX, Y - step * DY
+    unfinished = None
+    if act is not None:
+        x_out[act], X_out[act], Y_out[act] = x, X, Y
+        x, X, Y = x_out, X_out, Y_out
+        if not converged:
+            unfinished = np.zeros(x.shape, dtype=bool)
+            unfinished[act] = True
     # Off the bracket, or off the segment (the family extends past its ends). The
     # masks are only built when a scalar test says something is off.
-    redo = None
+    redo = unfinished
     prod = (x - lo_b) * (hi_b - x)
     if not _min(prod) >= 0:  # also catches NaN
-        redo = ~(prod >= 0)
+        bad = ~(prod >= 0)
+        redo = bad if redo is None else redo | bad
     qs = path._q_start
     if len(qs) > 1 or _min(x) < qs[0]:
         off = x < qs[cs]
         redo = off if redo is None else redo | off
-    if not converged:
-        redo = np.ones(x.shape, dtype=bool)
-    X, Y = X - step * DX, Y - step * DY
     return cs, x, X, Y, redo, short
 
 
@@ -247,6 +278,7 @@ def _safe_newton(path, cs, lo, hi, px, py, L2):
     L = np.sqrt(L2)
     lo, hi = lo.copy(), hi.copy()
     x = lo.copy()
+    finished = np.zeros(x.shape, dtype=bool)
     tol = 1e-12 * path.q_scale
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(_MAX_NEWTON):
@@ -260,8 +292,10 @@ def _safe_newton(path, cs, lo, hi, px, py, L2):
             bad = ~np.isfinite(nx) | (nx < lo) | (nx > hi)
             nx = np.where(bad, 0.5 * (lo + hi), nx)
             done = (np.abs(nx - x) <= tol) | (d == L) | (hi - lo <= tol)
-            x = nx
-            if done.all():
+            # A time that is done keeps its value (so the result does not depend on the batch).
+            x = np.where(finished, x, nx)
+            finished |= done
+            if finished.all():
                 break
     return x
 
