@@ -179,3 +179,34 @@ figure_formats = ["png"]
     geo = turnaround_geometry(pitch=1.7, turn_radius=5.0)
     row = next(r for r in rows if r["turn.pitch"] == "1.7" and r["turn.radius"] == "5.0")
     assert float(row["turnaround.length_m"]) == geo.length
+
+
+def test_design_command_tiny_budget(tmp_path, capsys):
+    out = tmp_path / "d"
+    args = ["design", "--population", "6", "--generations", "2", "--seed", "3", "--workers", "1", "--out", str(out)]
+    assert main([*args, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)["design"]  # --json: nothing else on stdout
+    assert res["settings"]["population"] == 6 and res["settings"]["generations"] == 2
+    assert len(res["history"]["best"]) == 2
+    base = res["baseline_s_curve"]
+    assert round(base["length_m"], 6) == 13.621245
+    assert round(base["admissible_lead_speed_mps"], 6) == 1.246266
+    files = sorted(os.listdir(out))
+    stems = ("ga_history", "ga_curves", "design_formation")
+    assert files == sorted(["design.json", *(f"{s}.{x}" for s in stems for x in ("png", "svg"))])
+    assert json.loads((out / "design.json").read_text(encoding="utf-8"))["design"] == res
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--population", "1"], "population"),
+        (["--generations", "0"], "generations"),
+        (["--objective", "shortest"], "objective"),
+        (["--algorithm", "magic"], "algorithm"),
+    ],
+)
+def test_design_bad_input(args, needle, capsys):
+    assert main(["design", "--workers", "1", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]

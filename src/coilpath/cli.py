@@ -389,6 +389,146 @@ def sweep_cmd(
     )
 
 
+@app.command("design")
+def design_cmd(
+    scenario: ScenarioArg = None,
+    population: Annotated[int, typer.Option(help="Individuals per generation, >= 2.")] = 1000,
+    generations: Annotated[int, typer.Option(help="Generations, >= 1.")] = 50,
+    seed: Annotated[int, typer.Option(help="Random seed: the same seed gives the same design, bit for bit.")] = 0,
+    objective: Annotated[
+        str, typer.Option(help="length (minimise), speed (maximise admissible lead speed) or pareto.")
+    ] = "length",
+    algorithm: Annotated[
+        str, typer.Option(help="paper (roulette wheel, elitism) or default (pymoo's GA / NSGA-II).")
+    ] = "paper",
+    scheduler: Annotated[
+        str | None, typer.Option(help="Evaluate on the Dask scheduler at this address (e.g. tcp://127.0.0.1:8786).")
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Local Dask workers (default: one per core; 1 = in this process, no Dask).")
+    ] = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("design"),
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Design a turnaround curve with the genetic algorithm and verify it exactly against the S-curve."""
+    import contextlib
+
+    from .design import design_turnaround
+    from .errors import InputError
+    from .scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    formation = sc.build_formation()
+    if workers is not None and workers < 1:
+        raise InputError("--workers", ">= 1", workers)
+    pool = contextlib.nullcontext(None)
+    if scheduler is not None or workers != 1:
+        try:
+            from .sweep import dask_pool
+
+            pool = dask_pool(scheduler=scheduler, n_workers=workers)
+        except CoilpathError:
+            if scheduler is not None:
+                raise
+    show = not quiet and not as_json
+    bar = None
+
+    def callback(p) -> None:
+        # The bar starts with the first generation, so that bad input prints one line only.
+        nonlocal bar
+        if bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            bar = Progress(
+                TextColumn("[bold]generation"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.description}"),
+                TimeElapsedColumn(),
+                console=err,
+            )
+            bar.start()
+            bar.add_task("", total=p.n_generations)
+        bar.update(
+            bar.task_ids[0],
+            completed=p.generation,
+            description=f"best {p.best:.6g}  mean {p.mean:.6g}  feasible {p.n_feasible}",
+        )
+
+    try:
+        with pool as dpool:
+            res = design_turnaround(
+                formation,
+                pitch=sc.turn.pitch,
+                turn_radius=sc.turn.radius,
+                speed_limit=sc.limits.speed_limit,
+                lead_speed=sc.motion.head_speed,
+                objective=objective,
+                algorithm=algorithm,
+                population=population,
+                generations=generations,
+                seed=seed,
+                callback=callback if show else None,
+                map_fn=None if dpool is None else dpool.map,
+            )
+    finally:
+        if bar is not None:
+            bar.stop()
+    summary = res.summary()
+    with io.staged_output(out_dir, replace=False) as stage:
+        io.write_summary(stage / "design.json", {"design": summary})
+        _design_figures(stage, sc, formation, res)
+    if as_json:
+        print(json.dumps({"design": summary}, ensure_ascii=False))
+        return
+    if not quiet:
+        b, s = res.best, res.baseline
+        table = Table(title="turnaround design (exact re-verification)")
+        for col in ("", "length (m)", "admissible lead speed (m/s)", "min clearance (m)", "peak ratio"):
+            table.add_column(col, justify="right")
+        for name, e in (("GA design", b), ("S-curve (k = 2)", s)):
+            table.add_row(
+                name, f"{e.length:.6f}", f"{e.admissible_speed:.6f}", f"{e.min_clearance:.6f}", f"{e.peak_ratio:.6f}"
+            )
+        out.print(table)
+        verdict = "dominates" if res.dominates_baseline else "does not dominate"
+        out.print(f"the design {verdict} the S-curve; wrote design.json and figures to {out_dir}/")
+
+
+def _design_figures(stage: Path, sc, formation, res) -> None:
+    """GA history, best curves of several generations (the paper's Fig. 8), the design at its tightest moment."""
+    from . import plot
+    from .kinematics import place_chain
+
+    fmts = tuple(sc.outputs.figure_formats)
+    ylabel = (
+        "fitness: admissible lead speed (m/s)"
+        if res.settings.get("objective") == "speed"
+        else "fitness: turnaround length (m)"
+    )
+    plot.save_figure(
+        plot.ga_history_figure(res.history_best, res.history_mean, ylabel=ylabel), stage / "ga_history", fmts
+    )
+    gens = [g for g, _ in res.snapshots]
+    curves = [c for _, c in res.snapshots]
+    plot.save_figure(plot.ga_curves_figure(curves, gens, sc.turn.radius), stage / "ga_curves", fmts)
+    best = res.best
+    path = best.design.path(formation.total_link_length * 1.2 + 10.0, 30.0)
+    s = min(max(best.clearance_lead_s, path.s_min + formation.total_link_length * 1.2), path.s_max)
+    st = place_chain(path, formation, [s])
+    path_xy = path.point(np.linspace(max(path.s_min, s - 80.0), min(path.s_max, s + 20.0), 1500))
+    fig = plot.formation_figure(
+        st.xy[0],
+        st.speed[0],
+        formation,
+        path_xy=path_xy,
+        turn_radius=sc.turn.radius,
+        title=f"GA design at its tightest moment (clearance {best.min_clearance:.4f} m)",
+    )
+    plot.save_figure(fig, stage / "design_formation", fmts)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     try:
