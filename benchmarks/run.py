@@ -202,6 +202,40 @@ def machine() -> str:
     )
 
 
+def run_design(population: int, generations: int) -> bool:
+    """The GA designer at a small budget: in one process and on a 2-worker Dask LocalCluster.
+
+    The wall time scales with population × generations × the fitness cost (printed: random
+    designs are often screened cheaply; evolved ones cost ~10–13 ms) plus ~15 s of exact
+    verification of the winners and the S-curve baseline.
+    """
+    from coilpath.design import design_turnaround, evaluate_chunk, initial_population, make_context
+    from coilpath.sweep import dask_pool
+
+    kw = dict(population=population, generations=generations, seed=0, algorithm="default")
+    ctx = make_context()
+    genes = initial_population(1000, seed=0)
+    evaluate_chunk(genes[:50], ctx)
+    t0 = time.perf_counter()
+    evaluate_chunk(genes, ctx)
+    per_eval = (time.perf_counter() - t0) / len(genes)
+    t0 = time.perf_counter()
+    a = design_turnaround(**kw)
+    single = time.perf_counter() - t0
+    with dask_pool(n_workers=2) as pool:
+        t0 = time.perf_counter()
+        b = design_turnaround(map_fn=pool.map, **kw)
+        dask = time.perf_counter() - t0
+    same = a.best.design.genes == b.best.design.genes and a.generation_best == b.generation_best
+    print("| benchmark | wall time | |")
+    print("|---|---:|---|")
+    print(f"| fitness of one design (1,000 random designs, one process) | {per_eval * 1e3:.2f} ms | |")
+    print(f"| GA {population} × {generations}, one process | {single:.1f} s | |")
+    print(f"| GA {population} × {generations}, Dask LocalCluster (2 workers) | {dask:.1f} s | ×{single / dask:.2f} |")
+    print(f"| same design bit for bit | {same} | |")
+    return same
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-k", default="", help="only entries whose name contains this")
@@ -209,6 +243,9 @@ def main() -> int:
     ap.add_argument("--no-cli", action="store_true", help="skip the `coilpath run` wall time")
     ap.add_argument("--large", action="store_true", help="only the large-formation runs (one subprocess each)")
     ap.add_argument("--large-child", nargs=2, type=int, metavar=("N", "T"), help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--design", nargs=2, type=int, metavar=("POP", "GEN"), help="the GA at a small budget, one process vs Dask"
+    )
     a = ap.parse_args()
     if a.large_child:
         print(json.dumps(large_case(*a.large_child)))
@@ -216,6 +253,8 @@ def main() -> int:
     print(f"machine: {machine()}\n")
     if a.large:
         return 0 if run_large(a.k) else 1
+    if a.design:
+        return 0 if run_design(*a.design) else 1
     print("| benchmark | median | min | target | |")
     print("|---|---:|---:|---:|---|")
     ok = True

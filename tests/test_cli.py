@@ -79,3 +79,25 @@ def test_run_console_script_end_to_end(tmp_path):
     # Published references, to the printed digits.
     rows = read_sheets(out / "result1.xlsx")["位置"]
     assert (rows[1][301], rows[2][301]) == (4.420274, 2.320429)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["contact", "--pitch", "0"], "pitch"),
+        (["contact", "--t-max", "-1"], "t_max"),
+        (["min-pitch", "--radius", "0"], "turn_radius"),
+        (["min-pitch", "--radius", "20"], "turn_radius"),
+        (["min-pitch", "--pitch-lo", "0.5", "--pitch-hi", "0.4"], "pitch"),
+        (["turnaround", "--ratio", "0"], "ratio"),
+        (["turnaround", "--radius", "3"], "turn_radius"),
+        (["turnaround", "--entry-radius", "5"], "entry_radius"),
+        (["max-speed", "--limit", "0"], "speed_limit"),
+    ],
+)
+def test_study_commands_bad_input(tmp_path, capsys, args, needle):
+    assert run_cli(*args, "--quiet") == 2
+    cap = capsys.readouterr()
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("coilpath: error:") and needle in lines[0]
+    assert "Traceback" not in cap.err

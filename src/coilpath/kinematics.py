@@ -115,18 +115,23 @@ def _follow(
     coef = path._coef_at(seg) if polar else None
     back = polar_step_back(coef, q, L) if polar else path.step_back_q(seg, q, L)
     lo = q - back
-    qs = q_start[seg] if len(q_start) > 1 else q_start[0]
-    clamped = lo < qs
-    straddles = bool(_any(clamped))
+    if len(q_start) > 1:
+        qs = q_start[seg]
+        straddles = _min(lo - qs) < 0
+    else:
+        qs = q_start[0]
+        straddles = _min(lo) < qs
     if straddles:  # the step leaves the leader's segment: stop at the joint first
+        clamped = lo < qs
         lo = np.where(clamped, qs, lo)
         # A leader exactly on a joint then has lo = q: 0/0 below, redone afterwards.
         with np.errstate(divide="ignore", invalid="ignore"):
             cs, x, X, Y, redo, short_at_lo = _solve(path, coef, seg, q, lo, px, py, L)
     else:
         cs, x, X, Y, redo, short_at_lo = _solve(path, coef, seg, q, lo, px, py, L)
-    straddle = clamped & short_at_lo if straddles else None  # short at the joint: root on an earlier segment
-    if straddles and _any(straddle):
+    # Short at the joint: the root lies on an earlier segment.
+    straddle = clamped & short_at_lo if straddles and short_at_lo is not None else None
+    if straddle is not None and _any(straddle):
         cs = cs.copy()
         i = np.flatnonzero(straddle)
         if np.any(seg[i] == 0):
@@ -164,7 +169,7 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     Returns ``cs, x, X, Y`` and two masks: ``redo`` where the result is not
     accepted (it left its bracket or the segment, or did not converge; ``None``
     when there is no such time), and ``short`` where ``lo`` itself was short of
-    the chord.
+    the chord (``None`` when no time was).
 
     Each time stops iterating at its own first step below the tolerance, so its
     result does not depend on which other times share the batch (chunking a run
@@ -175,7 +180,7 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     X, Y, DX, DY = polar_frame(coef, lo) if polar else path.frame_q(cs, lo)
     ex, ey = X - px, Y - py
     d = np.sqrt(ex * ex + ey * ey)
-    short = d < L
+    short = d < L if _min(d) < L else None  # None: no time is short at lo
     lo_b, hi_b = lo, hi
     x = lo - (d - L) * d / (ex * DX + ey * DY)
     tol = 1e-9 * path.q_scale
@@ -188,7 +193,7 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
         X, Y, DX, DY = polar_frame(coef_a, x) if polar else path.frame_q(cs_a, x)
         ex, ey = X - px_a, Y - py_a
         d = np.sqrt(ex * ex + ey * ey)
-        if it == 0 and _any(short):
+        if it == 0 and short is not None:
             # Where lo was short, Newton goes on backwards (past the root where the
             # chord is convex in q, monotonically from the short side where it is
             # concave, as on a circle): the root lies between the segment start and lo.
