@@ -201,3 +201,42 @@ def test_counter_clockwise_is_the_mirror_image():
     np.testing.assert_array_equal(b.xy[..., 0], a.xy[..., 0])
     np.testing.assert_array_equal(b.xy[..., 1], -a.xy[..., 1])
     np.testing.assert_array_equal(b.speed, a.speed)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    pitch=st.floats(0.3, 2.0),
+    links=st.lists(st.floats(0.5, 4.0), min_size=1, max_size=10),
+    r_head=st.floats(0.0, 1.0),
+    s=st.lists(st.floats(0.0, 40.0), min_size=1, max_size=6),
+)
+def test_compiled_and_vectorised_solvers_agree(pitch, links, r_head, s):
+    """The compiled per-time loop (numba) and the vectorised solver place every handle alike."""
+    from coilpath import _chain_kernel, kinematics
+
+    assert _chain_kernel.AVAILABLE  # numba is a dependency: the fast path is what users run
+    f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
+    b = pitch / (2 * np.pi)
+    path = inward_spiral(pitch, (2 * max(links) + r_head * 10 * max(links) + 3.0) / b, f.total_link_length * 2)
+    s = np.asarray(s)
+    a = place_chain(path, f, s)
+    kinematics._FORCE_NUMPY = True
+    try:
+        v = place_chain(path, f, s)
+    finally:
+        kinematics._FORCE_NUMPY = False
+    np.testing.assert_allclose(a.xy, v.xy, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(a.speed, v.speed, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(a.segment, v.segment)
+
+
+def test_compiled_and_vectorised_solvers_agree_on_the_turnaround(monkeypatch):
+    from coilpath import kinematics
+    from coilpath.studies import turn_motion
+
+    a = turn_motion(t_start=-30.0, t_end=60.0, dt=0.25).state
+    monkeypatch.setattr(kinematics, "_FORCE_NUMPY", True)
+    v = turn_motion(t_start=-30.0, t_end=60.0, dt=0.25).state
+    np.testing.assert_allclose(a.xy, v.xy, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(a.speed, v.speed, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(a.segment, v.segment)

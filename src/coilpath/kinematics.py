@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _chain_kernel as _kernel
 from .errors import InputError, PlacementError, check_finite, check_positive
 from .formation import Formation
 from .paths import CompositePath, polar_frame, polar_step_back
@@ -32,6 +33,8 @@ FloatArray = NDArray[np.float64]
 # Arc step (as a fraction of the link) when stepping back to bracket the root.
 _STEP_FRACTION = 0.25
 _MAX_NEWTON = 100
+# Tests set this to compare the vectorised solver with the compiled one.
+_FORCE_NUMPY = False
 # The ufunc reductions directly: ndarray.min() adds wrapper overhead in the hot loop.
 _min = np.minimum.reduce
 _max = np.maximum.reduce
@@ -348,16 +351,30 @@ def place_chain(
             f"the lead is off the path at {when}: its arc position {s_head[i]:.6g} m is outside "
             f"[{path.s_min:.6g}, {path.s_max:.6g}] m"
         )
-    # Handle-major storage, so each handle's row is written contiguously.
-    seg = np.empty((H, T), dtype=np.intp)
-    q = np.empty((H, T))
-    x = np.empty((H, T))
-    y = np.empty((H, T))
-    seg[0], q[0] = path.locate(s_head)
-    x[0], y[0], _, _ = path.frame_q(seg[0], q[0])
+    seg0, q0 = path.locate(s_head)
     where, label = (times, "t = {:.6g} s") if t is not None else (s_head, "lead s = {:.6g} m")
-    for k, L in enumerate(formation.links):
-        seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = _follow(path, seg[k], q[k], x[k], y[k], float(L), k, where, label)
+    if _kernel.AVAILABLE and path._coef is not None and not _FORCE_NUMPY:
+        # Compiled per-time loop over handles (same algorithm, scalar code).
+        seg, q, x, y, fail = _kernel.place_followers(path, seg0, q0, formation.links)
+        if fail.any():
+            i = int(np.flatnonzero(fail)[0])
+            k = int(fail[i])
+            raise PlacementError(
+                f"handle {k} cannot be placed at {label.format(where[i])}: the path ends less than one link "
+                f"({formation.links[k - 1]:g} m chord) behind handle {k - 1}"
+            )
+    else:
+        # Handle-major storage, so each handle's row is written contiguously.
+        seg = np.empty((H, T), dtype=np.intp)
+        q = np.empty((H, T))
+        x = np.empty((H, T))
+        y = np.empty((H, T))
+        seg[0], q[0] = seg0, q0
+        x[0], y[0], _, _ = path.frame_q(seg0, q0)
+        for k, L in enumerate(formation.links):
+            seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = _follow(
+                path, seg[k], q[k], x[k], y[k], float(L), k, where, label
+            )
     seg, q, x, y = seg.T, q.T, x.T, y.T
     # Arc length, tangents and speeds for all handles at once.
     s = path.arc_length(seg, q)

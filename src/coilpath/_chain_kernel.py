@@ -1,0 +1,170 @@
+"""Compiled follower placement for paths of the polar segment family (numba).
+
+The same algorithm as the vectorised solver in :mod:`coilpath.kinematics`, written
+as a scalar loop per time so that it runs at compiled speed: step back by the arc
+of a circular chord at the leader's curvature, then by L/4, across joints, until
+the chord reaches ``L``; then Newton on the chord ``|Γ(q) − P| − L``, kept inside
+the bracket (bisection when a step leaves it). numba is optional: without it the
+vectorised solver is used. Both are checked against each other in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - exercised where numba is absent
+    njit = None
+
+__all__ = ["AVAILABLE", "place_followers"]
+
+AVAILABLE = njit is not None
+
+_STEP_FRACTION = 0.25
+
+
+def _frame(coef, j, q):
+    cx, cy, rho0, beta, omega, a0 = coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3], coef[j, 4], coef[j, 5]
+    a = omega * q + a0
+    c, s = math.cos(a), math.sin(a)
+    rho = rho0 + beta * q
+    rw = rho * omega
+    return cx + rho * c, cy + rho * s, beta * c - rw * s, beta * s + rw * c
+
+
+def _speed(coef, j, q):
+    rw = (coef[j, 2] + coef[j, 3] * q) * coef[j, 4]
+    return math.sqrt(coef[j, 3] * coef[j, 3] + rw * rw)
+
+
+def _step_back(coef, j, q, L):
+    beta, omega = coef[j, 3], coef[j, 4]
+    rw = (coef[j, 2] + beta * q) * omega
+    rw2 = rw * rw
+    b2 = beta * beta
+    v2 = b2 + rw2
+    num = 2.0 * b2 + rw2
+    return L * (1.0 + (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)) / math.sqrt(v2)
+
+
+def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy):
+    """Fill ``seg, qq, xx, yy`` (H, T) from the lead's ``seg0, q0`` (T,); returns the failures.
+
+    Returns an int array (T,): 0 where placed, else k + 1 for the first handle k + 1
+    that has no point on the path.
+    """
+    T = seg0.shape[0]
+    N = links.shape[0]
+    fail = np.zeros(T, dtype=np.int64)
+    tol = 1e-13 * q_scale
+    for t in range(T):
+        j = seg0[t]
+        q = q0[t]
+        px, py, _, _ = _frame(coef, j, q)
+        seg[0, t] = j
+        qq[0, t] = q
+        xx[0, t] = px
+        yy[0, t] = py
+        for k in range(N):
+            L = links[k]
+            # Bracket [lo, hi] on segment cs: chord(lo) >= L > chord(hi).
+            cs = j
+            hi = q
+            lo = q - _step_back(coef, j, q, L)
+            ok = True
+            while True:
+                at_start = False
+                if lo <= q_start[cs]:
+                    lo = q_start[cs]
+                    at_start = True
+                x, y, _, _ = _frame(coef, cs, lo)
+                if math.hypot(x - px, y - py) >= L:
+                    break
+                if at_start:
+                    if cs == 0:
+                        ok = False
+                        break
+                    cs -= 1
+                    hi = q_end[cs]
+                    lo = hi - _STEP_FRACTION * L / _speed(coef, cs, hi)
+                else:
+                    hi = lo
+                    lo = lo - _STEP_FRACTION * L / _speed(coef, cs, lo)
+            if not ok:
+                fail[t] = k + 1
+                break
+            # Safeguarded Newton on the chord, from the far end of the bracket.
+            r = lo
+            for _ in range(100):
+                x, y, dx, dy = _frame(coef, cs, r)
+                ex, ey = x - px, y - py
+                d = math.sqrt(ex * ex + ey * ey)
+                if d >= L:
+                    lo = r
+                else:
+                    hi = r
+                den = ex * dx + ey * dy
+                nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
+                if not (lo <= nr <= hi):
+                    nr = 0.5 * (lo + hi)
+                done = abs(nr - r) <= tol or d == L or hi - lo <= tol
+                r = nr
+                if done:
+                    break
+            px, py, _, _ = _frame(coef, cs, r)
+            j = cs
+            q = r
+            seg[k + 1, t] = j
+            qq[k + 1, t] = q
+            xx[k + 1, t] = px
+            yy[k + 1, t] = py
+    return fail
+
+
+if AVAILABLE:
+    _frame = njit(cache=True, inline="always")(_frame)
+    _speed = njit(cache=True, inline="always")(_speed)
+    _step_back = njit(cache=True, inline="always")(_step_back)
+    _place = njit(cache=True)(_place)
+
+
+def place_followers(path, seg0, q0, links):
+    """Compiled placement of every handle; see :func:`_place`.
+
+    Parameters
+    ----------
+    path : CompositePath
+        All segments polar (``path._coef`` set).
+    seg0, q0 : ndarray, shape (T,)
+        The lead's segment indices and native parameters.
+    links : ndarray, shape (N,)
+        Link lengths (m).
+
+    Returns
+    -------
+    seg, q, x, y : ndarray, shape (N + 1, T)
+    fail : ndarray of int, shape (T,)
+        0 where placed, else the first handle that could not be placed.
+    """
+    T, H = seg0.shape[0], links.shape[0] + 1
+    seg = np.empty((H, T), dtype=np.int64)
+    q = np.empty((H, T))
+    x = np.empty((H, T))
+    y = np.empty((H, T))
+    fail = _place(
+        np.ascontiguousarray(path._coef, dtype=np.float64),
+        np.ascontiguousarray(path._q_start, dtype=np.float64),
+        np.ascontiguousarray(path._q_end, dtype=np.float64),
+        np.ascontiguousarray(seg0, dtype=np.int64),
+        np.ascontiguousarray(q0, dtype=np.float64),
+        np.ascontiguousarray(links, dtype=np.float64),
+        float(path.q_scale),
+        seg,
+        q,
+        x,
+        y,
+    )
+    return seg, q, x, y, fail
