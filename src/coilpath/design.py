@@ -1299,26 +1299,10 @@ def verify_design(
         if abs(step) <= 1e-9 * (1.0 + abs(s_b)):
             break
     s_a = -margin
-    # Speed envelope (as max_head_speed).
-    n = max(3, math.ceil((s_b - s_a) / speed_scan_step) + 1)
-    grid = np.linspace(s_a, s_b, n)
-    env, _ = _turn._envelope(paths, formation, grid)
-    padded = np.concatenate(([-np.inf], env, [-np.inf]))
-    is_max = (padded[1:-1] >= padded[:-2]) & (padded[1:-1] > padded[2:])
-    cand = np.flatnonzero(is_max)
-    cand = cand[np.argsort(-env[cand], kind="stable")][: max(1, int(n_candidates))]
-    best_v, best_x = -np.inf, float(grid[cand[0]])
-    for i in cand:
-        near = max(abs(env[i] - env[max(i - 1, 0)]), abs(env[min(i + 1, n - 1)] - env[i]))
-        if env[i] + 2.0 * near < best_v:
-            continue
-        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
-        x, val = _turn._zoom_max(lambda x: _turn._front_ratios(paths, formation, x).max(axis=1), lo, hi, 1e-9)
-        if val > best_v:
-            best_v, best_x = val, x
-    r = _turn._front_ratios(paths, formation, np.array([best_x]))[0]
-    peak = float(r.max())
-    handle = int(np.flatnonzero(r >= peak * (1.0 - 1e-9))[0])
+    # Speed envelope, exactly as max_head_speed.
+    peak, best_x, handle = _turn.peak_speed_ratio(
+        paths, formation, s_a, s_b, step=speed_scan_step, n_candidates=n_candidates, xtol=1e-9
+    )
     clear, at, pair, min_ratio = _turn._min_clearance(
         paths, formation, s_a, s_b, check_positive("scan_step", scan_step, "m"), _turn._default_clearance(), 3, 1e-6
     )

@@ -42,6 +42,7 @@ __all__ = [
     "TurnPaths",
     "entry_radius_study",
     "max_head_speed",
+    "peak_speed_ratio",
     "place_on_turn",
     "turn_clearance",
     "turn_motion",
@@ -427,6 +428,55 @@ def _zoom_max(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, xtol:
         lo, hi = xs[max(j - 1, 0)], xs[min(j + 1, m - 1)]
 
 
+def peak_speed_ratio(
+    paths: TurnPaths,
+    formation: Formation,
+    s_a: float,
+    s_b: float,
+    *,
+    step: float = 0.25,
+    n_candidates: int = 4,
+    xtol: float = 1e-9,
+) -> tuple[float, float, int]:
+    """Largest speed ratio ``max_k v_k / v_lead`` for lead positions in ``[s_a, s_b]``.
+
+    Coarse scan of the envelope over all handles every ``step`` m of lead travel, then
+    bracket shrinking on the envelope around the ``n_candidates`` best local maxima (the
+    peak may switch handles inside a bracket), to ``xtol`` in lead position.
+
+    Returns
+    -------
+    peak : float
+    at_lead_s : float
+        Lead arc position of the peak (m).
+    handle : int
+        First handle attaining it.
+    """
+    n = max(3, math.ceil((s_b - s_a) / step) + 1)
+    grid = np.linspace(s_a, s_b, n)
+    env, _ = _envelope(paths, formation, grid)
+    # Local maxima of the envelope (plateaus count once), best first.
+    padded = np.concatenate(([-np.inf], env, [-np.inf]))
+    is_max = (padded[1:-1] >= padded[:-2]) & (padded[1:-1] > padded[2:])
+    cand = np.flatnonzero(is_max)
+    cand = cand[np.argsort(-env[cand], kind="stable")][: max(1, int(n_candidates))]
+    # Skip a candidate when even a Lipschitz-style bound (grid value + twice the
+    # largest neighbouring change) cannot reach the best peak found so far.
+    best_v, best_x = -np.inf, float(grid[cand[0]])
+    for i in cand:
+        near = max(abs(env[i] - env[max(i - 1, 0)]), abs(env[min(i + 1, n - 1)] - env[i]))
+        if env[i] + 2.0 * near < best_v:
+            continue
+        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
+        x, v = _zoom_max(lambda x: _front_ratios(paths, formation, x).max(axis=1), lo, hi, xtol)
+        if v > best_v:
+            best_v, best_x = v, x
+    r = _front_ratios(paths, formation, np.array([best_x]))[0]
+    peak = float(r.max())
+    handle = int(np.flatnonzero(r >= peak * (1.0 - 1e-9))[0])
+    return peak, best_x, handle
+
+
 def max_head_speed(
     formation: Formation | None = None,
     *,
@@ -487,32 +537,7 @@ def max_head_speed(
     step = check_positive("scan_step", scan_step, "m")
     turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
     paths, s_a, s_b = _traversal(formation, turn, margin)
-    n = max(3, math.ceil((s_b - s_a) / step) + 1)
-    grid = np.linspace(s_a, s_b, n)
-    env, _ = _envelope(paths, formation, grid)
-    # Local maxima of the envelope (plateaus count once), best first.
-    padded = np.concatenate(([-np.inf], env, [-np.inf]))
-    is_max = (padded[1:-1] >= padded[:-2]) & (padded[1:-1] > padded[2:])
-    cand = np.flatnonzero(is_max)
-    cand = cand[np.argsort(-env[cand], kind="stable")][: max(1, int(n_candidates))]
-
-    # Refine each candidate by bracket shrinking on the envelope (the peak may switch
-    # handles inside the bracket). Skip a candidate when even a Lipschitz-style bound
-    # (grid value + twice the largest neighbouring change) cannot reach the best
-    # peak found so far.
-    best_v, best_x = -np.inf, float(grid[cand[0]])
-    for i in cand:
-        near = max(abs(env[i] - env[max(i - 1, 0)]), abs(env[min(i + 1, n - 1)] - env[i]))
-        if env[i] + 2.0 * near < best_v:
-            continue
-        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
-        x, v = _zoom_max(lambda x: _front_ratios(paths, formation, x).max(axis=1), lo, hi, xtol)
-        if v > best_v:
-            best_v, best_x = v, x
-    x = best_x
-    r = _front_ratios(paths, formation, np.array([x]))[0]
-    peak = float(r.max())
-    handle = int(np.flatnonzero(r >= peak * (1.0 - 1e-9))[0])
+    peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, step=step, n_candidates=n_candidates, xtol=xtol)
     return MaxHeadSpeedResult(
         speed_mps=limit / peak,
         peak_ratio=float(peak),
