@@ -336,7 +336,7 @@ def max_speed_cmd(
 
 @app.command("sweep")
 def sweep_cmd(
-    scenario: Annotated[Path, typer.Argument(help="Scenario file with a [sweep] table.")],
+    scenario: Annotated[Path, typer.Argument(help="Scenario file with a sweep table.")],
     scheduler: Annotated[
         str | None, typer.Option(help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 (default: a local cluster).")
     ] = None,
@@ -345,7 +345,7 @@ def sweep_cmd(
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """Run the studies of a scenario's [sweep] grid, every point a Dask task; write a table and a heat map."""
+    """Run the studies of a scenario's sweep grid, every point a Dask task; write a table and a heat map."""
     from .errors import InputError
     from .scenario import ScenarioError, load_scenario
     from .sweep import run_sweep
