@@ -983,6 +983,27 @@ def _near_pairs(xy: FloatArray, formation: Formation, reach: float) -> PairSepar
     return PairSeparations(tt[keep], i[keep], j[keep], sep[keep])
 
 
+def _probability_pairs(state, formation, sigma, pairs, z_max):
+    """Handles ``(T, H, 2)`` and the (time, i, j) pairs a collision probability looks at.
+
+    Either the pairs within ``z_max·3σ`` of touching (with their separations), or the
+    given body pairs at every time (separation ``None``: not computed here).
+    """
+    xy = _handles_xy(state)
+    if xy.ndim == 2:
+        xy = xy[None]
+    _check_handles(xy, formation)
+    T = xy.shape[0]
+    if pairs is None:
+        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
+        return xy, ps.t_index, ps.i, ps.j, ps.sep
+    pr = np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
+    if pr.size and (np.any(np.abs(pr[:, 1] - pr[:, 0]) < 2) or pr.min() < 0 or pr.max() >= formation.n_bodies):
+        raise InputError("pairs", f"body pairs with |i − j| >= 2 in [0, {formation.n_bodies - 1}]", pr.tolist())
+    i0, j0 = np.minimum(pr[:, 0], pr[:, 1]), np.maximum(pr[:, 0], pr[:, 1])
+    return xy, np.repeat(np.arange(T), i0.size), np.tile(i0, T), np.tile(j0, T), None
+
+
 def collision_probability_mc(
     state: ChainState | ArrayLike,
     formation: Formation,
@@ -1032,21 +1053,8 @@ def collision_probability_mc(
         raise InputError("n_samples", "an integer >= 1", n_samples)
     if method not in ("exact", "pointset"):
         raise InputError("method", "'exact' or 'pointset'", method)
-    xy = _handles_xy(state)
-    if xy.ndim == 2:
-        xy = xy[None]
-    _check_handles(xy, formation)
+    xy, tt, i, j, _ = _probability_pairs(state, formation, sigma, pairs, z_max)
     T = xy.shape[0]
-    if pairs is None:
-        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
-        tt, i, j = ps.t_index, ps.i, ps.j
-    else:
-        pr = np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
-        if pr.size and (np.any(np.abs(pr[:, 1] - pr[:, 0]) < 2) or pr.min() < 0 or pr.max() >= formation.n_bodies):
-            raise InputError("pairs", f"body pairs with |i − j| >= 2 in [0, {formation.n_bodies - 1}]", pr.tolist())
-        i0, j0 = np.minimum(pr[:, 0], pr[:, 1]), np.maximum(pr[:, 0], pr[:, 1])
-        tt = np.repeat(np.arange(T), i0.size)
-        i, j = np.tile(i0, T), np.tile(j0, T)
     p = np.zeros(T)
     if i.size == 0:
         return p, np.zeros(T)
@@ -1242,19 +1250,9 @@ def collision_probability(
         The pair with the largest probability (``(-1, -1)`` when none is near).
     """
     sigma = _check_sigma(sigma)
-    xy = _handles_xy(state)
-    if xy.ndim == 2:
-        xy = xy[None]
-    _check_handles(xy, formation)
+    xy, tt, i, j, sep = _probability_pairs(state, formation, sigma, pairs, z_max)
     T = xy.shape[0]
-    if pairs is None:
-        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
-        tt, i, j, sep = ps.t_index, ps.i, ps.j, ps.sep
-    else:
-        pr = np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
-        i0, j0 = np.minimum(pr[:, 0], pr[:, 1]), np.maximum(pr[:, 0], pr[:, 1])
-        tt = np.repeat(np.arange(T), i0.size)
-        i, j = np.tile(i0, T), np.tile(j0, T)
+    if sep is None:
         sep = pair_separation(xy, formation, i, j, tt)
     p = np.zeros(T)
     best = np.full((T, 2), -1, dtype=np.intp)
