@@ -107,6 +107,9 @@ class Cost:
         Estimated run time on one core of this machine (s), >= 0.
     what : str
         The work in words, e.g. ``"301 times × 224 handles"``.
+    field : str
+        The parameter that makes it big (the one a user would change), e.g. ``"dt"``;
+        :func:`require` names it unless told otherwise.
 
     Examples
     --------
@@ -118,11 +121,17 @@ class Cost:
     bytes: float = 0.0
     seconds: float = 0.0
     what: str = "the work"
+    field: str = ""
 
     def __add__(self, other: Cost) -> Cost:
-        # Work done one after the other: memory peaks do not add up, times do.
+        # Work done one after the other: memory peaks do not add up, times do. The
+        # field is the one of the larger part.
+        big = self if (self.bytes, self.seconds) >= (other.bytes, other.seconds) else other
         return Cost(
-            float(max(self.bytes, other.bytes)), float(self.seconds + other.seconds), f"{self.what}, then {other.what}"
+            float(max(self.bytes, other.bytes)),
+            float(self.seconds + other.seconds),
+            f"{self.what}, then {other.what}",
+            big.field,
         )
 
 
@@ -204,8 +213,10 @@ def limit(max_bytes: float | None = None, max_seconds: float | None = None) -> I
         _CURRENT.reset(token)
 
 
-def require(cost: Cost, field: str) -> None:
-    """Raise :class:`BudgetError` naming ``field`` if ``cost`` does not fit the budget in force.
+def require(cost: Cost, field: str | None = None) -> None:
+    """Raise :class:`BudgetError` naming ``field`` (default ``cost.field``) if ``cost`` does not fit.
+
+    The budget is the one in force (:func:`current`).
 
     A NaN or infinite estimate never fits: it means the work is unbounded.
 
@@ -215,4 +226,4 @@ def require(cost: Cost, field: str) -> None:
     """
     b = current()
     if not (cost.bytes <= b.max_bytes and cost.seconds <= b.max_seconds):
-        raise BudgetError(field, cost, b)
+        raise BudgetError(field or cost.field or "budget", cost, b)
