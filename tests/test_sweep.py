@@ -29,6 +29,7 @@ import pytest
 
 from coilpath.errors import CoilpathError, InputError
 from coilpath.formation import Body, Formation
+from coilpath.runner import in_scenario_terms
 from coilpath.scenario import SWEEP_STUDIES, ScenarioError, load_scenario, parse_scenario
 from coilpath.studies import max_head_speed, turnaround_geometry
 from coilpath.sweep import (
@@ -169,7 +170,8 @@ def test_failing_points_become_error_rows():
     row = evaluate_point(sc, {"turn.pitch": 1.7, "turn.radius": 4.0}, STUDIES)
     with pytest.raises(InputError) as exc:
         max_head_speed(_formation(), pitch=1.7, turn_radius=4.0, ratio=2.0, speed_limit=2.0)
-    assert row["error"] == f"max_speed: {exc.value}"
+    # The row names the scenario field behind the study's parameter.
+    assert row["error"] == f"max_speed: {in_scenario_terms(exc.value, 'max_speed')}"
     assert "\n" not in row["error"]
     assert all(math.isnan(row[f"max_speed.{c}"]) for c in STUDY_COLUMNS["max_speed"])
     assert row["turnaround.length_m"] == turnaround_geometry(1.7, 4.0, 2.0).length

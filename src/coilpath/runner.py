@@ -7,6 +7,7 @@ the figures in :mod:`coilpath.plot`, into a staging folder that
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from . import io
+from .budget import BudgetError
+from .errors import CoilpathError, InputError
 from .scenario import Scenario
 
 __all__ = ["STAGES", "RunReport", "run_default", "run_scenario"]
@@ -44,59 +47,143 @@ class RunReport:
     headlines: list[tuple[str, str, str]] = field(default_factory=list)  # (quantity, value, reference)
 
 
+#: For each study, its parameters and the scenario field each one comes from. The one
+#: place where scenario fields become study arguments (``run``, ``validate`` and
+#: ``sweep`` all go through :func:`study_arguments`), and so also the place that turns
+#: an error naming a study parameter back into the scenario field that caused it.
+STUDY_FIELDS: dict[str, dict[str, str]] = {
+    "trajectory": {
+        "pitch": "path.pitch",
+        "head_speed": "motion.head_speed",
+        "theta_head": "path.start_turns",
+        "t_start": "studies.trajectory.t_start",
+        "t_end": "studies.trajectory.t_end",
+        "dt": "studies.trajectory.dt",
+        "clockwise": "path.clockwise",
+    },
+    "first_contact": {
+        "pitch": "path.pitch",
+        "head_speed": "motion.head_speed",
+        "theta_head": "path.start_turns",
+        "t_max": "studies.first_contact.t_max",
+        "clockwise": "path.clockwise",
+    },
+    "min_pitch": {
+        "turn_radius": "turn.radius",
+        "pitch_lo": "studies.min_pitch.pitch_lo",
+        "pitch_hi": "studies.min_pitch.pitch_hi",
+        "head_speed": "motion.head_speed",
+        "theta_head": "path.start_turns",
+    },
+    "turnaround": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radius": "turn.entry_radius",
+    },
+    "turn_motion": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radius": "turn.entry_radius",
+        "head_speed": "motion.head_speed",
+        "t_start": "studies.turnaround.t_start",
+        "t_end": "studies.turnaround.t_end",
+        "dt": "studies.turnaround.dt",
+    },
+    "max_speed": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radius": "turn.entry_radius",
+        "speed_limit": "limits.speed_limit",
+    },
+}
+
+
+def study_arguments(sc: Scenario, name: str) -> dict:
+    """The keyword arguments of study ``name`` (besides the formation), read from the scenario.
+
+    Every key is a parameter listed in :data:`STUDY_FIELDS` for that study.
+    """
+    if name not in STUDY_FIELDS:
+        raise ValueError(f"unknown study {name!r}")
+    w = sc.studies
+    values = {
+        "path.pitch": sc.path.pitch,
+        "path.start_turns": sc.theta_head,  # the studies take the angle in rad
+        "path.clockwise": sc.path.clockwise,
+        "motion.head_speed": sc.motion.head_speed,
+        "turn.pitch": sc.turn.pitch,
+        "turn.radius": sc.turn.radius,
+        "turn.arc_ratio": sc.turn.arc_ratio,
+        "turn.entry_radius": sc.turn.entry_radius,
+        "limits.speed_limit": sc.limits.speed_limit,
+        "studies.trajectory.t_start": w.trajectory.t_start,
+        "studies.trajectory.t_end": w.trajectory.t_end,
+        "studies.trajectory.dt": w.trajectory.dt,
+        "studies.first_contact.t_max": w.first_contact.t_max,
+        "studies.min_pitch.pitch_lo": w.min_pitch.pitch_lo,
+        "studies.min_pitch.pitch_hi": w.min_pitch.pitch_hi,
+        "studies.turnaround.t_start": w.turnaround.t_start,
+        "studies.turnaround.t_end": w.turnaround.t_end,
+        "studies.turnaround.dt": w.turnaround.dt,
+    }
+    return {param: values[field] for param, field in STUDY_FIELDS[name].items()}
+
+
+def scenario_field(name: str, param: str) -> str:
+    """The scenario field behind parameter ``param`` of study ``name`` (``param`` itself if none)."""
+    if param in ("formation", "n_bodies"):
+        return "formation.bodies"
+    field = STUDY_FIELDS.get(name, {}).get(param)
+    if field == "path.start_turns":
+        return "path.start_turns (θ = 2π·turns, rad)"
+    return field or param
+
+
+def in_scenario_terms(err: CoilpathError, name: str) -> CoilpathError:
+    """``err`` raised by study ``name``, restated to name the scenario field instead of the parameter.
+
+    An :class:`~coilpath.errors.InputError` or :class:`~coilpath.budget.BudgetError`
+    whose field is a study parameter gets the scenario path; any other error is
+    prefixed with the study's name so that the user knows which part failed.
+    """
+    field = getattr(err, "field", None)
+    if isinstance(err, InputError) and field is not None:
+        new = InputError(scenario_field(name, field), err.allowed, err.value)
+    elif isinstance(err, BudgetError):
+        new = err.with_field(scenario_field(name, err.field))
+    else:
+        new = copy.copy(err)
+        new.args = (f"studies.{name}: {err}",)
+    return new
+
+
 def run_study(sc: Scenario, formation, name: str):
     """Run one study with its parameters taken from the scenario; returns the study's result object.
 
     ``name`` is one of ``"trajectory"``, ``"first_contact"``, ``"min_pitch"``,
     ``"turnaround"`` (the S-curve geometry), ``"turn_motion"`` and ``"max_speed"``.
-    The single place where scenario fields become study arguments (``run`` and
-    ``sweep`` both use it).
+    Errors name the scenario field that caused them (:func:`in_scenario_terms`).
     """
     from . import studies
 
-    turn = dict(
-        pitch=sc.turn.pitch, turn_radius=sc.turn.radius, ratio=sc.turn.arc_ratio, entry_radius=sc.turn.entry_radius
-    )
-    w = sc.studies
-    if name == "trajectory":
-        return studies.trajectory(
-            formation,
-            pitch=sc.path.pitch,
-            head_speed=sc.motion.head_speed,
-            theta_head=sc.theta_head,
-            t_start=w.trajectory.t_start,
-            t_end=w.trajectory.t_end,
-            dt=w.trajectory.dt,
-            clockwise=sc.path.clockwise,
-        )
-    if name == "first_contact":
-        return studies.first_contact(
-            formation,
-            pitch=sc.path.pitch,
-            head_speed=sc.motion.head_speed,
-            theta_head=sc.theta_head,
-            t_max=w.first_contact.t_max,
-            clockwise=sc.path.clockwise,
-        )
-    if name == "min_pitch":
-        return studies.min_pitch(
-            formation,
-            turn_radius=sc.turn.radius,
-            pitch_lo=w.min_pitch.pitch_lo,
-            pitch_hi=w.min_pitch.pitch_hi,
-            head_speed=sc.motion.head_speed,
-            theta_head=sc.theta_head,
-        )
-    if name == "turnaround":
-        return studies.turnaround_geometry(**turn)
-    if name == "turn_motion":
-        m = w.turnaround
-        return studies.turn_motion(
-            formation, head_speed=sc.motion.head_speed, t_start=m.t_start, t_end=m.t_end, dt=m.dt, **turn
-        )
-    if name == "max_speed":
-        return studies.max_head_speed(formation, speed_limit=sc.limits.speed_limit, **turn)
-    raise ValueError(f"unknown study {name!r}")
+    study = {
+        "trajectory": studies.trajectory,
+        "first_contact": studies.first_contact,
+        "min_pitch": studies.min_pitch,
+        "turnaround": lambda _formation, **kw: studies.turnaround_geometry(**kw),
+        "turn_motion": studies.turn_motion,
+        "max_speed": studies.max_head_speed,
+    }
+    if name not in study:
+        raise ValueError(f"unknown study {name!r}")
+    kwargs = study_arguments(sc, name)
+    try:
+        return study[name](formation, **kwargs)
+    except CoilpathError as e:
+        raise in_scenario_terms(e, name) from None
 
 
 def run_default(out_dir: Path | str, *, step: Callable[[str], None] | None = None) -> RunReport:

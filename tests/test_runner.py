@@ -1,0 +1,62 @@
+"""Tests for coilpath.runner: scenario fields become study arguments, and errors name those fields."""
+
+import inspect
+
+import pytest
+
+from coilpath import studies
+from coilpath.budget import BudgetError, Cost, limit
+from coilpath.errors import InputError, PlacementError
+from coilpath.runner import STUDY_FIELDS, in_scenario_terms, run_study, scenario_field, study_arguments
+from coilpath.scenario import Scenario
+
+STUDY_FUNCTIONS = {
+    "trajectory": studies.trajectory,
+    "first_contact": studies.first_contact,
+    "min_pitch": studies.min_pitch,
+    "turnaround": studies.turnaround_geometry,
+    "turn_motion": studies.turn_motion,
+    "max_speed": studies.max_head_speed,
+}
+
+
+@pytest.mark.parametrize("name", sorted(STUDY_FIELDS))
+def test_every_mapped_parameter_is_a_parameter_of_the_study(name):
+    params = inspect.signature(STUDY_FUNCTIONS[name]).parameters
+    assert set(STUDY_FIELDS[name]) <= set(params)
+    assert set(study_arguments(Scenario(), name)) == set(STUDY_FIELDS[name])
+
+
+def test_arguments_come_from_the_scenario():
+    sc = Scenario().with_values({"studies.trajectory.dt": 0.5, "path.start_turns": 10.0, "turn.radius": 4.0})
+    kw = study_arguments(sc, "trajectory")
+    assert kw["dt"] == 0.5
+    assert kw["theta_head"] == pytest.approx(20 * 3.141592653589793, rel=1e-15)
+    assert study_arguments(sc, "max_speed")["turn_radius"] == 4.0
+
+
+def test_a_study_error_names_the_scenario_field():
+    sc = Scenario().with_values({"studies.trajectory.t_end": 3000.0})
+    with pytest.raises(InputError) as e:
+        run_study(sc, sc.build_formation(), "trajectory")
+    assert e.value.field == "studies.trajectory.t_end"
+    assert str(e.value).startswith("studies.trajectory.t_end = 3000.0 is out of range")
+
+
+def test_translation_of_each_error_kind():
+    err = in_scenario_terms(InputError("dt", "> 0 s", 0.0), "turn_motion")
+    assert (err.field, err.allowed, err.value) == ("studies.turnaround.dt", "> 0 s", 0.0)
+    with limit(max_bytes=10.0):
+        try:
+            from coilpath.budget import require
+
+            require(Cost(bytes=100.0, what="a table", field="dt"))
+        except BudgetError as b:
+            budget_err = b
+    moved = in_scenario_terms(budget_err, "trajectory")
+    assert isinstance(moved, BudgetError) and moved.field == "studies.trajectory.dt"
+    assert str(moved).startswith("studies.trajectory.dt: a table needs about 100 B")
+    other = in_scenario_terms(PlacementError("no room behind the lead"), "first_contact")
+    assert isinstance(other, PlacementError) and str(other) == "studies.first_contact: no room behind the lead"
+    assert scenario_field("trajectory", "formation") == "formation.bodies"
+    assert scenario_field("trajectory", "unknown_param") == "unknown_param"
