@@ -149,9 +149,9 @@ def validate(scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML)
         for line in e.problems:
             print(line, file=sys.stderr)
         raise Exit(2) from None
-    f = sc.build_formation()
+    n_bodies = sc.formation.n_bodies  # counted from the runs: validate builds nothing big
     enabled = [name for name, st in sc.studies if st.enabled]
-    print(f"{scenario}: ok — {sc.name!r}, {f.n_bodies} bodies, studies: {', '.join(enabled) or 'none'}")
+    print(f"{scenario}: ok — {sc.name!r}, {n_bodies} bodies, studies: {', '.join(enabled) or 'none'}")
 
 
 PitchOpt = Annotated[float, typer.Option(help="Spiral pitch (m), > 0.")]
@@ -531,10 +531,26 @@ def _design_figures(stage: Path, sc, formation, res) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
+    import warnings
+
     try:
-        rv = app(args=argv, prog_name="coilpath", standalone_mode=False)
+        with warnings.catch_warnings():  # restores the caller's warning display afterwards
+            warnings.showwarning = _show_warning
+            rv = app(args=argv, prog_name="coilpath", standalone_mode=False)
     except CoilpathError as e:
         print(f"coilpath: error: {e}", file=sys.stderr)
+        return _exit(2, argv)
+    except (RecursionError, MemoryError, OverflowError) as e:
+        # Defence in depth: the readers and the budget refuse such input first; if one still
+        # escapes, it is reported like any bad input, not as a traceback.
+        what = (
+            "the input is nested too deeply to process"
+            if isinstance(e, RecursionError)
+            else "out of memory: the input asks for more than this machine has"
+            if isinstance(e, MemoryError)
+            else "a number in the input is too large"
+        )
+        print(f"coilpath: error: {what}{f' ({e})' if str(e) else ''}", file=sys.stderr)
         return _exit(2, argv)
     except Exit as e:
         return _exit(e.exit_code, argv)
@@ -548,6 +564,11 @@ def main(argv: list[str] | None = None) -> int:
         return _exit(2, argv)
     code = rv if isinstance(rv, int) else 0
     return _exit(code, argv)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning as one line on stderr (not the two-line file/source form that reads like a traceback)."""
+    print(f"coilpath: warning: {message} ({category.__name__})", file=sys.stderr if file is None else file)
 
 
 def _exit(code: int, argv: list[str] | None) -> int:
