@@ -7,13 +7,17 @@ command line can turn it into one line and exit status 2 without a traceback.
 from __future__ import annotations
 
 import math
+import numbers
 
 __all__ = [
     "CoilpathError",
     "InputError",
     "PathDomainError",
     "PlacementError",
+    "check_array",
+    "check_bool",
     "check_finite",
+    "check_int",
     "check_positive",
     "check_range",
 ]
@@ -51,12 +55,28 @@ class PlacementError(CoilpathError):
     """A formation cannot be placed on the path (a hinge has no point on it)."""
 
 
-def check_finite(field: str, value: float) -> float:
-    """Return ``float(value)`` or raise :class:`InputError` if it is not a finite number."""
+def _real(field: str, value: object, allowed: str) -> float:
+    """``value`` as a float if it is a real number; bools, strings and arrays are not numbers."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        raise InputError(field, allowed, value)
+    dtype = getattr(value, "dtype", None)
+    if not isinstance(value, numbers.Real) and not (
+        dtype is not None and getattr(value, "ndim", None) == 0 and dtype.kind in "iuf"
+    ):
+        raise InputError(field, allowed, value)
     try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(field, "a finite number", value) from None
+        return float(value)
+    except (TypeError, ValueError, OverflowError):  # e.g. an int beyond the float range
+        raise InputError(field, allowed, value) from None
+
+
+def check_finite(field: str, value: float) -> float:
+    """Return ``float(value)`` or raise :class:`InputError` if it is not a finite number.
+
+    A number is an int or a float (numpy scalars included); ``True``, ``"0.55"`` and
+    arrays are not numbers.
+    """
+    x = _real(field, value, "a finite number")
     if not math.isfinite(x):
         raise InputError(field, "a finite number", value)
     return x
@@ -92,3 +112,88 @@ def check_range(
         hi_s = "inf" if hi is None else f"{hi:g}"
         raise InputError(field, f"{left}{lo_s}, {hi_s}{right}{(' ' + unit) if unit else ''}", value)
     return x
+
+
+def check_int(field: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
+    """Return ``value`` as an int if it is an integer in ``[lo, hi]``, else raise :class:`InputError`.
+
+    Floats with an integral value (``6.0``) are accepted; bools are not integers.
+    """
+    lo_s = "" if lo is None else f" >= {lo}"
+    hi_s = "" if hi is None else f"{' and' if lo_s else ''} <= {hi}"
+    allowed = f"an integer{lo_s}{hi_s}"
+    if isinstance(value, numbers.Integral) and not (isinstance(value, bool) or type(value).__name__ == "bool_"):
+        n = int(value)
+    else:
+        x = _real(field, value, allowed)
+        if not (math.isfinite(x) and x.is_integer()):
+            raise InputError(field, allowed, value)
+        n = int(x)
+    if (lo is not None and n < lo) or (hi is not None and n > hi):
+        raise InputError(field, allowed, value)
+    return n
+
+
+def check_bool(field: str, value: object) -> bool:
+    """Return ``value`` if it is a bool (numpy's included), else raise :class:`InputError`."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        return bool(value)
+    raise InputError(field, "true or false", value)
+
+
+def check_array(
+    field: str,
+    value: object,
+    *,
+    ndim: int | tuple[int, ...] | None = None,
+    last: int | None = None,
+    min_size: int = 0,
+    finite: bool = True,
+):
+    """``value`` as a float ndarray, checked; raise :class:`InputError` naming ``field`` otherwise.
+
+    Parameters
+    ----------
+    field : str
+    value : array_like
+        Real numbers (ints or floats; bools, strings and objects are refused).
+    ndim : int or tuple of int, optional
+        Allowed numbers of dimensions.
+    last : int, optional
+        Required length of the last axis (e.g. 2 for points).
+    min_size : int, default 0
+        Smallest number of elements.
+    finite : bool, default True
+        Refuse NaN and infinities.
+
+    Returns
+    -------
+    ndarray of float64
+    """
+    import numpy as np  # local: the error classes stay importable without numpy
+
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested sequences
+        raise InputError(field, "an array of numbers", _short(value)) from None
+    if a.dtype.kind not in "iuf":
+        raise InputError(field, "an array of numbers (not bools, strings or objects)", _short(value))
+    want = (ndim,) if isinstance(ndim, int) else ndim
+    if want is not None and a.ndim not in want:
+        dims = " or ".join(str(d) for d in want)
+        raise InputError(field, f"an array of {dims} dimension(s)", f"an array of shape {a.shape}")
+    if last is not None and (a.ndim == 0 or a.shape[-1] != last):
+        raise InputError(field, f"an array whose last axis has length {last}", f"an array of shape {a.shape}")
+    if a.size < min_size:
+        raise InputError(field, f"at least {min_size} value(s)", f"an array of shape {a.shape}")
+    a = a.astype(np.float64, copy=False)
+    if finite and a.size and not np.isfinite(a).all():
+        bad = a[~np.isfinite(a)].flat[0]
+        raise InputError(field, "finite numbers only", float(bad))
+    return a
+
+
+def _short(value: object) -> object:
+    """A value short enough for an error message (long sequences are summarised)."""
+    text = repr(value)
+    return value if len(text) <= 80 else f"{text[:60]}… ({type(value).__name__})"
