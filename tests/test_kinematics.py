@@ -208,7 +208,7 @@ def test_counter_clockwise_is_the_mirror_image():
     pitch=st.floats(0.3, 2.0),
     links=st.lists(st.floats(0.5, 4.0), min_size=1, max_size=10),
     r_head=st.floats(0.0, 1.0),
-    s=st.lists(st.floats(0.0, 40.0), min_size=1, max_size=6),
+    s=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6),
 )
 def test_compiled_and_vectorised_solvers_agree(pitch, links, r_head, s):
     """The compiled per-time loop (numba) and the vectorised solver place every handle alike."""
@@ -218,7 +218,10 @@ def test_compiled_and_vectorised_solvers_agree(pitch, links, r_head, s):
     f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
     b = pitch / (2 * np.pi)
     path = inward_spiral(pitch, (2 * max(links) + r_head * 10 * max(links) + 3.0) / b, f.total_link_length * 2)
-    s = np.asarray(s)
+    # Lead positions anywhere from the start (s = 0) to the spiral centre (s_max), where the
+    # path ends: a lead further in is off the path (the example pitch 2.0, one 0.5 m link,
+    # s = 26 m once drawn here lies 0.27 m past the centre of a 4 m-radius start).
+    s = np.asarray(s) * path.s_max
     a = place_chain(path, f, s)
     kinematics._FORCE_NUMPY = True
     try:

@@ -24,6 +24,7 @@ __all__ = ["AVAILABLE", "place_followers"]
 AVAILABLE = njit is not None
 
 _STEP_FRACTION = 0.25
+_STEP_BACK_F_MAX = 4.0 / 24.0  # L²κ²/24 at Lκ = 2
 
 
 def _frame(coef, j, q):
@@ -47,7 +48,9 @@ def _step_back(coef, j, q, L):
     b2 = beta * beta
     v2 = b2 + rw2
     num = 2.0 * b2 + rw2
-    return L * (1.0 + (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)) / math.sqrt(v2)
+    f = (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)  # L²κ²/24
+    # Lκ > 2: no chord L on the circle of the local curvature; step L (see paths.polar_step_back).
+    return L * ((1.0 + f) if f <= _STEP_BACK_F_MAX else 1.0) / math.sqrt(v2)
 
 
 def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy):

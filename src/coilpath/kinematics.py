@@ -113,7 +113,8 @@ def _follow(
     # The chord of an arc no longer than L is shorter than L, so every root lies at
     # least L of arc behind. Step back by the arc of a circular chord at the leader's
     # curvature, L(1 + L²κ²/24): it usually lands just past the root, which brackets
-    # it; where it falls short, the first Newton step goes on past the root.
+    # it; where it falls short, the first Newton step goes on backwards, and its
+    # result is kept only within the next L/4 step (see _solve).
     polar = path._coef is not None
     coef = path._coef_at(seg) if polar else None
     back = polar_step_back(coef, q, L) if polar else path.step_back_q(seg, q, L)
@@ -185,6 +186,15 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     d = np.sqrt(ex * ex + ey * ey)
     short = d < L if _min(d) < L else None  # None: no time is short at lo
     lo_b, hi_b = lo, hi
+    if short is not None:
+        # Where lo was short, Newton goes on backwards. Its root is accepted only inside
+        # the first L/4 step back from lo, the bracket the compiled kernel (and
+        # _bracket) would search next: further back, the chord need not be monotone
+        # (near a spiral's centre) and Newton may have jumped over the first root.
+        qs = path._q_start[cs] if len(path._q_start) > 1 else path._q_start[0]
+        reach = np.maximum(lo - (_STEP_FRACTION * L) / np.sqrt(DX * DX + DY * DY), qs)
+        lo_b = np.where(short, reach, lo)
+        hi_b = np.where(short, lo, hi)
     x = lo - (d - L) * d / (ex * DX + ey * DY)
     tol = 1e-9 * path.q_scale
     # Once some (not all) times have converged, iterate on the others only ("act"),
@@ -196,12 +206,6 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
         X, Y, DX, DY = polar_frame(coef_a, x) if polar else path.frame_q(cs_a, x)
         ex, ey = X - px_a, Y - py_a
         d = np.sqrt(ex * ex + ey * ey)
-        if it == 0 and short is not None:
-            # Where lo was short, Newton goes on backwards (past the root where the
-            # chord is convex in q, monotonically from the short side where it is
-            # concave, as on a circle): the root lies between the segment start and lo.
-            lo_b = np.where(short, path._q_start[cs] if len(path._q_start) > 1 else path._q_start[0], lo)
-            hi_b = np.where(short, lo, hi)
         step = (d - L) * d / (ex * DX + ey * DY)
         x = x - step
         # Quadratic convergence: once a step is below 1e-9 the error left is ~1e-17,
