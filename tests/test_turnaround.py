@@ -60,7 +60,10 @@ def test_path_layout(turn, path):
     np.testing.assert_allclose(path.point(0.0), turn.entry, atol=1e-12)
     np.testing.assert_allclose(path.point(path.joints[1]), turn.join, atol=1e-12)
     np.testing.assert_allclose(path.point(path.joints[2]), turn.exit, atol=1e-12)
-    assert path.s_min <= -60.0 and path.s_max >= turn.length + 60.0
+    # turnaround_path promises s in [−before, length + after] to rounding: the ends are sums
+    # and differences of closed-form arc lengths (~1e2 m), so they may miss by an ulp or two.
+    assert path.s_min == pytest.approx(-60.0, rel=0, abs=1e-12)
+    assert path.s_max == pytest.approx(turn.length + 60.0, rel=0, abs=1e-12)
     # Out-spiral = in-spiral rotated by π: the point 10 m past the exit mirrors the one 10 m before the entry.
     np.testing.assert_allclose(path.point(turn.length + 10.0), -path.point(-10.0), atol=1e-12)
 

@@ -16,11 +16,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError, PathDomainError, check_finite, check_positive
+from .errors import InputError, PathDomainError, check_array, check_bool, check_finite, check_int, check_positive
 
 __all__ = [
     "ArchimedeanSpiral",
@@ -33,13 +34,22 @@ __all__ = [
     "polar_frame",
     "spiral_arc_length",
     "spiral_arc_length_inverse",
+    "spiral_resolution",
 ]
 
 FloatArray = NDArray[np.float64]
 
+# L²κ²/24 at Lκ = 2: beyond it a chord L does not fit the circle of the local curvature.
+_STEP_BACK_F_MAX = 4.0 / 24.0
+
 # Joints closer than this (m) and tangents closer than this (rad) count as G1.
 G1_POSITION_TOL = 1e-9
 G1_ANGLE_TOL = 1e-9
+
+
+def _arc_S(phi: FloatArray, b: float) -> FloatArray:
+    # Unchecked S(φ) for the solver's hot paths (arguments already validated).
+    return 0.5 * b * (phi * np.sqrt(1.0 + phi * phi) + np.arcsinh(phi))
 
 
 def spiral_arc_length(phi: ArrayLike, b: float) -> FloatArray:
@@ -48,17 +58,29 @@ def spiral_arc_length(phi: ArrayLike, b: float) -> FloatArray:
     Parameters
     ----------
     phi : array_like
-        Unrolled angle(s) ``φ >= 0`` (rad).
+        Unrolled angle(s) ``φ >= 0`` (rad), finite.
     b : float
-        Spiral constant ``pitch / 2π`` (m/rad).
+        Spiral constant ``pitch / 2π`` (m/rad), > 0.
 
     Returns
     -------
     ndarray
         ``S(φ) = (b/2)(φ√(1+φ²) + asinh φ)`` in metres, same shape as ``phi``.
+
+    Raises
+    ------
+    InputError
+        A negative or non-finite angle, a bad ``b``, or an arc length beyond the float range.
     """
-    phi = np.asarray(phi, dtype=float)
-    return 0.5 * b * (phi * np.sqrt(1.0 + phi * phi) + np.arcsinh(phi))
+    b = check_positive("b", b, "m/rad")
+    phi = check_array("phi", phi)
+    if phi.size and phi.min() < 0:
+        raise InputError("phi", ">= 0 rad (unrolled angle from the centre)", float(phi.min()))
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = _arc_S(phi, b)
+    if out.size and not np.isfinite(out).all():
+        raise InputError("phi", f"an angle whose arc length is a finite number at b = {b:g} m/rad", float(phi.max()))
+    return out
 
 
 def spiral_arc_length_inverse(s: ArrayLike, b: float) -> FloatArray:
@@ -66,21 +88,33 @@ def spiral_arc_length_inverse(s: ArrayLike, b: float) -> FloatArray:
 
     Newton's method from ``φ = √(2s/b)``, which lies right of the root because
     ``S(φ) >= bφ²/2``; ``S`` is increasing and convex, so the iteration decreases
-    monotonically to the root.
+    monotonically to the root (at most 60 steps).
 
     Parameters
     ----------
     s : array_like
-        Arc length(s) from the centre, ``s >= 0`` (m).
+        Arc length(s) from the centre, ``s >= 0`` (m), finite.
     b : float
-        Spiral constant ``pitch / 2π`` (m/rad).
+        Spiral constant ``pitch / 2π`` (m/rad), > 0.
 
     Returns
     -------
     ndarray
         ``φ`` (rad), same shape as ``s``.
     """
-    s = np.asarray(s, dtype=float)
+    b = check_positive("b", b, "m/rad")
+    s = check_array("s", s)
+    if s.size and s.min() < 0:
+        raise InputError("s", ">= 0 m (arc length from the centre)", float(s.min()))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        finite = np.isfinite(np.sqrt(2.0 * s / b)).all()
+    if s.size and not finite:
+        raise InputError("s", f"an arc length whose angle is a finite number at b = {b:g} m/rad", float(s.max()))
+    return _arc_S_inverse(s, b)
+
+
+def _arc_S_inverse(s: FloatArray, b: float) -> FloatArray:
+    # Unchecked inverse of S (arguments validated by the caller); s < 0 by rounding counts as 0.
     phi = np.sqrt(2.0 * np.maximum(s, 0.0) / b)
     for _ in range(60):
         root = np.sqrt(1.0 + phi * phi)
@@ -89,6 +123,34 @@ def spiral_arc_length_inverse(s: ArrayLike, b: float) -> FloatArray:
         if np.all(np.abs(step) <= 1e-15 * (1.0 + phi)):
             break
     return np.maximum(phi, 0.0)
+
+
+def spiral_resolution(pitch: float, theta: float) -> float:
+    """Float resolution (m) of positions on the spiral ``r = bθ`` near spiral angle ``θ``.
+
+    The solver works in the unrolled angle and in arc length from the centre, so a
+    position is known to about ``spacing(θ)·ds/dθ + spacing(S(θ)) + spacing(r)``:
+    one unit in the last place of each (``np.spacing``) turned into metres.
+
+    Parameters
+    ----------
+    pitch : float
+        m, > 0.
+    theta : float
+        Spiral angle (rad), >= 0.
+
+    Returns
+    -------
+    float
+        m; ``inf`` where the numbers overflow.
+    """
+    b = check_positive("pitch", pitch, "m") / (2.0 * np.pi)
+    th = abs(check_finite("theta", theta))
+    with np.errstate(over="ignore", invalid="ignore"):
+        speed = b * np.hypot(1.0, th)
+        S = _arc_S(np.float64(th), b)
+        res = np.spacing(th) * speed + np.spacing(S) + np.spacing(b * th)
+    return float(res) if np.isfinite(res) else float("inf")
 
 
 class Segment(ABC):
@@ -137,18 +199,40 @@ class Segment(ABC):
         return p[..., 0], p[..., 1], d[..., 0], d[..., 1]
 
     # Arc-length interface (local u in [0, length]).
+    def _u(self, u: ArrayLike) -> FloatArray:
+        """``u`` checked: finite local arc lengths in ``[0, length]`` (to rounding)."""
+        u = check_array("u", u)
+        eps = 1e-12 * (1.0 + self.length)
+        if u.size and (u.min() < -eps or u.max() > self.length + eps):
+            bad = u[(u < -eps) | (u > self.length + eps)].flat[0]
+            raise PathDomainError(
+                f"local arc length u = {float(bad):.9g} m is off the segment: allowed [0, {self.length:.6f}] m"
+            )
+        return np.clip(u, 0.0, self.length)
+
     def point(self, u: ArrayLike) -> FloatArray:
         """Points at local arc length ``u`` (m); shape ``u.shape + (2,)``."""
-        return self.point_q(self.q_of_u(np.asarray(u, dtype=float)))
+        return self.point_q(self.q_of_u(self._u(u)))
 
     def tangent(self, u: ArrayLike) -> FloatArray:
         """Unit tangents in the direction of travel at local arc length ``u``."""
-        d = self.deriv_q(self.q_of_u(np.asarray(u, dtype=float)))
+        d = self.deriv_q(self.q_of_u(self._u(u)))
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
     def curvature(self, u: ArrayLike) -> FloatArray:
         """Signed curvature (1/m) at local arc length ``u``."""
-        return self.curvature_q(self.q_of_u(np.asarray(u, dtype=float)))
+        return self.curvature_q(self.q_of_u(self._u(u)))
+
+    @property
+    def resolution(self) -> float:
+        """Float resolution (m) of a position on the segment: one ulp of ``q`` and of the coordinates, in metres.
+
+        Taken at both ends (the largest magnitudes of a monotone family).
+        """
+        q = np.array([self.q_start, self.q_end], dtype=float)
+        p = self.point_q(q)
+        res = np.spacing(np.abs(q)) * self.speed_q(q) + np.spacing(np.abs(p).max(axis=-1))
+        return float(res.max())
 
     @property
     def start(self) -> FloatArray:
@@ -217,7 +301,11 @@ def polar_step_back(coef, q, L):
     """Native-parameter step back from ``q`` by the arc of a circular chord of length ``L``.
 
     The arc of a chord ``L`` on a circle of curvature κ is about ``L(1 + L²κ²/24)``;
-    this uses the curvature at ``q`` and divides by ``ds/dq`` there.
+    this uses the curvature at ``q`` and divides by ``ds/dq`` there. Where ``Lκ > 2``
+    no chord of that circle is ``L`` long (the link is longer than the local
+    diameter, near a spiral's centre) and the estimate means nothing: the step is
+    then ``L`` of arc, which never passes the first root (a chord is never longer
+    than its arc), and the solver steps on from there.
     """
     _, _, rho0, beta, omega, _ = coef
     if type(rho0) is float and rho0 == 0.0:
@@ -228,7 +316,8 @@ def polar_step_back(coef, q, L):
     b2 = beta * beta
     v2 = b2 + rw2
     num = 2.0 * b2 + rw2
-    return L * (1.0 + (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)) / np.sqrt(v2)
+    f = (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)  # L²κ²/24
+    return L * np.where(f <= _STEP_BACK_F_MAX, 1.0 + f, 1.0) / np.sqrt(v2)
 
 
 def polar_speed(coef, q):
@@ -296,6 +385,7 @@ class ArchimedeanSpiral(PolarSegment):
         te = check_finite("theta_end", self.theta_end)
         check_finite("r0", self.r0)
         check_finite("rotation", self.rotation)
+        check_bool("clockwise", self.clockwise)
         if ts == te:
             raise InputError("theta_end", "!= theta_start (a spiral piece of zero length)", te)
         b = self.pitch / (2.0 * np.pi)
@@ -312,9 +402,16 @@ class ArchimedeanSpiral(PolarSegment):
         set_(self, "q_end", d * (te + phi0))
         # r = bφ = (b d) q and α = (d m) q + rotation − m φ0.
         set_(self, "coef", (0.0, 0.0, 0.0, b * d, d * m, self.rotation - m * phi0))
-        S_start = float(spiral_arc_length(ts + phi0, b))
+        with np.errstate(over="ignore", invalid="ignore"):
+            S_start = float(_arc_S(np.asarray(ts + phi0, dtype=float), b))
+            S_end = float(_arc_S(np.asarray(te + phi0, dtype=float), b))
+        for name, th, S in (("theta_start", ts, S_start), ("theta_end", te, S_end)):
+            if not np.isfinite(S):
+                raise InputError(
+                    name, f"an angle whose arc length from the centre is finite at pitch {self.pitch:g} m", th
+                )
         set_(self, "_S_start", S_start)
-        set_(self, "length", abs(float(spiral_arc_length(te + phi0, b)) - S_start))
+        set_(self, "length", abs(S_end - S_start))
 
     def speed_q(self, q: FloatArray) -> FloatArray:
         q = np.asarray(q, dtype=float)
@@ -322,11 +419,17 @@ class ArchimedeanSpiral(PolarSegment):
 
     def u_of_q(self, q: FloatArray) -> FloatArray:
         phi = self._d * np.asarray(q, dtype=float)
-        return self._d * (spiral_arc_length(phi, self.b) - self._S_start)
+        return self._d * (_arc_S(phi, self.b) - self._S_start)
 
     def q_of_u(self, u: FloatArray) -> FloatArray:
         target = self._S_start + self._d * np.asarray(u, dtype=float)
-        return self._d * spiral_arc_length_inverse(target, self.b)
+        return self._d * _arc_S_inverse(target, self.b)
+
+    @property
+    def resolution(self) -> float:
+        # Local arc lengths are differences of S(φ) from the centre: add one ulp of those.
+        S_end = self._S_start + self._d * self.length
+        return super().resolution + float(np.spacing(max(abs(self._S_start), abs(S_end))))
 
     def theta_of_q(self, q: ArrayLike) -> FloatArray:
         """Spiral angle θ (rad) at native parameter ``q``."""
@@ -335,6 +438,13 @@ class ArchimedeanSpiral(PolarSegment):
     def q_of_theta(self, theta: ArrayLike) -> FloatArray:
         """Native parameter at spiral angle θ (rad)."""
         return self._d * (np.asarray(theta, dtype=float) + self.r0 / self.b)
+
+
+def _pair(field: str, value: object) -> tuple[float, float]:
+    """A point ``(x, y)`` of two finite numbers."""
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 2:
+        raise InputError(field, "a point (x, y) of two finite numbers (m)", value)
+    return check_finite(f"{field}.x", value[0]), check_finite(f"{field}.y", value[1])
 
 
 @dataclass(frozen=True)
@@ -359,9 +469,11 @@ class CircularArc(PolarSegment):
         a0 = check_finite("start_angle", self.start_angle)
         if check_finite("sweep", self.sweep) == 0:
             raise InputError("sweep", "!= 0 rad", self.sweep)
-        c = (check_finite("center.x", self.center[0]), check_finite("center.y", self.center[1]))
+        c = _pair("center", self.center)
         object.__setattr__(self, "center", c)
         length = self.radius * abs(self.sweep)
+        if not np.isfinite(length):
+            raise InputError("sweep", f"an arc of finite length at radius {self.radius:g} m", self.sweep)
         sigma = 1.0 if self.sweep > 0 else -1.0
         object.__setattr__(self, "q_end", length)
         object.__setattr__(self, "length", length)
@@ -386,9 +498,12 @@ class LineSegment(PolarSegment):
     coef: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        p0 = (check_finite("start_point.x", self.start_point[0]), check_finite("start_point.y", self.start_point[1]))
-        p1 = (check_finite("end_point.x", self.end_point[0]), check_finite("end_point.y", self.end_point[1]))
-        length = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
+        p0 = _pair("start_point", self.start_point)
+        p1 = _pair("end_point", self.end_point)
+        with np.errstate(over="ignore"):
+            length = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
+        if not np.isfinite(length):
+            raise InputError("end_point", "a point at a finite distance from start_point", p1)
         if length == 0:
             raise InputError("end_point", "!= start_point (a line of zero length)", p1)
         set_ = object.__setattr__
@@ -424,9 +539,15 @@ class CompositePath:
     """
 
     def __init__(self, segments: Sequence[Segment], s_start: float = 0.0) -> None:
+        if isinstance(segments, Segment) or not hasattr(segments, "__iter__"):
+            raise InputError("segments", "a sequence of segments", segments)
         segments = tuple(segments)
         if not segments:
             raise InputError("segments", "at least one segment", segments)
+        for i, seg in enumerate(segments):
+            if not isinstance(seg, Segment):
+                raise InputError(f"segments[{i}]", "a Segment (ArchimedeanSpiral, CircularArc, LineSegment, …)", seg)
+        s_start = check_finite("s_start", s_start)
         for i in range(len(segments) - 1):
             a, b = segments[i], segments[i + 1]
             gap = float(np.linalg.norm(a.end - b.start))
@@ -440,13 +561,25 @@ class CompositePath:
                 )
         self.segments = segments
         lengths = np.array([seg.length for seg in segments])
-        self._offsets = float(check_finite("s_start", s_start)) + np.concatenate(([0.0], np.cumsum(lengths)))
+        self._offsets = s_start + np.concatenate(([0.0], np.cumsum(lengths)))
+        if not np.isfinite(self._offsets[-1]):
+            raise InputError("segments", "segments of finite total length", float(self._offsets[-1]))
         self._q_start = np.array([seg.q_start for seg in segments])
         self._q_end = np.array([seg.q_end for seg in segments])
         polar = all(isinstance(seg, PolarSegment) for seg in segments)
         self._coef = np.array([seg.coef for seg in segments]) if polar else None
         # Scale of |q| over the path, for relative convergence tests.
         self.q_scale = 1.0 + float(max(np.abs(self._q_start).max(), np.abs(self._q_end).max()))
+
+    @cached_property
+    def resolution(self) -> float:
+        """Float resolution (m) of a position on the path: the worst segment's, plus one ulp of ``s`` there.
+
+        Compare it with the shortest link: a chain is only placed where it is at most
+        :data:`coilpath.kinematics.RESOLUTION_FRACTION` of it.
+        """
+        ends = float(np.abs(self._offsets).max())
+        return max(seg.resolution for seg in self.segments) + float(np.spacing(ends))
 
     @property
     def s_min(self) -> float:
@@ -467,7 +600,8 @@ class CompositePath:
         """Arc-length coordinates of the joints between segments, shape (n_segments - 1,)."""
         return self._offsets[1:-1].copy()
 
-    def _check_domain(self, s: FloatArray) -> FloatArray:
+    def _check_domain(self, s: ArrayLike) -> FloatArray:
+        s = check_array("s", s, finite=False)  # non-finite values are reported as off the path below
         eps = 1e-12 * (1.0 + abs(self.s_min) + abs(self.s_max))
         if s.size and (not np.all(np.isfinite(s)) or s.min() < self.s_min - eps or s.max() > self.s_max + eps):
             bad = s[~np.isfinite(s) | (s < self.s_min - eps) | (s > self.s_max + eps)]
@@ -485,7 +619,7 @@ class CompositePath:
         seg : ndarray of int, shape of ``s``
         q : ndarray of float, shape of ``s``
         """
-        s = self._check_domain(np.asarray(s, dtype=float))
+        s = self._check_domain(s)
         seg = np.clip(np.searchsorted(self._offsets, s, side="right") - 1, 0, len(self.segments) - 1)
         if len(self.segments) == 1:
             return seg, self.segments[0].q_of_u(s - self._offsets[0])
@@ -547,7 +681,8 @@ class CompositePath:
         if self._coef is not None:
             return polar_step_back(self._coef_at(seg), np.asarray(q, dtype=float), L)
         kappa = self.curvature_q(seg, q)
-        return L * (1.0 + (L * L / 24.0) * kappa * kappa) / self.speed_q(seg, q)
+        f = (L * L / 24.0) * kappa * kappa
+        return L * np.where(f <= _STEP_BACK_F_MAX, 1.0 + f, 1.0) / self.speed_q(seg, q)
 
     def curvature_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
         """Signed curvature (1/m) at native parameters ``q`` on segments ``seg``."""
@@ -569,7 +704,11 @@ class CompositePath:
         return self.curvature_q(*self.locate(s))
 
     def sample(self, n: int = 2000) -> FloatArray:
-        """``n`` points evenly spaced in arc length over the whole path, shape (n, 2)."""
+        """``n`` points evenly spaced in arc length over the whole path, shape (n, 2); ``n >= 2``."""
+        from .budget import Cost, require
+
+        n = check_int("n", n, 2)
+        require(Cost(bytes=64.0 * n, seconds=2e-7 * n, what=f"{n} path samples"), "n")
         return self.point(np.linspace(self.s_min, self.s_max, n))
 
 
@@ -611,16 +750,27 @@ def inward_spiral(
     pitch = check_positive("pitch", pitch, "m")
     theta_head = check_finite("theta_head", theta_head)
     trail = check_finite("trail", trail)
+    r0 = check_finite("r0", r0)
+    check_bool("clockwise", clockwise)
     if trail < 0:
         raise InputError("trail", ">= 0 m", trail)
     b = pitch / (2.0 * np.pi)
     phi0 = r0 / b
+    if not np.isfinite(phi0):
+        raise InputError("r0", f"a radius at θ = 0 that is a finite number of turns at pitch {pitch:g} m", r0)
     if theta_head + phi0 <= 0:
         raise InputError("theta_head", f"> {-phi0:g} rad (the head must start off the spiral centre)", theta_head)
     theta_end = -phi0 if theta_end is None else check_finite("theta_end", theta_end)
     if theta_end >= theta_head:
         raise InputError("theta_end", f"< theta_head = {theta_head:g} rad", theta_end)
-    S_head = float(spiral_arc_length(theta_head + phi0, b))
+    with np.errstate(over="ignore", invalid="ignore"):
+        S_head = float(_arc_S(np.asarray(theta_head + phi0, dtype=float), b))
+    if not np.isfinite(S_head):
+        raise InputError(
+            "theta_head", f"an angle whose arc length from the centre is finite at pitch {pitch:g} m", theta_head
+        )
+    if not np.isfinite(S_head + trail + 1.0):
+        raise InputError("trail", "a finite arc length behind the head (m)", trail)
     # 1 m of slack so a lead at s = 0 never sits on the path's first point.
     phi_far = float(spiral_arc_length_inverse(S_head + trail + 1.0, b))
     seg = ArchimedeanSpiral(pitch, phi_far - phi0, theta_end, r0=r0, clockwise=clockwise)
