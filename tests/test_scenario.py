@@ -592,3 +592,14 @@ def test_cli_shows_a_python_warning_as_one_line(capsys, monkeypatch):
         assert lines == ["coilpath: warning: divide by zero encountered in scalar divide (RuntimeWarning)"]
         # The display is restored afterwards: a warning outside the CLI is shown as Python shows it.
         assert warnings.showwarning is not cli._show_warning
+
+
+def test_long_keys_and_odd_file_names_stay_one_short_line(tmp_path):
+    with pytest.raises(ScenarioError) as e:
+        parse_scenario(f'"{"k" * 5000}" = 1\n[sweep]\ngrid."{"x" * 5000}" = [1]', "bad.toml")
+    assert len(e.value.problems) == 2 and all(len(p) < 250 for p in e.value.problems)
+    assert e.value.problems[0].startswith('bad.toml: "' + "k" * 40 + "…" + "k" * 10 + '": unknown key')
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(tmp_path / "two\nlines.toml")
+    (problem,) = e.value.problems
+    assert "\n" not in problem and "two\\x0alines.toml: cannot read the scenario file" in problem

@@ -321,6 +321,11 @@ GridValues = Annotated[
 ]
 
 
+def _key(name: str) -> str:
+    """A user's key for a message: quoted, escaped, at most about 60 characters."""
+    return repr(name) if len(name) <= 60 else repr(f"{name[:40]}…{name[-10:]}")
+
+
 def _n_points(grid: dict) -> int:
     return math.prod(v.num if isinstance(v, GridRange) else len(v) for v in grid.values())
 
@@ -356,14 +361,15 @@ class SweepSpec(_Model):
     def _check_grid(self) -> SweepSpec:
         for name, values in self.grid.items():
             if not _is_scenario_number(name):
-                raise ValueError(f"unknown parameter {name!r}: allowed a numeric scenario field such as 'path.pitch'")
+                allowed = "allowed a numeric scenario field such as 'path.pitch'"
+                raise ValueError(f"unknown parameter {_key(name)}: {allowed}")
             if isinstance(values, list) and not values:
-                raise ValueError(f"empty grid for {name!r}: give at least one value")
+                raise ValueError(f"empty grid for {_key(name)}: give at least one value")
         if self.heatmap is not None:
             for axis in (self.heatmap.x, self.heatmap.y):
                 if axis not in self.grid:
-                    names = ", ".join(self.grid) or "none"
-                    raise ValueError(f"heatmap axis {axis!r} is not a grid parameter ({names})")
+                    names = ", ".join(_key(k) for k in itertools.islice(self.grid, 10)) or "none"
+                    raise ValueError(f"heatmap axis {_key(axis)} is not a grid parameter ({names})")
         return self
 
     @property
@@ -608,6 +614,8 @@ def _loc(loc: tuple) -> str:
         if isinstance(part, int):
             out += f"[{part}]"
             continue
+        if len(part) > 60:  # a key of any length stays a short line
+            part = f"{part[:40]}…{part[-10:]}"
         if not re.fullmatch(r"[A-Za-z0-9_-]+", part):
             part = json.dumps(part, ensure_ascii=False)  # a key with dots is quoted, as in TOML
         out += f".{part}" if out else part
@@ -785,8 +793,8 @@ def parse_scenario(text: str, source: str = "scenario") -> Scenario:
 
 
 def _shown(p: Path) -> str:
-    """``p`` for a message: whole unless it is very long (a path of thousands of characters stays one short line)."""
-    text = str(p)
+    """``p`` for a message on one short line: control characters escaped, a very long path shortened."""
+    text = re.sub(r"[\x00-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", str(p))
     return text if len(text) <= 160 else f"{text[:100]}…{text[-50:]}"
 
 
