@@ -598,7 +598,8 @@ def test_long_keys_and_odd_file_names_stay_one_short_line(tmp_path):
     with pytest.raises(ScenarioError) as e:
         parse_scenario(f'"{"k" * 5000}" = 1\n[sweep]\ngrid."{"x" * 5000}" = [1]', "bad.toml")
     assert len(e.value.problems) == 2 and all(len(p) < 250 for p in e.value.problems)
-    assert e.value.problems[0].startswith('bad.toml: "' + "k" * 40 + "…" + "k" * 10 + '": unknown key')
+    assert any(p.startswith('bad.toml: "' + "k" * 40 + "…" + "k" * 10 + '": unknown key') for p in e.value.problems)
+    assert any(p.startswith("bad.toml: sweep: unknown parameter 'xxx") for p in e.value.problems)
     with pytest.raises(ScenarioError) as e:
         load_scenario(tmp_path / "two\nlines.toml")
     (problem,) = e.value.problems
