@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from coilpath.cli import main
+from coilpath.output import MANIFEST, staged_output
 from conftest import read_sheets
 
 
@@ -18,7 +19,7 @@ def run_cli(*args):
 def test_trajectory_command_writes_csv_and_workbook(tmp_path, capsys):
     out = tmp_path / "r"
     assert run_cli("trajectory", "--end", "2", "--out", str(out), "--quiet") == 0
-    assert sorted(os.listdir(out)) == ["result1.xlsx", "trajectory.csv"]
+    assert sorted(os.listdir(out)) == [MANIFEST, "result1.xlsx", "trajectory.csv"]
     first = read_sheets(out / "result1.xlsx")["位置"][0]
     assert first == (None, "0 s", "1 s", "2 s")
     assert capsys.readouterr().out == ""
@@ -40,14 +41,14 @@ def test_trajectory_command_writes_csv_and_workbook(tmp_path, capsys):
 )
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args, needle):
     out = tmp_path / "r"
-    out.mkdir()
-    (out / "keep.txt").write_text("earlier result")
+    with staged_output(out) as st:  # an earlier coilpath result, which the command may replace
+        (st / "keep.txt").write_text("earlier result")
     assert run_cli("trajectory", "--out", str(out), *args) == 2
     cap = capsys.readouterr()
     lines = cap.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("coilpath: error:") and needle in lines[0]
     assert "Traceback" not in cap.err and cap.out == ""
-    assert os.listdir(out) == ["keep.txt"]
+    assert sorted(os.listdir(out)) == [MANIFEST, "keep.txt"] and (out / "keep.txt").read_text() == "earlier result"
     assert sorted(os.listdir(tmp_path)) == ["r"]
 
 
@@ -61,8 +62,8 @@ def test_unwritable_output_folder(tmp_path, capsys):
 
 def test_run_console_script_end_to_end(tmp_path):
     out = tmp_path / "results"
-    (out).mkdir()
-    (out / "stale.txt").write_text("old")
+    with staged_output(out) as st:  # an earlier coilpath result: replaced as a whole
+        (st / "stale.txt").write_text("old")
     p = subprocess.run(
         [sys.executable, "-m", "coilpath", "run", "--out", str(out), "--json"],
         capture_output=True,
@@ -95,7 +96,8 @@ def test_run_console_script_end_to_end(tmp_path):
         (["max-speed", "--limit", "0"], "speed_limit"),
     ],
 )
-def test_study_commands_bad_input(tmp_path, capsys, args, needle):
+def test_study_commands_bad_input(tmp_path, monkeypatch, capsys, args, needle):
+    monkeypatch.chdir(tmp_path)  # the default --out is ./results, checked before the study runs
     assert run_cli(*args, "--quiet") == 2
     cap = capsys.readouterr()
     lines = cap.err.strip().splitlines()

@@ -9,6 +9,7 @@ import pytest
 from PIL import Image
 
 from coilpath.cli import main
+from coilpath.output import MANIFEST
 from coilpath.scenario import load_scenario
 from coilpath.studies import max_head_speed, trajectory, turnaround_geometry
 from conftest import read_sheets
@@ -31,7 +32,8 @@ def test_small_scenario_writes_every_file_it_asks_for(small_run):
         for n in ("formation", "speed_heatmap", "clearance", "pitch_margin", "turnaround", "speed_ratio")
     }
     # No contact in this scenario, so there is no result2.xlsx / first_contact.csv.
-    assert files == {"summary.json", "trajectory.csv", "turnaround.csv", "result1.xlsx", "result4.xlsx"} | figs
+    tables = {"summary.json", "trajectory.csv", "turnaround.csv", "result1.xlsx", "result4.xlsx"}
+    assert files == {MANIFEST, *tables} | figs
     for f in figs:
         with Image.open(small_run / f) as im:
             im.verify()
@@ -76,7 +78,7 @@ def test_study_commands_print_json(tmp_path, capsys):
     assert round(t["length_m"], 6) == 13.621245
     assert [round(v, 6) for v in t["radii_m"]] == [3.005418, 1.502709]
     assert [round(v, 6) for v in t["entry_m"]] == [-2.711856, -3.591078]
-    assert sorted(os.listdir(out)) == ["result4.xlsx", "turnaround.csv"]
+    assert sorted(os.listdir(out)) == [MANIFEST, "result4.xlsx", "turnaround.csv"]
     assert main(["max-speed", "--json"]) == 0
     m = json.loads(capsys.readouterr().out)["max_head_speed"]
     assert round(m["speed_mps"], 6) == 1.246266 and m["handle"] == 3
@@ -129,9 +131,10 @@ def test_output_folder_that_cannot_be_written(tmp_path, capsys):
     assert blocker.read_text() == "x"
 
 
-def test_sweep_command_errors(tmp_path, capsys):
+def test_sweep_command_errors(tmp_path, monkeypatch, capsys):
     import time
 
+    monkeypatch.chdir(tmp_path)  # the default --out is ./sweep-<name>, checked before the sweep runs
     assert main(["sweep", str(SMALL), "--quiet"]) == 2
     assert "add a [sweep] table" in capsys.readouterr().err
     sweep = tmp_path / "s.toml"
@@ -171,7 +174,7 @@ figure_formats = ["png"]
     assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["sweep"]
     assert summary["points"] == 4 and summary["errors"] == 0
-    assert sorted(os.listdir(out)) == ["sweep.csv", "sweep.parquet", "sweep_heatmap.png"]
+    assert sorted(os.listdir(out)) == [MANIFEST, "sweep.csv", "sweep.parquet", "sweep_heatmap.png"]
     import csv
 
     with open(out / "sweep.csv", encoding="utf-8") as fh:
@@ -193,7 +196,7 @@ def test_design_command_tiny_budget(tmp_path, capsys):
     assert round(base["admissible_lead_speed_mps"], 6) == 1.246266
     files = sorted(os.listdir(out))
     stems = ("ga_history", "ga_curves", "design_formation")
-    assert files == sorted(["design.json", *(f"{s}.{x}" for s in stems for x in ("png", "svg"))])
+    assert files == sorted([MANIFEST, "design.json", *(f"{s}.{x}" for s in stems for x in ("png", "svg"))])
     assert json.loads((out / "design.json").read_text(encoding="utf-8"))["design"] == res
 
 
@@ -206,7 +209,8 @@ def test_design_command_tiny_budget(tmp_path, capsys):
         (["--algorithm", "magic"], "algorithm"),
     ],
 )
-def test_design_bad_input(args, needle, capsys):
+def test_design_bad_input(args, needle, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # the default --out is ./design, checked before the design runs
     assert main(["design", "--workers", "1", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]

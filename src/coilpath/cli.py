@@ -6,7 +6,9 @@ a usage error prints one line on stderr and exits with status 2.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -127,9 +129,10 @@ def run(
     from .scenario import load_scenario
 
     sc = load_scenario(scenario)
+    target = io.check_output(out_dir)  # refuse a folder that is not coilpath's before any work
     stages = (*STAGES, "animation") if animate or sc.outputs.animation else STAGES
     with _Stages(stages, not quiet and not as_json) as bar:
-        report = run_scenario(sc, out_dir, step=bar.step, animate=animate or None)
+        report = run_scenario(sc, target, step=bar.step, animate=animate or None)
     if as_json:
         print(json.dumps(report.summary, ensure_ascii=False))
         return
@@ -176,12 +179,13 @@ def trajectory_cmd(
     """Positions and exact speeds of every handle on the inward spiral: trajectory.csv and result1.xlsx."""
     from .studies import trajectory
 
+    target = io.check_output(out_dir)
     formation = bench_dragon()
     res = trajectory(
         formation, pitch=pitch, head_speed=speed, theta_head=2 * np.pi * theta, t_start=start, t_end=end, dt=step
     )
     names = formation.labels()
-    with io.staged_output(out_dir, replace=False) as stage:
+    with io.staged_output(target, command="trajectory") as stage:
         io.write_state_csv(stage / "trajectory.csv", res.state, names)
         io.write_table_workbook(stage / "result1.xlsx", res.state, names)
     s = res.summary()
@@ -207,11 +211,12 @@ def contact_cmd(
     """First contact between non-neighbour bodies on the inward spiral; writes result2.xlsx at that instant."""
     from .studies import first_contact
 
+    target = io.check_output(out_dir)
     formation = bench_dragon()
     fc = first_contact(formation, pitch=pitch, head_speed=speed, theta_head=2 * np.pi * theta, t_max=t_max)
     if fc.found:
         names = formation.labels()
-        with io.staged_output(out_dir, replace=False) as stage:
+        with io.staged_output(target, command="contact") as stage:
             io.write_snapshot_workbook(stage / "result2.xlsx", fc.state, names)
             io.write_state_csv(stage / "first_contact.csv", fc.state, names)
         i, j = fc.bodies
@@ -265,6 +270,7 @@ def turnaround_cmd(
     """The S-curve turnaround: geometry, motion through the turn (result4.xlsx); with --entry-radius, shorter turns."""
     from .studies import entry_radius_study, turn_motion, turnaround_geometry
 
+    target = None if entry_radius else io.check_output(out_dir)  # --entry-radius writes nothing
     formation = bench_dragon()
     if entry_radius:
         study = entry_radius_study(formation, pitch=pitch, turn_radius=radius, ratio=ratio, entry_radii=entry_radius)
@@ -299,7 +305,7 @@ def turnaround_cmd(
         formation, pitch=pitch, head_speed=speed, turn_radius=radius, ratio=ratio, t_start=start, t_end=end, dt=step
     )
     names = formation.labels()
-    with io.staged_output(out_dir, replace=False) as stage:
+    with io.staged_output(target, command="turnaround") as stage:
         io.write_table_workbook(stage / "result4.xlsx", tm.state, names)
         io.write_state_csv(stage / "turnaround.csv", tm.state, names)
     (ex, ey), (r1, r2) = geo.entry, geo.radii
@@ -356,6 +362,7 @@ def sweep_cmd(
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     dest = out_dir if out_dir is not None else Path(f"sweep-{sc.name}")
+    target = io.check_output(dest)
     show = not quiet and not as_json
     if show:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -369,7 +376,7 @@ def sweep_cmd(
                 bar.update(task, completed=done, total=total)
 
         res = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress)
-    with io.staged_output(dest, replace=False) as stage:
+    with io.staged_output(target, command="sweep") as stage:
         res.to_csv(stage / "sweep.csv")
         try:
             import pyarrow  # noqa: F401
@@ -422,6 +429,7 @@ def design_cmd(
     formation = sc.build_formation()
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
+    target = io.check_output(out_dir)
     pool = contextlib.nullcontext(None)
     if scheduler is not None or workers != 1:
         try:
@@ -476,7 +484,7 @@ def design_cmd(
         if bar is not None:
             bar.stop()
     summary = res.summary()
-    with io.staged_output(out_dir, replace=False) as stage:
+    with io.staged_output(target, command="design") as stage:
         io.write_summary(stage / "design.json", {"design": summary})
         _design_figures(stage, sc, formation, res)
     if as_json:
@@ -530,13 +538,21 @@ def _design_figures(stage: Path, sc, formation, res) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    SIGINT, SIGTERM and SIGHUP stop a command the same way (:func:`_interruptible`):
+    staging folders are removed, the output folder is left as it was, ``coilpath:
+    interrupted`` is printed and the status is 128 + the signal number (130, 143, 129).
+    """
     import warnings
 
+    received: list[int] = []
     try:
-        with warnings.catch_warnings():  # restores the caller's warning display afterwards
+        with warnings.catch_warnings(), _interruptible(received):  # both restore the caller's settings
             warnings.showwarning = _show_warning
             rv = app(args=argv, prog_name="coilpath", standalone_mode=False)
+    except KeyboardInterrupt:  # typer turns one into Exit(130); this is one raised outside its reach
+        rv = 130
     except CoilpathError as e:
         print(f"coilpath: error: {e}", file=sys.stderr)
         return _exit(2, argv)
@@ -563,7 +579,40 @@ def main(argv: list[str] | None = None) -> int:
         print(f"coilpath: error: {e.format_message()}", file=sys.stderr)
         return _exit(2, argv)
     code = rv if isinstance(rv, int) else 0
+    if received or code == 130:
+        with contextlib.suppress(OSError):  # after SIGHUP the terminal may be gone
+            print("coilpath: interrupted", file=sys.stderr)
+        code = 128 + received[0] if received else 130
     return _exit(code, argv)
+
+
+_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+@contextlib.contextmanager
+def _interruptible(received: list[int]):
+    """SIGINT, SIGTERM and SIGHUP raise KeyboardInterrupt inside the block (numbers appended to ``received``).
+
+    A KeyboardInterrupt runs every context manager's clean-up, as Ctrl-C does; a swap
+    of an output folder already under way finishes first (:func:`coilpath.output.interrupt`).
+    """
+    from .output import interrupt
+
+    def handler(signum, frame) -> None:
+        received.append(signum)
+        interrupt()
+
+    previous = {}
+    for sig in _SIGNALS:
+        try:
+            previous[sig] = signal.signal(sig, handler)
+        except (ValueError, OSError):  # not the main thread: leave the handlers alone
+            break
+    try:
+        yield
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -1,29 +1,28 @@
-"""Writers: tidy CSV tables, the contest workbooks, summary.json, and safe publishing.
+"""Writers: tidy CSV tables, the contest workbooks and summary.json.
 
-Everything is first written into a staging folder; only a complete set of files is
-moved into place, so a failed run never leaves half a workbook or destroys an
-earlier result.
+The writers write into the staging folder of :func:`coilpath.output.staged_output`
+(re-exported here with :func:`~coilpath.output.check_output`): only a complete set of
+files replaces the output folder, and only a folder coilpath wrote is ever replaced.
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
-import os
-import shutil
-import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import xlsxwriter
 
-from .errors import CoilpathError
 from .kinematics import ChainState
+from .output import MANIFEST, OutputError, OutputTarget, check_output, staged_output
 
 __all__ = [
+    "MANIFEST",
     "OutputError",
+    "OutputTarget",
+    "check_output",
     "position_labels",
     "speed_labels",
     "staged_output",
@@ -35,10 +34,6 @@ __all__ = [
 ]
 
 DECIMALS = 6
-
-
-class OutputError(CoilpathError):
-    """The output folder cannot be written."""
 
 
 def position_labels(names: Sequence[str]) -> list[str]:
@@ -136,71 +131,3 @@ def write_summary(path: Path, summary: dict) -> None:
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(summary, fh, ensure_ascii=False, indent=2)
         fh.write("\n")
-
-
-def _check_writable(folder: Path) -> Path:
-    """The nearest existing ancestor of ``folder`` must be a writable directory."""
-    folder = Path(folder).expanduser().absolute()
-    probe = folder
-    while not probe.exists():
-        probe = probe.parent
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"output folder {str(folder)!r} cannot be written: it exists and is not a folder")
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise OutputError(f"output folder {str(folder)!r} cannot be written: {str(probe)!r} is not writable")
-    return folder
-
-
-@contextlib.contextmanager
-def staged_output(out_dir: Path | str, *, replace: bool) -> Iterator[Path]:
-    """Stage files in a temporary folder and publish them only if the block succeeds.
-
-    Parameters
-    ----------
-    out_dir : path
-        Destination folder.
-    replace : bool
-        ``True``: the staged folder replaces ``out_dir`` as a whole (``coilpath run``).
-        ``False``: the staged files are moved into ``out_dir``, replacing files of the
-        same name and leaving the others (single-study commands).
-
-    Yields
-    ------
-    Path
-        The staging folder to write into. It is removed if the block raises, and
-        ``out_dir`` is then untouched.
-    """
-    out = _check_writable(Path(out_dir))
-    parent = out.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
-        # mkdtemp makes the folder private (0700); results should get the usual mode.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(stage, 0o777 & ~umask)
-    except OSError as e:
-        raise OutputError(f"output folder {str(out)!r} cannot be written: {e.strerror or e}") from None
-    try:
-        yield stage
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    try:
-        if replace:
-            old = None
-            if out.exists():
-                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
-                os.rmdir(old)
-                os.replace(out, old)
-            os.replace(stage, out)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
-        else:
-            out.mkdir(exist_ok=True)
-            for f in sorted(stage.iterdir()):
-                os.replace(f, out / f.name)
-            shutil.rmtree(stage, ignore_errors=True)
-    except OSError as e:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise OutputError(f"output folder {str(out)!r} cannot be written: {e.strerror or e}") from None

@@ -226,7 +226,7 @@ def run_scenario(
     want = sc.studies
     ref = (lambda key: REFERENCES[key]) if contest else (lambda key: "")
     results: dict[str, object] = {}
-    with io.staged_output(out_dir, replace=True) as stage:
+    with io.staged_output(out_dir, command="run") as stage:
         if want.trajectory.enabled:
             step("trajectory")
             w = want.trajectory
