@@ -19,11 +19,18 @@ try:
 except ImportError:  # pragma: no cover - exercised where numba is absent
     njit = None
 
-__all__ = ["AVAILABLE", "place_followers"]
+__all__ = ["AVAILABLE", "MAX_BRACKET_STEPS", "PATH_ENDS", "STALLED", "TOO_MANY_STEPS", "place_followers"]
 
 AVAILABLE = njit is not None
 
 _STEP_FRACTION = 0.25
+#: Failure reasons of :func:`_place` (``why``).
+PATH_ENDS = 1
+STALLED = 2
+TOO_MANY_STEPS = 3
+#: Steps back (L/4 each) allowed per handle before giving up: a chord still short
+#: after 250,000 links of arc means the path coils tighter than the link, forever.
+MAX_BRACKET_STEPS = 1_000_000
 _STEP_BACK_F_MAX = 4.0 / 24.0  # L²κ²/24 at Lκ = 2
 
 
@@ -53,11 +60,13 @@ def _step_back(coef, j, q, L):
     return L * ((1.0 + f) if f <= _STEP_BACK_F_MAX else 1.0) / math.sqrt(v2)
 
 
-def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy):
+def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy, why):
     """Fill ``seg, qq, xx, yy`` (H, T) from the lead's ``seg0, q0`` (T,); returns the failures.
 
     Returns an int array (T,): 0 where placed, else k + 1 for the first handle k + 1
-    that has no point on the path.
+    that could not be placed, with the reason in ``why`` (T,): :data:`PATH_ENDS`,
+    :data:`STALLED` (a step back cannot move ``q`` in floating point) or
+    :data:`TOO_MANY_STEPS` (more than :data:`MAX_BRACKET_STEPS` steps back).
     """
     T = seg0.shape[0]
     N = links.shape[0]
@@ -77,7 +86,8 @@ def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy):
             cs = j
             hi = q
             lo = q - _step_back(coef, j, q, L)
-            ok = True
+            reason = 0
+            steps = 0
             while True:
                 at_start = False
                 if lo <= q_start[cs]:
@@ -86,18 +96,29 @@ def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy):
                 x, y, _, _ = _frame(coef, cs, lo)
                 if math.hypot(x - px, y - py) >= L:
                     break
+                steps += 1
+                if steps > MAX_BRACKET_STEPS:
+                    reason = TOO_MANY_STEPS
+                    break
                 if at_start:
                     if cs == 0:
-                        ok = False
+                        reason = PATH_ENDS
                         break
                     cs -= 1
                     hi = q_end[cs]
                     lo = hi - _STEP_FRACTION * L / _speed(coef, cs, hi)
+                    if not lo < hi:  # the step is below the float spacing of q (or NaN)
+                        reason = STALLED
+                        break
                 else:
                     hi = lo
                     lo = lo - _STEP_FRACTION * L / _speed(coef, cs, lo)
-            if not ok:
+                    if not lo < hi:
+                        reason = STALLED
+                        break
+            if reason != 0:
                 fail[t] = k + 1
+                why[t] = reason
                 break
             # Safeguarded Newton on the chord, from the far end of the bracket.
             r = lo
@@ -151,12 +172,15 @@ def place_followers(path, seg0, q0, links):
     seg, q, x, y : ndarray, shape (N + 1, T)
     fail : ndarray of int, shape (T,)
         0 where placed, else the first handle that could not be placed.
+    why : ndarray of int, shape (T,)
+        Why (where ``fail`` is set): :data:`PATH_ENDS`, :data:`STALLED` or :data:`TOO_MANY_STEPS`.
     """
     T, H = seg0.shape[0], links.shape[0] + 1
     seg = np.empty((H, T), dtype=np.int64)
     q = np.empty((H, T))
     x = np.empty((H, T))
     y = np.empty((H, T))
+    why = np.zeros(T, dtype=np.int64)
     fail = _place(
         np.ascontiguousarray(path._coef, dtype=np.float64),
         np.ascontiguousarray(path._q_start, dtype=np.float64),
@@ -169,5 +193,6 @@ def place_followers(path, seg0, q0, links):
         q,
         x,
         y,
+        why,
     )
-    return seg, q, x, y, fail
+    return seg, q, x, y, fail, why

@@ -22,13 +22,40 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _chain_kernel as _kernel
-from .errors import InputError, PlacementError, check_finite, check_positive
+from .budget import Cost, require
+from .errors import InputError, PlacementError, check_array, check_finite, check_positive
 from .formation import Formation
 from .paths import CompositePath, polar_frame, polar_step_back
 
-__all__ = ["ChainState", "place_chain", "simulate", "time_grid"]
+__all__ = [
+    "PLACEMENT_BYTES_PER_HANDLE_STEP",
+    "PLACEMENT_SECONDS_PER_HANDLE_STEP",
+    "RESOLUTION_FRACTION",
+    "ChainState",
+    "check_resolution",
+    "place_chain",
+    "placement_cost",
+    "simulate",
+    "time_grid",
+    "time_grid_cost",
+    "time_grid_size",
+]
 
 FloatArray = NDArray[np.float64]
+
+#: Largest float resolution of positions on a path (``path.resolution``), as a fraction
+#: of the shortest link, at which a chain is placed (see :func:`check_resolution`).
+RESOLUTION_FRACTION = 1e-6
+#: Peak memory per handle and lead position of :func:`place_chain` (bytes): 160 B measured
+#: with tracemalloc for 301 × 224, 2,000 × 1,001, 200 × 10,001 and 20,000 × 224 (the
+#: result itself is 56 B: s, xy, tangent, speed, segment), rounded up.
+PLACEMENT_BYTES_PER_HANDLE_STEP = 176.0
+#: Time per handle and lead position of :func:`place_chain` with the compiled kernel (s):
+#: 420–500 ns measured on the 2-core Xeon of docs/performance.md for the same four sizes
+#: (the vectorised fallback is about as fast on the default run), rounded up.
+PLACEMENT_SECONDS_PER_HANDLE_STEP = 6e-7
+# Per time of a time grid (s): filling t0 + i·dt.
+_SECONDS_PER_TIME = 2e-9
 
 # Arc step (as a fraction of the link) when stepping back to bracket the root.
 _STEP_FRACTION = 0.25
@@ -77,18 +104,90 @@ class ChainState:
         return self.s.shape[1]
 
 
-def time_grid(t_start: float, t_end: float, dt: float) -> FloatArray:
-    """Times ``t_start, t_start + dt, …`` up to ``t_end`` inclusive (s).
+def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, float, float]:
+    """Validated ``(t_start, dt, n)`` of :func:`time_grid` without building it; ``n`` may be huge or inf.
 
-    Computed as ``t_start + i·dt`` so that whole-second grids are exact.
+    Raises
+    ------
+    InputError
+        A time that is not a finite number, ``dt <= 0`` or ``t_end < t_start``.
     """
     t0 = check_finite("t_start", t_start)
     t1 = check_finite("t_end", t_end)
     step = check_positive("dt", dt, "s")
     if t1 < t0:
         raise InputError("t_end", f">= t_start = {t0:g} s", t1)
-    n = int(np.floor((t1 - t0) / step + 1e-9)) + 1
-    return t0 + step * np.arange(n)
+    with np.errstate(over="ignore"):
+        n = float(np.floor((t1 - t0) / step + 1e-9)) + 1.0  # inf when t_end − t_start overflows
+    return t0, step, n
+
+
+def time_grid_cost(t_start: float, t_end: float, dt: float) -> Cost:
+    """The :class:`~coilpath.budget.Cost` of :func:`time_grid` (8 bytes a time); ``field`` is ``dt``."""
+    _, _, n = time_grid_size(t_start, t_end, dt)
+    return Cost(bytes=8.0 * n, seconds=_SECONDS_PER_TIME * n, what=f"a grid of {n:.4g} times", field="dt")
+
+
+def time_grid(t_start: float, t_end: float, dt: float) -> FloatArray:
+    """Times ``t_start, t_start + dt, …`` up to ``t_end`` inclusive (s).
+
+    Computed as ``t_start + i·dt`` so that whole-second grids are exact.
+
+    Raises
+    ------
+    InputError
+        See :func:`time_grid_size`.
+    BudgetError
+        A grid over the compute budget (e.g. ``dt = 1e-9`` over minutes), before it is built.
+    """
+    t0, step, n = time_grid_size(t_start, t_end, dt)
+    require(time_grid_cost(t_start, t_end, dt))
+    return t0 + step * np.arange(int(n))
+
+
+def placement_cost(n_times: float, n_handles: float, *, field: str = "") -> Cost:
+    """Peak memory and time of placing ``n_handles`` handles at ``n_times`` lead positions.
+
+    From the measured constants :data:`PLACEMENT_BYTES_PER_HANDLE_STEP` and
+    :data:`PLACEMENT_SECONDS_PER_HANDLE_STEP`; no allocation.
+
+    Parameters
+    ----------
+    n_times, n_handles : float
+        Counts (may be huge or inf: the cost is then over any budget).
+    field : str, optional
+        The parameter to name; default ``"formation"`` when the handles outnumber
+        the times, else ``"t"``.
+
+    Returns
+    -------
+    Cost
+    """
+    hs = float(n_times) * float(n_handles)
+    return Cost(
+        bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * hs,
+        seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * hs,
+        what=f"placing {float(n_times):.4g} times × {float(n_handles):.4g} handles",
+        field=field or ("formation" if n_handles > n_times else "t"),
+    )
+
+
+def check_resolution(path: CompositePath, formation: Formation) -> None:
+    """Raise :class:`PlacementError` if float precision on ``path`` cannot resolve the shortest link.
+
+    Positions on the path are known to ``path.resolution`` (m); the chain is placed
+    only where that is at most :data:`RESOLUTION_FRACTION` of the shortest link, so
+    a link's length is met to 1e-6 of itself or better. (Far out on a spiral — e.g.
+    2·10⁸ turns, or a pitch of 10⁶ m — one unit in the last place of the angle is
+    metres of arc, and the follower solve could not move by less.)
+    """
+    res, L = path.resolution, formation.shortest_link
+    if not res <= RESOLUTION_FRACTION * L:
+        raise PlacementError(
+            f"positions on this path are resolved only to {res:.3g} m in floating point, more than "
+            f"{RESOLUTION_FRACTION:g} of the shortest link ({L:g} m): its coordinates are too large "
+            "(start closer to the centre, or use a smaller pitch)"
+        )
 
 
 def _follow(
@@ -202,7 +301,7 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     act = None
     cs_a, coef_a, px_a, py_a = cs, coef, px, py
     converged = False
-    for it in range(12):
+    for _ in range(12):
         X, Y, DX, DY = polar_frame(coef_a, x) if polar else path.frame_q(cs_a, x)
         ex, ey = X - px_a, Y - py_a
         d = np.sqrt(ex * ex + ey * ey)
@@ -260,7 +359,7 @@ def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
     q_start, q_end = path._q_start, path._q_end
     cs, hi = seg, q
     pending = None
-    while True:
+    for _ in range(_kernel.MAX_BRACKET_STEPS + 1):
         qs = q_start[cs]
         clamped = lo <= qs
         lo = np.where(clamped, qs, lo)
@@ -275,14 +374,17 @@ def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
         if cross.any():
             if np.any(cs[cross] == 0):
                 i = int(np.flatnonzero(cross & (cs == 0))[0])
-                raise PlacementError(
-                    f"handle {handle + 1} cannot be placed at {where_label.format(times[i])}: the path ends "
-                    f"less than one link ({L:g} m chord) behind handle {handle}"
-                )
+                raise PlacementError(_failure(handle + 1, where_label.format(times[i]), L, _kernel.PATH_ENDS))
             cs = np.where(cross, cs - 1, cs)
         hi = np.where(more, np.where(cross, q_end[cs], lo), hi)
         lo = np.where(more, hi - (_STEP_FRACTION * L) / path.speed_q(cs, hi), lo)
+        stalled = more & ~(lo < hi)  # a step below the float spacing of q (or NaN)
+        if stalled.any():
+            i = int(np.flatnonzero(stalled)[0])
+            raise PlacementError(_failure(handle + 1, where_label.format(times[i]), L, _kernel.STALLED))
         pending = more
+    i = int(np.flatnonzero(pending)[0])
+    raise PlacementError(_failure(handle + 1, where_label.format(times[i]), L, _kernel.TOO_MANY_STEPS))
 
 
 def _safe_newton(path, cs, lo, hi, px, py, L2):
@@ -310,6 +412,34 @@ def _safe_newton(path, cs, lo, hi, px, py, L2):
             if finished.all():
                 break
     return x
+
+
+def _head_speed(head_speed: float | ArrayLike, T: int) -> float | FloatArray:
+    """A lead speed (m/s, finite, > 0): a number, or one per time as a (T, 1) column."""
+    if np.ndim(head_speed) == 0:
+        return check_positive("head_speed", head_speed, "m/s")
+    v = check_array("head_speed", head_speed, ndim=1)
+    if v.shape != (T,):
+        raise InputError("head_speed", f"a number or one speed per lead position, shape ({T},)", f"shape {v.shape}")
+    if T and not v.min() > 0:
+        raise InputError("head_speed", "> 0 m/s", float(v.min()))
+    return v.reshape(-1, 1)
+
+
+def _failure(k: int, where: str, L: float, why: int) -> str:
+    """Why handle ``k`` could not be placed, in words."""
+    head = f"handle {k} cannot be placed at {where}: "
+    if why == _kernel.STALLED:
+        return (
+            head + f"a step back along the path behind handle {k - 1} is below the float resolution of the path "
+            f"there (its coordinates are too large for a {L:g} m link)"
+        )
+    if why == _kernel.TOO_MANY_STEPS:
+        return (
+            head + f"the chord behind handle {k - 1} stays shorter than the link ({L:g} m) over "
+            f"{_kernel.MAX_BRACKET_STEPS:,} steps back (the path coils tighter than the link)"
+        )
+    return head + f"the path ends less than one link ({L:g} m chord) behind handle {k - 1}"
 
 
 def place_chain(
@@ -344,9 +474,21 @@ def place_chain(
     PlacementError
         If a follower has no point on the path (the path ends behind the lead too soon).
     """
-    s_head = np.atleast_1d(np.asarray(s_head, dtype=float))
-    times = np.full(s_head.shape, np.nan) if t is None else np.atleast_1d(np.asarray(t, dtype=float))
+    if not isinstance(path, CompositePath):
+        raise InputError("path", "a CompositePath", type(path).__name__)
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
+    s_head = np.atleast_1d(check_array("s_head", s_head, ndim=(0, 1)))
     T, H = s_head.shape[0], formation.n_handles
+    if t is None:
+        times = np.full(s_head.shape, np.nan)
+    else:
+        times = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
+        if times.shape != s_head.shape:
+            raise InputError("t", f"one time per lead position, shape ({T},)", f"shape {times.shape}")
+    v = _head_speed(head_speed, T)
+    require(placement_cost(T, H, field="s_head" if T >= H else "formation"))
+    check_resolution(path, formation)
     off = ~((s_head >= path.s_min) & (s_head <= path.s_max))
     if off.any():
         i = int(np.flatnonzero(off)[0])
@@ -359,14 +501,11 @@ def place_chain(
     where, label = (times, "t = {:.6g} s") if t is not None else (s_head, "lead s = {:.6g} m")
     if _kernel.AVAILABLE and path._coef is not None and not _FORCE_NUMPY:
         # Compiled per-time loop over handles (same algorithm, scalar code).
-        seg, q, x, y, fail = _kernel.place_followers(path, seg0, q0, formation.links)
+        seg, q, x, y, fail, why = _kernel.place_followers(path, seg0, q0, formation.links)
         if fail.any():
             i = int(np.flatnonzero(fail)[0])
             k = int(fail[i])
-            raise PlacementError(
-                f"handle {k} cannot be placed at {label.format(where[i])}: the path ends less than one link "
-                f"({formation.links[k - 1]:g} m chord) behind handle {k - 1}"
-            )
+            raise PlacementError(_failure(k, label.format(where[i]), float(formation.links[k - 1]), int(why[i])))
     else:
         # Handle-major storage, so each handle's row is written contiguously.
         seg = np.empty((H, T), dtype=np.intp)
@@ -393,7 +532,7 @@ def place_chain(
     speed = np.empty((T, H))
     speed[:, 0] = 1.0
     np.cumprod(ratio, axis=1, out=speed[:, 1:])
-    speed *= np.asarray(head_speed, dtype=float).reshape(-1, 1) if np.ndim(head_speed) else float(head_speed)
+    speed *= v
     tan = np.stack((tx, ty), axis=-1)
     xy = np.stack((x, y), axis=-1)
     seg = np.ascontiguousarray(seg)
@@ -426,7 +565,10 @@ def simulate(
         With the lead at ``s0 + head_speed * t``.
     """
     v = check_positive("head_speed", head_speed, "m/s")
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    if not np.all(np.isfinite(t)):
-        raise InputError("t", "finite times (s)", t[~np.isfinite(t)][0])
-    return place_chain(path, formation, s0 + v * t, head_speed=v, t=t)
+    t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
+    s0 = check_finite("s0", s0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        s = s0 + v * t
+    if s.size and not np.isfinite(s).all():
+        raise InputError("t", f"times at which the lead's arc position s0 + {v:g}·t is a finite number", t)
+    return place_chain(path, formation, s, head_speed=v, t=t)
