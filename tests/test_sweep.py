@@ -14,13 +14,15 @@ import contextlib
 import csv
 import functools
 import importlib.util
-import logging
+import json
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -38,6 +40,7 @@ from coilpath.sweep import (
     SweepResult,
     _assemble,
     _flatten,
+    _local_cluster_options,
     dask_pool,
     evaluate_point,
     map_chunks,
@@ -92,17 +95,10 @@ def expected(scenario) -> SweepResult:
 
 @pytest.fixture(scope="module")
 def cluster_address():
-    """A LocalCluster (2 worker processes, 1 thread each) for the tests that reuse a running cluster."""
+    """A LocalCluster (2 worker processes, 1 thread each, no fixed port) for the tests that reuse a running cluster."""
     from distributed import LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    cluster = LocalCluster(n_workers=2, **_local_cluster_options())
     try:
         yield cluster.scheduler_address
     finally:
@@ -299,7 +295,7 @@ def test_local_cluster_sweep_matches_single_point_studies(scenario, expected, ca
         except CoilpathError as e:
             n_bad += 1
             assert r == 4.0
-            assert row["error"] == f"max_speed: {e}"
+            assert row["error"] == f"max_speed: {in_scenario_terms(e, 'max_speed')}"
             assert all(math.isnan(row[f"max_speed.{c}"]) for c in STUDY_COLUMNS["max_speed"])
         else:
             assert row["error"] == ""
@@ -393,81 +389,354 @@ def _dask_process(args: list[str], log: Path):
     try:
         yield proc
     finally:
-        for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
-            if proc.poll() is not None:
-                break
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, sig)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                proc.wait(wait)
+        _end(proc)
 
 
-def _wait_for_port(port: int, proc: subprocess.Popen, log: Path, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+def _end(proc: subprocess.Popen, signals=((signal.SIGTERM, 10), (signal.SIGKILL, 5))) -> None:
+    for sig, wait in signals:
         if proc.poll() is not None:
-            pytest.fail(f"dask scheduler exited early:\n{log.read_text(errors='replace')}")
-        with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=0.5):
             return
-        time.sleep(0.2)
-    pytest.fail(f"dask scheduler did not listen on port {port}:\n{log.read_text(errors='replace')}")
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(wait)
+
+
+@contextlib.contextmanager
+def _dask_cluster(tmp_path: Path, *, nanny: bool = True):
+    """A real ``dask scheduler`` and one ``dask worker`` (1 thread) on 127.0.0.1, every port chosen by the OS.
+
+    Yields ``(address, scheduler, worker)``; the address is read back from the
+    scheduler file. With ``nanny=False`` the worker process is the one that computes
+    (no nanny to restart it when it is killed).
+    """
+    sched_file = tmp_path / "scheduler.json"
+    sched_log, worker_log = tmp_path / "scheduler.log", tmp_path / "worker.log"
+    sched_args = ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"]
+    sched_args += ["--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(sched_file)]
+    with _dask_process(sched_args, sched_log) as sched:
+        deadline = time.monotonic() + 60.0
+        address = None
+        while address is None:
+            if sched.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"dask scheduler did not start:\n{sched_log.read_text(errors='replace')}")
+            with contextlib.suppress(OSError, ValueError, KeyError):
+                address = json.loads(sched_file.read_text())["address"]
+            time.sleep(0.1)
+        worker_args = ["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard"]
+        worker_args += ["--local-directory", str(tmp_path / "worker-space")]
+        worker_args += ["--nworkers", "1"] if nanny else ["--no-nanny"]
+        with _dask_process(worker_args, worker_log) as worker:
+            try:
+                yield address, sched, worker
+            except BaseException:
+                print(sched_log.read_text(errors="replace"), worker_log.read_text(errors="replace"))
+                raise
 
 
 def test_real_dask_scheduler_and_worker(tmp_path):
     sc = parse_scenario(SMALL_TOML, "small")
     want = _assemble(sc, [evaluate_point(sc, p, STUDIES) for p in sweep_points(sc)])
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    sched_log, worker_log = tmp_path / "scheduler.log", tmp_path / "worker.log"
-    with _dask_process(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], sched_log) as s:
-        _wait_for_port(port, s, sched_log)
-        worker_args = [
-            "worker",
-            address,
-            "--host",
-            "127.0.0.1",
-            "--nworkers",
-            "1",
-            "--nthreads",
-            "1",
-            "--no-dashboard",
-            "--local-directory",
-            str(tmp_path / "worker-space"),
-        ]
-        with _dask_process(worker_args, worker_log) as w:
-            try:
-                res = run_sweep(sc, scheduler=address)  # waits for the worker to register
-            except Exception:
-                print(sched_log.read_text(errors="replace"), worker_log.read_text(errors="replace"))
-                raise
-            assert w.poll() is None
+    with _dask_cluster(tmp_path) as (address, _, worker):
+        assert address.startswith("tcp://127.0.0.1:")
+        res = run_sweep(sc, scheduler=address)  # waits for the worker to register
+        assert worker.poll() is None
     assert res == want
-    assert res.n_points == 6 and res.n_errors == 2
+    assert res.n_points == 6 and res.n_errors == 2 and res.n_lost == 0
 
 
-def test_unreachable_scheduler_is_a_clear_error_within_10_s():
-    port = _free_port()  # nothing listens there
-    t0 = time.perf_counter()
-    with pytest.raises(CoilpathError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
-        map_chunks(abs, [1], scheduler=f"tcp://127.0.0.1:{port}")
-    assert time.perf_counter() - t0 < 15.0
+# A sweep whose points take ~0.5 s each on one worker thread (the minimum pitch of a
+# 31-body echelon): a worker killed after the second point is in the middle of it.
+SLOW_TOML = """
+name = "slow-sweep"
+[formation]
+bodies = [
+    { count = 1, length = 3.41, width = 0.30, hole = 0.275 },
+    { count = 30, length = 2.20, width = 0.30, hole = 0.275 },
+]
+[sweep]
+studies = ["min_pitch"]
+grid."path.pitch" = [0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85]
+"""
 
 
-def test_a_port_that_never_answers_is_a_clear_error_within_10_s():
-    """A listening socket that never speaks the Dask protocol (distributed alone would wait forever)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as srv:
-        srv.bind(("127.0.0.1", 0))
-        srv.listen(8)
-        port = srv.getsockname()[1]
+def _kill_at(monkeypatch, n_done: int, proc: subprocess.Popen, seen: list) -> None:
+    """Make the next ``run_sweep`` SIGKILL ``proc`` (its process group) once ``n_done`` points are done.
+
+    Only the trigger is added: the real ``run_sweep`` runs on the real cluster.
+    """
+    from coilpath import sweep
+
+    real = sweep.run_sweep
+
+    def run_sweep_and_kill(*args, progress=None, **kwargs):
+        def hook(done, total):
+            seen.append((done, total))
+            if done == n_done and proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+            if progress is not None:
+                progress(done, total)
+
+        return real(*args, progress=hook, **kwargs)
+
+    monkeypatch.setattr(sweep, "run_sweep", run_sweep_and_kill)
+
+
+def test_a_sweep_whose_worker_is_killed_exits_3_with_one_line(tmp_path, monkeypatch, capfd):
+    """SIGKILL the only worker mid-sweep: the computed rows are written, the lost ones counted, exit status 3."""
+    from coilpath import cli, sweep
+
+    sc_path = tmp_path / "slow.toml"
+    sc_path.write_text(SLOW_TOML, encoding="utf-8")
+    sc = load_scenario(sc_path)
+    points = sweep_points(sc)
+    assert len(points) == 8
+    monkeypatch.setattr(sweep, "WORKER_LOSS_WAIT", 2.0)  # no worker for 2 s: give up (10 s by default)
+    seen: list = []
+    out = tmp_path / "out"
+    with _dask_cluster(tmp_path, nanny=False) as (address, sched, worker):
+        _kill_at(monkeypatch, 2, worker, seen)
         t0 = time.perf_counter()
-        with pytest.raises(CoilpathError, match="no answer within"):
-            map_chunks(abs, [1], scheduler=f"tcp://127.0.0.1:{port}")
-        assert time.perf_counter() - t0 < 15.0
+        code = cli.main(["sweep", str(sc_path), "--scheduler", address, "--out", str(out), "--quiet"])
+        elapsed = time.perf_counter() - t0
+        assert worker.poll() is not None and sched.poll() is None  # the worker was killed, not the scheduler
+    captured = capfd.readouterr()  # file descriptors: Dask's own log handlers included
+    assert code == 3, captured.err
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    m = re.fullmatch(r"coilpath: error: (\d+) of 8 sweep points were lost: (.*)", lines[0])
+    assert m, lines[0]
+    n_lost = int(m.group(1))
+    assert 1 <= n_lost <= 6
+    assert "every Dask worker died and none came back within 2 s" in m.group(2)
+    assert seen[0] == (0, 8) and seen[-1] == (8, 8)
+    assert elapsed < 30.0
+
+    with (out / "sweep.csv").open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["path.pitch"]) for r in rows] == [p["path.pitch"] for p in points]
+    lost = [r for r in rows if r["error"].startswith("lost: ")]
+    assert len(lost) == n_lost
+    assert all(r["min_pitch.pitch_m"] == "" for r in lost)
+    computed = [(p, r) for p, r in zip(points, rows, strict=True) if not r["error"]]
+    assert len(computed) == 8 - n_lost >= 2
+    for p, r in computed:  # the rows it has are the right ones
+        want = evaluate_point(sc, p, ["min_pitch"])
+        assert float(r["min_pitch.pitch_m"]) == want["min_pitch.pitch_m"]  # CSV floats are exact (repr)
 
 
-@pytest.mark.parametrize("address", ["nonsense://127.0.0.1:1", "", "tcp://127.0.0.1:notaport"])
-def test_malformed_scheduler_addresses(address):
+def test_a_sweep_whose_scheduler_dies_raises_sweep_incomplete(tmp_path, capfd):
+    from coilpath.sweep import SweepIncomplete
+
+    sc = parse_scenario(SLOW_TOML, "slow")
+    seen = []
+    with _dask_cluster(tmp_path) as (address, sched, _):
+
+        def kill_scheduler(done, total):
+            seen.append(done)
+            if done == 2:
+                os.killpg(sched.pid, signal.SIGKILL)
+
+        t0 = time.perf_counter()
+        with pytest.raises(SweepIncomplete) as exc:
+            run_sweep(sc, scheduler=address, progress=kill_scheduler)
+        assert time.perf_counter() - t0 < 30.0
+    assert capfd.readouterr() == ("", "")  # no Dask log lines, no tracebacks
+    e = exc.value
+    assert e.n_total == 8 and 1 <= e.n_lost <= 6 and e.result.n_lost == e.n_lost
+    assert str(e) == f"{e.n_lost} of 8 sweep points were lost: the connection to the Dask scheduler was lost"
+    assert e.result.n_points == 8 and e.result.n_errors == e.n_lost  # no study failed
+    errors = e.result.column("error")
+    assert sum(1 for x in errors if x == "lost: the connection to the Dask scheduler was lost") == e.n_lost
+
+
+def test_tasks_that_kill_their_worker_are_lost_not_rows_of_errors():
+    """A task whose worker dies (KilledWorker once Dask gives up on it) is lost: WorkersLost, never a silent row."""
+    import dask
+
+    from coilpath.sweep import WorkersLost
+
+    # Dask reschedules a task whose worker died up to allowed-failures times; 0 makes the first death final.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), pytest.raises(WorkersLost) as exc:
+        map_chunks(os._exit, [3], n_workers=1)  # the worker process exits with status 3
+    assert exc.value.n_lost == 1 and exc.value.n_total == 1
+    assert str(exc.value) == "1 of 1 tasks were lost: their Dask workers died while computing them (out of memory?)"
+
+
+def test_a_local_cluster_starts_while_port_8787_is_taken():
+    """Hold the dashboard's default port (or find it held): the cluster starts without a warning, on other ports.
+
+    pytest turns warnings into errors here, so distributed's "Port 8787 is already in
+    use" warning would fail the test.
+    """
+    holder = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        with contextlib.suppress(OSError):  # taken already: the condition under test holds anyway
+            holder.bind(("127.0.0.1", 8787))
+            holder.listen(1)
+        with dask_pool(n_workers=1) as pool:
+            assert pool.map(abs, [-2]) == [2]
+            host, port = pool.address.removeprefix("tcp://").rsplit(":", 1)
+            assert host == "127.0.0.1" and int(port) not in (8786, 8787)
+            http = pool._client.scheduler_info()["services"]
+            assert http and all(p != 8787 for p in http.values())
+    finally:
+        holder.close()
+
+
+class _Listener:
+    """A TCP server on 127.0.0.1 with an OS-chosen port that greets each connection with ``greeting``.
+
+    ``greeting=None`` accepts and says nothing (as an HTTP server waiting for a
+    request); ``close=True`` closes each connection at once.
+    """
+
+    def __init__(self, greeting: bytes | None = None, close: bool = False) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(8)
+        self.port = self.sock.getsockname()[1]
+        self.greeting, self.close_at_once = greeting, close
+        self.conns: list[socket.socket] = []
+        self.stop = threading.Event()
+        self.sock.settimeout(0.05)  # closing a socket does not wake a blocked accept(): poll the stop flag
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def _serve(self) -> None:
+        while not self.stop.is_set():
+            try:
+                conn, _ = self.sock.accept()
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            if self.greeting is not None:
+                with contextlib.suppress(OSError):
+                    conn.sendall(self.greeting)
+            if self.close_at_once:
+                conn.close()
+            else:
+                self.conns.append(conn)
+
+    def __enter__(self) -> str:
+        return f"tcp://127.0.0.1:{self.port}"
+
+    def __exit__(self, *exc) -> None:
+        self.stop.set()
+        self.thread.join(5)
+        self.sock.close()
+        for c in self.conns:
+            c.close()
+
+
+@contextlib.contextmanager
+def _http_server():
+    """A real HTTP server (the standard library's) on 127.0.0.1, port chosen by the OS."""
+    import http.server
+
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+    th = threading.Thread(target=srv.serve_forever, daemon=True)
+    th.start()
+    try:
+        yield f"tcp://127.0.0.1:{srv.server_address[1]}"
+    finally:
+        srv.shutdown()
+        srv.server_close()
+        th.join(5)
+
+
+def _one_line_exit_2(address: str, capfd, tmp_path: Path, within: float = 5.0) -> str:
+    """Run ``coilpath sweep --scheduler address`` in-process; assert exit 2, one line, ``within`` s; the message."""
+    from coilpath import cli
+
+    sc_path = tmp_path / "small.toml"
+    sc_path.write_text(SMALL_TOML, encoding="utf-8")
     t0 = time.perf_counter()
-    with pytest.raises(CoilpathError):
+    code = cli.main(["sweep", str(sc_path), "--scheduler", address, "--out", str(tmp_path / "out"), "--quiet"])
+    elapsed = time.perf_counter() - t0
+    captured = capfd.readouterr()
+    lines = captured.err.splitlines()
+    assert code == 2 and len(lines) == 1 and captured.out == "", captured
+    assert lines[0].startswith("coilpath: error: ")
+    assert elapsed < within, (address, elapsed)
+    assert not (tmp_path / "out").exists()
+    return lines[0].removeprefix("coilpath: error: ")
+
+
+def test_a_port_outside_1_65535_is_a_bad_port_at_once(capfd, tmp_path):
+    for port in (99999, 0, 65536):
+        t0 = time.perf_counter()
+        msg = _one_line_exit_2(f"tcp://127.0.0.1:{port}", capfd, tmp_path)
+        assert msg == f"bad Dask scheduler address 'tcp://127.0.0.1:{port}': bad port {port}, allowed 1–65535"
+        assert time.perf_counter() - t0 < 2.0  # parsed, not a connection attempt that times out
+
+
+def test_an_http_server_is_not_a_dask_scheduler(capfd, tmp_path):
+    with _http_server() as address:
+        msg = _one_line_exit_2(address, capfd, tmp_path)
+    assert msg.startswith(f"{address} is not a Dask scheduler: it accepts connections but sent no Dask handshake")
+
+
+@pytest.mark.parametrize(
+    ("greeting", "close", "message"),
+    [
+        (b"HTTP/1.0 400 Bad Request\r\n\r\n", False, "it greets in another protocol ('HTTP/1.0'…)"),
+        (b"SSH-2.0-OpenSSH_9.6\r\n", False, "it greets in another protocol ('SSH-2.0-'…)"),
+        (None, True, "it closed the connection at once"),
+        (None, False, "sent no Dask handshake within 2 s"),
+    ],
+)
+def test_servers_that_are_not_dask_schedulers(greeting, close, message, capfd, tmp_path):
+    with _Listener(greeting, close) as address:
+        msg = _one_line_exit_2(address, capfd, tmp_path)
+    assert msg.startswith(f"{address} is not a Dask scheduler: ") and message in msg, msg
+
+
+def test_nothing_listening_is_named(capfd, tmp_path):
+    port = _free_port()  # nothing listens there
+    msg = _one_line_exit_2(f"tcp://127.0.0.1:{port}", capfd, tmp_path)
+    assert (
+        msg == f"nothing listens at tcp://127.0.0.1:{port} (connection refused): is the Dask scheduler running there?"
+    )
+
+
+def test_a_dask_worker_is_not_a_scheduler(cluster_address, capfd, tmp_path):
+    from distributed import Client
+
+    with Client(cluster_address, set_as_default=False) as c:
+        worker = next(iter(c.scheduler_info()["workers"]))
+    msg = _one_line_exit_2(worker, capfd, tmp_path)
+    assert msg == f"{worker} is not a Dask scheduler (it answered as 'Worker')"
+
+
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [
+        ("nonsense://127.0.0.1:1", "unknown scheme 'nonsense'; use tcp://HOST:PORT"),
+        ("http://127.0.0.1:8787", "http:// is a web address (a dashboard?)"),
+        ("tcp://127.0.0.1:notaport", "the port 'notaport' is not a number"),
+        ("tcp://127.0.0.1", "no port; use tcp://HOST:PORT"),
+        ("tcp://:8786", "no host"),
+        ("  ", "scheduler = '  ' is out of range"),
+    ],
+)
+def test_malformed_scheduler_addresses(address, message, capfd, tmp_path):
+    t0 = time.perf_counter()
+    with pytest.raises(CoilpathError) as exc:
         map_chunks(abs, [1], scheduler=address)
-    assert time.perf_counter() - t0 < 15.0
+    assert message in str(exc.value)
+    assert time.perf_counter() - t0 < 2.0
+    assert message in _one_line_exit_2(address, capfd, tmp_path)
+
+
+def test_an_unresolvable_host_is_named(capfd, tmp_path):
+    from coilpath.sweep import CONNECT_TIMEOUT
+
+    # .invalid never resolves (RFC 2606); a machine without a name service may take the whole lookup timeout.
+    msg = _one_line_exit_2("tcp://no-such-host.invalid:8786", capfd, tmp_path, within=CONNECT_TIMEOUT + 3.0)
+    assert msg.startswith("cannot find the host 'no-such-host.invalid' of the Dask scheduler address")

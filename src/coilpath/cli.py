@@ -351,10 +351,14 @@ def sweep_cmd(
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """Run the studies of a scenario's sweep grid, every point a Dask task; write a table and a heat map."""
+    """Run the studies of a scenario's sweep grid, every point a Dask task; write a table and a heat map.
+
+    Exit status 3 when some points could not be computed because their Dask workers died (or the scheduler
+    went away): the table is written with those points marked "lost", and one line says how many.
+    """
     from .errors import InputError
     from .scenario import ScenarioError, load_scenario
-    from .sweep import run_sweep
+    from .sweep import SweepIncomplete, run_sweep
 
     sc = load_scenario(scenario)
     if sc.sweep is None:
@@ -375,7 +379,10 @@ def sweep_cmd(
             if task is not None:
                 bar.update(task, completed=done, total=total)
 
-        res = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress)
+        try:
+            res, lost = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress), None
+        except SweepIncomplete as e:  # the cluster failed, not the studies: keep the rows it has, then exit 3
+            res, lost = e.result, e
     with io.staged_output(target, command="sweep") as stage:
         res.to_csv(stage / "sweep.csv")
         try:
@@ -388,12 +395,15 @@ def sweep_cmd(
             from .plot import save_figure
 
             save_figure(res.heatmap_figure(), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
-    _emit(
-        {"sweep": {"points": res.n_points, "errors": res.n_errors, "columns": list(res.columns)}},
-        as_json,
-        quiet,
-        f"{res.n_points} points ({res.n_errors} with errors): wrote sweep.csv to {dest}/",
-    )
+    summary = {
+        "sweep": {"points": res.n_points, "errors": res.n_errors, "lost": res.n_lost, "columns": list(res.columns)}
+    }
+    if lost is not None:
+        if as_json:
+            print(json.dumps(summary, ensure_ascii=False))
+        print(f"coilpath: error: {lost} (marked 'lost' in {dest}/sweep.csv)", file=sys.stderr)
+        raise typer.Exit(3)
+    _emit(summary, as_json, quiet, f"{res.n_points} points ({res.n_errors} with errors): wrote sweep.csv to {dest}/")
 
 
 @app.command("design")

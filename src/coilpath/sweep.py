@@ -13,6 +13,19 @@ a row whose ``error`` column holds the one-line message and whose results of the
 failed study are NaN; it never stops the sweep. The table holds no timings, so
 re-running a sweep gives the same table.
 
+A point that could not be computed at all because its Dask workers died (or the
+scheduler went away) is a different matter: the cluster failed, not the study.
+Such tasks are retried; those still lost are marked ``"lost: …"`` and
+:func:`run_sweep` raises :class:`SweepIncomplete` carrying the table (the command
+line writes it and exits with status 3). :meth:`DaskPool.map` raises
+:class:`WorkersLost`. A scheduler address is checked before any work: a bad port,
+nothing listening, or a server that is not a Dask scheduler is a
+:class:`SchedulerAddressError` within a few seconds.
+
+Every LocalCluster started here listens on 127.0.0.1 and lets the OS choose its
+ports (scheduler and HTTP server alike), so it starts whatever else holds the
+default ports 8786/8787.
+
 Dask is an optional dependency (``pip install 'coilpath[dask]'``): it is imported
 only inside the functions that need a cluster, so ``import coilpath.sweep`` works
 without it; pyarrow is needed only by :meth:`SweepResult.to_parquet`.
@@ -27,7 +40,10 @@ import itertools
 import logging
 import math
 import os
+import socket
+import struct
 import threading
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,10 +61,16 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "CONNECT_TIMEOUT",
     "DASK_HINT",
+    "GREETING_WAIT",
     "STUDY_COLUMNS",
+    "TASK_RETRIES",
+    "WORKER_LOSS_WAIT",
     "WORKER_WAIT",
     "DaskPool",
+    "SchedulerAddressError",
+    "SweepIncomplete",
     "SweepResult",
+    "WorkersLost",
     "dask_pool",
     "evaluate_point",
     "map_chunks",
@@ -65,6 +87,31 @@ CONNECT_TIMEOUT = 5.0
 
 #: Seconds to wait for at least one worker on an existing cluster before giving up.
 WORKER_WAIT = 30.0
+
+#: Seconds a server at a scheduler address has to send its Dask handshake. A Dask
+#: scheduler sends it as soon as it accepts the connection (milliseconds); an HTTP
+#: server sends nothing until it gets a request.
+GREETING_WAIT = 2.0
+
+#: Times a task is resubmitted after it failed because its worker died (Dask's
+#: ``retries``; the scheduler also reschedules it up to ``allowed-failures`` times).
+TASK_RETRIES = 2
+
+#: Seconds a cluster may have no worker at all (or its scheduler not answer) while
+#: tasks are unfinished before those tasks are given up as lost. A nanny restarts a
+#: killed worker within a few seconds.
+WORKER_LOSS_WAIT = 10.0
+
+#: Seconds between checks of the cluster's workers while waiting for tasks, and the
+#: time allowed for each check.
+HEALTH_INTERVAL = 1.0
+HEALTH_TIMEOUT = 5.0
+
+# Seconds between looks at the completed tasks (keeps the progress display live).
+_POLL = 0.02
+
+# Upper bound of a Dask handshake's first frame length (bytes); a real one is a few hundred.
+_MAX_HANDSHAKE = 1 << 20
 
 #: Result columns of each study, without the ``"<study>."`` prefix: the flattened
 #: ``summary()`` of its result (lists flattened as ``.0``, ``.1``; ``None`` → NaN).
@@ -312,6 +359,54 @@ _STUDIES: dict[str, Callable[[Scenario, Any], dict]] = {
 # ---------------------------------------------------------------------------
 
 
+class SchedulerAddressError(CoilpathError):
+    """The scheduler address is malformed, nothing listens there, or what answers is not a Dask scheduler."""
+
+
+class WorkersLost(CoilpathError):
+    """Tasks could not be computed because their Dask workers died or the scheduler went away.
+
+    Raised after every task has either finished or been given up; a task whose
+    *function* failed is not lost (its exception is re-raised, or for a sweep it
+    becomes an error row).
+
+    Attributes
+    ----------
+    n_lost : int
+        Tasks (sweep points, chunks) that were lost.
+    n_total : int
+        Tasks submitted.
+    reasons : tuple of str
+        Why, in words (e.g. ``"their Dask workers died"``), one per distinct cause.
+    """
+
+    what = "tasks"
+
+    def __init__(self, n_lost: int, n_total: int, reasons: Sequence[str]) -> None:
+        self.n_lost = int(n_lost)
+        self.n_total = int(n_total)
+        self.reasons = tuple(reasons)
+        super().__init__(f"{self.n_lost} of {self.n_total} {self.what} were lost: {'; '.join(self.reasons)}")
+
+
+class SweepIncomplete(WorkersLost):
+    """A sweep in which some points were lost (see :class:`WorkersLost`); ``result`` holds the rows it has.
+
+    Attributes
+    ----------
+    result : SweepResult
+        The whole table, in point order: computed rows as usual (error rows for
+        points whose study failed) and, for each lost point, NaN results and an
+        ``error`` starting with ``"lost: "``.
+    """
+
+    what = "sweep points"
+
+    def __init__(self, result: SweepResult, reasons: Sequence[str]) -> None:
+        self.result = result
+        super().__init__(result.n_lost, result.n_points, reasons)
+
+
 def _import_distributed():
     try:
         import dask  # noqa: F401
@@ -328,15 +423,177 @@ def _default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _local_cluster_options() -> dict[str, Any]:
+    """Keyword arguments of every LocalCluster coilpath starts: loopback only, no fixed port anywhere.
+
+    ``dashboard_address=None`` alone does not do it: the scheduler still starts its
+    HTTP server (health and metrics routes) on its default port 8787, and when that
+    port is taken it moves elsewhere with a warning (an error under ``-W error``).
+    Passing the scheduler an explicit ``127.0.0.1:0`` lets the OS choose a free port;
+    ``dashboard=False`` (implied by ``dashboard_address=None``) keeps the Bokeh
+    dashboard off. Workers' HTTP servers default to port 0 already.
+    """
+    return {
+        "threads_per_worker": 1,
+        "processes": True,
+        "host": "127.0.0.1",
+        "scheduler_port": 0,
+        "dashboard_address": None,
+        "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"},
+        "worker_dashboard_address": None,
+        "silence_logs": logging.CRITICAL,
+    }
+
+
+def _parse_scheduler(scheduler: Any) -> tuple[str, str, str | None, int | None]:
+    """``(address, scheme, host, port)`` of a scheduler address, or SchedulerAddressError/InputError at once."""
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise InputError("scheduler", 'a Dask scheduler address such as "tcp://127.0.0.1:8786"', scheduler)
+    address = scheduler.strip()
+    bad = f"bad Dask scheduler address {address!r}"
+    from distributed.comm import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
+
+    try:
+        scheme, loc = parse_address(address)
+    except Exception as e:
+        raise SchedulerAddressError(f"{bad}: {_message(e)}") from None
+    if scheme in ("http", "https"):
+        raise SchedulerAddressError(
+            f"{bad}: {scheme}:// is a web address (a dashboard?); a Dask scheduler address looks like tcp://HOST:PORT"
+        )
+    try:
+        get_backend(scheme)
+    except Exception:
+        raise SchedulerAddressError(f"{bad}: unknown scheme {scheme!r}; use tcp://HOST:PORT") from None
+    if scheme not in ("tcp", "tls", "ws", "wss"):
+        return address, scheme, None, None
+    host, sep, port_text = loc.rpartition(":")
+    if not sep or not port_text:
+        raise SchedulerAddressError(f"{bad}: no port; use tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786")
+    try:
+        host, port = parse_host_port(loc)
+        port = int(port)
+    except Exception:
+        raise SchedulerAddressError(f"{bad}: the port {port_text!r} is not a number") from None
+    if not 1 <= port <= 65535:
+        raise SchedulerAddressError(f"{bad}: bad port {port}, allowed 1–65535")
+    if not host or any(c.isspace() for c in host):
+        raise SchedulerAddressError(f"{bad}: {'no host' if not host else f'bad host {host!r}'}")
+    return address, scheme, host, port
+
+
+def _resolve(host: str, port: int, timeout: float) -> list[tuple]:
+    """``socket.getaddrinfo`` for a TCP connection, in a daemon thread; TimeoutError after ``timeout`` s."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["info"] = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+        except BaseException as e:
+            box["error"] = e
+
+    th = threading.Thread(target=target, name="coilpath-resolve", daemon=True)
+    th.start()
+    th.join(timeout)
+    if th.is_alive():
+        raise TimeoutError
+    if "error" in box:
+        raise box["error"]
+    if not box["info"]:  # pragma: no cover - getaddrinfo raises instead
+        raise socket.gaierror(socket.EAI_NONAME, "no address")
+    return box["info"]
+
+
+def _greeting(host: str, port: int, timeout: float, address: str) -> None:
+    """Check that a Dask server listens at ``host:port`` (plain TCP), or raise SchedulerAddressError.
+
+    A Dask server writes its handshake as soon as it accepts a connection: an
+    8-byte frame length (a few hundred bytes), then the frames. Reading those 8
+    bytes ourselves, before any Dask code does, tells apart "nothing listens",
+    "something listens but says nothing" (an HTTP server waits for a request) and
+    "something that greets in another protocol" (an HTTP reply or an SSH banner read
+    as a frame length is exabytes: distributed would try to allocate it).
+    """
+    try:
+        # The name lookup has no timeout of its own (a broken resolver can take long): bound it.
+        infos = _resolve(host, port, timeout)
+    except socket.gaierror as e:
+        raise SchedulerAddressError(
+            f"cannot find the host {host!r} of the Dask scheduler address {address}: {e.strerror or e}"
+        ) from None
+    except TimeoutError:
+        raise SchedulerAddressError(
+            f"cannot find the host {host!r} of the Dask scheduler address {address}: "
+            f"no answer from the name service within {timeout:g} s"
+        ) from None
+    sock, error = None, None
+    for family, kind, proto, _, where in infos:  # every address of the name, as socket.create_connection
+        s = socket.socket(family, kind, proto)
+        s.settimeout(timeout)
+        try:
+            s.connect(where)
+        except OSError as e:
+            s.close()
+            error = e
+        else:
+            sock = s
+            break
+    if sock is None:
+        if isinstance(error, ConnectionRefusedError):
+            raise SchedulerAddressError(
+                f"nothing listens at {address} (connection refused): is the Dask scheduler running there?"
+            )
+        if isinstance(error, TimeoutError):
+            raise SchedulerAddressError(
+                f"the Dask scheduler at {address} is unreachable: no connection within {timeout:g} s"
+            )
+        raise SchedulerAddressError(
+            f"the Dask scheduler at {address} is unreachable: {getattr(error, 'strerror', None) or error}"
+        )
+    with sock:
+        head = b""
+        deadline = time.monotonic() + GREETING_WAIT
+        try:
+            while len(head) < 8:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                sock.settimeout(left)
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            raise SchedulerAddressError(
+                f"{address} is not a Dask scheduler: it accepts connections but sent no Dask handshake "
+                f"within {GREETING_WAIT:g} s (an HTTP server, or another service?)"
+            ) from None
+        except OSError as e:
+            raise SchedulerAddressError(f"{address} is not a Dask scheduler: {e.strerror or e}") from None
+    if len(head) < 8:
+        raise SchedulerAddressError(f"{address} is not a Dask scheduler: it closed the connection at once")
+    (n,) = struct.unpack("Q", head)  # distributed's frame header: native byte order, as the scheduler wrote it
+    if not 0 < n <= _MAX_HANDSHAKE:
+        shown = head.decode("ascii", "replace")
+        shown = "".join(c if c.isprintable() else "?" for c in shown)
+        raise SchedulerAddressError(f"{address} is not a Dask scheduler: it greets in another protocol ({shown!r}…)")
+
+
 def _probe_scheduler(address: str, timeout: float) -> dict:
     """The scheduler's identity at ``address``, or a CoilpathError within about ``1.5 * timeout`` s.
 
     ``distributed.Client`` retries the TCP connection only until its timeout, but
     then waits without limit for the handshake, so a port that accepts connections
-    and never answers would hang it. The probe runs the handshake and an
+    and never answers would hang it; a server speaking another protocol can make it
+    try to allocate exabytes. The probe first checks the address and, for plain TCP,
+    the server's greeting (:func:`_greeting`), then runs the Dask handshake and an
     ``identity`` request on its own event loop (in a thread, so it also works when
     the caller already runs one) under one overall deadline.
     """
+    address, scheme, host, port = _parse_scheduler(address)
+    if scheme == "tcp":
+        _greeting(host, port, timeout, address)
     from distributed.comm import connect
 
     async def ask() -> dict:
@@ -361,27 +618,42 @@ def _probe_scheduler(address: str, timeout: float) -> dict:
     th.join(deadline + 1.0)
     where = f"cannot reach the Dask scheduler at {address}"
     if th.is_alive():  # pragma: no cover - wait_for always returns first
-        raise CoilpathError(f"{where}: no answer within {deadline:g} s")
+        raise SchedulerAddressError(f"{where}: no answer within {deadline:g} s")
     err = box.get("error")
     if isinstance(err, asyncio.TimeoutError | TimeoutError):
-        raise CoilpathError(f"{where}: no answer within {deadline:g} s (is it a Dask scheduler?)")
+        raise SchedulerAddressError(f"{where}: no answer within {deadline:g} s (is it a Dask scheduler?)")
+    if isinstance(err, MemoryError):  # a frame length that is not one (see _greeting): not Dask's protocol
+        raise SchedulerAddressError(f"{address} is not a Dask scheduler: its answer is not Dask's protocol")
     if err is not None:
-        raise CoilpathError(f"{where}: {' '.join(str(err).split()) or type(err).__name__}")
+        raise SchedulerAddressError(f"{where}: {' '.join(str(err).split()) or type(err).__name__}")
     identity = box.get("identity")
     if not isinstance(identity, dict) or identity.get("type") != "Scheduler":
         kind = identity.get("type") if isinstance(identity, dict) else type(identity).__name__
-        raise CoilpathError(f"{address} is not a Dask scheduler (it answered as {kind!r})")
+        raise SchedulerAddressError(f"{address} is not a Dask scheduler (it answered as {kind!r})")
     return identity
 
 
 @contextlib.contextmanager
 def _quiet_logs() -> Iterator[None]:
-    """Raise the distributed loggers to ERROR for the duration (nothing printed on success)."""
-    names = ("distributed", "distributed.client", "distributed.scheduler", "distributed.worker", "tornado")
+    """Silence the distributed loggers for the duration.
+
+    Dask logs a dying worker or a lost scheduler as ERROR, with tracebacks; coilpath
+    reports those failures itself, in one line (:class:`WorkersLost`), so only
+    CRITICAL records get through.
+    """
+    names = (
+        "distributed",
+        "distributed.client",
+        "distributed.scheduler",
+        "distributed.worker",
+        "distributed.nanny",
+        "distributed.core",
+        "tornado",
+    )
     loggers = [logging.getLogger(n) for n in names]
     levels = [lg.level for lg in loggers]
     for lg in loggers:
-        lg.setLevel(logging.ERROR)
+        lg.setLevel(logging.CRITICAL)
     try:
         yield
     finally:
@@ -399,14 +671,7 @@ def _client(scheduler: str | None, n_workers: int | None, n_tasks: int) -> Itera
         if scheduler is None:
             n = n_workers if n_workers is not None else max(1, min(_default_workers(), n_tasks))
             try:
-                cluster = distributed.LocalCluster(
-                    n_workers=n,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
+                cluster = distributed.LocalCluster(n_workers=n, **_local_cluster_options())
             except Exception as e:
                 raise CoilpathError(
                     f"cannot start a local Dask cluster of {n} worker{'s' * (n != 1)}: {_message(e)} "
@@ -423,22 +688,12 @@ def _client(scheduler: str | None, n_workers: int | None, n_tasks: int) -> Itera
             return
         if n_workers is not None:
             raise InputError("n_workers", "None with an existing scheduler (it has its own workers)", n_workers)
-        if not isinstance(scheduler, str) or not scheduler.strip():
-            raise InputError("scheduler", 'a scheduler address such as "tcp://127.0.0.1:8786"', scheduler)
-        address = scheduler.strip()
-        try:
-            from distributed.comm import parse_address, parse_host_port
-
-            scheme, loc = parse_address(address)
-            if scheme in ("tcp", "tls"):
-                parse_host_port(loc)
-        except Exception as e:
-            raise CoilpathError(f"invalid Dask scheduler address {address!r}: {e}") from None
+        address = _parse_scheduler(scheduler)[0]
         identity = _probe_scheduler(address, CONNECT_TIMEOUT)
         try:
             client = distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
         except Exception as e:
-            raise CoilpathError(f"cannot connect to the Dask scheduler at {address}: {e}") from None
+            raise SchedulerAddressError(f"cannot connect to the Dask scheduler at {address}: {_message(e)}") from None
         try:
             if not identity.get("n_workers"):
                 try:
@@ -449,18 +704,60 @@ def _client(scheduler: str | None, n_workers: int | None, n_tasks: int) -> Itera
                     ) from None
             yield client
         finally:
-            client.close()
+            client.close(timeout=CONNECT_TIMEOUT)
 
 
-def _submit_all(
-    client: Any,
-    fn: Callable[..., Any],
-    args: Sequence[tuple],
-    progress: Progress | None,
-    *,
-    retries: int,
-) -> list[Any]:
-    """Submit ``fn(*a)`` for every ``a`` and return the futures in submission order once all are done."""
+# Why a task was lost, as a phrase that completes "N of M tasks were lost: …".
+_DIED = "their Dask workers died while computing them (out of memory?)"
+_NO_WORKERS = "every Dask worker died and none came back within {wait:g} s"
+_NO_SCHEDULER = "the connection to the Dask scheduler was lost"
+_CANCELLED = "the Dask scheduler cancelled them"
+
+
+@dataclass(frozen=True)
+class _Lost:
+    """The outcome of a task that was given up: its workers or the scheduler went away."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class _Failed:
+    """The outcome of a task whose function raised ``error``."""
+
+    error: BaseException
+
+
+def _is_infrastructure_error(exc: BaseException) -> bool:
+    """True for the errors a task gets from the cluster, not from its function (a worker died, a comm closed)."""
+    from distributed.comm.core import CommClosedError
+    from distributed.scheduler import KilledWorker
+
+    return isinstance(exc, KilledWorker | CommClosedError)
+
+
+def _count_workers(client: Any) -> int | None:
+    """Workers connected to the scheduler now, or None when the scheduler does not answer."""
+    if client.status != "running":
+        return None
+    try:
+        return len(client.sync(client.scheduler.ncores, callback_timeout=HEALTH_TIMEOUT))
+    except Exception:
+        return None
+
+
+def _run_tasks(client: Any, fn: Callable[..., Any], args: Sequence[tuple], progress: Progress | None) -> list[Any]:
+    """Run ``fn(*a)`` for every ``a``; the outcomes in submission order once every task is done or given up.
+
+    An outcome is the function's value, a :class:`_Failed` (the function raised) or
+    a :class:`_Lost`. Each value is fetched as soon as its task finishes and the
+    task then released, so a worker that dies later cannot take finished results
+    with it. A task whose worker dies is retried by the scheduler
+    (:data:`TASK_RETRIES`, and Dask's own ``allowed-failures`` before it reports
+    ``KilledWorker``). When the cluster has had no worker at all for
+    :data:`WORKER_LOSS_WAIT` seconds, or the scheduler stops answering for as long,
+    the unfinished tasks are cancelled and marked lost: the wait is bounded.
+    """
     from distributed import as_completed
 
     total = len(args)
@@ -468,15 +765,71 @@ def _submit_all(
         progress(0, total)
     if not args:
         return []
-    futures = client.map(fn, *zip(*args, strict=True), pure=False, retries=retries)
+    futures = client.map(fn, *zip(*args, strict=True), pure=False, retries=TASK_RETRIES)
+    index = {f.key: i for i, f in enumerate(futures)}
+    pending = dict(zip(index, futures, strict=True))
+    del futures
+    outcomes: list[Any] = [None] * total
+    done = 0
     try:
-        for done, _ in enumerate(as_completed(futures, loop=client.loop), start=1):
-            if progress is not None:
-                progress(done, total)
+        tracker = as_completed(list(pending.values()), loop=client.loop, with_results=True, raise_errors=False)
+        alone_since: float | None = None  # since when the cluster has had no worker
+        next_check = time.monotonic() + HEALTH_INTERVAL
+        while pending:
+            batch = tracker.next_batch(block=False)
+            for f, value in batch:
+                if pending.pop(f.key, None) is None:
+                    continue
+                outcomes[index[f.key]] = _outcome(client, f, value)
+                f.release()
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+            if batch:
+                continue
+            now = time.monotonic()
+            if now >= next_check:
+                n_workers = _count_workers(client)
+                next_check = time.monotonic() + HEALTH_INTERVAL
+                if n_workers:
+                    alone_since = None
+                else:
+                    alone_since = now if alone_since is None else alone_since
+                    if now - alone_since >= WORKER_LOSS_WAIT:
+                        reason = _NO_SCHEDULER if n_workers is None else _NO_WORKERS.format(wait=WORKER_LOSS_WAIT)
+                        with contextlib.suppress(Exception):
+                            client.cancel(list(pending.values()))
+                        for key in pending:
+                            outcomes[index[key]] = _Lost(reason)
+                        done += len(pending)
+                        pending.clear()
+                        if progress is not None:
+                            progress(done, total)
+                        break
+            time.sleep(_POLL)
     except BaseException:
-        client.cancel(futures)
+        with contextlib.suppress(Exception):
+            client.cancel(list(pending.values()))
         raise
-    return futures
+    return outcomes
+
+
+def _outcome(client: Any, future: Any, value: Any) -> Any:
+    """What a completed future (from ``as_completed(with_results=True, raise_errors=False)``) amounts to."""
+    if future.status == "finished":
+        return value
+    if future.status == "error":
+        exc = value[1] if isinstance(value, tuple) and len(value) == 3 else value
+        if isinstance(exc, BaseException) and _is_infrastructure_error(exc):
+            return _Lost(_DIED)
+        return _Failed(exc if isinstance(exc, BaseException) else RuntimeError(repr(exc)))
+    # Cancelled: by the scheduler, or because the client lost its connection to it.
+    return _Lost(_NO_SCHEDULER if client.status != "running" else _CANCELLED)
+
+
+def _reasons(outcomes: Sequence[Any]) -> list[str]:
+    """The distinct reasons of the lost outcomes, in order of first appearance."""
+    return list(dict.fromkeys(o.reason for o in outcomes if isinstance(o, _Lost)))
 
 
 # ---------------------------------------------------------------------------
@@ -503,10 +856,23 @@ class DaskPool:
         return len(self._client.scheduler_info(n_workers=-1).get("workers", {}))
 
     def map(self, fn: Callable[[Any], Any], chunks: Sequence[Any], *, progress: Progress | None = None) -> list:
-        """``[fn(c) for c in chunks]``, one task per chunk; see :func:`map_chunks`."""
-        items = list(chunks)
-        futures = _submit_all(self._client, fn, [(c,) for c in items], progress, retries=0)
-        return self._client.gather(futures) if futures else []
+        """``[fn(c) for c in chunks]``, one task per chunk; see :func:`map_chunks`.
+
+        Raises
+        ------
+        Exception
+            The first exception raised by ``fn`` (in chunk order), unchanged.
+        WorkersLost
+            Otherwise, when some chunks could not be computed because their workers died.
+        """
+        outcomes = _run_tasks(self._client, fn, [(c,) for c in chunks], progress)
+        for o in outcomes:
+            if isinstance(o, _Failed):
+                raise o.error
+        lost = sum(isinstance(o, _Lost) for o in outcomes)
+        if lost:
+            raise WorkersLost(lost, len(outcomes), _reasons(outcomes))
+        return outcomes
 
 
 @contextlib.contextmanager
@@ -578,9 +944,14 @@ def map_chunks(
     Raises
     ------
     CoilpathError
-        Dask is not installed, or the scheduler cannot be reached (within ~10 s).
+        Dask is not installed; the scheduler address is malformed, nothing listens
+        there or it is not a Dask scheduler (:class:`SchedulerAddressError`, within
+        ~10 s).
     Exception
         The first exception raised by ``fn``, re-raised unchanged.
+    WorkersLost
+        Some chunks could not be computed because their Dask workers died (after
+        :data:`TASK_RETRIES` retries) or the scheduler went away.
 
     Notes
     -----
@@ -632,8 +1003,16 @@ def run_sweep(
     ------
     CoilpathError
         No ``[sweep]`` table; a heat-map value that is not a result of the chosen
-        studies; Dask not installed; an unreachable scheduler (within ~10 s) or one
-        without workers. Failing points do not raise: they become error rows.
+        studies; Dask not installed; a bad scheduler address, an unreachable
+        scheduler or one that is not a Dask scheduler (:class:`SchedulerAddressError`,
+        within ~10 s), or one without workers. Points whose study fails do not
+        raise: they become error rows.
+    SweepIncomplete
+        Some points could not be computed because their Dask workers died (after
+        :data:`TASK_RETRIES` retries, or when no worker was left for
+        :data:`WORKER_LOSS_WAIT` s) or the scheduler went away. Raised once every
+        other point is done; ``.result`` holds the whole table with those points
+        marked ``"lost: …"``, ``.n_lost`` and ``.n_total`` count them.
     """
     spec = _sweep_spec(scenario)
     points = sweep_points(scenario)
@@ -644,15 +1023,21 @@ def run_sweep(
         _check_value_column(spec.heatmap.value, columns, params)
     payload = scenario.model_dump_json(exclude={"sweep"})
     with _client(scheduler, n_workers, len(points)) as client:
-        base = client.scatter(payload, broadcast=True)  # sent once to each worker, not with every task
-        futures = _submit_all(client, evaluate_point, [(base, p, tuple(studies)) for p in points], progress, retries=1)
-        rows = []
-        for f, p in zip(futures, points, strict=True):
-            if f.status == "finished":
-                rows.append(f.result())
-            else:  # a worker died (e.g. out of memory): keep the sweep, mark the point
-                rows.append(_lost_row(p, studies, f.exception()))
-    return _assemble(scenario, rows)
+        # The scenario is passed with every task (a few kB as JSON): a scattered copy
+        # would live on one worker only, and die with it.
+        outcomes = _run_tasks(client, evaluate_point, [(payload, p, tuple(studies)) for p in points], progress)
+    rows = []
+    for o, p in zip(outcomes, points, strict=True):
+        if isinstance(o, _Lost):
+            rows.append(_failed_row(p, studies, f"lost: {o.reason}"))
+        elif isinstance(o, _Failed):  # evaluate_point catches study errors: this is a bug or a transport error
+            rows.append(_failed_row(p, studies, f"task: {_message(o.error)}"))
+        else:
+            rows.append(o)
+    result = _assemble(scenario, rows)
+    if result.n_lost:
+        raise SweepIncomplete(result, _reasons(outcomes))
+    return result
 
 
 def _assemble(scenario: Scenario, rows: Sequence[Mapping[str, float | str]]) -> SweepResult:
@@ -672,11 +1057,12 @@ def _assemble(scenario: Scenario, rows: Sequence[Mapping[str, float | str]]) -> 
     )
 
 
-def _lost_row(values: Mapping[str, float], studies: Sequence[str], exc: BaseException | None) -> Row:
+def _failed_row(values: Mapping[str, float], studies: Sequence[str], error: str) -> Row:
+    """The row of a point without results: its values, NaN for every study, and ``error``."""
     row: Row = {k: float(v) for k, v in values.items()}
     for s in studies:
         row.update(_nan_columns(s))
-    row["error"] = f"task: {_message(exc) if exc is not None else 'lost'}"
+    row["error"] = error
     return row
 
 
@@ -754,9 +1140,15 @@ class SweepResult:
 
     @property
     def n_errors(self) -> int:
-        """Rows with a non-empty ``error``."""
+        """Rows with a non-empty ``error`` (lost points included)."""
         i = self.columns.index("error")
         return sum(1 for r in self.rows if r[i])
+
+    @property
+    def n_lost(self) -> int:
+        """Rows of points that were not computed because their Dask workers died (``error`` ``"lost: …"``)."""
+        i = self.columns.index("error")
+        return sum(1 for r in self.rows if str(r[i]).startswith("lost: "))
 
     def column(self, name: str) -> np.ndarray:
         """One column: float64 for parameters and results, an object array for ``error``."""
