@@ -6,10 +6,12 @@ complete result or the new complete one (its manifest lists exactly the files pr
 with their sizes, and names a run id). Then a normal run into the same folder must
 succeed and leave no staging entry (``.coilpath-*``) beside R.
 
-The kill moments are drawn from the timeline of a first, unkilled run (when its
-staging lock appears and disappears): a third uniformly over the whole run, a third
-during the staging, a third in the last milliseconds around the swap. Where each kill
-actually landed is read from what it left behind.
+Run times vary with the load of the machine, so the kill moments are tied to what
+each killed run is doing, in turn: a seeded random time after its start (uniform over
+the length of an unkilled run); a seeded random delay after its staging lock appears
+(uniform over the staging time of an unkilled run); and the moment its staging folder
+holds the manifest, i.e. just before or during the swap. Where each kill actually
+landed is read from what it left behind.
 
 Usage::
 
@@ -142,6 +144,15 @@ def where(parent: Path, returncode: int, before: list[str], replaced: bool) -> s
     return "staged, before the swap" if doc.get("id") == token else "after the swap"
 
 
+def wait_for(parent: Path, before: list[str], proc: subprocess.Popen, manifest: bool) -> None:
+    """Poll (busily: the swap takes well under a millisecond) until a new staging lock appears, or,
+    with ``manifest``, until its staging folder holds the manifest; or until ``proc`` ends."""
+    while proc.poll() is None:
+        new = [n for n in staging_entries(parent) if n.endswith(".lock") and n not in before]
+        if new and (not manifest or (parent / (new[0][: -len(".lock")] + ".stage") / MANIFEST).exists()):
+            return
+
+
 def trial(
     rng: random.Random,
     scenario: Path,
@@ -151,19 +162,30 @@ def trial(
     mode: int,
     next_run: bool = True,
 ) -> dict:
-    """One killed run (and, with ``next_run``, one normal run after it); returns what was seen."""
+    """One killed run (and, with ``next_run``, one normal run after it); returns what was seen.
+
+    ``mode`` 0: kill at a random time after the start; 1: at a random delay after the
+    staging lock appears; 2: as soon as the staging folder holds its manifest.
+    """
     parent = out.parent
     before_id, why = complete_result(out, expected)
     if before_id is None:
         raise SystemExit(f"kill_trials: the folder is not a complete result before the trial: {why}")
-    a, b, end = times["stage_start"], times["stage_end"], times["exit"]
-    at = (rng.uniform(0.0, end), rng.uniform(a, b), rng.uniform(b - 0.03, b + 0.005))[mode % 3]
+    mode %= 3
+    delay = (
+        rng.uniform(0.0, times["exit"]),
+        rng.uniform(0.0, max(times["stage_end"] - times["stage_start"], 0.001)),
+        0.0,
+    )[mode]
     before = staging_entries(parent)
     t0 = time.perf_counter()
     p = subprocess.Popen(run_command(scenario, out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    delay = at - (time.perf_counter() - t0)
-    if delay > 0:
+    if mode == 0:
         time.sleep(delay)
+    else:
+        wait_for(parent, before, p, manifest=mode == 2)
+        time.sleep(delay)
+    at = time.perf_counter() - t0
     if p.poll() is None:
         p.send_signal(signal.SIGKILL)
     p.wait()
@@ -196,11 +218,14 @@ def next_normal_run(scenario: Path, out: Path, expected: set[str], old_ids: set)
     return {"left_after_next": left, "problems": problems}
 
 
-def run_trials(n: int, seed: int, workdir: Path, *, next_run_each: bool = True, echo=print) -> dict:
+def run_trials(
+    n: int, seed: int, workdir: Path, *, next_run_each: bool = True, final_run: bool = True, echo=print
+) -> dict:
     """``n`` trials in ``workdir``; returns the counts (see :func:`main`).
 
     With ``next_run_each=False`` (the quick test) one normal run after the last trial
-    checks that no staging of any killed run survives.
+    checks that no staging of any killed run survives; with ``final_run=False`` too,
+    that is left to the caller (the result folder is ``workdir/runs/R``).
     """
     rng = random.Random(seed)
     scenario = workdir / "tiny.toml"
@@ -224,7 +249,7 @@ def run_trials(n: int, seed: int, workdir: Path, *, next_run_each: bool = True, 
         flag = "" if not r["problems"] else "  <-- " + "; ".join(r["problems"])
         echo(f"trial {i + 1:2d}: kill at {r['at_s']:.3f} s, {r['place']}: R is the {r['result']} result{nxt}{flag}")
     final = None
-    if not next_run_each:
+    if not next_run_each and final_run:
         final = next_normal_run(scenario, out, expected, set())
         echo("after the last trial: next run " + ("ok" if not final["problems"] else "; ".join(final["problems"])))
     places = Counter(r["place"] for r in rows)

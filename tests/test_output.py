@@ -493,9 +493,13 @@ def test_stale_staging_of_a_killed_run_is_removed_by_the_next_run(tmp_path, tiny
     assert staging(tmp_path) == [] and output._why_not_ours(out) is None
 
 
-def test_kill_trials_quick(tmp_path):
-    """Three seeded SIGKILLs at random moments (benchmarks/kill_trials.py runs more)."""
-    s = kill_trials.run_trials(3, seed=1, workdir=tmp_path, next_run_each=False, echo=lambda *a: None)
-    problems = [r["problems"] for r in s["rows"]] + [s["final"]["problems"]]
-    assert s["ok"] == 3, problems
-    assert s["earlier"] + s["new"] == 3 and s["staging_left"] == 0
+def test_kill_trials_quick(tmp_path, tiny):
+    """Three seeded SIGKILLs at random moments (benchmarks/kill_trials.py runs more), then one normal run."""
+    s = kill_trials.run_trials(3, seed=1, workdir=tmp_path, next_run_each=False, final_run=False, echo=lambda *a: None)
+    assert s["ok"] == 3, [r["problems"] for r in s["rows"]]
+    assert s["earlier"] + s["new"] == 3
+    out = tmp_path / "runs" / "R"
+    before = read_manifest(out)["id"]
+    assert main(["run", str(tiny), "--out", str(out), "--quiet"]) == 0
+    assert staging(out.parent) == [] and read_manifest(out)["id"] != before
+    assert output._why_not_ours(out) is None
