@@ -740,3 +740,51 @@ def test_an_unresolvable_host_is_named(capfd, tmp_path):
     # .invalid never resolves (RFC 2606); a machine without a name service may take the whole lookup timeout.
     msg = _one_line_exit_2("tcp://no-such-host.invalid:8786", capfd, tmp_path, within=CONNECT_TIMEOUT + 3.0)
     assert msg.startswith("cannot find the host 'no-such-host.invalid' of the Dask scheduler address")
+
+
+# ---------------------------------------------------------------------------
+# coilpath design on Dask
+# ---------------------------------------------------------------------------
+
+
+def test_design_with_lost_workers_exits_3_with_one_line(monkeypatch, capfd, tmp_path):
+    """The designer's population chunks on a real LocalCluster whose worker dies: one line, exit 3, nothing written."""
+    import dask
+
+    from coilpath import cli, design
+
+    def design_that_kills_its_worker(formation, *, map_fn=None, **kwargs):
+        assert map_fn is not None  # --workers 2: evaluated on Dask
+        return map_fn(os._exit, [3])  # the worker process exits while computing the chunk
+
+    monkeypatch.setattr(design, "design_turnaround", design_that_kills_its_worker)
+    out = tmp_path / "design"
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        code = cli.main(["design", "--workers", "2", "--quiet", "--out", str(out)])
+    captured = capfd.readouterr()
+    assert code == 3, captured.err
+    assert captured.err.splitlines() == [
+        "coilpath: error: 1 of 1 tasks were lost: their Dask workers died while computing them (out of memory?); "
+        "no design was written"
+    ]
+    assert not out.exists()
+
+
+def test_design_without_dask_evaluates_in_this_process(monkeypatch, capfd, tmp_path):
+    from coilpath import cli, design
+
+    seen = []
+
+    def fake_design(formation, *, map_fn=None, **kwargs):
+        seen.append(map_fn)
+        raise CoilpathError("stop here")
+
+    monkeypatch.setitem(sys.modules, "dask", None)
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    monkeypatch.setattr(design, "design_turnaround", fake_design)
+    out = str(tmp_path / "design")
+    assert cli.main(["design", "--quiet", "--out", out]) == 2  # default --workers: Dask if installed, else this process
+    assert seen == [None]
+    assert capfd.readouterr().err == "coilpath: error: stop here\n"
+    assert cli.main(["design", "--quiet", "--out", out, "--scheduler", "tcp://127.0.0.1:1"]) == 2  # Dask needed
+    assert capfd.readouterr().err == f"coilpath: error: {DASK_HINT}\n"

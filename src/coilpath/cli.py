@@ -440,15 +440,14 @@ def design_cmd(
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     target = io.check_output(out_dir)
-    pool = contextlib.nullcontext(None)
-    if scheduler is not None or workers != 1:
-        try:
-            from .sweep import dask_pool
+    import importlib.util
 
-            pool = dask_pool(scheduler=scheduler, n_workers=workers)
-        except CoilpathError:
-            if scheduler is not None:
-                raise
+    from .sweep import WorkersLost, dask_pool
+
+    pool = contextlib.nullcontext(None)
+    # Without Dask installed and no scheduler asked for, the population is evaluated in this process.
+    if scheduler is not None or (workers != 1 and importlib.util.find_spec("distributed") is not None):
+        pool = dask_pool(scheduler=scheduler, n_workers=workers)
     show = not quiet and not as_json
     bar = None
 
@@ -490,6 +489,12 @@ def design_cmd(
                 callback=callback if show else None,
                 map_fn=None if dpool is None else dpool.map,
             )
+    except WorkersLost as e:  # the cluster failed, not the design: one line and exit 3, as for sweeps
+        if bar is not None:
+            bar.stop()
+            bar = None
+        print(f"coilpath: error: {e}; no design was written", file=sys.stderr)
+        raise typer.Exit(3) from None
     finally:
         if bar is not None:
             bar.stop()
