@@ -398,7 +398,7 @@ def test_a_huge_formation_is_refused_without_building_it(monkeypatch):
     def no_building(*args, **kwargs):
         raise AssertionError("a body was built")
 
-    monkeypatch.setattr("coilpath.scenario.Body", no_building)
+    monkeypatch.setattr(FormationSpec, "build", no_building)
     t0 = time.perf_counter()
     with pytest.raises(ScenarioError) as e:
         parse_scenario(_runs(11), "big.toml")
@@ -604,3 +604,12 @@ def test_long_keys_and_odd_file_names_stay_one_short_line(tmp_path):
         load_scenario(tmp_path / "two\nlines.toml")
     (problem,) = e.value.problems
     assert "\n" not in problem and "two\\x0alines.toml: cannot read the scenario file" in problem
+
+
+def test_build_takes_the_runs_as_they_are():
+    t0 = time.perf_counter()
+    f = parse_scenario(_runs(10)).build_formation()
+    assert time.perf_counter() - t0 < 1.0  # one run of 10 M bodies, not 10 M objects
+    assert f.n_bodies == 10_000_000 and f.runs == ((10_000_000, 2.2, 0.3, 0.275),)
+    uav = load_scenario(SCENARIOS / "uav40.toml")
+    assert uav.build_formation().runs == uav.formation.runs() == ((1, 1.2, 0.25, 0.1), (39, 0.9, 0.25, 0.1))

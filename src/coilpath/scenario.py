@@ -40,7 +40,7 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 
 from .errors import CoilpathError
-from .formation import Body, Formation, bench_dragon
+from .formation import Formation, bench_dragon
 
 __all__ = [
     "MAX_BODIES",
@@ -146,8 +146,7 @@ class FormationSpec(_Model):
     def runs(self) -> tuple[tuple[int, float, float, float], ...]:
         """The formation as ``(count, length, width, hole)`` runs, front first, equal neighbours merged."""
         if self.bodies is None:
-            groups = itertools.groupby(bench_dragon().bodies)
-            return tuple((len(list(g)), b.length, b.width, b.hole) for b, g in groups)
+            return bench_dragon().runs
         merged: list[list] = []
         for r in self.bodies:
             if merged and merged[-1][1:] == [r.length, r.width, r.hole]:
@@ -159,7 +158,8 @@ class FormationSpec(_Model):
     def build(self) -> Formation:
         if self.bodies is None:
             return bench_dragon()
-        return Formation([Body(r.length, r.width, r.hole) for r in self.bodies for _ in range(r.count)])
+        # O(number of runs): ten million equal bodies are one run, not ten million objects.
+        return Formation.from_runs([(r.count, r.length, r.width, r.hole) for r in self.bodies])
 
 
 class PathSpec(_Model):
