@@ -217,6 +217,11 @@ def test_current_folder_its_ancestors_home_and_root_are_refused(tmp_path, monkey
     ]:
         with pytest.raises(OutputError, match=why):
             check_output(given)
+    (tmp_path / "link").symlink_to(tmp_path / "a", target_is_directory=True)
+    with pytest.raises(OutputError, match="is the current folder"):
+        check_output(tmp_path / "link" / "b")  # the same folder, reached through a link
+    with pytest.raises(OutputError, match="contains the current folder"):
+        check_output(tmp_path / "link" / "b" / "..")
     home = tmp_path / "home"
     home.mkdir()
     monkeypatch.setenv("HOME", str(home))

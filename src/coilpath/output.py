@@ -540,11 +540,14 @@ def check_output(out_dir: Path | str | OutputTarget) -> OutputTarget:
         cwd = Path(os.getcwd())
     except OSError:  # the current folder was removed
         cwd = None
-    if cwd is not None and path == cwd:
+    # Compared both as given and with links resolved: the current folder is reported without links.
+    forms = {path, Path(os.path.realpath(path))}
+    if cwd is not None and cwd in forms:
         raise refuse("is the current folder")
-    if cwd is not None and path in cwd.parents:
+    if cwd is not None and forms & set(cwd.parents):
         raise refuse("contains the current folder")
-    if path == Path(os.path.expanduser("~")):
+    home = os.path.expanduser("~")
+    if os.path.isabs(home) and forms & {Path(home), Path(os.path.realpath(home))}:
         raise refuse("is the home folder")
 
     if os.path.isdir(path.parent):
