@@ -533,7 +533,8 @@ def check_output(out_dir: Path | str | OutputTarget) -> OutputTarget:
         raise refuse("is empty, which means the current folder")
     if "\0" in given:
         raise cannot("the name contains a NUL character")
-    path = Path(os.path.abspath(os.path.expanduser(given)))
+    # A target checked earlier keeps its absolute path, whatever the current folder is now.
+    path = out_dir.path if isinstance(out_dir, OutputTarget) else Path(os.path.abspath(os.path.expanduser(given)))
     if path.parent == path:
         raise refuse("is the root of the file system")
     try:
