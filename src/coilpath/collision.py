@@ -53,9 +53,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 from scipy.special import ndtr, owens_t
 
-from .errors import CoilpathError, InputError, check_finite, check_positive
+from .budget import Cost, require
+from .errors import CoilpathError, InputError, check_array, check_finite, check_int, check_positive
 from .formation import Formation
-from .kinematics import ChainState, simulate
+from .kinematics import ChainState, placement_cost, simulate
 from .paths import CompositePath
 
 __all__ = [
@@ -70,6 +71,7 @@ __all__ = [
     "clearance",
     "clearance_all_pairs",
     "clearance_chunked",
+    "clearance_cost",
     "collision_probability",
     "collision_probability_mc",
     "pair_separation",
@@ -94,6 +96,21 @@ _BATCH_BODY_TIMES = 1 << 15
 _NARROW_BATCH = 1 << 14
 #: Handles × times simulated at once by :func:`clearance_chunked` (0.7 GiB peak RSS at 10,000 bodies).
 _KINEMATIC_HANDLE_TIMES = 1 << 22
+#: Pairs per batch of the closed-form collision probability (its gradients are 2 KiB a pair).
+_PROBABILITY_BATCH = 4096
+# Throughput of clearance(), measured (wall time, tracemalloc) on the 2-core Xeon of
+# docs/performance.md for 301 × 223, 100 × 2,000 and 20 × 10,000 bodies × times at
+# horizons 0.5 and 2 m (1.9–5.1 µs and 330–1,430 B per body-time of a batch), and
+# all pairs (86 ns per pair-time), rounded up:
+_CLEARANCE_SECONDS_PER_BODY_TIME = 2e-6  # plus the next, per metre of horizon
+_CLEARANCE_SECONDS_PER_BODY_TIME_M = 1.5e-6
+_CLEARANCE_SECONDS_PER_PAIR_TIME = 1e-7  # exact separation of one pair at one time
+_CLEARANCE_BYTES_PER_BODY_TIME = 400.0  # plus the next, per metre of horizon (up to 10 m)
+_CLEARANCE_BYTES_PER_BODY_TIME_M = 600.0
+# Collision probability: closed form per near pair, Monte Carlo per pair and sample
+# (46–75 µs and 0.24–0.4 µs measured on the default trajectory at sigma 0.01–0.05 m).
+_PROBABILITY_SECONDS_PER_PAIR = 8e-5
+_MC_SECONDS_PER_PAIR_SAMPLE = 5e-7
 
 
 # ----------------------------------------------------------------------------------------------
@@ -102,13 +119,22 @@ _KINEMATIC_HANDLE_TIMES = 1 << 22
 
 
 def _handles_xy(state: ChainState | ArrayLike) -> FloatArray:
-    xy = state.xy if isinstance(state, ChainState) else np.asarray(state, dtype=float)
-    if xy.ndim < 2 or xy.shape[-1] != 2:
-        raise InputError("state.xy", "an array of handle positions of shape (..., H, 2)", xy.shape)
+    if isinstance(state, ChainState):
+        xy = state.xy
+        if xy.ndim < 2 or xy.shape[-1] != 2:
+            raise InputError("state.xy", "an array of handle positions of shape (..., H, 2)", xy.shape)
+        if xy.size and not np.isfinite(xy).all():
+            raise InputError("state.xy", "finite handle positions (m)", float(xy[~np.isfinite(xy)].flat[0]))
+        return xy
+    xy = check_array("state", state, last=2)
+    if xy.ndim < 2:
+        raise InputError("state", "an array of handle positions of shape (..., H, 2)", f"shape {xy.shape}")
     return xy
 
 
 def _check_handles(xy: FloatArray, formation: Formation) -> None:
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
     if xy.shape[-2] != formation.n_handles:
         raise InputError(
             "state.xy",
@@ -162,7 +188,7 @@ def rectangle_params(corners: ArrayLike) -> tuple[FloatArray, FloatArray, FloatA
     -------
     centre (..., 2), axis (..., 2), half_length (...), half_width (...)
     """
-    c = np.asarray(corners, dtype=float)
+    c = check_array("corners", corners, last=2)
     if c.shape[-2:] != (4, 2):
         raise InputError("corners", "an array of shape (..., 4, 2)", c.shape)
     e1 = c[..., 1, :] - c[..., 0, :]
@@ -240,7 +266,12 @@ def separation(A: ArrayLike, B: ArrayLike) -> FloatArray:
     (angle ``φ``); the edge normal of the body with the larger of the two angles
     gives a gap ``>= δ max(cos φ, sin θ) >= δ/√2``.
     """
-    return _sep_kernel(*rectangle_params(A), *rectangle_params(B))
+    ra, rb = rectangle_params(A), rectangle_params(B)
+    try:
+        np.broadcast_shapes(ra[2].shape, rb[2].shape)
+    except ValueError:
+        raise InputError("B", f"rectangles whose batch shape broadcasts with A's {ra[2].shape}", rb[2].shape) from None
+    return _sep_kernel(*ra, *rb)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -341,9 +372,19 @@ def candidate_pairs(
         With ``i < j`` and ``|c_i − c_j| < r_i + r_j + reach`` at time ``t_index``,
         in no particular order.
     """
-    c = np.asarray(centre, dtype=float)
+    c = check_array("centre", centre, ndim=3, last=2)
     T, N = c.shape[0], c.shape[1]
-    r = np.broadcast_to(np.asarray(radius, dtype=float), (T, N))
+    r = check_array("radius", radius, ndim=(1, 2))
+    if r.size and r.min() < 0:
+        raise InputError("radius", ">= 0 m", float(r.min()))
+    try:
+        r = np.broadcast_to(r, (T, N))
+    except ValueError:
+        raise InputError("radius", f"shape ({N},) or ({T}, {N})", f"shape {r.shape}") from None
+    reach = check_finite("reach", reach)
+    if reach < 0:
+        raise InputError("reach", ">= 0 m", reach)
+    min_gap = check_int("min_gap", min_gap, 1)
     lo, hi = _candidates_flat(c, r, reach, min_gap)
     tt = lo // N if N else lo
     i = lo - tt * N
@@ -374,12 +415,30 @@ def pair_separation(
         Separation (m).
     """
     c, u, a, h = body_frames(state, formation)
-    i = np.asarray(i, dtype=np.intp)
-    j = np.asarray(j, dtype=np.intp)
+    i = _indices("i", i, formation.n_bodies)
+    j = _indices("j", j, formation.n_bodies)
+    if i.shape != j.shape:
+        raise InputError("j", f"one body per entry of i, shape {i.shape}", f"shape {j.shape}")
     if t_index is None:
         return _sep_kernel(c[:, i], u[:, i], a[:, i], h[i], c[:, j], u[:, j], a[:, j], h[j])
-    tt = np.asarray(t_index, dtype=np.intp)
+    tt = _indices("t_index", t_index, c.shape[0])
+    if tt.shape != i.shape:
+        raise InputError("t_index", f"one time index per pair, shape {i.shape}", f"shape {tt.shape}")
     return _sep_kernel(c[tt, i], u[tt, i], a[tt, i], h[i], c[tt, j], u[tt, j], a[tt, j], h[j])
+
+
+def _indices(field: str, value: ArrayLike, n: int) -> IntArray:
+    """Integer indices in ``[0, n)``, 1-D (bools and fractions refused)."""
+    a = np.asarray(value)
+    if a.dtype.kind not in "iu" and not (a.dtype.kind == "f" and a.size and np.all(np.mod(a, 1) == 0)):
+        if a.size or a.dtype.kind not in "if":
+            raise InputError(field, f"integer indices in [0, {n - 1}]", value)
+    a = np.atleast_1d(a).astype(np.intp)
+    if a.ndim != 1:
+        raise InputError(field, "a 1-D array of indices", f"shape {a.shape}")
+    if a.size and (a.min() < 0 or a.max() >= n):
+        raise InputError(field, f"integer indices in [0, {n - 1}]", int(a.max() if a.max() >= n else a.min()))
+    return a
 
 
 def _flat_frames(xy: FloatArray, formation: Formation) -> tuple[tuple[FloatArray, ...], FloatArray, FloatArray]:
@@ -539,6 +598,41 @@ def _clearance_batched(xy: FloatArray, formation: Formation, horizon: float, chu
     return Clearance(value, pair, horizon)
 
 
+def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HORIZON, *, field: str = "") -> Cost:
+    """Time and peak memory of :func:`clearance` on ``n_times × n_bodies`` (measured constants, no allocation).
+
+    A finite horizon costs about ``2 + 1.5·horizon`` µs per body and time (the broad
+    phase finds more candidates further out), never more than all pairs; ``inf``
+    costs every pair at every time. Memory is one batch of about 2¹⁵ body-times.
+
+    Parameters
+    ----------
+    n_times, n_bodies : float
+    horizon : float
+        m, > 0 or ``inf``.
+    field : str, optional
+        Default ``"formation"`` when bodies outnumber times, else ``"state"``.
+    """
+    T, N = float(n_times), float(n_bodies)
+    pairs = max(0.0, (N - 1.0) * (N - 2.0) / 2.0)
+    all_pairs = _CLEARANCE_SECONDS_PER_PAIR_TIME * pairs * T
+    if math.isfinite(horizon):
+        per = _CLEARANCE_SECONDS_PER_BODY_TIME + _CLEARANCE_SECONDS_PER_BODY_TIME_M * horizon
+        seconds = min(per * T * N, all_pairs + _CLEARANCE_SECONDS_PER_BODY_TIME * T * N)
+        batch = max(1.0, float(_BATCH_BODY_TIMES // max(1, int(min(N, 2**62))))) * N
+        per_b = _CLEARANCE_BYTES_PER_BODY_TIME + _CLEARANCE_BYTES_PER_BODY_TIME_M * min(horizon, 10.0)
+        nbytes = min(batch, T * N) * per_b + 24.0 * T
+    else:
+        seconds = all_pairs
+        nbytes = 64.0 * min(T * pairs, float(_BATCH_BODY_TIMES)) + 24.0 * T + 100.0 * N
+    return Cost(
+        bytes=nbytes,
+        seconds=seconds,
+        what=f"the clearance of {T:.4g} times × {N:.4g} bodies",
+        field=field or ("formation" if N > T else "state"),
+    )
+
+
 def clearance(
     state: ChainState | ArrayLike,
     formation: Formation,
@@ -579,6 +673,9 @@ def clearance(
     if xy.ndim == 2:
         xy = xy[None]
     _check_handles(xy, formation)
+    if xy.ndim != 3:
+        raise InputError("state", "handle positions of shape (T, H, 2) or (H, 2)", f"shape {xy.shape}")
+    require(clearance_cost(xy.shape[0], formation.n_bodies, horizon))
     return _clearance_batched(xy, formation, horizon, chunk)
 
 
@@ -589,6 +686,9 @@ def clearance_all_pairs(state: ChainState | ArrayLike, formation: Formation, *, 
     if xy.ndim == 2:
         xy = xy[None]
     _check_handles(xy, formation)
+    if xy.ndim != 3:
+        raise InputError("state", "handle positions of shape (T, H, 2) or (H, 2)", f"shape {xy.shape}")
+    require(clearance_cost(xy.shape[0], formation.n_bodies, math.inf))
     cl = _clearance_batched(xy, formation, math.inf, None)
     if math.isfinite(horizon):
         over = cl.value >= horizon
@@ -645,14 +745,22 @@ def clearance_chunked(
     an array.
     """
     horizon = _check_horizon(horizon)
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    if chunk is None:
-        step = max(1, _KINEMATIC_HANDLE_TIMES // formation.n_handles)
-    elif int(chunk) != chunk or chunk < 1:
-        raise InputError("chunk", "an integer >= 1 (times per chunk)", chunk)
-    else:
-        step = int(chunk)
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
+    t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
+    step = max(1, _KINEMATIC_HANDLE_TIMES // formation.n_handles) if chunk is None else check_int("chunk", chunk, 1)
     T = t.size
+    # Only one chunk's state exists at a time; the time is all of them.
+    place, cl = placement_cost(min(step, T), formation.n_handles), clearance_cost(T, formation.n_bodies, horizon)
+    per_chunk = placement_cost(T, formation.n_handles)
+    require(
+        Cost(
+            bytes=place.bytes + clearance_cost(min(step, T), formation.n_bodies, horizon).bytes,
+            seconds=per_chunk.seconds + cl.seconds,
+            what=f"simulating and clearing {T:,} times × {formation.n_handles:,} handles",
+            field="t" if T >= formation.n_handles else "formation",
+        )
+    )
     value = np.empty(T)
     pair = np.empty((T, 2), dtype=np.intp)
     for k in range(0, T, step):
@@ -711,9 +819,7 @@ class PointsetGrid:
 def _grid_counts(field: str, value: int | None) -> int | None:
     if value is None:
         return None
-    if int(value) != value or value < 2:
-        raise InputError(field, "an integer >= 2 (points along that side, corners included)", value)
-    return int(value)
+    return check_int(field, value, 2)
 
 
 def pointset_grid(
@@ -744,6 +850,8 @@ def pointset_grid(
     -------
     PointsetGrid
     """
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
     if layout not in ("centres", "boundary"):
         raise InputError("layout", "'centres' or 'boundary'", layout)
     nx = _grid_counts("nx", nx)
@@ -753,24 +861,37 @@ def pointset_grid(
             raise InputError("density", "> 0 points per metre (or give both nx and ny)", density)
         density = check_positive("density", density, "points per metre")
 
-    def axis(length: float, count: int | None) -> np.ndarray:
+    def size(length: float, count: int | None) -> float:
+        if count is not None:
+            return float(count)
+        with np.errstate(over="ignore"):
+            m = math.ceil(min(length * density, 1e300) - 1e-9)
+        return float(max(2, m + 1) if layout == "boundary" else max(1, m))
+
+    def axis(length: float, m: int) -> np.ndarray:
         if layout == "boundary":
-            m = count if count is not None else max(2, math.ceil(length * density - 1e-9) + 1)
             return np.linspace(-0.5 * length, 0.5 * length, m)
-        m = count if count is not None else max(1, math.ceil(length * density - 1e-9))
         return -0.5 * length + (np.arange(m) + 0.5) * (length / m)
 
-    grids = []
-    for body in formation.bodies:
-        gx, gy = axis(body.length, nx), axis(body.width, ny)
-        X, Y = np.meshgrid(gx, gy, indexing="ij")
-        grids.append(np.stack((X.ravel(), Y.ravel()), axis=-1))
-    counts = np.array([g.shape[0] for g in grids], dtype=np.intp)
-    P = int(counts.max())
-    points = np.empty((len(grids), P, 2))
-    for k, g in enumerate(grids):
-        points[k, : g.shape[0]] = g
-        points[k, g.shape[0] :] = g[0]
+    # Sizes first, from the runs of identical bodies: refuse a grid over the budget before building it.
+    runs = formation.runs
+    sizes = [(size(a, nx), size(b, ny)) for _, a, b, _ in runs]
+    P = max(mx * my for mx, my in sizes)
+    N = formation.n_bodies
+    require(
+        Cost(bytes=16.0 * P * N * 2, seconds=2e-9 * P * N, what=f"a point set of {P:.4g} points × {N:,} bodies"),
+        "density" if nx is None or ny is None else "nx",
+    )
+    points = np.empty((N, int(P), 2))
+    counts = np.empty(N, dtype=np.intp)
+    k = 0
+    for (c, a, b, _), (mx, my) in zip(runs, sizes, strict=True):
+        X, Y = np.meshgrid(axis(a, int(mx)), axis(b, int(my)), indexing="ij")
+        g = np.stack((X.ravel(), Y.ravel()), axis=-1)
+        points[k : k + c, : g.shape[0]] = g
+        points[k : k + c, g.shape[0] :] = g[0]
+        counts[k : k + c] = g.shape[0]
+        k += c
     return PointsetGrid(points, counts)
 
 
@@ -815,17 +936,25 @@ def pointset_overlap(
     n_inside : ndarray of int, shape (M,)
         Number of points of either body inside the other.
     """
-    cA, cB = np.asarray(cA, dtype=float), np.asarray(cB, dtype=float)
-    uA, uB = np.asarray(uA, dtype=float), np.asarray(uB, dtype=float)
-    ptsA, ptsB = np.asarray(ptsA, dtype=float), np.asarray(ptsB, dtype=float)
-    aA, hA = np.asarray(aA, dtype=float), np.asarray(hA, dtype=float)
-    aB, hB = np.asarray(aB, dtype=float), np.asarray(hB, dtype=float)
+    cA = check_array("cA", cA, ndim=2, last=2)
     M = cA.shape[0]
+    cB = _shaped("cB", cB, (M, 2))
+    uA, uB = _shaped("uA", uA, (M, 2)), _shaped("uB", uB, (M, 2))
+    ptsA = check_array("ptsA", ptsA, ndim=3, last=2)
+    ptsB = check_array("ptsB", ptsB, ndim=3, last=2)
+    for name, pts in (("ptsA", ptsA), ("ptsB", ptsB)):
+        if pts.shape[0] != M:
+            raise InputError(name, f"points of shape ({M}, P, 2)", f"shape {pts.shape}")
+    aA, hA = _shaped("aA", aA, (M,)), _shaped("hA", hA, (M,))
+    aB, hB = _shaped("aB", aB, (M,)), _shaped("hB", hB, (M,))
     n_inside = np.zeros(M, dtype=np.intp)
     test = np.ones(M, dtype=bool)
     if precheck is not None:
         d = cB - cA
-        test = np.hypot(d[:, 0], d[:, 1]) < np.broadcast_to(np.asarray(precheck, dtype=float), (M,))
+        pc = check_array("precheck", precheck, ndim=(0, 1), finite=False)
+        if np.isnan(pc).any() or (pc.ndim == 1 and pc.shape != (M,)):
+            raise InputError("precheck", f"a distance (m) or one per pair, shape ({M},)", f"shape {pc.shape}")
+        test = np.hypot(d[:, 0], d[:, 1]) < np.broadcast_to(pc, (M,))
     if not test.any():
         return n_inside > 0, n_inside
     idx = np.flatnonzero(test)
@@ -845,6 +974,13 @@ def pointset_overlap(
         count += inside.sum(axis=1)
     n_inside[idx] = count
     return n_inside > 0, n_inside
+
+
+def _shaped(field: str, value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
+    a = check_array(field, value)
+    if a.shape != shape:
+        raise InputError(field, f"an array of shape {shape}", f"shape {a.shape}")
+    return a
 
 
 @dataclass(frozen=True)
@@ -902,10 +1038,11 @@ def pointset_contact(
     """
     if precheck not in ("paper", "safe"):
         raise InputError("precheck", "'paper' or 'safe'", precheck)
-    grid = pointset_grid(formation, density, nx=nx, ny=ny, layout=layout)
     xy = _handles_xy(state)
     if xy.ndim == 2:
         xy = xy[None]
+    _check_handles(xy, formation)
+    grid = pointset_grid(formation, density, nx=nx, ny=ny, layout=layout)
     c, u, a, h = body_frames(xy, formation)
     T = xy.shape[0]
     radius = np.sqrt(a * a + h * h)
@@ -918,7 +1055,10 @@ def pointset_contact(
     # Pairs in batches, so the (pairs, points, 2) arrays stay below ~50 MB.
     hit = np.zeros(i.size, dtype=bool)
     n_in = np.zeros(i.size, dtype=np.intp)
-    step = max(1, int(1_500_000 // grid.points.shape[1]))
+    P = grid.points.shape[1]
+    # Each candidate pair tests 2P points (~20 ns each); the pairs are batched to ~50 MB.
+    require(Cost(bytes=50e6 + 64.0 * P, seconds=4e-8 * P * i.size, what=f"{i.size:,} pairs × {P:,} points"), "density")
+    step = max(1, int(1_500_000 // P))
     for b0 in range(0, i.size, step):
         s_ = slice(b0, b0 + step)
         ti, ii, jj = tt[s_], i[s_], j[s_]
@@ -993,13 +1133,23 @@ def _probability_pairs(state, formation, sigma, pairs, z_max):
     if xy.ndim == 2:
         xy = xy[None]
     _check_handles(xy, formation)
+    if xy.ndim != 3:
+        raise InputError("state", "handle positions of shape (T, H, 2) or (H, 2)", f"shape {xy.shape}")
+    z_max = check_positive("z_max", z_max)
     T = xy.shape[0]
     if pairs is None:
+        require(Cost(seconds=5e-6 * T * formation.n_bodies, what=f"the near pairs of {T:,} times"), "state")
         ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
         return xy, ps.t_index, ps.i, ps.j, ps.sep
-    pr = np.asarray(pairs, dtype=np.intp).reshape(-1, 2)
+    allowed = f"body pairs (i, j) with |i − j| >= 2 in [0, {formation.n_bodies - 1}], shape (M, 2)"
+    raw = np.asarray(pairs) if not isinstance(pairs, np.ndarray) else pairs
+    if raw.dtype.kind not in "iu" and not (raw.dtype.kind == "f" and raw.size == 0):
+        raise InputError("pairs", allowed, pairs)
+    if raw.size % 2 or (raw.ndim == 2 and raw.shape[1] != 2) or raw.ndim > 2:
+        raise InputError("pairs", allowed, f"shape {raw.shape}")
+    pr = raw.astype(np.intp).reshape(-1, 2)
     if pr.size and (np.any(np.abs(pr[:, 1] - pr[:, 0]) < 2) or pr.min() < 0 or pr.max() >= formation.n_bodies):
-        raise InputError("pairs", f"body pairs with |i − j| >= 2 in [0, {formation.n_bodies - 1}]", pr.tolist())
+        raise InputError("pairs", allowed, pr.tolist() if pr.size <= 20 else f"{pr.shape[0]} pairs")
     i0, j0 = np.minimum(pr[:, 0], pr[:, 1]), np.maximum(pr[:, 0], pr[:, 1])
     return xy, np.repeat(np.arange(T), i0.size), np.tile(i0, T), np.tile(j0, T), None
 
@@ -1049,15 +1199,25 @@ def collision_probability_mc(
         Its binomial standard error ``√(p(1−p)/n)``.
     """
     sigma = _check_sigma(sigma)
-    if int(n_samples) != n_samples or n_samples < 1:
-        raise InputError("n_samples", "an integer >= 1", n_samples)
+    n_samples = check_int("n_samples", n_samples, 1)
+    seed = check_int("seed", seed, 0)
     if method not in ("exact", "pointset"):
         raise InputError("method", "'exact' or 'pointset'", method)
+    if method == "pointset":
+        density = check_positive("density", density, "points per metre")
     xy, tt, i, j, _ = _probability_pairs(state, formation, sigma, pairs, z_max)
     T = xy.shape[0]
     p = np.zeros(T)
     if i.size == 0:
         return p, np.zeros(T)
+    require(
+        Cost(
+            bytes=2_000_000 * 16 * 3.0 + 64.0 * i.size * 4,
+            seconds=_MC_SECONDS_PER_PAIR_SAMPLE * i.size * n_samples * (20.0 if method == "pointset" else 1.0),
+            what=f"{n_samples:,} samples × {i.size:,} pairs",
+        ),
+        "n_samples",
+    )
     rng = np.random.default_rng(seed)
     # Perturb every handle once per sample (handles are shared between pairs and neighbours).
     handles = np.unique(np.concatenate((i, i + 1, j, j + 1)))
@@ -1162,12 +1322,23 @@ def _bvn_lower(hh: FloatArray, kk: FloatArray, rho: FloatArray) -> FloatArray:
 
 def _pair_probability(hd: FloatArray, e: FloatArray, h: FloatArray, sigma: float, sep: FloatArray) -> FloatArray:
     """Closed-form overlap probability of pairs with handles ``hd (M, 4, 2)``."""
-    M = hd.shape[0]
     if sigma == 0.0:
         return (sep <= 0.0).astype(float)
+    # Batches keep the (pairs, 32, 8) gradients small; the difference step is the same for all.
+    step = 1e-6 * max(1.0, float(np.abs(hd).max()))
+    if hd.shape[0] <= _PROBABILITY_BATCH:
+        return _pair_probability_batch(hd, e, h, sigma, sep, step)
+    out = np.empty(hd.shape[0])
+    for k in range(0, hd.shape[0], _PROBABILITY_BATCH):
+        sl = slice(k, k + _PROBABILITY_BATCH)
+        out[sl] = _pair_probability_batch(hd[sl], e[sl], h[sl], sigma, sep[sl], step)
+    return out
+
+
+def _pair_probability_batch(hd, e, h, sigma, sep, step):
+    M = hd.shape[0]
     d0, s0, el = _features(hd, e, h)
     # Gradients of the 32 vertex–face distances w.r.t. the 8 handle coordinates (central differences).
-    step = 1e-6 * max(1.0, float(np.abs(hd).max()))
     grad = np.empty((M, 32, 8))
     for c in range(8):
         dp = np.zeros((4, 2))
@@ -1261,6 +1432,14 @@ def collision_probability(
     hd = np.stack((xy[tt, i], xy[tt, i + 1], xy[tt, j], xy[tt, j + 1]), axis=-2)
     e = np.stack((formation.holes[i], formation.holes[j]), -1)
     h = np.stack((0.5 * formation.widths[i], 0.5 * formation.widths[j]), -1)
+    require(
+        Cost(
+            bytes=hd.nbytes * 3 + 10_000.0 * min(i.size, _PROBABILITY_BATCH),
+            seconds=_PROBABILITY_SECONDS_PER_PAIR * i.size,
+            what=f"the closed-form probability of {i.size:,} near pairs",
+        ),
+        "sigma" if pairs is None else "pairs",
+    )
     pp = _pair_probability(hd, e, h, sigma, sep)
     log_q = np.zeros(T)
     np.add.at(log_q, tt, np.log1p(-np.where(pp < 1.0, pp, 0.0)))
