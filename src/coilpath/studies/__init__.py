@@ -2,6 +2,12 @@
 
 Studies compose the numerical core (paths, formation, kinematics, collision,
 turnaround); they never print or touch files.
+
+Every study ``name`` has a ``name_cost`` with the same parameters: it validates
+them as the study does (the same errors), checks the cheap preconditions and
+returns a :class:`coilpath.budget.Cost` (estimated peak memory and time, and the
+parameter to change) without allocating anything proportional to the work. Each
+study calls :func:`coilpath.budget.require` on it before it allocates.
 """
 
 from .contact import (
@@ -9,19 +15,27 @@ from .contact import (
     MinPitchResult,
     ProbabilityPeakResult,
     collision_probability_peak,
+    collision_probability_peak_cost,
     first_contact,
+    first_contact_cost,
     min_pitch,
+    min_pitch_cost,
+    time_to_radius,
 )
-from .trajectory import TrajectoryResult, default_spiral_path, trajectory
+from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
 from .turn import (
     EntryRadiusStudy,
     MaxHeadSpeedResult,
     TurnClearanceResult,
     TurnMotionResult,
     entry_radius_study,
+    entry_radius_study_cost,
     max_head_speed,
+    max_head_speed_cost,
     turn_clearance,
+    turn_clearance_cost,
     turn_motion,
+    turn_motion_cost,
     turnaround_geometry,
 )
 
@@ -35,13 +49,22 @@ __all__ = [
     "TurnClearanceResult",
     "TurnMotionResult",
     "collision_probability_peak",
+    "collision_probability_peak_cost",
     "default_spiral_path",
     "entry_radius_study",
+    "entry_radius_study_cost",
     "first_contact",
+    "first_contact_cost",
     "max_head_speed",
+    "max_head_speed_cost",
     "min_pitch",
+    "min_pitch_cost",
+    "time_to_radius",
     "trajectory",
+    "trajectory_cost",
     "turn_clearance",
+    "turn_clearance_cost",
     "turn_motion",
+    "turn_motion_cost",
     "turnaround_geometry",
 ]

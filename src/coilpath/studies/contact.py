@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from ..budget import Cost, require
 from ..collision import (
     Clearance,
     _pair_separations,
@@ -43,19 +44,24 @@ from ..collision import (
     collision_probability_mc,
     pair_separation,
 )
-from ..errors import CoilpathError, InputError, check_finite, check_positive
-from ..formation import Formation, bench_dragon
+from ..errors import CoilpathError, InputError, check_bool, check_finite, check_int, check_positive, check_range
+from ..formation import Formation
 from ..kinematics import ChainState, place_chain
 from ..paths import CompositePath, spiral_arc_length
-from .trajectory import DEFAULT_THETA_HEAD, default_spiral_path
+from .trajectory import DEFAULT_THETA_HEAD, _check_theta_head, check_formation, default_spiral_path
 
 __all__ = [
+    "CONTACT_BYTES_PER_HANDLE_SAMPLE",
+    "CONTACT_SECONDS_PER_HANDLE_SAMPLE",
     "FirstContactResult",
     "MinPitchResult",
     "ProbabilityPeakResult",
     "collision_probability_peak",
+    "collision_probability_peak_cost",
     "first_contact",
+    "first_contact_cost",
     "min_pitch",
+    "min_pitch_cost",
     "time_to_radius",
 ]
 
@@ -65,11 +71,54 @@ _ZOOM = 10
 _LEVELS = 4
 _VERIFY_DT = 1e-6
 _PITCH_BISECT = 4e-3  # m: bracket width where min_pitch switches from bisection to root finding
+_RATE_MAX = 100.0  # m per m: no separation falls faster than a few times the lead speed
+_CHUNK = 512  # level-0 samples placed at once by the contact scan
+_MIN_TOL = 1e-12  # m: smallest pitch bracket of min_pitch
+_MAX_SCAN = 100_000  # most scan pitches of min_pitch
+_MAX_SAMPLES = 10**9  # most Monte Carlo samples
+_Z_MAX = 8.0  # collision_probability's default reach, in units of 3σ
+# Collision probability, measured on the default trajectory (301 × 223) with sigma 0.01–0.05
+# m (tracemalloc and wall time on the 2-core Xeon of docs/performance.md), rounded up:
+_PROB_SECONDS_PER_BODY_TIME = 5e-6  # broad phase of the near pairs (3.7 µs)
+_PROB_BYTES_PER_BODY_TIME = 400.0  # body frames and candidates over all times at once
+_PROB_SECONDS_PER_PAIR = 8e-5  # closed form per near pair (46–75 µs)
+_PROB_BYTES_PER_PAIR = 10_000.0  # its (32 features × 8 coordinates) gradients, a batch at a time
+_PROB_BATCH = 4096.0  # pairs per batch of the closed form (collision._PROBABILITY_BATCH)
+_MC_SECONDS_PER_PAIR_SAMPLE = 5e-7  # Monte Carlo per near pair and sample at the peak (0.24–0.4 µs)
+_MC_BATCH_BYTES = 2_000_000 * 16 * 3.0  # its noise batches (2·10⁶ handle-samples of (x, y))
+
+#: Time of the contact scan per handle and level-0 sample (s), zoom, refinement and
+#: verification included: measured with first_contact on the default run (220 samples ×
+#: 224 handles), on 1,001 handles and with dt_scan = 0.2 s, 2.6–4 µs on the 2-core Xeon of
+#: docs/performance.md, rounded up.
+CONTACT_SECONDS_PER_HANDLE_SAMPLE = 5e-6
+#: Peak memory of the contact scan per handle and level-0 sample of one chunk (bytes):
+#: placement (176 B) plus the broad phase and pair separations, measured with
+#: tracemalloc on the same runs (≤ 700 B), rounded up; at most 513 samples are held.
+CONTACT_BYTES_PER_HANDLE_SAMPLE = 800.0
+
+
+def _blame(**factors: float) -> str:
+    """The parameter whose factor (its size over the default's) is largest: the one a user would change."""
+    return max(factors.items(), key=lambda kv: kv[1])[0]
+
+
+def _scan_cost(n_handles: int, window: float, dt: float, scans: float, field: str) -> Cost:
+    """Cost of ``scans`` contact scans over ``window`` seconds at level-0 step ``dt``."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        samples = float(np.ceil(window / dt - 1e-9)) + 1.0
+    H = float(n_handles)
+    return Cost(
+        bytes=CONTACT_BYTES_PER_HANDLE_SAMPLE * min(samples, _CHUNK + 1.0) * H,
+        seconds=CONTACT_SECONDS_PER_HANDLE_SAMPLE * samples * H * scans,
+        what=f"{scans:.4g} contact scan(s) of {samples:.4g} samples × {n_handles:,} handles",
+        field=field,
+    )
 
 
 def _truncate(formation: Formation, n_bodies: int) -> Formation:
     n = max(1, min(formation.n_bodies, int(n_bodies)))
-    return formation if n == formation.n_bodies else Formation(formation.bodies[:n])
+    return formation if n == formation.n_bodies else formation.sub(0, n)
 
 
 def _slice_state(state: ChainState, k: int | slice) -> ChainState:
@@ -199,6 +248,12 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         last = level == levels - 1
         # Samples of every item, in time order within the item.
         n = np.maximum(1, np.ceil((tb_ - ta_) / dt - 1e-9).astype(np.intp))
+        total = float(np.sum(n + 1.0))
+        # Many flagged pairs (a large rate or a dense coil) make many samples: refuse over the budget
+        # (their placement is checked by place_chain, on the distinct times only).
+        require(
+            Cost(bytes=total * 160.0, seconds=total * 1e-6, what=f"a zoom level of {total:.4g} pair samples"), "rate"
+        )
         starts = np.concatenate(([0], np.cumsum(n + 1)[:-1]))
         owner = np.repeat(np.arange(pi_.size), n + 1)
         kk = np.arange(owner.size) - starts[owner]
@@ -265,7 +320,10 @@ def _merge(pi, pj, ta, tb):
 def _scan_params(head_speed, dt_scan, rate):
     v = check_positive("head_speed", head_speed, "m/s")
     dt = _DS_SCAN / v if dt_scan is None else check_positive("dt_scan", dt_scan, "s")
-    r = _RATE if rate is None else check_positive("rate", rate, "m per m of lead travel")
+    if rate is None:
+        r = _RATE
+    else:
+        r = check_range("rate", rate, 0.0, _RATE_MAX, lo_open=True, unit="m per m of lead travel")
     return v, dt, r
 
 
@@ -329,6 +387,59 @@ class FirstContactResult:
         }
 
 
+@dataclass(frozen=True)
+class _ContactPlan:
+    formation: Formation
+    path: CompositePath
+    pitch: float
+    theta_head: float
+    v: float
+    dt: float
+    rate: float
+    t_end: float
+    cost: Cost
+
+
+def _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise) -> _ContactPlan:
+    formation = check_formation(formation)
+    pitch = check_positive("pitch", pitch, "m")
+    theta_head = _check_theta_head(theta_head)
+    check_bool("clockwise", clockwise)
+    v, dt, r = _scan_params(head_speed, dt_scan, rate)
+    if t_max is not None:
+        t_max = check_positive("t_max", t_max, "s")
+    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
+    t_end = path.s_max / v if t_max is None else min(path.s_max / v, t_max)
+    H = formation.n_handles
+    samples = t_end / dt
+    field = _blame(
+        formation=H / 224.0,
+        **{"dt_scan" if dt_scan is not None and dt < _DS_SCAN / v else "t_max": samples / 220.0},
+    )
+    return _ContactPlan(formation, path, pitch, theta_head, v, dt, r, t_end, _scan_cost(H, t_end, dt, 1.0, field))
+
+
+def first_contact_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 0.55,
+    head_speed: float = 1.0,
+    theta_head: float = DEFAULT_THETA_HEAD,
+    t_max: float | None = None,
+    dt_scan: float | None = None,
+    rate: float | None = None,
+    clockwise: bool = True,
+) -> Cost:
+    """What :func:`first_contact` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`first_contact`; the estimate is the
+    level-0 samples of the scan window times the handles at the measured scan
+    throughput (:data:`CONTACT_SECONDS_PER_HANDLE_SAMPLE`). ``field`` is
+    ``"formation"``, ``"dt_scan"`` (when given below its default) or ``"t_max"``.
+    """
+    return _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise).cost
+
+
 def first_contact(
     formation: Formation | None = None,
     *,
@@ -368,16 +479,10 @@ def first_contact(
     FirstContactResult
         ``found=False`` when nothing touches in the window.
     """
-    formation = bench_dragon() if formation is None else formation
-    pitch = check_positive("pitch", pitch, "m")
-    theta_head = check_finite("theta_head", theta_head)
-    if theta_head <= 0:
-        raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
-    v, dt, r = _scan_params(head_speed, dt_scan, rate)
-    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
-    t_end = path.s_max / v
-    if t_max is not None:
-        t_end = min(t_end, check_positive("t_max", t_max, "s"))
+    plan = _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise)
+    require(plan.cost)
+    formation, path, v, dt, r, t_end = plan.formation, plan.path, plan.v, plan.dt, plan.rate, plan.t_end
+    pitch, theta_head = plan.pitch, plan.theta_head
     out = _contact_scan(path, formation, v, 0.0, t_end, dt_scan=dt, rate=r)
     if out.time_s is None:
         return FirstContactResult(
@@ -462,10 +567,32 @@ class MinPitchResult:
 
 
 def time_to_radius(pitch: float, theta_head: float, radius: float, head_speed: float = 1.0) -> float:
-    """Time (s) at which the lead, starting at spiral angle ``theta_head``, reaches ``radius`` (m)."""
+    """Time (s) at which the lead, starting at spiral angle ``theta_head``, reaches ``radius`` (m).
+
+    Parameters
+    ----------
+    pitch : float
+        m, > 0.
+    theta_head : float
+        Start angle (rad), > 0.
+    radius : float
+        m, in ``[0, start radius]``: the lead coils in, so a radius outside its start is never reached.
+    head_speed : float, default 1
+        m/s, > 0.
+
+    Returns
+    -------
+    float
+        s, >= 0.
+    """
+    pitch = check_positive("pitch", pitch, "m")
+    theta_head = _check_theta_head(theta_head)
+    v = check_positive("head_speed", head_speed, "m/s")
     b = pitch / (2 * math.pi)
+    r_start = b * theta_head
+    radius = check_range("radius", radius, 0.0, r_start, unit=f"m (the lead starts at radius {r_start:g} m)")
     s = float(spiral_arc_length(theta_head, b)) - float(spiral_arc_length(radius / b, b))
-    return s / head_speed
+    return max(s, 0.0) / v
 
 
 def _way_in(formation, pitch, theta_head, radius, v, dt, r, levels=_LEVELS):
@@ -479,6 +606,96 @@ def _way_in(formation, pitch, theta_head, radius, v, dt, r, levels=_LEVELS):
     t_r = time_to_radius(pitch, theta_head, radius, v)
     out = _contact_scan(path, formation, v, 0.0, t_r, dt_scan=dt, rate=r, levels=levels, verify=False)
     return out.time_s is None, float(out.clearance.value.min()), out
+
+
+@dataclass(frozen=True)
+class _PitchPlan:
+    formation: Formation
+    R: float
+    lo: float
+    hi: float
+    n_scan: int
+    tol: float
+    v: float
+    dt: float
+    rate: float
+    theta_head: float
+    cost: Cost
+
+
+def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate):
+    formation = check_formation(formation)
+    R = check_positive("turn_radius", turn_radius, "m")
+    lo = check_positive("pitch_lo", pitch_lo, "m")
+    hi = check_positive("pitch_hi", pitch_hi, "m")
+    if lo >= hi:
+        raise InputError("pitch_hi", f"> pitch_lo = {lo:g} m (the pitch range is empty)", hi)
+    theta_head = check_finite("theta_head", theta_head)
+    if theta_head <= 0:
+        raise InputError("theta_head", "> 0 rad", theta_head)
+    r_start_lo = lo * theta_head / (2 * math.pi)
+    if R >= hi * theta_head / (2 * math.pi):
+        raise InputError(
+            "turn_radius",
+            f"< {hi * theta_head / (2 * math.pi):g} m (the lead's start radius at pitch_hi: the circle must lie "
+            "inside the start)",
+            R,
+        )
+    if R >= r_start_lo:
+        raise InputError(
+            "pitch_lo",
+            f"> {2 * math.pi * R / theta_head:g} m (at smaller pitches the lead starts inside the turning circle)",
+            lo,
+        )
+    # Below ~1e-12 m the bracket is at the float spacing of a pitch: bisection could not shrink it.
+    tol = check_range("tol", tol, _MIN_TOL, hi - lo, unit="m (at most the pitch range)")
+    n_scan = check_int("n_scan", n_scan, 2, _MAX_SCAN)
+    v, dt, r = _scan_params(
+        head_speed, dt_scan if dt_scan is not None else 1.0 / check_positive("head_speed", head_speed, "m/s"), rate
+    )
+    # The widest pitch has the longest way in and the largest path: check both ends can be built.
+    default_spiral_path(formation, lo, theta_head)
+    default_spiral_path(formation, hi, theta_head)
+    window = time_to_radius(hi, theta_head, R, v)
+    # Scans: the grid, bisection to _PITCH_BISECT, a few root steps, and the fallback bisection to tol.
+    width = (hi - lo) / (n_scan - 1)
+    bisect = max(0.0, math.ceil(math.log2(width / _PITCH_BISECT))) if width > _PITCH_BISECT else 0.0
+    fallback = max(0.0, math.ceil(math.log2(min(width, _PITCH_BISECT) / tol)))
+    scans = n_scan + bisect + 4.0 + fallback
+    H = formation.n_handles
+    field = _blame(
+        formation=H / 224.0,
+        n_scan=n_scan / 6.0,
+        tol=fallback / 12.0,
+        **{"dt_scan" if dt_scan is not None else "theta_head": window / dt / 220.0},
+    )
+    cost = _scan_cost(H, window, dt, scans, field)
+    return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_head, cost)
+
+
+def min_pitch_cost(
+    formation: Formation | None = None,
+    *,
+    turn_radius: float = 4.5,
+    pitch_lo: float = 0.35,
+    pitch_hi: float = 0.55,
+    n_scan: int = 6,
+    tol: float = 1e-6,
+    head_speed: float = 1.0,
+    theta_head: float = DEFAULT_THETA_HEAD,
+    dt_scan: float | None = None,
+    rate: float | None = None,
+) -> Cost:
+    """What :func:`min_pitch` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`min_pitch`. The estimate counts the
+    contact scans of the way in (the ``n_scan`` grid, the bisection down to 4 mm,
+    a few root-finding steps and the fallback bisection down to ``tol``), each over
+    the longest way in (at ``pitch_hi``) at :data:`CONTACT_SECONDS_PER_HANDLE_SAMPLE`.
+    """
+    return _min_pitch_plan(
+        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate
+    ).cost
 
 
 def min_pitch(
@@ -532,33 +749,12 @@ def min_pitch(
     CoilpathError
         If no scanned pitch in the range is feasible.
     """
-    formation = bench_dragon() if formation is None else formation
-    R = check_positive("turn_radius", turn_radius, "m")
-    lo = check_positive("pitch_lo", pitch_lo, "m")
-    hi = check_positive("pitch_hi", pitch_hi, "m")
-    if lo >= hi:
-        raise InputError("pitch_hi", f"> pitch_lo = {lo:g} m (the pitch range is empty)", hi)
-    theta_head = check_finite("theta_head", theta_head)
-    if theta_head <= 0:
-        raise InputError("theta_head", "> 0 rad", theta_head)
-    r_start_lo = lo * theta_head / (2 * math.pi)
-    if R >= hi * theta_head / (2 * math.pi):
-        raise InputError(
-            "turn_radius",
-            f"< {hi * theta_head / (2 * math.pi):g} m (the lead's start radius at pitch_hi: the circle must lie "
-            "inside the start)",
-            R,
-        )
-    if R >= r_start_lo:
-        raise InputError(
-            "pitch_lo",
-            f"> {2 * math.pi * R / theta_head:g} m (at smaller pitches the lead starts inside the turning circle)",
-            lo,
-        )
-    tol = check_positive("tol", tol, "m")
-    if int(n_scan) != n_scan or n_scan < 2:
-        raise InputError("n_scan", "an integer >= 2", n_scan)
-    v, dt, r = _scan_params(head_speed, dt_scan if dt_scan is not None else 1.0 / head_speed, rate)
+    plan = _min_pitch_plan(
+        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate
+    )
+    require(plan.cost)
+    formation, R, lo, hi, n_scan, tol = plan.formation, plan.R, plan.lo, plan.hi, plan.n_scan, plan.tol
+    v, dt, r, theta_head = plan.v, plan.dt, plan.rate, plan.theta_head
     grid = np.linspace(lo, hi, int(n_scan))
     feas = np.zeros(grid.size, dtype=bool)
     margin = np.zeros(grid.size)
@@ -608,6 +804,8 @@ def min_pitch(
     # Fallback: plain bisection with the full contact scan on the bracket.
     while b - a > tol:
         mid = 0.5 * (a + b)
+        if not a < mid < b:  # the bracket is down to adjacent floats
+            break
         ok, _, out = _way_in(formation, mid, theta_head, R, v, dt, r)
         if ok:
             b = mid
@@ -690,6 +888,71 @@ class ProbabilityPeakResult:
         }
 
 
+def _probability_plan(state, formation, sigma, n_samples, seed):
+    if isinstance(state, ChainState):
+        T = state.n_times
+        if state.n_handles != check_formation(formation).n_handles:
+            raise InputError(
+                "state", f"a state of the formation's {formation.n_handles} handles", f"{state.n_handles} handles"
+            )
+    else:
+        T = check_int("state", state, 1)  # the number of times of a trajectory still to be computed
+    if T < 1:
+        raise InputError("state", "a trajectory of at least one time", f"{T} times")
+    formation = check_formation(formation)
+    sigma = check_finite("sigma", sigma)
+    if sigma < 0:
+        raise InputError("sigma", ">= 0 m (standard deviation of the handle position error)", sigma)
+    n_samples = check_int("n_samples", n_samples, 1, _MAX_SAMPLES)
+    seed = check_int("seed", seed, 0)
+    N = formation.n_bodies
+    # Pairs within z_max·3σ of touching, per body and time: about 2 + 6/m × that reach on the
+    # dense default coil (measured: 2.1 at 0.24 m, 2.7 at 0.48 m, 7.2 at 1.2 m, 14.7 at 2.4 m);
+    # none below the gap between turns. The exact count is checked again once the pairs are known.
+    pairs = float(T) * N * (2.0 + 6.0 * _Z_MAX * 3.0 * sigma) if sigma > 0 else 0.0
+    pairs_peak = pairs / T
+    closed = Cost(
+        bytes=_PROB_BYTES_PER_BODY_TIME * float(T) * N + _PROB_BYTES_PER_PAIR * min(pairs, _PROB_BATCH),
+        seconds=_PROB_SECONDS_PER_BODY_TIME * float(T) * N + _PROB_SECONDS_PER_PAIR * pairs,
+        what=f"the collision probability of {T:,} times × {N:,} bodies",
+        field="formation" if N > T else "sigma",
+    )
+    mc = Cost(
+        bytes=_MC_BATCH_BYTES,
+        seconds=_MC_SECONDS_PER_PAIR_SAMPLE * pairs_peak * n_samples,
+        what=f"a Monte Carlo check of {n_samples:,} samples",
+        field="n_samples",
+    )
+    return formation, sigma, n_samples, seed, closed + mc
+
+
+def collision_probability_peak_cost(
+    state: ChainState | int,
+    formation: Formation | None = None,
+    sigma: float = 0.0,
+    *,
+    n_samples: int = 4000,
+    seed: int = 0,
+) -> Cost:
+    """What :func:`collision_probability_peak` would cost, without doing it.
+
+    Parameters
+    ----------
+    state : ChainState or int
+        The trajectory, or just its number of times (before it is computed).
+    formation, sigma, n_samples, seed
+        As in :func:`collision_probability_peak`, validated the same way.
+
+    Returns
+    -------
+    Cost
+        The closed form over every time (from an estimate of the pairs within
+        reach of touching, which grows with ``sigma``) then the Monte Carlo at the
+        peak; ``field`` is ``"n_samples"`` when the Monte Carlo dominates.
+    """
+    return _probability_plan(state, formation, sigma, n_samples, seed)[-1]
+
+
 def collision_probability_peak(
     state: ChainState,
     formation: Formation,
@@ -707,20 +970,26 @@ def collision_probability_peak(
     Parameters
     ----------
     state : ChainState
-        The trajectory, shape (T, H).
+        The trajectory, shape (T, H), T >= 1.
     formation : Formation
     sigma : float
         Handle position error (m), >= 0.
     n_samples : int, default 4000
+        Monte Carlo samples, >= 1.
     seed : int, default 0
+        >= 0.
 
     Returns
     -------
     ProbabilityPeakResult
     """
+    if not isinstance(state, ChainState):
+        raise InputError("state", "a ChainState (a trajectory)", type(state).__name__)
+    formation, sigma, n_samples, seed, cost = _probability_plan(state, formation, sigma, n_samples, seed)
+    require(cost)
     p, best = collision_probability(state, formation, sigma)
-    k = int(np.argmax(p)) if p.size else 0
-    t = float(state.t[k]) if p.size else math.nan
-    pk = (int(best[k, 0]), int(best[k, 1])) if p.size else (-1, -1)
+    k = int(np.argmax(p))
+    t = float(state.t[k])
+    pk = (int(best[k, 0]), int(best[k, 1]))
     mc, se = collision_probability_mc(_slice_state(state, k), formation, sigma, n_samples=n_samples, seed=seed)
-    return ProbabilityPeakResult(float(sigma), p, float(p[k]) if p.size else 0.0, k, t, pk, float(mc[0]), float(se[0]))
+    return ProbabilityPeakResult(float(sigma), p, float(p[k]), k, t, pk, float(mc[0]), float(se[0]))

@@ -6,15 +6,53 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, check_finite, check_positive
+from ..budget import Cost, require
+from ..errors import InputError, check_bool, check_finite, check_positive
 from ..formation import Formation, bench_dragon
-from ..kinematics import ChainState, simulate, time_grid
-from ..paths import CompositePath, inward_spiral
+from ..kinematics import RESOLUTION_FRACTION, ChainState, placement_cost, simulate, time_grid, time_grid_size
+from ..paths import CompositePath, inward_spiral, spiral_resolution
 
-__all__ = ["DEFAULT_THETA_HEAD", "TrajectoryResult", "default_spiral_path", "trajectory"]
+__all__ = [
+    "DEFAULT_THETA_HEAD",
+    "TrajectoryResult",
+    "check_formation",
+    "default_spiral_path",
+    "trajectory",
+    "trajectory_cost",
+    "window_field",
+]
 
 #: The lead starts on the 16th turn, θ = 32π (point (8.8, 0) for pitch 0.55 m).
 DEFAULT_THETA_HEAD = 32.0 * np.pi
+
+
+def check_formation(formation: Formation | None) -> Formation:
+    """``formation``, or the paper's 223-agent echelon for ``None``; anything else is an :class:`InputError`."""
+    if formation is None:
+        return bench_dragon()
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation (or None for the 223-agent echelon)", type(formation).__name__)
+    return formation
+
+
+def _check_theta_head(theta_head: float) -> float:
+    theta_head = check_finite("theta_head", theta_head)
+    if theta_head <= 0:
+        raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
+    return theta_head
+
+
+def _resolution_error(formation: Formation, pitch: float, theta_head: float, res: float) -> InputError:
+    # Blame the pitch when even the default start cannot be resolved at it, else the start angle.
+    L = formation.shortest_link
+    default_ok = spiral_resolution(pitch, DEFAULT_THETA_HEAD) <= RESOLUTION_FRACTION * L
+    field, value = ("theta_head", theta_head) if default_ok else ("pitch", pitch)
+    return InputError(
+        field,
+        f"a spiral on which float precision resolves the shortest link: positions there are resolved only to "
+        f"{res:.3g} m, over {RESOLUTION_FRACTION:g} of the {L:g} m link",
+        value,
+    )
 
 
 def default_spiral_path(
@@ -26,14 +64,76 @@ def default_spiral_path(
     only decreases, so no link needs more arc than on a circle of the lead's
     curvature κ: ``(2/κ) asin(Lκ/2)`` (or ``πL/2`` when ``Lκ >= 2``); the path
     extends the sum of those behind the lead.
+
+    Raises
+    ------
+    InputError
+        A bad argument, or a spiral so large (``pitch``) or a start so far out
+        (``theta_head``) that float precision cannot resolve the shortest link
+        (see :func:`coilpath.kinematics.check_resolution`).
     """
+    formation = check_formation(formation)
     pitch = check_positive("pitch", pitch, "m")
+    theta_head = _check_theta_head(theta_head)
+    check_bool("clockwise", clockwise)
+    res = spiral_resolution(pitch, theta_head)  # scalars: refuse before building anything
+    if not res <= RESOLUTION_FRACTION * formation.shortest_link:
+        raise _resolution_error(formation, pitch, theta_head, res)
     b = pitch / (2.0 * np.pi)
-    phi = max(float(theta_head), 1e-9)
+    phi = max(theta_head, 1e-9)
     kappa = (2.0 + phi * phi) / (b * (1.0 + phi * phi) ** 1.5)
     half = 0.5 * formation.links * kappa
     arcs = np.where(half < 1.0, 2.0 * np.arcsin(np.minimum(half, 1.0)) / kappa, 0.5 * np.pi * formation.links)
-    return inward_spiral(pitch, theta_head, float(arcs.sum()), clockwise=clockwise)
+    path = inward_spiral(pitch, theta_head, float(arcs.sum()), clockwise=clockwise)
+    if not path.resolution <= RESOLUTION_FRACTION * formation.shortest_link:  # the far end, behind the lead
+        raise _resolution_error(formation, pitch, theta_head, path.resolution)
+    return path
+
+
+def window_field(dt: float, dt_default: float, t_start: float, t_end: float) -> str:
+    """The time-grid parameter a user would change for a grid that is too big.
+
+    ``dt`` when it is below the study's default, else the end of the window that is
+    further from ``t = 0``.
+    """
+    if dt < dt_default:
+        return "dt"
+    return "t_start" if abs(t_start) > abs(t_end) else "t_end"
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """A trajectory validated and sized, before anything big is allocated."""
+
+    formation: Formation
+    path: CompositePath
+    pitch: float
+    head_speed: float
+    theta_head: float
+    cost: Cost
+
+
+def _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise) -> _Plan:
+    formation = check_formation(formation)
+    pitch = check_positive("pitch", pitch, "m")
+    head_speed = check_positive("head_speed", head_speed, "m/s")
+    theta_head = _check_theta_head(theta_head)
+    check_bool("clockwise", clockwise)
+    t0, step, n = time_grid_size(t_start, t_end, dt)
+    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
+    t_last = t0 + step * (n - 1.0)  # the grid's last time, as time_grid computes it
+    if t_last * head_speed > path.s_max or t0 * head_speed < path.s_min:
+        late = t_last * head_speed > path.s_max
+        raise InputError(
+            "t_end" if late else "t_start",
+            f"a time at which the lead is still on the spiral: [{path.s_min / head_speed:.6g}, "
+            f"{path.s_max / head_speed:.6g}] s",
+            float(t_end if late else t0),
+        )
+    H = formation.n_handles
+    field = "formation" if H > n else window_field(step, 1.0, t0, float(t_end))
+    cost = placement_cost(n, H, field=field)
+    return _Plan(formation, path, pitch, head_speed, theta_head, cost)
 
 
 @dataclass(frozen=True)
@@ -112,25 +212,40 @@ def trajectory(
     Raises
     ------
     InputError
-        On a parameter out of range.
-    PathDomainError, PlacementError
-        If the lead would pass the spiral centre within the time window.
+        On a parameter out of range, or a window in which the lead leaves the spiral.
+    BudgetError
+        If the table is over the compute budget (see :func:`trajectory_cost`).
     """
-    formation = bench_dragon() if formation is None else formation
-    pitch = check_positive("pitch", pitch, "m")
-    head_speed = check_positive("head_speed", head_speed, "m/s")
-    theta_head = check_finite("theta_head", theta_head)
-    if theta_head <= 0:
-        raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
+    plan = _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise)
+    require(plan.cost)
     t = time_grid(t_start, t_end, dt)
-    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
-    if t[-1] * head_speed > path.s_max or t[0] * head_speed < path.s_min:
-        bad = t[-1] if t[-1] * head_speed > path.s_max else t[0]
-        raise InputError(
-            "t_end" if bad == t[-1] else "t_start",
-            f"a time at which the lead is still on the spiral: [{path.s_min / head_speed:.6g}, "
-            f"{path.s_max / head_speed:.6g}] s",
-            float(bad),
-        )
-    state = simulate(path, formation, t, head_speed=head_speed)
-    return TrajectoryResult(state, formation, path, pitch, head_speed, theta_head)
+    state = simulate(plan.path, plan.formation, t, head_speed=plan.head_speed)
+    return TrajectoryResult(state, plan.formation, plan.path, plan.pitch, plan.head_speed, plan.theta_head)
+
+
+def trajectory_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 0.55,
+    head_speed: float = 1.0,
+    theta_head: float = DEFAULT_THETA_HEAD,
+    t_start: float = 0.0,
+    t_end: float = 300.0,
+    dt: float = 1.0,
+    clockwise: bool = True,
+) -> Cost:
+    """What :func:`trajectory` with the same arguments would cost, without doing it.
+
+    Validates every argument exactly as :func:`trajectory` does (the same
+    :class:`~coilpath.errors.InputError`) and checks that the lead stays on the
+    spiral over the window; allocates nothing proportional to the work.
+
+    Returns
+    -------
+    Cost
+        Handle-steps ``times × handles`` at the measured placement throughput
+        (:func:`coilpath.kinematics.placement_cost`); ``field`` is ``"dt"`` (or the
+        window end, ``"t_start"`` / ``"t_end"``, when ``dt`` is not below 1 s) for
+        too many times, ``"formation"`` for too many bodies.
+    """
+    return _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise).cost

@@ -25,11 +25,30 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
 
-from ..errors import CoilpathError, InputError, check_positive
-from ..formation import Formation, bench_dragon
-from ..kinematics import ChainState, place_chain, time_grid
+from ..budget import Cost, require
+from ..errors import (
+    CoilpathError,
+    InputError,
+    check_array,
+    check_bool,
+    check_finite,
+    check_int,
+    check_positive,
+    check_range,
+)
+from ..formation import Formation
+from ..kinematics import (
+    PLACEMENT_BYTES_PER_HANDLE_STEP,
+    PLACEMENT_SECONDS_PER_HANDLE_STEP,
+    ChainState,
+    place_chain,
+    placement_cost,
+    time_grid,
+    time_grid_size,
+)
 from ..paths import CompositePath
 from ..turnaround import Turnaround, minimum_turn_radius, s_curve, turnaround_path
+from .trajectory import check_formation, window_field
 
 __all__ = [
     "CLEARANCE_HORIZON",
@@ -41,17 +60,34 @@ __all__ = [
     "TurnMotionResult",
     "TurnPaths",
     "entry_radius_study",
+    "entry_radius_study_cost",
     "max_head_speed",
+    "max_head_speed_cost",
     "peak_speed_ratio",
     "place_on_turn",
     "turn_clearance",
+    "turn_clearance_cost",
     "turn_motion",
+    "turn_motion_cost",
     "turn_paths",
     "turnaround_geometry",
 ]
 
 #: Default entry radii of :func:`entry_radius_study` (m).
 DEFAULT_ENTRY_RADII = (4.5, 4.45, 4.4, 4.35, 4.3, 4.2815, 4.25, 4.2, 4.0)
+
+_ENVELOPE_CHUNK = 80.0  # m of lead travel per placement call of the speed envelope
+_MAX_CANDIDATES = 10_000  # most local maxima / minima refined
+_MAX_ENTRY_RADII = 10_000  # most entry radii of one study
+#: Time of the speed scans over the bare placement time of the handle-steps they place:
+#: speed ratios, envelopes and Python overhead of small calls, measured with max_head_speed
+#: and turn_clearance on the default run and on 1,001 handles, rounded up.
+_SPEED_SCAN_FACTOR = 3.0
+
+
+def _blame(**factors: float) -> str:
+    """The parameter whose factor (its size over the default's) is largest: the one a user would change."""
+    return max(factors.items(), key=lambda kv: kv[1])[0]
 
 
 # ---------------------------------------------------------------------------
@@ -99,7 +135,7 @@ def _chain_extent(formation: Formation) -> float:
 
 
 def _sub(formation: Formation, start: int, stop: int | None = None) -> Formation:
-    return Formation(formation.bodies[start:stop])
+    return formation.sub(start, stop)
 
 
 def _concat(a: ChainState, b: ChainState) -> ChainState:
@@ -154,7 +190,10 @@ def place_on_turn(
     -------
     ChainState
     """
-    s_head = np.atleast_1d(np.asarray(s_head, dtype=float))
+    if not isinstance(paths, TurnPaths):
+        raise InputError("paths", "a TurnPaths (see turn_paths)", type(paths).__name__)
+    formation = check_formation(formation)
+    s_head = np.atleast_1d(check_array("s_head", s_head, ndim=(0, 1), min_size=1))
     k = _first_behind(formation, float(s_head.max()))
     if k is None or k >= formation.n_bodies:
         return place_chain(paths.path, formation, s_head, head_speed, t)
@@ -182,7 +221,7 @@ def _front_ratios(paths: TurnPaths, formation: Formation, s_head: np.ndarray) ->
     return place_chain(paths.path, sub, s_head).speed
 
 
-def _envelope(paths: TurnPaths, formation: Formation, s_head: np.ndarray, chunk: float = 80.0):
+def _envelope(paths: TurnPaths, formation: Formation, s_head: np.ndarray, chunk: float = _ENVELOPE_CHUNK):
     """``max_k v_k/v_lead`` and its first arg-max handle at sorted lead positions ``s_head``.
 
     Chunks of ``chunk`` m of lead travel, so that each chunk places only the handles
@@ -321,15 +360,77 @@ def turn_motion(
         On a parameter out of range, including a turning (entry) radius too small
         for the longest link (:func:`coilpath.turnaround.minimum_turn_radius`).
     """
-    formation = bench_dragon() if formation is None else formation
-    v = check_positive("head_speed", head_speed, "m/s")
-    turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
+    formation, v, turn, cost = _turn_motion_plan(
+        formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt
+    )
+    require(cost)
     t = time_grid(t_start, t_end, dt)
     before = max(0.0, -float(t[0]) * v) + _chain_extent(formation)
     after = max(0.0, float(t[-1]) * v - turn.length) + 5.0
     paths = turn_paths(turn, before, after)
     state = place_on_turn(paths, formation, v * t, head_speed=v, t=t)
     return TurnMotionResult(state, formation, turn, paths.path, v)
+
+
+def _turn_motion_plan(formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt):
+    formation = check_formation(formation)
+    v = check_positive("head_speed", head_speed, "m/s")
+    turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
+    t0, step, n = time_grid_size(t_start, t_end, dt)
+    t_last = t0 + step * (n - 1.0)
+    H = formation.n_handles
+    cost = placement_cost(n, H, field="formation" if H > n else window_field(step, 1.0, t0, float(t_end)))
+    before = max(0.0, -t0 * v) + _chain_extent(formation)
+    after = max(0.0, t_last * v - turn.length) + 5.0
+    early = before > after
+    _check_turn_resolution(formation, turn, max(before, after), "t_start" if early else "t_end", t0 if early else t_end)
+    return formation, v, turn, cost
+
+
+def turn_motion_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    head_speed: float = 1.0,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    entry_radius: float | None = None,
+    t_start: float = -100.0,
+    t_end: float = 100.0,
+    dt: float = 1.0,
+) -> Cost:
+    """What :func:`turn_motion` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`turn_motion`; the estimate is the
+    handle-steps ``times × handles`` at the measured placement throughput.
+    ``field`` is ``"dt"`` (below 1 s) or the window end further from the entry
+    (``"t_start"`` / ``"t_end"``) for too many times, ``"formation"`` for too many bodies.
+    """
+    return _turn_motion_plan(formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt)[-1]
+
+
+def _check_turn_resolution(formation: Formation, turn: Turnaround, extent: float, field: str, value: float) -> None:
+    """Refuse a turnaround path ``extent`` m of spiral long whose far end float precision cannot resolve.
+
+    The far end of a spiral ``extent`` metres of arc beyond the entry is at
+    ``S(φ) ≈ S(θ_entry) + extent`` with ``S ≈ bφ²/2``; one ulp there (in angle, arc
+    length and position, :func:`coilpath.paths.spiral_resolution`) must be at most
+    :data:`~coilpath.kinematics.RESOLUTION_FRACTION` of the shortest link.
+    """
+    from ..kinematics import RESOLUTION_FRACTION
+    from ..paths import spiral_resolution
+
+    b = turn.pitch / (2.0 * math.pi)
+    far = math.sqrt(2.0 * (0.5 * b * turn.theta_entry**2 + extent + 1.0) / b) + turn.theta_entry
+    res = spiral_resolution(turn.pitch, far) if math.isfinite(far) else math.inf
+    L = formation.shortest_link
+    if not res <= RESOLUTION_FRACTION * L:
+        raise InputError(
+            field,
+            f"a window whose path float precision can resolve: {extent:.3g} m of spiral beyond the turn is "
+            f"resolved only to {res:.3g} m, over {RESOLUTION_FRACTION:g} of the {L:g} m link",
+            value,
+        )
 
 
 # ---------------------------------------------------------------------------
@@ -423,9 +524,11 @@ def _zoom_max(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, xtol:
         xs = np.linspace(lo, hi, m)
         v = f(xs)
         j = int(np.argmax(v))
-        if hi - lo <= 2.0 * xtol:
+        new_lo, new_hi = xs[max(j - 1, 0)], xs[min(j + 1, m - 1)]
+        # Done at the tolerance, or when the bracket no longer shrinks (adjacent floats).
+        if hi - lo <= 2.0 * xtol or not new_hi - new_lo < hi - lo:
             return float(xs[j]), float(v[j])
-        lo, hi = xs[max(j - 1, 0)], xs[min(j + 1, m - 1)]
+        lo, hi = new_lo, new_hi
 
 
 def peak_speed_ratio(
@@ -452,6 +555,15 @@ def peak_speed_ratio(
     handle : int
         First handle attaining it.
     """
+    if not isinstance(paths, TurnPaths):
+        raise InputError("paths", "a TurnPaths (see turn_paths)", type(paths).__name__)
+    formation = check_formation(formation)
+    s_a, s_b = check_finite("s_a", s_a), check_finite("s_b", s_b)
+    if not s_a < s_b:
+        raise InputError("s_b", f"> s_a = {s_a:g} m", s_b)
+    step = check_positive("step", step, "m")
+    n_candidates = check_int("n_candidates", n_candidates, 1, _MAX_CANDIDATES)
+    xtol = check_positive("xtol", xtol, "m")
     n = max(3, math.ceil((s_b - s_a) / step) + 1)
     grid = np.linspace(s_a, s_b, n)
     env, _ = _envelope(paths, formation, grid)
@@ -475,6 +587,100 @@ def peak_speed_ratio(
     peak = float(r.max())
     handle = int(np.flatnonzero(r >= peak * (1.0 - 1e-9))[0])
     return peak, best_x, handle
+
+
+@dataclass(frozen=True)
+class _SpeedPlan:
+    formation: Formation
+    turn: Turnaround
+    limit: float
+    margin: float
+    step: float
+    cost: Cost
+
+
+def _handles_within(formation: Formation, reach: np.ndarray) -> np.ndarray:
+    """Handles ``k`` whose links in front of them add up to at most ``reach`` (m), from the runs: (len(reach),)."""
+    counts, links = formation.run_counts.astype(float), formation.run_links
+    ends = np.cumsum(counts * links)  # arc of chain behind the lead at each run's end
+    starts = ends - counts * links
+    r = np.maximum(np.asarray(reach, dtype=float), 0.0)[:, None]
+    inside = np.clip(np.floor((r - starts[None, :]) / links[None, :]) + 1.0, 0.0, counts[None, :])
+    return np.minimum(1.0 + inside.sum(axis=1), formation.n_handles)
+
+
+def _traversal_estimate(formation: Formation, turn: Turnaround, margin: float) -> tuple[float, float]:
+    """The lead window ``[s_a, s_b]`` of :func:`_traversal`, estimated without placing anything."""
+    total = float(np.sum(formation.run_counts * formation.run_links))
+    return -margin, turn.s_exit + margin + 1.05 * total
+
+
+def _speed_scan_cost(formation, turn, margin, step, n_candidates, xtol, field_step) -> Cost:
+    """Placements of :func:`peak_speed_ratio` over the traversal window: coarse scan and refinement."""
+    s_a, s_b = _traversal_estimate(formation, turn, margin)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n_grid = max(3.0, float(np.ceil((s_b - s_a) / step)) + 1.0)
+    # Each 80 m chunk of lead positions places the handles that may be past the entry.
+    xs = np.linspace(s_a, s_b, 257)
+    front = _handles_within(formation, xs + _ENVELOPE_CHUNK)
+    iters = max(1.0, math.ceil(math.log(max(step / xtol, 1.0)) / math.log(16.0)) + 1.0)
+    refine = n_candidates * iters * 33.0 * float(front[-1])
+    steps = n_grid * float(front.mean()) + refine + 20.0 * formation.n_handles
+    per_chunk = min(n_grid, _ENVELOPE_CHUNK / step + 1.0) * float(front.max())
+    H = formation.n_handles
+    field = _blame(
+        formation=H / 224.0,
+        **{field_step: 0.25 / step},
+        margin=margin / 5.0,
+        xtol=iters / 4.0,
+        n_candidates=n_candidates / 4.0,
+    )
+    return Cost(
+        bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * max(per_chunk, 33.0 * float(front[-1])),
+        seconds=_SPEED_SCAN_FACTOR * PLACEMENT_SECONDS_PER_HANDLE_STEP * steps,
+        what=f"a speed scan of {n_grid:.4g} lead positions × up to {H:,} handles",
+        field=field,
+    )
+
+
+def _max_speed_plan(formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_cand, xtol):
+    formation = check_formation(formation)
+    limit = check_positive("speed_limit", speed_limit, "m/s")
+    margin = check_positive("margin", margin, "m")
+    step = check_positive("scan_step", scan_step, "m")
+    n_cand = check_int("n_candidates", n_cand, 1, _MAX_CANDIDATES)
+    xtol = check_positive("xtol", xtol, "m")
+    turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
+    s_a, s_b = _traversal_estimate(formation, turn, margin)
+    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent(formation) + 10.0, "margin", margin)
+    cost = _speed_scan_cost(formation, turn, margin, step, n_cand, xtol, "scan_step")
+    return _SpeedPlan(formation, turn, limit, margin, step, cost)
+
+
+def max_head_speed_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    speed_limit: float = 2.0,
+    entry_radius: float | None = None,
+    margin: float = 5.0,
+    scan_step: float = 0.25,
+    n_candidates: int = 4,
+    xtol: float = 1e-9,
+) -> Cost:
+    """What :func:`max_head_speed` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`max_head_speed`. The estimate counts
+    the handle placements of the coarse scan (only the handles that may be past the
+    entry, per 80 m chunk of lead positions) and of the refinement (33 points per
+    bracket shrink of 16×, ``n_candidates`` brackets) at the measured placement
+    throughput.
+    """
+    return _max_speed_plan(
+        formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_candidates, xtol
+    ).cost
 
 
 def max_head_speed(
@@ -531,11 +737,11 @@ def max_head_speed(
     InputError
         ``speed_limit <= 0`` or another parameter out of range.
     """
-    formation = bench_dragon() if formation is None else formation
-    limit = check_positive("speed_limit", speed_limit, "m/s")
-    margin = check_positive("margin", margin, "m")
-    step = check_positive("scan_step", scan_step, "m")
-    turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
+    plan = _max_speed_plan(
+        formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_candidates, xtol
+    )
+    require(plan.cost)
+    formation, turn, limit, margin, step = plan.formation, plan.turn, plan.limit, plan.margin, plan.step
     paths, s_a, s_b = _traversal(formation, turn, margin)
     peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, step=step, n_candidates=n_candidates, xtol=xtol)
     return MaxHeadSpeedResult(
@@ -678,13 +884,72 @@ def turn_clearance(
     -------
     TurnClearanceResult
     """
-    formation = bench_dragon() if formation is None else formation
-    clearance_fn = _default_clearance() if clearance_fn is None else clearance_fn
-    step = check_positive("scan_step", scan_step, "m")
-    turn = s_curve(pitch, turn_radius, ratio, entry_radius)
-    paths, s_a, s_b = _traversal(formation, turn, check_positive("margin", margin, "m"))
+    formation, turn, step, margin, n_refine, xtol, clearance_fn, cost = _clearance_plan(
+        formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
+    )
+    require(cost)
+    paths, s_a, s_b = _traversal(formation, turn, margin)
     v, x, pair, min_ratio = _min_clearance(paths, formation, s_a, s_b, step, clearance_fn, n_refine, xtol)
     return TurnClearanceResult(v, x, pair, min_ratio, (s_a, s_b), turn)
+
+
+def _clearance_plan(formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, fn):
+    formation = check_formation(formation)
+    if fn is not None and not callable(fn):
+        raise InputError("clearance_fn", "a function (state, formation) -> clearance", type(fn).__name__)
+    fn = _default_clearance() if fn is None else fn
+    step = check_positive("scan_step", scan_step, "m")
+    margin = check_positive("margin", margin, "m")
+    n_refine = check_int("n_refine", n_refine, 1, _MAX_CANDIDATES)
+    xtol = check_positive("xtol", xtol, "m")
+    turn = s_curve(pitch, turn_radius, ratio, entry_radius)
+    s_a, s_b = _traversal_estimate(formation, turn, margin)
+    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent(formation) + 10.0, "margin", margin)
+    cost = _turn_clearance_cost(formation, turn, margin, step, n_refine)
+    return formation, turn, step, margin, n_refine, xtol, fn, cost
+
+
+def _turn_clearance_cost(formation: Formation, turn: Turnaround, margin: float, step: float, n_refine: int) -> Cost:
+    """The whole formation placed and its clearance taken at every scan position, plus ~30 per refined minimum."""
+    from ..collision import clearance_cost
+
+    s_a, s_b = _traversal_estimate(formation, turn, margin)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = max(3.0, float(np.ceil((s_b - s_a) / step)) + 1.0) + 30.0 * n_refine
+    H = formation.n_handles
+    place = placement_cost(min(n, 501.0), H)
+    cl = clearance_cost(min(n, 501.0), formation.n_bodies, CLEARANCE_HORIZON)
+    field = _blame(formation=H / 224.0, scan_step=0.1 / step, margin=margin / 5.0, n_refine=n_refine / 3.0)
+    return Cost(
+        bytes=place.bytes + cl.bytes,
+        seconds=(place.seconds + cl.seconds) * (n / min(n, 501.0)),
+        what=f"a clearance scan of {n:.4g} lead positions × {H:,} handles",
+        field=field,
+    )
+
+
+def turn_clearance_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    entry_radius: float | None = None,
+    margin: float = 5.0,
+    scan_step: float = 0.1,
+    n_refine: int = 3,
+    xtol: float = 1e-6,
+    clearance_fn: ClearanceFn | None = None,
+) -> Cost:
+    """What :func:`turn_clearance` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`turn_clearance`; placements and exact
+    clearances (:func:`coilpath.collision.clearance_cost`) of the whole formation at
+    every scan position and about 30 per refined minimum.
+    """
+    return _clearance_plan(
+        formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
+    )[-1]
 
 
 @dataclass(frozen=True)
@@ -844,11 +1109,11 @@ def entry_radius_study(
     InputError
         An entry radius outside ``(0, R]`` or another parameter out of range.
     """
-    formation = bench_dragon() if formation is None else formation
-    radii = [float(r) for r in entry_radii]
-    if not radii:
-        raise InputError("entry_radii", "at least one entry radius in (0, turn_radius] m", entry_radii)
-    bound = minimum_turn_radius(pitch, ratio, float(formation.links.max()))
+    formation, radii, rtol, cost = _entry_plan(
+        formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn
+    )
+    require(cost)
+    bound = minimum_turn_radius(pitch, ratio, formation.longest_link)
     opts = {"scan_step": scan_step, "clearance_fn": clearance_fn}
     rows = tuple(_row(formation, pitch, turn_radius, ratio, Re, bound, opts) for Re in radii)
     feas = sorted((r for r in rows if r.feasible), key=lambda r: r.entry_radius)
@@ -866,6 +1131,8 @@ def entry_radius_study(
                     best, hi = row, bound
             while hi - lo > rtol * hi:
                 mid = 0.5 * (lo + hi)
+                if not lo < mid < hi:  # the bracket is down to adjacent floats
+                    break
                 row = _row(formation, pitch, turn_radius, ratio, mid, bound, opts)
                 if row.feasible:
                     best, hi = row, mid
@@ -873,3 +1140,49 @@ def entry_radius_study(
                     lo = mid
             shortest = best
     return EntryRadiusStudy(rows, bound, shortest)
+
+
+def _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn):
+    formation = check_formation(formation)
+    R = check_positive("turn_radius", turn_radius, "m")
+    if isinstance(entry_radii, str | bytes) or not hasattr(entry_radii, "__len__"):
+        raise InputError("entry_radii", "a sequence of entry radii in (0, turn_radius] m", entry_radii)
+    if not 1 <= len(entry_radii) <= _MAX_ENTRY_RADII:
+        raise InputError("entry_radii", f"1 to {_MAX_ENTRY_RADII} entry radii in (0, turn_radius] m", entry_radii)
+    radii = [check_finite(f"entry_radii[{i}]", r) for i, r in enumerate(entry_radii)]
+    check_bool("refine", refine)
+    rtol = check_range("rtol", rtol, 1e-12, 0.5, unit="(relative)")
+    # Each row is one turn_clearance: validate it (and its turn) as that would, and size it.
+    rows = [
+        _clearance_plan(formation, pitch, R, ratio, Re, 5.0, scan_step, 3, 1e-6, clearance_fn)
+        for Re in dict.fromkeys(radii)
+    ]
+    n_rows = len(radii)
+    if refine and n_rows > 1:
+        gaps = np.diff(np.sort(radii))
+        n_rows += math.ceil(math.log2(max(float(gaps.max()) / (rtol * min(radii)), 1.0))) + 1
+    each = max((r[-1] for r in rows), key=lambda c: c.seconds)
+    field = "entry_radii" if len(radii) > 2 * len(DEFAULT_ENTRY_RADII) else ("rtol" if rtol < 1e-9 else each.field)
+    cost = Cost(each.bytes, each.seconds * n_rows, f"{n_rows} clearance scans ({each.what})", field)
+    return formation, radii, rtol, cost
+
+
+def entry_radius_study_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    entry_radii: Sequence[float] = DEFAULT_ENTRY_RADII,
+    refine: bool = True,
+    rtol: float = 1e-6,
+    scan_step: float = 0.1,
+    clearance_fn: ClearanceFn | None = None,
+) -> Cost:
+    """What :func:`entry_radius_study` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`entry_radius_study`: one
+    :func:`turn_clearance` per entry radius, and with ``refine`` the bisection
+    steps down to ``rtol`` on the widest gap between radii.
+    """
+    return _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn)[-1]
