@@ -525,6 +525,29 @@ def test_a_sweep_whose_worker_is_killed_exits_3_with_one_line(tmp_path, monkeypa
         assert float(r["min_pitch.pitch_m"]) == want["min_pitch.pitch_m"]  # CSV floats are exact (repr)
 
 
+def test_a_killed_worker_is_replaced_and_its_points_retried(tmp_path):
+    """SIGKILL the worker process under its nanny mid-sweep: the nanny starts a new one, no point is lost."""
+    from distributed import Client
+
+    sc = parse_scenario(SLOW_TOML.replace("0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85", "0.5, 0.6, 0.7, 0.8"), "retry")
+    want = _assemble(sc, [evaluate_point(sc, p, ["min_pitch"]) for p in sweep_points(sc)])
+    with _dask_cluster(tmp_path) as (address, _, _):
+        with Client(address, set_as_default=False) as c:
+            c.wait_for_workers(1, timeout=30)
+            (pid,) = c.run(os.getpid).values()
+
+        def kill_worker(done, total):
+            if done == 1:
+                os.kill(pid, signal.SIGKILL)  # the worker process only; its nanny lives on
+
+        res = run_sweep(sc, scheduler=address, progress=kill_worker)
+        with Client(address, set_as_default=False) as c:
+            (new_pid,) = c.run(os.getpid).values()
+    assert new_pid != pid
+    assert res.n_lost == 0 and res.n_errors == 0
+    assert res == want
+
+
 def test_a_sweep_whose_scheduler_dies_raises_sweep_incomplete(tmp_path, capfd):
     from coilpath.sweep import SweepIncomplete
 
