@@ -56,7 +56,7 @@ from scipy.special import ndtr, owens_t
 from .budget import Cost, require
 from .errors import CoilpathError, InputError, check_array, check_finite, check_int, check_positive
 from .formation import Formation
-from .kinematics import ChainState, placement_cost, simulate
+from .kinematics import ChainState, format_count, placement_cost, simulate
 from .paths import CompositePath
 
 __all__ = [
@@ -628,7 +628,7 @@ def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HOR
     return Cost(
         bytes=nbytes,
         seconds=seconds,
-        what=f"the clearance of {T:.4g} times × {N:.4g} bodies",
+        what=f"the clearance of {format_count(T)} times × {format_count(N)} bodies",
         field=field or ("formation" if N > T else "state"),
     )
 
@@ -879,7 +879,9 @@ def pointset_grid(
     P = max(mx * my for mx, my in sizes)
     N = formation.n_bodies
     require(
-        Cost(bytes=16.0 * P * N * 2, seconds=2e-9 * P * N, what=f"a point set of {P:.4g} points × {N:,} bodies"),
+        Cost(
+            bytes=16.0 * P * N * 2, seconds=2e-9 * P * N, what=f"a point set of {format_count(P)} points × {N:,} bodies"
+        ),
         "density" if nx is None or ny is None else "nx",
     )
     points = np.empty((N, int(P), 2))

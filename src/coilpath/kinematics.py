@@ -16,6 +16,7 @@ Everything is vectorised over time; the only Python loop is over handles.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,7 @@ __all__ = [
     "RESOLUTION_FRACTION",
     "ChainState",
     "check_resolution",
+    "format_count",
     "place_chain",
     "placement_cost",
     "simulate",
@@ -104,6 +106,12 @@ class ChainState:
         return self.s.shape[1]
 
 
+def format_count(n: float) -> str:
+    """A count in words for messages: ``"301"``, ``"1,000,001"``, ``"3e+302"``."""
+    n = float(n)
+    return f"{int(n):,}" if math.isfinite(n) and abs(n) < 1e15 and n == int(n) else f"{n:.4g}"
+
+
 def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, float, float]:
     """Validated ``(t_start, dt, n)`` of :func:`time_grid` without building it; ``n`` may be huge or inf.
 
@@ -125,7 +133,7 @@ def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, floa
 def time_grid_cost(t_start: float, t_end: float, dt: float) -> Cost:
     """The :class:`~coilpath.budget.Cost` of :func:`time_grid` (8 bytes a time); ``field`` is ``dt``."""
     _, _, n = time_grid_size(t_start, t_end, dt)
-    return Cost(bytes=8.0 * n, seconds=_SECONDS_PER_TIME * n, what=f"a grid of {n:.4g} times", field="dt")
+    return Cost(bytes=8.0 * n, seconds=_SECONDS_PER_TIME * n, what=f"a grid of {format_count(n)} times", field="dt")
 
 
 def time_grid(t_start: float, t_end: float, dt: float) -> FloatArray:
@@ -167,7 +175,7 @@ def placement_cost(n_times: float, n_handles: float, *, field: str = "") -> Cost
     return Cost(
         bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * hs,
         seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * hs,
-        what=f"placing {float(n_times):.4g} times × {float(n_handles):.4g} handles",
+        what=f"placing {format_count(n_times)} times × {format_count(n_handles)} handles",
         field=field or ("formation" if n_handles > n_times else "t"),
     )
 

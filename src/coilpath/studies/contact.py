@@ -46,13 +46,14 @@ from ..collision import (
 )
 from ..errors import CoilpathError, InputError, check_bool, check_finite, check_int, check_positive, check_range
 from ..formation import Formation
-from ..kinematics import ChainState, place_chain
+from ..kinematics import ChainState, format_count, place_chain
 from ..paths import CompositePath, spiral_arc_length
 from .trajectory import DEFAULT_THETA_HEAD, _check_theta_head, check_formation, default_spiral_path
 
 __all__ = [
     "CONTACT_BYTES_PER_HANDLE_SAMPLE",
     "CONTACT_SECONDS_PER_HANDLE_SAMPLE",
+    "WAY_IN_SECONDS_PER_HANDLE_SAMPLE",
     "FirstContactResult",
     "MinPitchResult",
     "ProbabilityPeakResult",
@@ -88,14 +89,17 @@ _MC_SECONDS_PER_PAIR_SAMPLE = 5e-7  # Monte Carlo per near pair and sample at th
 _MC_BATCH_BYTES = 2_000_000 * 16 * 3.0  # its noise batches (2·10⁶ handle-samples of (x, y))
 
 #: Time of the contact scan per handle and level-0 sample (s), zoom, refinement and
-#: verification included: measured with first_contact on the default run (220 samples ×
-#: 224 handles), on 1,001 handles and with dt_scan = 0.2 s, 2.6–4 µs on the 2-core Xeon of
-#: docs/performance.md, rounded up.
-CONTACT_SECONDS_PER_HANDLE_SAMPLE = 5e-6
+#: verification included: first_contact measured on the 2-core Xeon of docs/performance.md
+#: at 1.5–2.1 µs (the default run, 220 samples × 224 handles; 1,002 handles; dt_scan = 0.2 s),
+#: rounded up.
+CONTACT_SECONDS_PER_HANDLE_SAMPLE = 3e-6
+#: The same for the way-in scans of min_pitch (1 s steps, no verification): 1.7 µs measured
+#: on the default min_pitch (about 14 scans of 300 samples × 224 handles), rounded up.
+WAY_IN_SECONDS_PER_HANDLE_SAMPLE = 2.5e-6
 #: Peak memory of the contact scan per handle and level-0 sample of one chunk (bytes):
 #: placement (176 B) plus the broad phase and pair separations, measured with
-#: tracemalloc on the same runs (≤ 700 B), rounded up; at most 513 samples are held.
-CONTACT_BYTES_PER_HANDLE_SAMPLE = 800.0
+#: tracemalloc on the same runs and min_pitch (≤ 850 B), rounded up; at most 513 samples are held.
+CONTACT_BYTES_PER_HANDLE_SAMPLE = 1000.0
 
 
 def _blame(**factors: float) -> str:
@@ -103,15 +107,17 @@ def _blame(**factors: float) -> str:
     return max(factors.items(), key=lambda kv: kv[1])[0]
 
 
-def _scan_cost(n_handles: int, window: float, dt: float, scans: float, field: str) -> Cost:
-    """Cost of ``scans`` contact scans over ``window`` seconds at level-0 step ``dt``."""
+def _scan_cost(
+    n_handles: int, window: float, dt: float, scans: float, field: str, rate: float = CONTACT_SECONDS_PER_HANDLE_SAMPLE
+) -> Cost:
+    """Cost of ``scans`` contact scans over ``window`` seconds at level-0 step ``dt``, ``rate`` s per handle-sample."""
     with np.errstate(over="ignore", invalid="ignore"):
         samples = float(np.ceil(window / dt - 1e-9)) + 1.0
     H = float(n_handles)
     return Cost(
         bytes=CONTACT_BYTES_PER_HANDLE_SAMPLE * min(samples, _CHUNK + 1.0) * H,
-        seconds=CONTACT_SECONDS_PER_HANDLE_SAMPLE * samples * H * scans,
-        what=f"{scans:.4g} contact scan(s) of {samples:.4g} samples × {n_handles:,} handles",
+        seconds=rate * samples * H * scans,
+        what=f"{format_count(scans)} contact scan(s) of {format_count(samples)} samples × {n_handles:,} handles",
         field=field,
     )
 
@@ -252,7 +258,8 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         # Many flagged pairs (a large rate or a dense coil) make many samples: refuse over the budget
         # (their placement is checked by place_chain, on the distinct times only).
         require(
-            Cost(bytes=total * 160.0, seconds=total * 1e-6, what=f"a zoom level of {total:.4g} pair samples"), "rate"
+            Cost(bytes=total * 160.0, seconds=total * 1e-6, what=f"a zoom level of {format_count(total)} pair samples"),
+            "rate",
         )
         starts = np.concatenate(([0], np.cumsum(n + 1)[:-1]))
         owner = np.repeat(np.arange(pi_.size), n + 1)
@@ -661,15 +668,16 @@ def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, hea
     width = (hi - lo) / (n_scan - 1)
     bisect = max(0.0, math.ceil(math.log2(width / _PITCH_BISECT))) if width > _PITCH_BISECT else 0.0
     fallback = max(0.0, math.ceil(math.log2(min(width, _PITCH_BISECT) / tol)))
-    scans = n_scan + bisect + 4.0 + fallback
+    # The fallback runs only when the root finding fails: count half of it.
+    scans = n_scan + bisect + 4.0 + 0.5 * fallback
     H = formation.n_handles
     field = _blame(
         formation=H / 224.0,
         n_scan=n_scan / 6.0,
         tol=fallback / 12.0,
-        **{"dt_scan" if dt_scan is not None else "theta_head": window / dt / 220.0},
+        **{"dt_scan" if dt_scan is not None else "theta_head": window / dt / 300.0},
     )
-    cost = _scan_cost(H, window, dt, scans, field)
+    cost = _scan_cost(H, window, dt, scans, field, WAY_IN_SECONDS_PER_HANDLE_SAMPLE)
     return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_head, cost)
 
 

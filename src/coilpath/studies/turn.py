@@ -41,6 +41,7 @@ from ..kinematics import (
     PLACEMENT_BYTES_PER_HANDLE_STEP,
     PLACEMENT_SECONDS_PER_HANDLE_STEP,
     ChainState,
+    format_count,
     place_chain,
     placement_cost,
     time_grid,
@@ -79,10 +80,11 @@ DEFAULT_ENTRY_RADII = (4.5, 4.45, 4.4, 4.35, 4.3, 4.2815, 4.25, 4.2, 4.0)
 _ENVELOPE_CHUNK = 80.0  # m of lead travel per placement call of the speed envelope
 _MAX_CANDIDATES = 10_000  # most local maxima / minima refined
 _MAX_ENTRY_RADII = 10_000  # most entry radii of one study
-#: Time of the speed scans over the bare placement time of the handle-steps they place:
-#: speed ratios, envelopes and Python overhead of small calls, measured with max_head_speed
-#: and turn_clearance on the default run and on 1,001 handles, rounded up.
-_SPEED_SCAN_FACTOR = 3.0
+#: Time of the speed scans over the bare placement time of the handle-steps they place
+#: (speed ratios, envelopes, Python overhead of small calls): max_head_speed measured at
+#: 0.6–0.8 of the estimate with factor 1 on the default run and on 1,002 handles; 1.2 keeps
+#: the estimate above the measured time.
+_SPEED_SCAN_FACTOR = 1.2
 
 
 def _blame(**factors: float) -> str:
@@ -632,13 +634,13 @@ def _speed_scan_cost(formation, turn, margin, step, n_candidates, xtol, field_st
         formation=H / 224.0,
         **{field_step: 0.25 / step},
         margin=margin / 5.0,
-        xtol=iters / 4.0,
+        xtol=iters / 8.0,
         n_candidates=n_candidates / 4.0,
     )
     return Cost(
         bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * max(per_chunk, 33.0 * float(front[-1])),
         seconds=_SPEED_SCAN_FACTOR * PLACEMENT_SECONDS_PER_HANDLE_STEP * steps,
-        what=f"a speed scan of {n_grid:.4g} lead positions × up to {H:,} handles",
+        what=f"a speed scan of {format_count(n_grid)} lead positions × up to {H:,} handles",
         field=field,
     )
 
@@ -923,7 +925,7 @@ def _turn_clearance_cost(formation: Formation, turn: Turnaround, margin: float, 
     return Cost(
         bytes=place.bytes + cl.bytes,
         seconds=(place.seconds + cl.seconds) * (n / min(n, 501.0)),
-        what=f"a clearance scan of {n:.4g} lead positions × {H:,} handles",
+        what=f"a clearance scan of {format_count(n)} lead positions × {H:,} handles",
         field=field,
     )
 
