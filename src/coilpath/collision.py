@@ -56,7 +56,7 @@ from scipy.special import ndtr, owens_t
 from .budget import Cost, require
 from .errors import CoilpathError, InputError, check_array, check_finite, check_int, check_positive
 from .formation import Formation
-from .kinematics import ChainState, format_count, placement_cost, simulate
+from .kinematics import ChainState, _count_arg, format_count, placement_cost, simulate
 from .paths import CompositePath
 
 __all__ = [
@@ -576,9 +576,7 @@ def _near_below(xy: FloatArray, formation: Formation, horizon: float) -> PairSep
 def _batch_times(formation: Formation, horizon: float, chunk: int | None) -> int:
     """Times per batch of :func:`clearance`: given, or about ``_BATCH_BODY_TIMES`` bodies (pairs for all-pairs)."""
     if chunk is not None:
-        if int(chunk) != chunk or chunk < 1:
-            raise InputError("chunk", "an integer >= 1 (times per batch)", chunk)
-        return int(chunk)
+        return check_int("chunk", chunk, 1)
     N = formation.n_bodies
     per_time = N if math.isfinite(horizon) else max(1, (N - 1) * (N - 2) // 2)
     return max(1, _BATCH_BODY_TIMES // max(1, per_time))
@@ -613,7 +611,8 @@ def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HOR
     field : str, optional
         Default ``"formation"`` when bodies outnumber times, else ``"state"``.
     """
-    T, N = float(n_times), float(n_bodies)
+    T, N = _count_arg("n_times", n_times), _count_arg("n_bodies", n_bodies)
+    horizon = _check_horizon(horizon)
     pairs = max(0.0, (N - 1.0) * (N - 2.0) / 2.0)
     all_pairs = _CLEARANCE_SECONDS_PER_PAIR_TIME * pairs * T
     if math.isfinite(horizon):
@@ -793,7 +792,7 @@ def quaternion_z_rotation(phi: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 2, 2)
     """
-    half = 0.5 * np.asarray(phi, dtype=float)
+    half = 0.5 * check_array("phi", phi)
     q0, q3 = np.cos(half), np.sin(half)
     c, s = q0 * q0 - q3 * q3, 2.0 * q0 * q3
     return np.stack((np.stack((c, -s), axis=-1), np.stack((s, c), axis=-1)), axis=-2)

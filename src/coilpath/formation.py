@@ -52,17 +52,17 @@ class Body:
         """The checked dimensions ``(length, width, hole)`` as floats, naming ``field`` in an error."""
         return _check_dims(field, self.length, self.width, self.hole)
 
+    @property
+    def link(self) -> float:
+        """Distance between the body's two handles, ``l - 2e`` (m)."""
+        return self.length - 2.0 * self.hole
+
 
 def _check_dims(field: str, length: float, width: float, hole: float) -> tuple[float, float, float]:
     length = check_positive(f"{field}.length", length, "m")
     width = check_positive(f"{field}.width", width, "m")
     hole = check_range(f"{field}.hole", hole, 0.0, length / 2, hi_open=True, unit="m (below half the length)")
     return length, width, hole
-
-    @property
-    def link(self) -> float:
-        """Distance between the body's two handles, ``l - 2e`` (m)."""
-        return self.length - 2.0 * self.hole
 
 
 #: Bytes per body of the expanded per-body arrays (links, lengths, widths, holes, float64 each).
@@ -236,7 +236,9 @@ class Formation:
         from .budget import Cost, require
 
         n = self.n_bodies
-        require(Cost(bytes=n * 8 + 200 * self._counts.size, what=f"a tuple of {n} bodies"), "formation")
+        # 8 B a pointer in the list and again in the tuple, ~10 ns each to fill.
+        cost = Cost(bytes=16.0 * n + 200.0 * self._counts.size, seconds=2e-8 * n, what=f"a tuple of {n:,} bodies")
+        require(cost, "formation")
         out: list[Body] = []
         for c, a, b, e in zip(self._counts, self._length, self._width, self._hole, strict=True):
             out.extend([Body(float(a), float(b), float(e))] * int(c))

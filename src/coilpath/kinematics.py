@@ -112,6 +112,14 @@ def format_count(n: float) -> str:
     return f"{int(n):,}" if math.isfinite(n) and abs(n) < 1e15 and n == int(n) else f"{n:.4g}"
 
 
+def _count_arg(field: str, value: float) -> float:
+    """A count for a cost estimate: a number >= 0 (inf allowed: the work is unbounded)."""
+    x = check_finite(field, value) if not (isinstance(value, float) and value == math.inf) else math.inf
+    if x < 0:
+        raise InputError(field, ">= 0", value)
+    return x
+
+
 def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, float, float]:
     """Validated ``(t_start, dt, n)`` of :func:`time_grid` without building it; ``n`` may be huge or inf.
 
@@ -171,7 +179,8 @@ def placement_cost(n_times: float, n_handles: float, *, field: str = "") -> Cost
     -------
     Cost
     """
-    hs = float(n_times) * float(n_handles)
+    n_times, n_handles = _count_arg("n_times", n_times), _count_arg("n_handles", n_handles)
+    hs = n_times * n_handles
     return Cost(
         bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * hs,
         seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * hs,
@@ -522,10 +531,13 @@ def place_chain(
         y = np.empty((H, T))
         seg[0], q[0] = seg0, q0
         x[0], y[0], _, _ = path.frame_q(seg0, q0)
-        for k, L in enumerate(formation.links):
-            seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = _follow(
-                path, seg[k], q[k], x[k], y[k], float(L), k, where, label
-            )
+        # Degenerate Newton steps (a zero derivative) give NaN or inf, which _solve sends to
+        # the bracketing fallback: they are expected there, not warnings for the user.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for k, L in enumerate(formation.links):
+                seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = _follow(
+                    path, seg[k], q[k], x[k], y[k], float(L), k, where, label
+                )
     seg, q, x, y = seg.T, q.T, x.T, y.T
     # Arc length, tangents and speeds for all handles at once.
     s = path.arc_length(seg, q)

@@ -769,9 +769,10 @@ def inward_spiral(
         raise InputError(
             "theta_head", f"an angle whose arc length from the centre is finite at pitch {pitch:g} m", theta_head
         )
-    if not np.isfinite(S_head + trail + 1.0):
-        raise InputError("trail", "a finite arc length behind the head (m)", trail)
     # 1 m of slack so a lead at s = 0 never sits on the path's first point.
-    phi_far = float(spiral_arc_length_inverse(S_head + trail + 1.0, b))
+    try:
+        phi_far = float(spiral_arc_length_inverse(S_head + trail + 1.0, b))
+    except InputError:  # the far end's angle is beyond the float range
+        raise InputError("trail", "an arc length behind the head whose spiral angle is finite (m)", trail) from None
     seg = ArchimedeanSpiral(pitch, phi_far - phi0, theta_end, r0=r0, clockwise=clockwise)
     return CompositePath([seg], s_start=-(float(spiral_arc_length(phi_far, b)) - S_head))

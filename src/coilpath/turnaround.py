@@ -319,12 +319,19 @@ def turnaround_path(turn: Turnaround, before: float, after: float) -> CompositeP
     CompositePath
         ``s`` in ``[−before, turn.length + after]`` (to rounding).
     """
+    if not isinstance(turn, Turnaround):
+        raise InputError("turn", "a Turnaround (see s_curve)", type(turn).__name__)
     before = check_positive("before", before, "m")
     after = check_positive("after", after, "m")
     p, b, th = turn.pitch, turn.pitch / (2.0 * math.pi), turn.theta_entry
     S0 = float(spiral_arc_length(th, b))
-    th_in = float(spiral_arc_length_inverse(S0 + before, b))
-    th_out = float(spiral_arc_length_inverse(S0 + after, b))
+    ends = []
+    for name, extent in (("before", before), ("after", after)):
+        try:
+            ends.append(float(spiral_arc_length_inverse(S0 + extent, b)))
+        except InputError:  # beyond the float range: no spiral angle that far out
+            raise InputError(name, "an arc length whose spiral angle is a finite number (m)", extent) from None
+    th_in, th_out = ends
     spiral_in = ArchimedeanSpiral(p, th_in, th, clockwise=True)
     (c1, c2), (r1, r2) = turn.centres, turn.radii
     N, J = turn.normal, turn.join

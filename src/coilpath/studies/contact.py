@@ -675,7 +675,7 @@ def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, hea
         formation=H / 224.0,
         n_scan=n_scan / 6.0,
         tol=fallback / 12.0,
-        **{"dt_scan" if dt_scan is not None else "theta_head": window / dt / 300.0},
+        **{"dt_scan" if dt_scan is not None else ("pitch_hi" if hi > 0.55 else "theta_head"): window / dt / 300.0},
     )
     cost = _scan_cost(H, window, dt, scans, field, WAY_IN_SECONDS_PER_HANDLE_SAMPLE)
     return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_head, cost)

@@ -1152,12 +1152,16 @@ def _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol,
     if not 1 <= len(entry_radii) <= _MAX_ENTRY_RADII:
         raise InputError("entry_radii", f"1 to {_MAX_ENTRY_RADII} entry radii in (0, turn_radius] m", entry_radii)
     radii = [check_finite(f"entry_radii[{i}]", r) for i, r in enumerate(entry_radii)]
+    for r in radii:
+        if not 0.0 < r <= R:
+            raise InputError("entry_radius", f"(0, {R:g}] m (inside the turning circle, R = turn_radius)", r)
     check_bool("refine", refine)
     rtol = check_range("rtol", rtol, 1e-12, 0.5, unit="(relative)")
-    # Each row is one turn_clearance: validate it (and its turn) as that would, and size it.
+    # Each row is one turn_clearance: validate it (and its turn) as that would, and size it; the
+    # smallest and the largest entry radius bound the others (the turn's length grows with it).
     rows = [
         _clearance_plan(formation, pitch, R, ratio, Re, 5.0, scan_step, 3, 1e-6, clearance_fn)
-        for Re in dict.fromkeys(radii)
+        for Re in sorted({min(radii), max(radii)})
     ]
     n_rows = len(radii)
     if refine and n_rows > 1:
