@@ -17,8 +17,10 @@ from numpy.typing import NDArray
 
 from .errors import InputError, check_int, check_positive, check_range
 
-__all__ = ["MAX_BODIES", "Body", "Formation", "bench_dragon", "handle_labels"]
+__all__ = ["MAX_BODIES", "MAX_BODY_SIZE", "Body", "Formation", "bench_dragon", "handle_labels"]
 
+#: Largest body length or width (m).
+MAX_BODY_SIZE = 1e9
 #: Most bodies a formation may have (counts stay exact in float64 arithmetic well below 2⁵³).
 MAX_BODIES = 10**12
 
@@ -61,6 +63,9 @@ class Body:
 def _check_dims(field: str, length: float, width: float, hole: float) -> tuple[float, float, float]:
     length = check_positive(f"{field}.length", length, "m")
     width = check_positive(f"{field}.width", width, "m")
+    for name, x in (("length", length), ("width", width)):
+        if x > MAX_BODY_SIZE:  # larger bodies would overflow squared distances of their paths
+            raise InputError(f"{field}.{name}", f"(0, {MAX_BODY_SIZE:g}] m", x)
     hole = check_range(f"{field}.hole", hole, 0.0, length / 2, hi_open=True, unit="m (below half the length)")
     return length, width, hole
 

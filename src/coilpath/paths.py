@@ -24,12 +24,14 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError, PathDomainError, check_array, check_bool, check_finite, check_int, check_positive
 
 __all__ = [
+    "LENGTH_RANGE",
     "ArchimedeanSpiral",
     "CircularArc",
     "CompositePath",
     "LineSegment",
     "PolarSegment",
     "Segment",
+    "check_length",
     "inward_spiral",
     "polar_frame",
     "spiral_arc_length",
@@ -38,6 +40,21 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+#: Range of geometric lengths (pitches, radii, body sizes) the studies accept (m): beyond
+#: it squares of lengths and curvatures leave the float range (1e-9 m to 1e9 m is a
+#: nanometre to a million kilometres; every use of coilpath lies well inside).
+LENGTH_RANGE = (1e-9, 1e9)
+
+
+def check_length(field: str, value: float) -> float:
+    """``value`` as a float if it is a length in :data:`LENGTH_RANGE` (m), else an :class:`InputError`."""
+    lo, hi = LENGTH_RANGE
+    x = check_finite(field, value)
+    if not lo <= x <= hi:
+        raise InputError(field, f"[{lo:g}, {hi:g}] m", value)
+    return x
+
 
 # L²κ²/24 at Lκ = 2: beyond it a chord L does not fit the circle of the local curvature.
 _STEP_BACK_F_MAX = 4.0 / 24.0

@@ -44,7 +44,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError, check_finite, check_positive
-from .paths import ArchimedeanSpiral, CircularArc, CompositePath, spiral_arc_length, spiral_arc_length_inverse
+from .paths import (
+    ArchimedeanSpiral,
+    CircularArc,
+    CompositePath,
+    check_length,
+    spiral_arc_length,
+    spiral_arc_length_inverse,
+)
 
 __all__ = ["Turnaround", "minimum_turn_radius", "s_curve", "turnaround_path"]
 
@@ -157,6 +164,14 @@ def _arc_max_radius(c: np.ndarray, r: float, a0: float, sweep: float) -> float:
     return best
 
 
+def _check_ratio(ratio: float) -> float:
+    # k = r1/r2 within 1e-9 … 1e9: beyond, one arc is below the float resolution of the other.
+    k = check_positive("ratio", ratio)
+    if not 1e-9 <= k <= 1e9:
+        raise InputError("ratio", "[1e-09, 1e+09] (r1/r2)", ratio)
+    return k
+
+
 def minimum_turn_radius(pitch: float, ratio: float, link: float) -> float:
     """Smallest entry radius for which a link of length ``link`` fits on the tighter arc.
 
@@ -177,9 +192,9 @@ def minimum_turn_radius(pitch: float, ratio: float, link: float) -> float:
     float
         The bound (m); 0 when every entry radius works.
     """
-    b = check_positive("pitch", pitch, "m") / (2.0 * math.pi)
-    k = check_positive("ratio", ratio)
-    L = check_positive("link", link, "m")
+    b = check_length("pitch", pitch) / (2.0 * math.pi)
+    k = _check_ratio(ratio)
+    L = check_length("link", link)
     d_min = L * (k + 1.0) / (2.0 * min(k, 1.0))  # required r1 + r2
     return math.sqrt(max(d_min * d_min - b * b, 0.0))
 
@@ -225,15 +240,17 @@ def s_curve(
         when ``link`` is given, or (with ``require_inside``) an S-curve outside the
         turning circle.
     """
-    p = check_positive("pitch", pitch, "m")
-    R = check_positive("turn_radius", turn_radius, "m")
-    k = check_positive("ratio", ratio)
+    p = check_length("pitch", pitch)
+    R = check_length("turn_radius", turn_radius)
+    k = _check_ratio(ratio)
     if entry_radius is None:
         Re = R
     else:
         Re = check_finite("entry_radius", entry_radius)
         if not 0.0 < Re <= R:
             raise InputError("entry_radius", f"(0, {R:g}] m (inside the turning circle, R = turn_radius)", entry_radius)
+    if Re < 1e-9:
+        raise InputError("entry_radius", "[1e-09, turn_radius] m", entry_radius)
     if link is not None:
         bound = minimum_turn_radius(p, k, link)
         if Re < bound:

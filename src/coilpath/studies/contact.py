@@ -47,7 +47,7 @@ from ..collision import (
 from ..errors import CoilpathError, InputError, check_bool, check_finite, check_int, check_positive, check_range
 from ..formation import Formation
 from ..kinematics import ChainState, format_count, place_chain
-from ..paths import CompositePath, spiral_arc_length
+from ..paths import CompositePath, check_length, spiral_arc_length
 from .trajectory import DEFAULT_THETA_HEAD, _check_theta_head, check_formation, default_spiral_path
 
 __all__ = [
@@ -409,7 +409,7 @@ class _ContactPlan:
 
 def _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise) -> _ContactPlan:
     formation = check_formation(formation)
-    pitch = check_positive("pitch", pitch, "m")
+    pitch = check_length("pitch", pitch)
     theta_head = _check_theta_head(theta_head)
     check_bool("clockwise", clockwise)
     v, dt, r = _scan_params(head_speed, dt_scan, rate)
@@ -632,9 +632,9 @@ class _PitchPlan:
 
 def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate):
     formation = check_formation(formation)
-    R = check_positive("turn_radius", turn_radius, "m")
-    lo = check_positive("pitch_lo", pitch_lo, "m")
-    hi = check_positive("pitch_hi", pitch_hi, "m")
+    R = check_length("turn_radius", turn_radius)
+    lo = check_length("pitch_lo", pitch_lo)
+    hi = check_length("pitch_hi", pitch_hi)
     if lo >= hi:
         raise InputError("pitch_hi", f"> pitch_lo = {lo:g} m (the pitch range is empty)", hi)
     theta_head = check_finite("theta_head", theta_head)

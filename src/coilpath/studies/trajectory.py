@@ -10,7 +10,7 @@ from ..budget import Cost, require
 from ..errors import InputError, check_bool, check_finite, check_positive
 from ..formation import Formation, bench_dragon
 from ..kinematics import RESOLUTION_FRACTION, ChainState, placement_cost, simulate, time_grid, time_grid_size
-from ..paths import CompositePath, inward_spiral, spiral_resolution
+from ..paths import CompositePath, check_length, inward_spiral, spiral_resolution
 
 __all__ = [
     "DEFAULT_THETA_HEAD",
@@ -73,7 +73,7 @@ def default_spiral_path(
         (see :func:`coilpath.kinematics.check_resolution`).
     """
     formation = check_formation(formation)
-    pitch = check_positive("pitch", pitch, "m")
+    pitch = check_length("pitch", pitch)
     theta_head = _check_theta_head(theta_head)
     check_bool("clockwise", clockwise)
     res = spiral_resolution(pitch, theta_head)  # scalars: refuse before building anything
@@ -115,7 +115,7 @@ class _Plan:
 
 def _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise) -> _Plan:
     formation = check_formation(formation)
-    pitch = check_positive("pitch", pitch, "m")
+    pitch = check_length("pitch", pitch)
     head_speed = check_positive("head_speed", head_speed, "m/s")
     theta_head = _check_theta_head(theta_head)
     check_bool("clockwise", clockwise)
