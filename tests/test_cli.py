@@ -19,7 +19,7 @@ def run_cli(*args):
 def test_trajectory_command_writes_csv_and_workbook(tmp_path, capsys):
     out = tmp_path / "r"
     assert run_cli("trajectory", "--end", "2", "--out", str(out), "--quiet") == 0
-    assert sorted(os.listdir(out)) == [MANIFEST, "result1.xlsx", "trajectory.csv"]
+    assert sorted(os.listdir(out)) == [MANIFEST, "result1.xlsx", "summary.json", "trajectory.csv"]
     first = read_sheets(out / "result1.xlsx")["位置"][0]
     assert first == (None, "0 s", "1 s", "2 s")
     assert capsys.readouterr().out == ""
@@ -31,10 +31,12 @@ def test_trajectory_command_writes_csv_and_workbook(tmp_path, capsys):
         (["--pitch", "0"], "pitch"),
         (["--pitch", "-1"], "pitch"),
         (["--pitch", "nan"], "pitch"),
-        (["--step", "0"], "dt"),
-        (["--speed", "0"], "head_speed"),
-        (["--theta", "0"], "theta_head"),
-        (["--end", "2000"], "t_end"),
+        # A flag's error names the flag and the scenario field it overrides.
+        (["--step", "0"], "--step (studies.trajectory.dt)"),
+        (["--speed", "0"], "--speed (motion.head_speed)"),
+        (["--theta", "0"], "--theta (path.start_turns)"),
+        (["--end", "2000"], "--end (studies.trajectory.t_end)"),
+        (["--step", "1e-9"], "--step (studies.trajectory.dt): placing 300,000,000,001 times"),
         (["--pitch", "abc"], "--pitch"),
         (["--bogus"], "--bogus"),
     ],
@@ -85,15 +87,15 @@ def test_run_console_script_end_to_end(tmp_path):
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (["contact", "--pitch", "0"], "pitch"),
-        (["contact", "--t-max", "-1"], "t_max"),
-        (["min-pitch", "--radius", "0"], "turn_radius"),
-        (["min-pitch", "--radius", "20"], "turn_radius"),
+        (["contact", "--pitch", "0"], "--pitch (path.pitch)"),
+        (["contact", "--t-max", "-1"], "--t-max (studies.first_contact.t_max)"),
+        (["min-pitch", "--radius", "0"], "--radius (turn.radius)"),
+        (["min-pitch", "--radius", "20"], "--radius (turn.radius)"),
         (["min-pitch", "--pitch-lo", "0.5", "--pitch-hi", "0.4"], "pitch"),
-        (["turnaround", "--ratio", "0"], "ratio"),
-        (["turnaround", "--radius", "3"], "turn_radius"),
+        (["turnaround", "--ratio", "0"], "--ratio (turn.arc_ratio)"),
+        (["turnaround", "--radius", "3"], "--radius (turn.radius)"),
         (["turnaround", "--entry-radius", "5"], "entry_radius"),
-        (["max-speed", "--limit", "0"], "speed_limit"),
+        (["max-speed", "--limit", "0"], "--limit (limits.speed_limit)"),
     ],
 )
 def test_study_commands_bad_input(tmp_path, monkeypatch, capsys, args, needle):

@@ -78,8 +78,8 @@ def test_study_commands_print_json(tmp_path, capsys):
     assert round(t["length_m"], 6) == 13.621245
     assert [round(v, 6) for v in t["radii_m"]] == [3.005418, 1.502709]
     assert [round(v, 6) for v in t["entry_m"]] == [-2.711856, -3.591078]
-    assert sorted(os.listdir(out)) == [MANIFEST, "result4.xlsx", "turnaround.csv"]
-    assert main(["max-speed", "--json"]) == 0
+    assert sorted(os.listdir(out)) == [MANIFEST, "result4.xlsx", "summary.json", "turnaround.csv"]
+    assert main(["max-speed", "--json", "--out", str(tmp_path / "m")]) == 0
     m = json.loads(capsys.readouterr().out)["max_head_speed"]
     assert round(m["speed_mps"], 6) == 1.246266 and m["handle"] == 3
     assert main(["contact", "--out", str(out), "--json"]) == 0
@@ -143,7 +143,7 @@ def test_sweep_command_errors(tmp_path, monkeypatch, capsys):
     assert main(["sweep", str(sweep), "--scheduler", "tcp://127.0.0.1:1", "--quiet", "--out", str(tmp_path / "o")]) == 2
     assert time.monotonic() - t0 < 15  # a clear error, not a hang
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "cannot reach the Dask scheduler" in err[0]
+    assert len(err) == 1 and "nothing listens at tcp://127.0.0.1:1" in err[0]
     assert not (tmp_path / "o").exists()
     bad = tmp_path / "b.toml"
     bad.write_text('[sweep]\ngrid."turn.radiu" = [4.5]\n', encoding="utf-8")

@@ -134,7 +134,7 @@ def test_commands_replace_an_earlier_result_as_a_whole(tmp_path, capsys, tiny):
     assert main(["trajectory", "--end", "1", "--out", str(out), "--quiet"]) == 0
     first = read_manifest(out)
     assert first["command"] == "trajectory"
-    assert sorted(os.listdir(out)) == sorted([MANIFEST, "result1.xlsx", "trajectory.csv"])
+    assert sorted(os.listdir(out)) == sorted([MANIFEST, "result1.xlsx", "summary.json", "trajectory.csv"])
     assert main(["run", str(tiny), "--out", str(out), "--quiet"]) == 0
     second = read_manifest(out)
     assert second["command"] == "run" and second["id"] != first["id"]
@@ -144,7 +144,7 @@ def test_commands_replace_an_earlier_result_as_a_whole(tmp_path, capsys, tiny):
     assert all((out / p).stat().st_size == n for p, n in listed.items())
     # No merging: the turnaround command's folder holds its own files only.
     assert main(["turnaround", "--start", "-1", "--end", "1", "--out", str(out), "--quiet"]) == 0
-    assert sorted(os.listdir(out)) == sorted([MANIFEST, "result4.xlsx", "turnaround.csv"])
+    assert sorted(os.listdir(out)) == sorted([MANIFEST, "result4.xlsx", "summary.json", "turnaround.csv"])
     assert staging(tmp_path) == []
     assert capsys.readouterr().err == ""
 

@@ -17,6 +17,8 @@ STUDY_FUNCTIONS = {
     "turnaround": studies.turnaround_geometry,
     "turn_motion": studies.turn_motion,
     "max_speed": studies.max_head_speed,
+    "entry_radius": studies.entry_radius_study,
+    "collision_probability": studies.collision_probability_peak,
 }
 
 

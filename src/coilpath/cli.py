@@ -20,7 +20,6 @@ from rich.table import Table
 
 from . import __version__, io
 from .errors import CoilpathError
-from .formation import bench_dragon
 
 try:  # recent typer ships its own copy of click
     from typer._click.exceptions import ClickException
@@ -76,7 +75,11 @@ ScenarioArg = Annotated[
 
 
 class _Stages:
-    """A rich progress bar over named stages (on stderr), or nothing when quiet."""
+    """A rich progress bar over named stages (on stderr), or nothing when quiet.
+
+    The bar appears with the first stage, so that input refused by the pre-flight
+    checks prints its one line and nothing else.
+    """
 
     def __init__(self, names: tuple[str, ...], enabled: bool) -> None:
         self.enabled = enabled
@@ -84,7 +87,12 @@ class _Stages:
         self.progress = None
 
     def __enter__(self):
-        if self.enabled:
+        return self
+
+    def step(self, name: str) -> None:
+        if not self.enabled:
+            return
+        if self.progress is None:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             self.progress = Progress(
@@ -92,12 +100,8 @@ class _Stages:
             )
             self.progress.__enter__()
             self.task = self.progress.add_task("starting", total=len(self.names))
-        return self
-
-    def step(self, name: str) -> None:
-        if self.progress is not None:
-            done = self.names.index(name) if name in self.names else len(self.names)
-            self.progress.update(self.task, description=name, completed=done)
+        done = self.names.index(name) if name in self.names else len(self.names)
+        self.progress.update(self.task, description=name, completed=done)
 
     def __exit__(self, *exc):
         if self.progress is not None:
@@ -114,25 +118,114 @@ def _emit(data: dict, as_json: bool, quiet: bool, text: str) -> None:
         out.print(text)
 
 
-@app.command()
-def run(
-    scenario: ScenarioArg = None,
-    out_dir: OutOpt = Path("results"),
-    animate: Annotated[
-        bool, typer.Option("--animate", help="Also write animation.gif (and .mp4 with ffmpeg).")
-    ] = False,
-    quiet: QuietOpt = False,
-    as_json: JsonOpt = False,
-) -> None:
-    """Run every study of a scenario; write tables, workbooks and figures (default: results/)."""
-    from .runner import STAGES, run_scenario
+MaxMemoryOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--max-memory", help="Memory budget (GiB) of each study; default half of this machine's.", show_default=False
+    ),
+]
+MaxSecondsOpt = Annotated[
+    float | None,
+    typer.Option("--max-seconds", help="Budget of estimated run time (s); default 300.", show_default=False),
+]
+
+#: The scenario fields behind the budget flags of every command.
+_BUDGET_FLAGS = {"--max-memory": "budget.max_memory_gib", "--max-seconds": "budget.max_seconds"}
+
+
+def _flag_name(field: str, flags: dict[str, str]) -> str | None:
+    """The flag that set scenario field ``field`` (possibly with a note in brackets), if any."""
+    base = field.split(" ", 1)[0]
+    return next((flag for flag, f in flags.items() if f == base), None)
+
+
+def _in_flag_terms(e: CoilpathError, flags: dict[str, str], given: set[str]) -> CoilpathError:
+    """``e`` restated to name the flag (and its scenario field) when a flag of this command set that field."""
+    from .budget import BudgetError
+    from .errors import InputError
+    from .scenario import ScenarioError
+
+    def label(field: str) -> str | None:
+        flag = _flag_name(field, flags)
+        return f"{flag} ({field})" if flag in given else None
+
+    if isinstance(e, ScenarioError):
+        problems = []
+        for line in e.problems:
+            head, sep, rest = line.partition(": ")
+            field, sep2, msg = rest.partition(": ")
+            new = label(field) if head == "scenario" and sep and sep2 else None
+            problems.append(f"{new}: {msg}" if new else line)
+        return ScenarioError(problems)
+    field = getattr(e, "field", None)
+    new = label(field) if isinstance(field, str) else None
+    if new is None:
+        return e
+    if isinstance(e, BudgetError):
+        return e.with_field(new)
+    if isinstance(e, InputError):
+        return InputError(new, e.allowed, e.value)
+    return e
+
+
+#: The study toggles of a scenario: a study command enables its own and no other.
+_TOGGLES = (
+    "trajectory",
+    "first_contact",
+    "min_pitch",
+    "turnaround",
+    "max_speed",
+    "collision_probability",
+    "entry_radius",
+)
+
+
+def _command_scenario(
+    file: Path | None, flags: dict[str, str], values: dict[str, object], only: tuple[str, ...] | None
+):
+    """The scenario of a command: the file (default: the paper's echelon) with the flags given as overrides.
+
+    ``values`` maps flags to the values given (``None``: not given); ``only`` restricts
+    the run to these studies, without figures or animation (the study commands).
+    """
     from .scenario import load_scenario
 
-    sc = load_scenario(scenario)
+    sc = load_scenario(file)
+    given = {flag for flag, v in values.items() if v is not None}
+    overrides = {flags[flag]: values[flag] for flag in given}
+    if only is not None:
+        overrides |= {f"studies.{name}.enabled": name in only for name in _TOGGLES}
+        overrides |= {"outputs.figures": False, "outputs.animation": False}
+    try:
+        return sc.with_overrides(overrides), given
+    except CoilpathError as e:
+        raise _in_flag_terms(e, flags, given) from None
+
+
+def _run_command(
+    file: Path | None,
+    flags: dict[str, str],
+    values: dict[str, object],
+    *,
+    only: tuple[str, ...] | None,
+    out_dir: Path,
+    quiet: bool,
+    as_json: bool,
+    animate: bool = False,
+    command: str = "run",
+) -> None:
+    """scenario → pre-flight → studies → files: ``coilpath run`` and every study command."""
+    from .runner import STAGES, run_scenario
+
+    flags = {**flags, **_BUDGET_FLAGS}
+    sc, given = _command_scenario(file, flags, values, only)
     target = io.check_output(out_dir)  # refuse a folder that is not coilpath's before any work
     stages = (*STAGES, "animation") if animate or sc.outputs.animation else STAGES
-    with _Stages(stages, not quiet and not as_json) as bar:
-        report = run_scenario(sc, target, step=bar.step, animate=animate or None)
+    try:
+        with _Stages(stages, not quiet and not as_json) as bar:
+            report = run_scenario(sc, target, step=bar.step, animate=animate or None, command=command)
+    except CoilpathError as e:
+        raise _in_flag_terms(e, flags, given) from None
     if as_json:
         print(json.dumps(report.summary, ensure_ascii=False))
         return
@@ -142,201 +235,249 @@ def run(
 
 
 @app.command()
-def validate(scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML).")]) -> None:
-    """Check a scenario file and report every problem at once (field path and allowed range)."""
-    from .scenario import ScenarioError, load_scenario
+def run(
+    scenario: ScenarioArg = None,
+    out_dir: OutOpt = Path("results"),
+    animate: Annotated[
+        bool, typer.Option("--animate", help="Also write animation.gif (and .mp4 with ffmpeg).")
+    ] = False,
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run every study of a scenario; write tables, workbooks and figures (default: results/)."""
+    _run_command(
+        scenario,
+        {},
+        {"--max-memory": max_memory, "--max-seconds": max_seconds},
+        only=None,
+        out_dir=out_dir,
+        quiet=quiet,
+        as_json=as_json,
+        animate=animate,
+    )
+
+
+@app.command()
+def validate(
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML).")],
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
+) -> None:
+    """Check a scenario file as `run` would, without running it: every field, every study's preconditions and cost."""
+    from .budget import format_bytes, limit
+    from .runner import preflight
+    from .scenario import ScenarioError
 
     try:
-        sc = load_scenario(scenario)
+        sc, given = _command_scenario(
+            scenario, _BUDGET_FLAGS, {"--max-memory": max_memory, "--max-seconds": max_seconds}, None
+        )
     except ScenarioError as e:
         for line in e.problems:
             print(line, file=sys.stderr)
         raise Exit(2) from None
-    n_bodies = sc.formation.n_bodies  # counted from the runs: validate builds nothing big
-    enabled = [name for name, st in sc.studies if st.enabled]
-    print(f"{scenario}: ok — {sc.name!r}, {n_bodies} bodies, studies: {', '.join(enabled) or 'none'}")
+    try:
+        with limit(**sc.budget_limits()):
+            plan = preflight(sc)
+    except CoilpathError as e:
+        raise _in_flag_terms(e, _BUDGET_FLAGS, given) from None
+    seconds = sum(c.seconds for _, c in plan)
+    memory = max((c.bytes for _, c in plan), default=0.0)
+    studies = ", ".join(dict.fromkeys(name for name, _ in plan)) or "none"
+    print(
+        f"{scenario}: ok — {sc.name!r}, {sc.formation.n_bodies} bodies, studies: {studies}; "
+        f"estimated {seconds:.3g} s, peak memory {format_bytes(memory)}"
+    )
 
 
-PitchOpt = Annotated[float, typer.Option(help="Spiral pitch (m), > 0.")]
-SpeedOpt = Annotated[float, typer.Option("--speed", help="Lead speed (m/s), > 0.")]
-TurnsOpt = Annotated[float, typer.Option("--theta", help="Lead's spiral angle at t = 0, in turns (16 = θ 32π).")]
-RadiusOpt = Annotated[float, typer.Option("--radius", help="Turning-area radius R (m), > 0.")]
-RatioOpt = Annotated[float, typer.Option("--ratio", help="First arc radius over the second, k > 0.")]
+PitchOpt = Annotated[float | None, typer.Option(help="Spiral pitch (m), > 0.", show_default=False)]
+SpeedOpt = Annotated[float | None, typer.Option("--speed", help="Lead speed (m/s), > 0.", show_default=False)]
+TurnsOpt = Annotated[
+    float | None,
+    typer.Option("--theta", help="Lead's spiral angle at t = 0, in turns (16 = θ 32π).", show_default=False),
+]
+RadiusOpt = Annotated[
+    float | None, typer.Option("--radius", help="Turning-area radius R (m), > 0.", show_default=False)
+]
+RatioOpt = Annotated[
+    float | None, typer.Option("--ratio", help="First arc radius over the second, k > 0.", show_default=False)
+]
+StudyScenarioArg = Annotated[
+    Path | None,
+    typer.Argument(
+        help="Scenario file (TOML); the flags override its fields. Default: the paper's 223-agent echelon.",
+        show_default=False,
+    ),
+]
+
+
+def _opt(help_text: str, *names: str):
+    return typer.Option(*names, help=help_text, show_default=False)
 
 
 @app.command("trajectory")
 def trajectory_cmd(
-    start: Annotated[float, typer.Option(help="First time (s).")] = 0.0,
-    end: Annotated[float, typer.Option(help="Last time (s).")] = 300.0,
-    step: Annotated[float, typer.Option(help="Time step (s), > 0.")] = 1.0,
-    pitch: PitchOpt = 0.55,
-    speed: SpeedOpt = 1.0,
-    theta: TurnsOpt = 16.0,
-    out_dir: OutOpt = Path("results"),
+    scenario: StudyScenarioArg = None,
+    start: Annotated[float | None, _opt("First time (s); studies.trajectory.t_start.")] = None,
+    end: Annotated[float | None, _opt("Last time (s); studies.trajectory.t_end.")] = None,
+    step: Annotated[float | None, _opt("Time step (s), > 0; studies.trajectory.dt.")] = None,
+    pitch: PitchOpt = None,
+    speed: SpeedOpt = None,
+    theta: TurnsOpt = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-trajectory"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """Positions and exact speeds of every handle on the inward spiral: trajectory.csv and result1.xlsx."""
-    from .studies import trajectory
-
-    target = io.check_output(out_dir)
-    formation = bench_dragon()
-    res = trajectory(
-        formation, pitch=pitch, head_speed=speed, theta_head=2 * np.pi * theta, t_start=start, t_end=end, dt=step
-    )
-    names = formation.labels()
-    with io.staged_output(target, command="trajectory") as stage:
-        io.write_state_csv(stage / "trajectory.csv", res.state, names)
-        io.write_table_workbook(stage / "result1.xlsx", res.state, names)
-    s = res.summary()
-    _emit(
-        {"trajectory": s},
-        as_json,
-        quiet,
-        f"{s['handles']} handles, t = {s['t_start_s']:g}…{s['t_end_s']:g} s every {s['dt_s']:g} s: "
-        f"wrote trajectory.csv and result1.xlsx to {out_dir}/",
+    """Positions and exact speeds of every handle on the inward spiral: trajectory.csv, result1.xlsx."""
+    flags = {
+        "--start": "studies.trajectory.t_start",
+        "--end": "studies.trajectory.t_end",
+        "--step": "studies.trajectory.dt",
+        "--pitch": "path.pitch",
+        "--speed": "motion.head_speed",
+        "--theta": "path.start_turns",
+    }
+    values = {"--start": start, "--end": end, "--step": step, "--pitch": pitch, "--speed": speed, "--theta": theta}
+    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
+    _run_command(
+        scenario,
+        flags,
+        values,
+        only=("trajectory",),
+        out_dir=out_dir,
+        quiet=quiet,
+        as_json=as_json,
+        command="trajectory",
     )
 
 
 @app.command("contact")
 def contact_cmd(
-    pitch: PitchOpt = 0.55,
-    speed: SpeedOpt = 1.0,
-    theta: TurnsOpt = 16.0,
-    t_max: Annotated[float | None, typer.Option(help="End of the scanned window (s).")] = None,
-    out_dir: OutOpt = Path("results"),
+    scenario: StudyScenarioArg = None,
+    pitch: PitchOpt = None,
+    speed: SpeedOpt = None,
+    theta: TurnsOpt = None,
+    t_max: Annotated[float | None, _opt("End of the scanned window (s); studies.first_contact.t_max.")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-contact"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """First contact between non-neighbour bodies on the inward spiral; writes result2.xlsx at that instant."""
-    from .studies import first_contact
-
-    target = io.check_output(out_dir)
-    formation = bench_dragon()
-    fc = first_contact(formation, pitch=pitch, head_speed=speed, theta_head=2 * np.pi * theta, t_max=t_max)
-    if fc.found:
-        names = formation.labels()
-        with io.staged_output(target, command="contact") as stage:
-            io.write_snapshot_workbook(stage / "result2.xlsx", fc.state, names)
-            io.write_state_csv(stage / "first_contact.csv", fc.state, names)
-        i, j = fc.bodies
-        x, y = fc.head_xy_m
-        text = (
-            f"first contact at t = {fc.time_s:.6f} s between body {i} and body {j}; lead at "
-            f"({x:.6f}, {y:.6f}) m, spiral angle θ = {fc.head_polar_angle_rad:.6f} rad; "
-            f"wrote result2.xlsx and first_contact.csv to {out_dir}/"
-        )
-    else:
-        lo, hi = fc.t_window_s
-        text = f"no contact in the scanned window {lo:g}–{hi:g} s"
-    _emit({"first_contact": fc.summary()}, as_json, quiet, text)
+    """First contact between non-neighbour bodies on the inward spiral: result2.xlsx at that instant."""
+    flags = {
+        "--pitch": "path.pitch",
+        "--speed": "motion.head_speed",
+        "--theta": "path.start_turns",
+        "--t-max": "studies.first_contact.t_max",
+    }
+    values = {"--pitch": pitch, "--speed": speed, "--theta": theta, "--t-max": t_max}
+    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
+    _run_command(
+        scenario,
+        flags,
+        values,
+        only=("first_contact",),
+        out_dir=out_dir,
+        quiet=quiet,
+        as_json=as_json,
+        command="contact",
+    )
 
 
 @app.command("min-pitch")
 def min_pitch_cmd(
-    radius: RadiusOpt = 4.5,
-    pitch_lo: Annotated[float, typer.Option(help="Lower end of the pitch search (m).")] = 0.35,
-    pitch_hi: Annotated[float, typer.Option(help="Upper end of the pitch search (m).")] = 0.55,
-    theta: TurnsOpt = 16.0,
+    scenario: StudyScenarioArg = None,
+    radius: RadiusOpt = None,
+    pitch_lo: Annotated[float | None, _opt("Lower end of the pitch search (m); studies.min_pitch.pitch_lo.")] = None,
+    pitch_hi: Annotated[float | None, _opt("Upper end of the pitch search (m); studies.min_pitch.pitch_hi.")] = None,
+    theta: TurnsOpt = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-min-pitch"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Smallest spiral pitch that lets the lead reach the turning circle with no contact on the way in."""
-    from .studies import min_pitch
-
-    mp = min_pitch(
-        bench_dragon(), turn_radius=radius, pitch_lo=pitch_lo, pitch_hi=pitch_hi, theta_head=2 * np.pi * theta
+    flags = {
+        "--radius": "turn.radius",
+        "--pitch-lo": "studies.min_pitch.pitch_lo",
+        "--pitch-hi": "studies.min_pitch.pitch_hi",
+        "--theta": "path.start_turns",
+    }
+    values = {"--radius": radius, "--pitch-lo": pitch_lo, "--pitch-hi": pitch_hi, "--theta": theta}
+    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
+    _run_command(
+        scenario, flags, values, only=("min_pitch",), out_dir=out_dir, quiet=quiet, as_json=as_json, command="min-pitch"
     )
-    _emit({"min_pitch": mp.summary()}, as_json, quiet, f"minimum pitch to reach R = {radius:g} m: {mp.pitch_m:.6f} m")
+
+
+_TURN_FLAGS = {"--pitch": "turn.pitch", "--radius": "turn.radius", "--ratio": "turn.arc_ratio"}
 
 
 @app.command("turnaround")
 def turnaround_cmd(
-    pitch: PitchOpt = 1.7,
-    radius: RadiusOpt = 4.5,
-    ratio: RatioOpt = 2.0,
+    scenario: StudyScenarioArg = None,
+    pitch: Annotated[float | None, _opt("Pitch of the turn's spirals (m), > 0; turn.pitch.")] = None,
+    radius: RadiusOpt = None,
+    ratio: RatioOpt = None,
     entry_radius: Annotated[
         list[float] | None,
-        typer.Option(help="Start the turn further in, at radius R' <= R (m); repeat to compare several."),
+        _opt("Start the turn further in, at radius R' <= R (m); repeat to compare several (entry_radius.csv)."),
     ] = None,
-    speed: SpeedOpt = 1.0,
-    start: Annotated[float, typer.Option(help="First time (s), 0 = the lead at the entry point.")] = -100.0,
-    end: Annotated[float, typer.Option(help="Last time (s).")] = 100.0,
-    step: Annotated[float, typer.Option(help="Time step (s), > 0.")] = 1.0,
-    out_dir: OutOpt = Path("results"),
+    speed: SpeedOpt = None,
+    start: Annotated[
+        float | None, _opt("First time (s), 0 = the lead at the entry; studies.turnaround.t_start.")
+    ] = None,
+    end: Annotated[float | None, _opt("Last time (s); studies.turnaround.t_end.")] = None,
+    step: Annotated[float | None, _opt("Time step (s), > 0; studies.turnaround.dt.")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-turnaround"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """The S-curve turnaround: geometry, motion through the turn (result4.xlsx); with --entry-radius, shorter turns."""
-    from .studies import entry_radius_study, turn_motion, turnaround_geometry
-
-    target = None if entry_radius else io.check_output(out_dir)  # --entry-radius writes nothing
-    formation = bench_dragon()
-    if entry_radius:
-        study = entry_radius_study(formation, pitch=pitch, turn_radius=radius, ratio=ratio, entry_radii=entry_radius)
-        rows = [r.summary() if hasattr(r, "summary") else r for r in study.rows]
-        if as_json:
-            print(json.dumps({"entry_radius_study": rows}, ensure_ascii=False, default=float))
-            return
-        if not quiet:
-            table = Table(title=f"turns starting at R' <= R = {radius:g} m")
-            for col in ("R' (m)", "length (m)", "min clearance (m)", "inside R", "link fits", "feasible"):
-                table.add_column(col, justify="right")
-            yes = {True: "yes", False: "no"}
-            for r in study.rows:
-                clear = "—" if not np.isfinite(r.min_clearance) else f"{r.min_clearance:.6f}"
-                table.add_row(
-                    f"{r.entry_radius:.6f}",
-                    f"{r.length:.6f}",
-                    clear,
-                    yes[bool(r.inside)],
-                    yes[bool(r.link_fits)],
-                    yes[bool(r.feasible)],
-                )
-            out.print(table)
-            if study.shortest is not None:
-                out.print(
-                    f"shortest collision-free turn: R' = {study.shortest.entry_radius:.6f} m, "
-                    f"length {study.shortest.length:.6f} m"
-                )
-        return
-    geo = turnaround_geometry(pitch=pitch, turn_radius=radius, ratio=ratio)
-    tm = turn_motion(
-        formation, pitch=pitch, head_speed=speed, turn_radius=radius, ratio=ratio, t_start=start, t_end=end, dt=step
-    )
-    names = formation.labels()
-    with io.staged_output(target, command="turnaround") as stage:
-        io.write_table_workbook(stage / "result4.xlsx", tm.state, names)
-        io.write_state_csv(stage / "turnaround.csv", tm.state, names)
-    (ex, ey), (r1, r2) = geo.entry, geo.radii
-    _emit(
-        {"turnaround": geo.summary()},
-        as_json,
-        quiet,
-        f"S-curve: length {geo.length:.6f} m, radii {r1:.6f} / {r2:.6f} m, entry ({ex:.6f}, {ey:.6f}) m; "
-        f"wrote result4.xlsx and turnaround.csv to {out_dir}/",
+    """The S-curve turnaround and the motion through it (result4.xlsx); with --entry-radius, shorter turns."""
+    flags = {
+        **_TURN_FLAGS,
+        "--speed": "motion.head_speed",
+        "--start": "studies.turnaround.t_start",
+        "--end": "studies.turnaround.t_end",
+        "--step": "studies.turnaround.dt",
+        "--entry-radius": "studies.entry_radius.radii",
+    }
+    values = {"--pitch": pitch, "--radius": radius, "--ratio": ratio, "--speed": speed}
+    values |= {"--start": start, "--end": end, "--step": step, "--entry-radius": entry_radius or None}
+    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
+    only = ("entry_radius",) if entry_radius else ("turnaround",)
+    _run_command(
+        scenario, flags, values, only=only, out_dir=out_dir, quiet=quiet, as_json=as_json, command="turnaround"
     )
 
 
 @app.command("max-speed")
 def max_speed_cmd(
-    pitch: PitchOpt = 1.7,
-    radius: RadiusOpt = 4.5,
-    ratio: RatioOpt = 2.0,
-    limit: Annotated[float, typer.Option(help="Speed limit of every handle (m/s), > 0.")] = 2.0,
+    scenario: StudyScenarioArg = None,
+    pitch: Annotated[float | None, _opt("Pitch of the turn's spirals (m), > 0; turn.pitch.")] = None,
+    radius: RadiusOpt = None,
+    ratio: RatioOpt = None,
+    limit: Annotated[float | None, _opt("Speed limit of every handle (m/s), > 0; limits.speed_limit.")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-max-speed"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Largest constant lead speed that keeps every handle under the speed limit through the whole turn."""
-    from .studies import max_head_speed
-
-    ms = max_head_speed(bench_dragon(), pitch=pitch, turn_radius=radius, ratio=ratio, speed_limit=limit)
-    _emit(
-        {"max_head_speed": ms.summary()},
-        as_json,
-        quiet,
-        f"maximum lead speed {ms.speed_mps:.6f} m/s (peak speed ratio {ms.peak_ratio:.6f} at handle {ms.handle}, "
-        f"t ≈ {ms.at_time_s:.2f} s at 1 m/s)",
+    flags = {**_TURN_FLAGS, "--limit": "limits.speed_limit"}
+    values = {"--pitch": pitch, "--radius": radius, "--ratio": ratio, "--limit": limit}
+    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
+    _run_command(
+        scenario, flags, values, only=("max_speed",), out_dir=out_dir, quiet=quiet, as_json=as_json, command="max-speed"
     )
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "speed_labels",
     "staged_output",
     "time_labels",
+    "write_rows_csv",
     "write_snapshot_workbook",
     "write_state_csv",
     "write_summary",
@@ -87,6 +88,45 @@ def write_state_csv(path: Path, state: ChainState, labels: Sequence[str]) -> Non
                 strict=True,
             )
         )
+
+
+def _flat(row: dict) -> dict:
+    """A summary row with its lists spread over columns ``name.0``, ``name.1``, …"""
+    out = {}
+    for k, v in row.items():
+        if isinstance(v, list | tuple):
+            out.update({f"{k}.{i}": x for i, x in enumerate(v)})
+        else:
+            out[k] = v
+    return out
+
+
+def _cell(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{round(v, DECIMALS) + 0.0:.6f}" if np.isfinite(v) else ""
+    return "" if v is None else str(v)
+
+
+def write_rows_csv(path: Path, rows: Sequence[dict]) -> None:
+    """A CSV of summary rows (one dict per row, the same keys): floats to 6 decimals, lists spread out.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "rows.csv"
+    >>> write_rows_csv(f, [{"r_m": 4.4, "pair": [0, 16], "ok": True}])
+    >>> print(f.read_text(encoding="utf-8").strip())
+    r_m,pair.0,pair.1,ok
+    4.400000,0,16,true
+    """
+    flat = [_flat(r) for r in rows]
+    columns = list(flat[0]) if flat else []
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(columns)
+        w.writerows([_cell(r.get(c)) for c in columns] for r in flat)
 
 
 def write_table_workbook(path: Path, state: ChainState, names: Sequence[str]) -> None:

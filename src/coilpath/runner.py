@@ -1,8 +1,13 @@
-"""The ``coilpath run`` pipeline: run every study of a scenario and write its outputs.
+"""The one pipeline of every command: scenario → pre-flight → studies → result files.
 
-Interface layer: it calls the studies, then the writers in :mod:`coilpath.io` and
-the figures in :mod:`coilpath.plot`, into a staging folder that
-:func:`coilpath.io.staged_output` publishes only when everything succeeded.
+Interface layer. :func:`preflight` validates every enabled study's parameters and
+preconditions and checks its cost against the budget without computing anything
+big (``coilpath validate`` stops there); :func:`run_scenario` then runs the studies
+through :func:`run_study` and writes their files with the writers of
+:mod:`coilpath.io` and the figures of :mod:`coilpath.plot` into a staging folder
+that :func:`coilpath.io.staged_output` publishes only when everything succeeded.
+The study commands (``coilpath trajectory``, ``contact``, …) are ``run`` with one
+study enabled.
 """
 
 from __future__ import annotations
@@ -15,11 +20,23 @@ from pathlib import Path
 import numpy as np
 
 from . import io
-from .budget import BudgetError
+from .budget import BudgetError, Cost, require
 from .errors import CoilpathError, InputError
 from .scenario import Scenario
 
-__all__ = ["STAGES", "RunReport", "run_default", "run_scenario"]
+__all__ = [
+    "STAGES",
+    "STUDY_FIELDS",
+    "RunReport",
+    "in_scenario_terms",
+    "planned_studies",
+    "preflight",
+    "run_default",
+    "run_scenario",
+    "run_study",
+    "scenario_field",
+    "study_arguments",
+]
 
 # Published reference numbers (DESIGN.md §4) shown beside ours for the contest geometry.
 REFERENCES = {
@@ -35,7 +52,16 @@ REFERENCES = {
 }
 
 #: Stages of a run, for progress displays.
-STAGES = ("trajectory", "first contact", "minimum pitch", "turnaround", "maximum lead speed", "figures")
+STAGES = (
+    "trajectory",
+    "collision probability",
+    "first contact",
+    "minimum pitch",
+    "turnaround",
+    "maximum lead speed",
+    "entry radii",
+    "figures",
+)
 
 
 @dataclass
@@ -98,6 +124,18 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "entry_radius": "turn.entry_radius",
         "speed_limit": "limits.speed_limit",
     },
+    "entry_radius": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radii": "studies.entry_radius.radii",
+    },
+    # Over the trajectory's states (the study's first argument).
+    "collision_probability": {
+        "sigma": "uncertainty.sigma",
+        "n_samples": "uncertainty.samples",
+        "seed": "uncertainty.seed",
+    },
 }
 
 
@@ -128,6 +166,10 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "studies.turnaround.t_start": w.turnaround.t_start,
         "studies.turnaround.t_end": w.turnaround.t_end,
         "studies.turnaround.dt": w.turnaround.dt,
+        "studies.entry_radius.radii": tuple(w.entry_radius.radii),
+        "uncertainty.sigma": sc.uncertainty.sigma,
+        "uncertainty.samples": sc.uncertainty.samples,
+        "uncertainty.seed": sc.uncertainty.seed,
     }
     return {param: values[field] for param, field in STUDY_FIELDS[name].items()}
 
@@ -160,12 +202,14 @@ def in_scenario_terms(err: CoilpathError, name: str) -> CoilpathError:
     return new
 
 
-def run_study(sc: Scenario, formation, name: str):
+def run_study(sc: Scenario, formation, name: str, state=None):
     """Run one study with its parameters taken from the scenario; returns the study's result object.
 
-    ``name`` is one of ``"trajectory"``, ``"first_contact"``, ``"min_pitch"``,
-    ``"turnaround"`` (the S-curve geometry), ``"turn_motion"`` and ``"max_speed"``.
-    Errors name the scenario field that caused them (:func:`in_scenario_terms`).
+    ``name`` is a key of :data:`STUDY_FIELDS`: ``"trajectory"``, ``"first_contact"``,
+    ``"min_pitch"``, ``"turnaround"`` (the S-curve geometry), ``"turn_motion"``,
+    ``"max_speed"``, ``"entry_radius"`` or ``"collision_probability"`` (over
+    ``state``, the trajectory's :class:`~coilpath.kinematics.ChainState`). Errors
+    name the scenario field that caused them (:func:`in_scenario_terms`).
     """
     from . import studies
 
@@ -176,6 +220,10 @@ def run_study(sc: Scenario, formation, name: str):
         "turnaround": lambda _formation, **kw: studies.turnaround_geometry(**kw),
         "turn_motion": studies.turn_motion,
         "max_speed": studies.max_head_speed,
+        "entry_radius": studies.entry_radius_study,
+        "collision_probability": lambda _formation, **kw: studies.collision_probability_peak(
+            state, _formation, kw.pop("sigma"), **kw
+        ),
     }
     if name not in study:
         raise ValueError(f"unknown study {name!r}")
@@ -184,6 +232,114 @@ def run_study(sc: Scenario, formation, name: str):
         return study[name](formation, **kwargs)
     except CoilpathError as e:
         raise in_scenario_terms(e, name) from None
+
+
+def planned_studies(sc: Scenario) -> list[str]:
+    """The studies a run of ``sc`` computes, in order (keys of :data:`STUDY_FIELDS`, plus ``"animation"``).
+
+    ``collision_probability`` runs over the trajectory, so only with the trajectory
+    enabled and ``uncertainty.sigma > 0``; ``turnaround`` is the S-curve geometry
+    and the motion through it (``turn_motion``).
+    """
+    w = sc.studies
+    names = []
+    if w.trajectory.enabled:
+        names.append("trajectory")
+        if w.collision_probability.enabled and sc.uncertainty.sigma > 0:
+            names.append("collision_probability")
+    if w.first_contact.enabled:
+        names.append("first_contact")
+    if w.min_pitch.enabled:
+        names.append("min_pitch")
+    if w.turnaround.enabled:
+        names += ["turnaround", "turn_motion"]
+    if w.max_speed.enabled:
+        names.append("max_speed")
+    if w.entry_radius.enabled:
+        names.append("entry_radius")
+    return names
+
+
+def _animation_window(sc: Scenario) -> dict:
+    """Turn-motion arguments of the animation: 120 frames over at least ±60 s of the turn."""
+    w = sc.studies.turnaround
+    span = max(abs(w.t_start), abs(w.t_end), 60.0)
+    return {**study_arguments(sc, "turn_motion"), "t_start": -span, "t_end": span, "dt": 2 * span / 119}
+
+
+def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> list[tuple[str, Cost]]:
+    """Every check of a run that needs no computation: parameters, preconditions and costs.
+
+    Each planned study's cost function (``coilpath.studies.*_cost``) validates its
+    parameters exactly as the study will and estimates its memory and time; each
+    estimate, and their sum, must fit the budget in force (:mod:`coilpath.budget`).
+    ``coilpath validate`` runs this and stops; ``coilpath run`` runs it before it
+    writes or computes anything.
+
+    Parameters
+    ----------
+    sc : Scenario
+    formation : Formation, optional
+        ``sc.build_formation()`` by default (cheap: built from runs of bodies).
+    animate : bool, optional
+        Include the animation; default ``sc.outputs.animation``.
+
+    Returns
+    -------
+    list of (str, Cost)
+        The planned studies and their estimates, in run order.
+
+    Raises
+    ------
+    CoilpathError
+        Naming the scenario field at fault (:func:`in_scenario_terms`); a
+        :class:`~coilpath.budget.BudgetError` when a study will not fit.
+    """
+    from . import studies
+
+    formation = sc.build_formation() if formation is None else formation
+    cost_of = {
+        "trajectory": studies.trajectory_cost,
+        "first_contact": studies.first_contact_cost,
+        "min_pitch": studies.min_pitch_cost,
+        "turnaround": lambda _formation, **kw: Cost(what="the S-curve geometry"),
+        "turn_motion": studies.turn_motion_cost,
+        "max_speed": studies.max_head_speed_cost,
+        "entry_radius": studies.entry_radius_study_cost,
+    }
+    plan = []
+    names = planned_studies(sc)
+    for name in names:
+        try:
+            if name == "collision_probability":
+                kw = study_arguments(sc, name)
+                n_times = _window_size(sc.studies.trajectory)
+                cost = studies.collision_probability_peak_cost(n_times, formation, kw.pop("sigma"), **kw)
+            else:
+                cost = cost_of[name](formation, **study_arguments(sc, name))
+            require(cost, cost.field)
+        except CoilpathError as e:
+            raise in_scenario_terms(e, name) from None
+        plan.append((name, cost))
+    if animate if animate is not None else sc.outputs.animation:
+        try:
+            cost = studies.turn_motion_cost(formation, **_animation_window(sc))
+            require(cost)
+        except CoilpathError as e:
+            raise in_scenario_terms(e, "turn_motion") from None
+        plan.append(("animation", cost))
+    if plan:
+        total = plan[0][1]
+        for _, c in plan[1:]:
+            total = total + c
+        biggest = max(plan, key=lambda nc: nc[1].seconds)
+        require(total, scenario_field(biggest[0], biggest[1].field))
+    return plan
+
+
+def _window_size(w) -> int:
+    """Number of times of a validated study window (the scenario bounds it)."""
+    return int((w.t_end - w.t_start) // w.dt) + 1
 
 
 def run_default(out_dir: Path | str, *, step: Callable[[str], None] | None = None) -> RunReport:
@@ -195,142 +351,198 @@ def _fmt_xy(p) -> str:
     return f"({p[0]:.6f}, {p[1]:.6f})"
 
 
+@dataclass
+class _Run:
+    """What the study stages of one run share: the scenario, the staging folder, the report so far."""
+
+    sc: Scenario
+    formation: object
+    stage: Path
+    report: RunReport
+    results: dict = field(default_factory=dict)
+
+    @property
+    def names(self) -> list[str]:
+        return self.formation.labels()
+
+    @property
+    def contest(self) -> bool:
+        return self.sc.is_contest_geometry()
+
+    @property
+    def books(self) -> bool:
+        wb = self.sc.outputs.workbooks
+        return wb == "always" or (wb == "auto" and self.contest)
+
+    def ref(self, key: str) -> str:
+        """The published reference for the contest geometry, else nothing."""
+        return REFERENCES[key] if self.contest else ""
+
+    def study(self, name: str):
+        res = run_study(self.sc, self.formation, name, self.results.get("trajectory_state"))
+        self.results[name] = res
+        return res
+
+    def headline(self, quantity: str, value: str, reference: str = "") -> None:
+        self.report.headlines.append((quantity, value, reference))
+
+
+def _trajectory(r: _Run) -> None:
+    traj = r.study("trajectory")
+    r.results["trajectory_state"] = traj.state
+    r.report.summary["trajectory"] = traj.summary()
+    if r.sc.outputs.csv:
+        io.write_state_csv(r.stage / "trajectory.csv", traj.state, r.names)
+    if r.books:
+        io.write_table_workbook(r.stage / "result1.xlsx", traj.state, r.names)
+    w = r.sc.studies.trajectory
+    default_window = (w.t_start, w.t_end, w.dt) == (0.0, 300.0, 1.0)
+    t_end = traj.t[-1]
+    r.headline(f"lead (x, y) at {t_end:g} s", _fmt_xy(traj.state.xy[-1, 0]), r.ref("head300") * default_window)
+    r.headline(
+        f"speed of handle 1 at {t_end:g} s", f"{traj.state.speed[-1, 1]:.6f} m/s", r.ref("v1_300") * default_window
+    )
+
+
+def _collision_probability(r: _Run) -> None:
+    peak = r.study("collision_probability")
+    r.report.summary["collision_probability"] = peak.summary()
+    i, j = peak.peak_pair
+    r.headline(
+        f"peak collision probability (σ = {peak.sigma_m:g} m)",
+        f"{peak.peak_probability:.3e} at t = {peak.peak_time_s:g} s, bodies {i}–{j} "
+        f"(Monte Carlo {peak.mc_probability:.3e} ± {peak.mc_stderr:.1e})",
+    )
+
+
+def _first_contact(r: _Run) -> None:
+    fc = r.study("first_contact")
+    r.report.summary["first_contact"] = fc.summary()
+    if fc.found:
+        if r.books:
+            io.write_snapshot_workbook(r.stage / "result2.xlsx", fc.state, r.names)
+        if r.sc.outputs.csv:
+            io.write_state_csv(r.stage / "first_contact.csv", fc.state, r.names)
+        i, j = fc.bodies
+        r.headline(
+            f"first contact (pitch {r.sc.path.pitch:g} m)", f"{fc.time_s:.6f} s, bodies {i}–{j}", r.ref("contact")
+        )
+        r.headline("lead (x, y) at first contact", _fmt_xy(fc.head_xy_m), r.ref("contact_xy"))
+    else:
+        lo, hi = fc.t_window_s
+        r.headline("first contact", f"none in {lo:g}–{hi:g} s")
+
+
+def _min_pitch(r: _Run) -> None:
+    mp = r.study("min_pitch")
+    r.report.summary["min_pitch"] = mp.summary()
+    r.headline(f"minimum pitch to reach R = {r.sc.turn.radius:g} m", f"{mp.pitch_m:.6f} m", r.ref("min_pitch"))
+
+
+def _turnaround(r: _Run) -> None:
+    geo = r.study("turnaround")
+    tm = r.study("turn_motion")
+    r.report.summary["turnaround"] = geo.summary()
+    if r.sc.outputs.csv:
+        io.write_state_csv(r.stage / "turnaround.csv", tm.state, r.names)
+    if r.books:
+        io.write_table_workbook(r.stage / "result4.xlsx", tm.state, r.names)
+    r.headline("turnaround length", f"{geo.length:.6f} m", r.ref("length"))
+    r.headline("turnaround arc radii", f"{geo.radii[0]:.6f} / {geo.radii[1]:.6f} m", r.ref("radii"))
+
+
+def _max_speed(r: _Run) -> None:
+    ms = r.study("max_speed")
+    r.results["max_head_speed"] = ms
+    r.report.summary["max_head_speed"] = ms.summary()
+    r.headline(
+        f"maximum lead speed (limit {r.sc.limits.speed_limit:g} m/s)", f"{ms.speed_mps:.6f} m/s", r.ref("max_speed")
+    )
+    r.headline(
+        "peak speed ratio", f"{ms.peak_ratio:.6f} at handle {ms.handle}, t ≈ {ms.at_time_s:.2f} s", r.ref("peak")
+    )
+
+
+def _entry_radius(r: _Run) -> None:
+    study = r.study("entry_radius")
+    summary = study.summary()
+    r.report.summary["entry_radius_study"] = summary
+    if r.sc.outputs.csv:
+        io.write_rows_csv(r.stage / "entry_radius.csv", summary["rows"])
+    for row in study.rows:
+        clear = "—" if not np.isfinite(row.min_clearance) else f"{row.min_clearance:.6f} m"
+        verdict = "feasible" if row.feasible else "infeasible"
+        r.headline(
+            f"turn from R' = {row.entry_radius:.6f} m", f"length {row.length:.6f} m, clearance {clear}, {verdict}"
+        )
+    if study.shortest is not None:
+        r.headline(
+            "shortest collision-free turn",
+            f"R' = {study.shortest.entry_radius:.6f} m, length {study.shortest.length:.6f} m",
+        )
+
+
+#: The study stages of a run, in order: (planned study, progress stage, stage function).
+_STUDY_STAGES = (
+    ("trajectory", "trajectory", _trajectory),
+    ("collision_probability", "collision probability", _collision_probability),
+    ("first_contact", "first contact", _first_contact),
+    ("min_pitch", "minimum pitch", _min_pitch),
+    ("turnaround", "turnaround", _turnaround),
+    ("max_speed", "maximum lead speed", _max_speed),
+    ("entry_radius", "entry radii", _entry_radius),
+)
+
+
 def run_scenario(
     scenario: Scenario,
     out_dir: Path | str,
     *,
     step: Callable[[str], None] | None = None,
     animate: bool | None = None,
+    command: str = "run",
 ) -> RunReport:
     """Run every enabled study of ``scenario`` and publish the outputs into ``out_dir``.
+
+    The scenario's ``[budget]`` table is in force where it sets a value (the CLI's
+    ``--max-memory`` / ``--max-seconds`` are overrides of that table); elsewhere the
+    budget of the caller. :func:`preflight` runs before anything is computed or written.
 
     Parameters
     ----------
     scenario : Scenario
-    out_dir : path
+    out_dir : path or OutputTarget
         Replaced as a whole once every file has been written; untouched on failure.
     step : callable, optional
         Called with the name of each stage before it runs (progress display).
     animate : bool, optional
         Write the animation; default ``scenario.outputs.animation``.
+    command : str, default "run"
+        The command named in the output folder's manifest.
     """
-    from .studies import contact
+    from .budget import limit
 
     step = step or (lambda _msg: None)
-    report = RunReport()
     sc = scenario
-    formation = sc.build_formation()
-    names = formation.labels()
-    contest = sc.is_contest_geometry()
-    books = sc.outputs.workbooks == "always" or (sc.outputs.workbooks == "auto" and contest)
-    want = sc.studies
-    ref = (lambda key: REFERENCES[key]) if contest else (lambda key: "")
-    results: dict[str, object] = {}
-    with io.staged_output(out_dir, command="run") as stage:
-        if want.trajectory.enabled:
-            step("trajectory")
-            w = want.trajectory
-            traj = run_study(sc, formation, "trajectory")
-            results["trajectory"] = traj
-            report.summary["trajectory"] = traj.summary()
-            if sc.outputs.csv:
-                io.write_state_csv(stage / "trajectory.csv", traj.state, names)
-            if books:
-                io.write_table_workbook(stage / "result1.xlsx", traj.state, names)
-            default_window = (w.t_start, w.t_end, w.dt) == (0.0, 300.0, 1.0)
-            head = traj.state.xy[-1, 0]
-            t_end = traj.t[-1]
-            report.headlines.append(
-                (f"lead (x, y) at {t_end:g} s", _fmt_xy(head), ref("head300") if default_window else "")
-            )
-            report.headlines.append(
-                (
-                    f"speed of handle 1 at {t_end:g} s",
-                    f"{traj.state.speed[-1, 1]:.6f} m/s",
-                    ref("v1_300") if default_window else "",
-                )
-            )
-            if sc.uncertainty.sigma > 0 and want.collision_probability.enabled:
-                u = sc.uncertainty
-                peak = contact.collision_probability_peak(
-                    traj.state, formation, u.sigma, n_samples=u.samples, seed=u.seed
-                )
-                report.summary["collision_probability"] = peak.summary()
-
-        if want.first_contact.enabled:
-            step("first contact")
-            fc = run_study(sc, formation, "first_contact")
-            results["first_contact"] = fc
-            report.summary["first_contact"] = fc.summary()
-            if fc.found:
-                if books:
-                    io.write_snapshot_workbook(stage / "result2.xlsx", fc.state, names)
-                if sc.outputs.csv:
-                    io.write_state_csv(stage / "first_contact.csv", fc.state, names)
-                i, j = fc.bodies
-                report.headlines.append(
-                    (f"first contact (pitch {sc.path.pitch:g} m)", f"{fc.time_s:.6f} s, bodies {i}–{j}", ref("contact"))
-                )
-                report.headlines.append(("lead (x, y) at first contact", _fmt_xy(fc.head_xy_m), ref("contact_xy")))
-            else:
-                lo, hi = fc.t_window_s
-                report.headlines.append(("first contact", f"none in {lo:g}–{hi:g} s", ""))
-
-        if want.min_pitch.enabled:
-            step("minimum pitch")
-            mp = run_study(sc, formation, "min_pitch")
-            results["min_pitch"] = mp
-            report.summary["min_pitch"] = mp.summary()
-            report.headlines.append(
-                (f"minimum pitch to reach R = {sc.turn.radius:g} m", f"{mp.pitch_m:.6f} m", ref("min_pitch"))
-            )
-
-        if want.turnaround.enabled:
-            step("turnaround")
-            geo = run_study(sc, formation, "turnaround")
-            tm = run_study(sc, formation, "turn_motion")
-            results["turnaround"] = geo
-            results["turn_motion"] = tm
-            summ = geo.summary()
-            report.summary["turnaround"] = summ
-            if sc.outputs.csv:
-                io.write_state_csv(stage / "turnaround.csv", tm.state, names)
-            if books:
-                io.write_table_workbook(stage / "result4.xlsx", tm.state, names)
-            report.headlines.append(("turnaround length", f"{geo.length:.6f} m", ref("length")))
-            report.headlines.append(
-                ("turnaround arc radii", f"{geo.radii[0]:.6f} / {geo.radii[1]:.6f} m", ref("radii"))
-            )
-
-        if want.max_speed.enabled:
-            step("maximum lead speed")
-            ms = run_study(sc, formation, "max_speed")
-            results["max_head_speed"] = ms
-            report.summary["max_head_speed"] = ms.summary()
-            report.headlines.append(
-                (
-                    f"maximum lead speed (limit {sc.limits.speed_limit:g} m/s)",
-                    f"{ms.speed_mps:.6f} m/s",
-                    ref("max_speed"),
-                )
-            )
-            report.headlines.append(
-                (
-                    "peak speed ratio",
-                    f"{ms.peak_ratio:.6f} at handle {ms.handle}, t ≈ {ms.at_time_s:.2f} s",
-                    ref("peak"),
-                )
-            )
-
-        if sc.outputs.figures:
-            step("figures")
-            _figures(stage, sc, formation, results)
-        if animate if animate is not None else sc.outputs.animation:
-            step("animation")
-            _animation(stage, sc, formation, results)
-
-        io.write_summary(stage / "summary.json", report.summary)
-        report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
+    animate = sc.outputs.animation if animate is None else animate
+    with limit(**sc.budget_limits()):
+        formation = sc.build_formation()
+        planned = {name for name, _ in preflight(sc, formation, animate=animate)}
+        report = RunReport()
+        with io.staged_output(out_dir, command=command) as stage:
+            r = _Run(sc, formation, stage, report)
+            for name, label, stage_fn in _STUDY_STAGES:
+                if name in planned:
+                    step(label)
+                    stage_fn(r)
+            if sc.outputs.figures:
+                step("figures")
+                _figures(stage, sc, formation, r.results)
+            if animate:
+                step("animation")
+                _animation(stage, sc, formation, r.results)
+            io.write_summary(stage / "summary.json", report.summary)
+            report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     return report
 
 

@@ -260,6 +260,21 @@ class Toggle(_Model):
     enabled: bool = True
 
 
+class EntryRadiusStudy(_Model):
+    """Shorter turns: the S-curve started at entry radii ``R' <= turn.radius``, with their clearance."""
+
+    enabled: bool = False
+    radii: list[PosFloat] = Field(
+        default_factory=list, max_length=1000, description="entry radii R' to compare (m), each <= turn.radius"
+    )
+
+    @model_validator(mode="after")
+    def _some_radii(self) -> EntryRadiusStudy:
+        if self.enabled and not self.radii:
+            raise ValueError("radii: give at least one entry radius (m) when the study is enabled")
+        return self
+
+
 class StudiesSpec(_Model):
     trajectory: TrajectoryStudy = TrajectoryStudy()
     first_contact: FirstContactStudy = FirstContactStudy()
@@ -267,6 +282,7 @@ class StudiesSpec(_Model):
     turnaround: TurnMotionStudy = TurnMotionStudy()
     max_speed: Toggle = Toggle()
     collision_probability: Toggle = Toggle(enabled=False)
+    entry_radius: EntryRadiusStudy = EntryRadiusStudy()
 
 
 class OutputsSpec(_Model):
@@ -410,25 +426,48 @@ class Scenario(_Model):
         return v
 
     def with_values(self, values: dict[str, float]) -> Scenario:
-        """A copy with dotted fields set, e.g. ``{"turn.radius": 4.0}``; validated again.
+        """A copy with numeric dotted fields set, e.g. ``{"turn.radius": 4.0}``; validated again.
 
-        An integral float for an integer field (a sweep's ``uncertainty.samples = 1000.0``)
-        is taken as that integer.
+        The sweep's form of :meth:`with_overrides`: only numeric fields (sweep
+        parameters) may be named. An integral float for an integer field (a sweep's
+        ``uncertainty.samples = 1000.0``) is taken as that integer.
 
         Raises :class:`ScenarioError` (listing every problem) if the result is invalid.
         """
-        data = self.model_dump()
-        for name, value in values.items():
+        for name in values:
             if not isinstance(name, str) or not _is_scenario_number(name):
                 raise ScenarioError([f"scenario: {name!r}: unknown parameter: allowed a numeric scenario field"])
+        return self.with_overrides(values)
+
+    def with_overrides(self, values: dict[str, object]) -> Scenario:
+        """A copy with dotted fields set to any value, e.g. ``{"studies.min_pitch.enabled": False}``.
+
+        The command line's flags are overrides of scenario fields made this way; the
+        copy is validated again as a whole.
+
+        Raises :class:`ScenarioError` (listing every problem, each naming the field)
+        if a name is not a field or the result is invalid.
+
+        Examples
+        --------
+        >>> Scenario().with_overrides({"path.pitch": 0.6, "studies.min_pitch.enabled": False}).path.pitch
+        0.6
+        """
+        data = self.model_dump()
+        for name, value in values.items():
+            parts = tuple(name.split(".")) if isinstance(name, str) else ()
+            ann, _ = _resolve(parts)
+            if ann is None or not _is_leaf_path(parts):
+                raise ScenarioError([f"scenario: {name!r}: unknown field"])
             if type(value).__module__ == "numpy" and hasattr(value, "item"):
                 value = value.item()  # a numpy scalar: strict validation wants Python numbers
-            ann, _ = _resolve(tuple(name.split(".")))
             if ann is int and isinstance(value, float) and value.is_integer():
                 value = int(value)
             node = data
-            *head, last = name.split(".")
+            *head, last = parts
             for part in head:
+                if node.get(part) is None:  # an optional section left out (e.g. no [sweep])
+                    node[part] = {}
                 node = node[part]
             node[last] = value
         problems = validation_problems(data, "scenario")
@@ -525,6 +564,19 @@ def _tag_of(ann: Any) -> str | None:
     if typing.get_origin(ann) is Annotated:
         return next((a.tag for a in typing.get_args(ann)[1:] if isinstance(a, Tag)), None)
     return None
+
+
+def _is_leaf_path(parts: tuple[str, ...]) -> bool:
+    """Whether ``parts`` walks through sections (models) only, to a field of the last one."""
+    model: Any = Scenario
+    for part in parts[:-1]:
+        fi = model.model_fields.get(part) if isinstance(model, type) and issubclass(model, BaseModel) else None
+        if fi is None:
+            return False
+        model, _ = _unwrap(fi.annotation, [])
+        if typing.get_origin(model) in (typing.Union, types.UnionType):  # `X | None` sections
+            model = next((a for a in typing.get_args(model) if isinstance(a, type) and issubclass(a, BaseModel)), None)
+    return isinstance(model, type) and issubclass(model, BaseModel) and bool(parts) and parts[-1] in model.model_fields
 
 
 def _is_scenario_number(name: str) -> bool:
