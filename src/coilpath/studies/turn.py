@@ -136,6 +136,11 @@ def _chain_extent(formation: Formation) -> float:
     return 1.1 * formation.total_link_length + 5.0
 
 
+def _chain_extent_estimate(formation: Formation) -> float:
+    """:func:`_chain_extent` from the runs (to rounding), without expanding the per-body arrays."""
+    return 1.1 * float(np.sum(formation.run_counts * formation.run_links)) + 5.0
+
+
 def _sub(formation: Formation, start: int, stop: int | None = None) -> Formation:
     return formation.sub(start, stop)
 
@@ -276,7 +281,7 @@ def turnaround_geometry(
 
 def _checked_turn(formation: Formation, pitch: float, turn_radius: float, ratio: float, entry_radius=None):
     """S-curve that the formation can traverse (longest link fits the tighter arc)."""
-    return s_curve(pitch, turn_radius, ratio, entry_radius, link=float(formation.links.max()))
+    return s_curve(pitch, turn_radius, ratio, entry_radius, link=formation.longest_link)
 
 
 # ---------------------------------------------------------------------------
@@ -382,10 +387,13 @@ def _turn_motion_plan(formation, pitch, head_speed, turn_radius, ratio, entry_ra
     t_last = t0 + step * (n - 1.0)
     H = formation.n_handles
     cost = placement_cost(n, H, field="formation" if H > n else window_field(step, 1.0, t0, float(t_end)))
-    before = max(0.0, -t0 * v) + _chain_extent(formation)
+    chain = _chain_extent_estimate(formation)
+    before = max(0.0, -t0 * v) + chain
     after = max(0.0, t_last * v - turn.length) + 5.0
-    early = before > after
-    _check_turn_resolution(formation, turn, max(before, after), "t_start" if early else "t_end", t0 if early else t_end)
+    field, value = ("t_start", t0) if before > after else ("t_end", t_end)
+    if chain > max(before - chain, after):  # the chain itself is what makes the path long
+        field, value = "formation", f"{formation.n_bodies:,} bodies"
+    _check_turn_resolution(formation, turn, max(before, after), field, value)
     return formation, v, turn, cost
 
 
@@ -654,7 +662,7 @@ def _max_speed_plan(formation, pitch, turn_radius, ratio, speed_limit, entry_rad
     xtol = check_positive("xtol", xtol, "m")
     turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
     s_a, s_b = _traversal_estimate(formation, turn, margin)
-    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent(formation) + 10.0, "margin", margin)
+    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent_estimate(formation) + 10.0, "margin", margin)
     cost = _speed_scan_cost(formation, turn, margin, step, n_cand, xtol, "scan_step")
     return _SpeedPlan(formation, turn, limit, margin, step, cost)
 
@@ -906,7 +914,7 @@ def _clearance_plan(formation, pitch, turn_radius, ratio, entry_radius, margin, 
     xtol = check_positive("xtol", xtol, "m")
     turn = s_curve(pitch, turn_radius, ratio, entry_radius)
     s_a, s_b = _traversal_estimate(formation, turn, margin)
-    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent(formation) + 10.0, "margin", margin)
+    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent_estimate(formation) + 10.0, "margin", margin)
     cost = _turn_clearance_cost(formation, turn, margin, step, n_refine)
     return formation, turn, step, margin, n_refine, xtol, fn, cost
 
