@@ -419,6 +419,14 @@ def turn_motion_cost(
     return _turn_motion_plan(formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt)[-1]
 
 
+def _check_traversal_resolution(formation: Formation, turn: Turnaround, margin: float) -> None:
+    """The resolution check of the traversal window's paths, naming the margin or the formation (the longer)."""
+    s_a, s_b = _traversal_estimate(formation, turn, margin)
+    chain = _chain_extent_estimate(formation)
+    field, value = ("formation", f"{formation.n_bodies:,} bodies") if chain > margin else ("margin", margin)
+    _check_turn_resolution(formation, turn, max(-s_a, s_b) + chain + 10.0, field, value)
+
+
 def _check_turn_resolution(formation: Formation, turn: Turnaround, extent: float, field: str, value: float) -> None:
     """Refuse a turnaround path ``extent`` m of spiral long whose far end float precision cannot resolve.
 
@@ -661,8 +669,7 @@ def _max_speed_plan(formation, pitch, turn_radius, ratio, speed_limit, entry_rad
     n_cand = check_int("n_candidates", n_cand, 1, _MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
     turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
-    s_a, s_b = _traversal_estimate(formation, turn, margin)
-    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent_estimate(formation) + 10.0, "margin", margin)
+    _check_traversal_resolution(formation, turn, margin)
     cost = _speed_scan_cost(formation, turn, margin, step, n_cand, xtol, "scan_step")
     return _SpeedPlan(formation, turn, limit, margin, step, cost)
 
@@ -913,8 +920,7 @@ def _clearance_plan(formation, pitch, turn_radius, ratio, entry_radius, margin, 
     n_refine = check_int("n_refine", n_refine, 1, _MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
     turn = s_curve(pitch, turn_radius, ratio, entry_radius)
-    s_a, s_b = _traversal_estimate(formation, turn, margin)
-    _check_turn_resolution(formation, turn, max(-s_a, s_b) + _chain_extent_estimate(formation) + 10.0, "margin", margin)
+    _check_traversal_resolution(formation, turn, margin)
     cost = _turn_clearance_cost(formation, turn, margin, step, n_refine)
     return formation, turn, step, margin, n_refine, xtol, fn, cost
 
