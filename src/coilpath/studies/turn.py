@@ -538,15 +538,17 @@ def _zoom_max(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, xtol:
     -------
     x, f(x) : float, float
     """
-    while True:
+    # 16× per call: 300 calls shrink any finite bracket below the float spacing (a cap, never reached).
+    for _ in range(300):
         xs = np.linspace(lo, hi, m)
         v = f(xs)
         j = int(np.argmax(v))
         new_lo, new_hi = xs[max(j - 1, 0)], xs[min(j + 1, m - 1)]
         # Done at the tolerance, or when the bracket no longer shrinks (adjacent floats).
         if hi - lo <= 2.0 * xtol or not new_hi - new_lo < hi - lo:
-            return float(xs[j]), float(v[j])
+            break
         lo, hi = new_lo, new_hi
+    return float(xs[j]), float(v[j])
 
 
 def peak_speed_ratio(
