@@ -292,17 +292,26 @@ def validate(
     )
 
 
-PitchOpt = Annotated[float | None, typer.Option(help="Spiral pitch (m), > 0.", show_default=False)]
-SpeedOpt = Annotated[float | None, typer.Option("--speed", help="Lead speed (m/s), > 0.", show_default=False)]
+def _opt(help_text: str, *names: str):
+    return typer.Option(*names, help=help_text, show_default=False)
+
+
+PitchOpt = Annotated[float | None, typer.Option(help="Spiral pitch (m), > 0; path.pitch.", show_default=False)]
+SpeedOpt = Annotated[
+    float | None, typer.Option("--speed", help="Lead speed (m/s), > 0; motion.head_speed.", show_default=False)
+]
 TurnsOpt = Annotated[
     float | None,
-    typer.Option("--theta", help="Lead's spiral angle at t = 0, in turns (16 = θ 32π).", show_default=False),
+    typer.Option(
+        "--theta", help="Lead's spiral angle at t = 0, in turns (16 = θ 32π); path.start_turns.", show_default=False
+    ),
 ]
 RadiusOpt = Annotated[
     float | None, typer.Option("--radius", help="Turning-area radius R (m), > 0.", show_default=False)
 ]
 RatioOpt = Annotated[
-    float | None, typer.Option("--ratio", help="First arc radius over the second, k > 0.", show_default=False)
+    float | None,
+    typer.Option("--ratio", help="First arc radius over the second, k > 0; turn.arc_ratio.", show_default=False),
 ]
 StudyScenarioArg = Annotated[
     Path | None,
@@ -311,10 +320,6 @@ StudyScenarioArg = Annotated[
         show_default=False,
     ),
 ]
-
-
-def _opt(help_text: str, *names: str):
-    return typer.Option(*names, help=help_text, show_default=False)
 
 
 @app.command("trajectory")
@@ -509,21 +514,30 @@ def sweep_cmd(
     dest = out_dir if out_dir is not None else Path(f"sweep-{sc.name}")
     target = io.check_output(dest)
     show = not quiet and not as_json
-    if show:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    bar = None
 
-        bar = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err)
-    with bar if show else _Stages((), False):
-        task = bar.add_task("sweep", total=None) if show else None
+    def progress(done: int, total: int) -> None:
+        # The bar starts once the cluster answers, so that a bad address prints one line only.
+        nonlocal bar
+        if not show:
+            return
+        if bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        def progress(done: int, total: int) -> None:
-            if task is not None:
-                bar.update(task, completed=done, total=total)
+            bar = Progress(
+                TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err
+            )
+            bar.start()
+            bar.add_task("sweep", total=None)
+        bar.update(bar.task_ids[0], completed=done, total=total)
 
-        try:
-            res, lost = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress), None
-        except SweepIncomplete as e:  # the cluster failed, not the studies: keep the rows it has, then exit 3
-            res, lost = e.result, e
+    try:
+        res, lost = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress), None
+    except SweepIncomplete as e:  # the cluster failed, not the studies: keep the rows it has, then exit 3
+        res, lost = e.result, e
+    finally:
+        if bar is not None:
+            bar.stop()
     with io.staged_output(target, command="sweep") as stage:
         res.to_csv(stage / "sweep.csv")
         try:
