@@ -547,18 +547,33 @@ def test_cli_validate_paths_that_are_not_scenario_files(tmp_path, capsys, monkey
     assert ("larger than 1 MiB" in lines[0]) if which == "dev-zero" else True
 
 
-def test_cli_validate_counts_bodies_without_building(tmp_path, capsys, monkeypatch):
+def test_cli_validate_counts_bodies_without_building_anything_big(tmp_path, capsys):
+    import tracemalloc
+
+    # Ten million bodies and no study: validate checks the formation from its runs.
+    text = _runs(10) + "\n" + "".join(f"[studies.{s}]\nenabled = false\n" for s in _ALL_STUDIES)
     f = tmp_path / "ten_million.toml"
-    f.write_text(_runs(10), encoding="utf-8")
-
-    def no_building(*args, **kwargs):
-        raise AssertionError("validate built the formation")
-
-    monkeypatch.setattr(FormationSpec, "build", no_building)
+    f.write_text(text, encoding="utf-8")
     t0 = time.perf_counter()
     assert main(["validate", str(f)]) == 0
     assert time.perf_counter() - t0 < 2.0
     assert "10000000 bodies" in capsys.readouterr().out
+    tracemalloc.start()  # (slows Python down: timed above, measured here)
+    try:
+        assert main(["validate", str(f)]) == 0
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 64 * 2**20  # no per-body objects or arrays (10⁷ bodies would be hundreds of MiB)
+    capsys.readouterr()
+    # With the default studies, the pre-flight refuses the same formation by its cost, naming it.
+    f.write_text(_runs(10), encoding="utf-8")
+    assert main(["validate", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "formation.bodies" in err[0] and "budget" in err[0]
+
+
+_ALL_STUDIES = ("trajectory", "first_contact", "min_pitch", "turnaround", "max_speed", "collision_probability")
 
 
 @pytest.mark.parametrize(
