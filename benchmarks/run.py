@@ -53,7 +53,7 @@ def _entries() -> list[Entry]:
         ("first contact (pitch 0.55 m)", "first_contact", 0.2, None),
         ("minimum pitch to reach R = 4.5 m", "min_pitch", 3.0, 5),
         ("turn table −100…100 s × 224 handles", "turn_motion", 0.060, None),
-        ("maximum lead speed through the turn", "max_head_speed", 1.0, None),
+        ("maximum lead speed through the turn", "max_lead_speed", 1.0, None),
     ):
         fn = getattr(studies, attr, None)
         if fn is not None:
@@ -98,8 +98,8 @@ def large_case(n_bodies: int, n_times: int) -> dict:
     formation = Formation.uniform(n_bodies, *LARGE_BODY)
     b = LARGE_PITCH / (2.0 * math.pi)
     travel = LARGE_SPEED * (n_times - 1)
-    theta_head = float(spiral_arc_length_inverse(float(spiral_arc_length(LARGE_THETA_END, b)) + travel, b))
-    path = default_spiral_path(formation, LARGE_PITCH, theta_head)
+    theta_lead = float(spiral_arc_length_inverse(float(spiral_arc_length(LARGE_THETA_END, b)) + travel, b))
+    path = default_spiral_path(formation, LARGE_PITCH, theta_lead)
     t = np.arange(n_times, dtype=float)
     cl = clearance_chunked(path, formation, t, LARGE_SPEED)
     wall = time.perf_counter() - t0
@@ -109,7 +109,7 @@ def large_case(n_bodies: int, n_times: int) -> dict:
         "n_times": n_times,
         "wall_s": wall,
         "peak_rss_bytes": rss,
-        "lead_start_radius_m": b * theta_head,
+        "lead_start_radius_m": b * theta_lead,
         "tail_start_radius_m": float(np.hypot(*path.point(np.array([path.s_min]))[0])),
         "min_clearance_m": float(cl.value.min()),
         "contact_steps": int(np.count_nonzero(cl.contact)),

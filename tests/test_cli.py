@@ -33,7 +33,7 @@ def test_trajectory_command_writes_csv_and_workbook(tmp_path, capsys):
         (["--pitch", "nan"], "pitch"),
         # A flag's error names the flag and the scenario field it overrides.
         (["--step", "0"], "--step (studies.trajectory.dt)"),
-        (["--speed", "0"], "--speed (motion.head_speed)"),
+        (["--speed", "0"], "--speed (motion.lead_speed)"),
         (["--theta", "0"], "--theta (path.start_turns)"),
         (["--end", "2000"], "--end (studies.trajectory.t_end)"),
         (["--step", "1e-9"], "--step (studies.trajectory.dt): placing 300,000,000,001 times"),

@@ -11,7 +11,7 @@ from PIL import Image
 from coilpath.cli import main
 from coilpath.output import MANIFEST
 from coilpath.scenario import load_scenario
-from coilpath.studies import max_head_speed, trajectory, turnaround_geometry
+from coilpath.studies import max_lead_speed, trajectory, turnaround_geometry
 from conftest import read_sheets
 
 DATA = Path(__file__).parent / "data"
@@ -42,16 +42,16 @@ def test_small_scenario_writes_every_file_it_asks_for(small_run):
 
 def test_small_scenario_summary_matches_the_studies(small_run):
     s = json.loads((small_run / "summary.json").read_text(encoding="utf-8"))
-    assert list(s) == ["trajectory", "first_contact", "min_pitch", "turnaround", "max_head_speed"]
+    assert list(s) == ["trajectory", "first_contact", "min_pitch", "turnaround", "max_lead_speed"]
     sc = load_scenario(SMALL)
     f = sc.build_formation()
     assert s["trajectory"] == {"t_start_s": 0.0, "t_end_s": 20.0, "dt_s": 0.5, "handles": f.n_handles}
-    assert s["first_contact"] == {"time_s": None, "bodies": None, "head_polar_angle_rad": None, "head_xy_m": None}
+    assert s["first_contact"] == {"time_s": None, "bodies": None, "lead_polar_angle_rad": None, "lead_xy_m": None}
     geo = turnaround_geometry(pitch=1.0, turn_radius=2.5, ratio=2.0)
     assert s["turnaround"]["length_m"] == geo.length
     assert set(s["turnaround"]) >= {"length_m", "radii_m", "entry_m", "exit_m", "join_m", "centres_m"}
-    ms = max_head_speed(f, pitch=1.0, turn_radius=2.5, ratio=2.0, speed_limit=1.5)
-    assert s["max_head_speed"] == ms.summary()
+    ms = max_lead_speed(f, pitch=1.0, turn_radius=2.5, ratio=2.0, speed_limit=1.5)
+    assert s["max_lead_speed"] == ms.summary()
     assert set(s["min_pitch"]) == {"pitch_m", "turn_radius_m"}
 
 
@@ -64,7 +64,7 @@ def test_small_scenario_workbook_labels_and_values(small_run):
     assert pos[0][1:4] == ("0 s", "0.5 s", "1 s")
     assert [r[0] for r in pos[1:]] == [f"{n}{a} (m)" for n in names for a in "xy"]
     assert spd[1][0] == "龙头 (m/s)" and spd[2][0] == "第1节龙身  (m/s)" and spd[-1][0] == "龙尾（后） (m/s)"
-    ref = trajectory(f, pitch=0.4, theta_head=sc.theta_head, t_end=20.0, dt=0.5).state
+    ref = trajectory(f, pitch=0.4, theta_lead=sc.theta_lead, t_end=20.0, dt=0.5).state
     np.testing.assert_array_equal(np.array(pos[1][1:], dtype=float), np.round(ref.xy[:, 0, 0], 6) + 0.0)
     np.testing.assert_array_equal(np.array(spd[-1][1:], dtype=float), np.round(ref.speed[:, -1], 6) + 0.0)
     turn = read_sheets(small_run / "result4.xlsx")["位置"]
@@ -80,12 +80,12 @@ def test_study_commands_print_json(tmp_path, capsys):
     assert [round(v, 6) for v in t["entry_m"]] == [-2.711856, -3.591078]
     assert sorted(os.listdir(out)) == [MANIFEST, "result4.xlsx", "summary.json", "turnaround.csv"]
     assert main(["max-speed", "--json", "--out", str(tmp_path / "m")]) == 0
-    m = json.loads(capsys.readouterr().out)["max_head_speed"]
+    m = json.loads(capsys.readouterr().out)["max_lead_speed"]
     assert round(m["speed_mps"], 6) == 1.246266 and m["handle"] == 3
     assert main(["contact", "--out", str(out), "--json"]) == 0
     c = json.loads(capsys.readouterr().out)["first_contact"]
     assert round(c["time_s"], 6) == 412.473838 and c["bodies"] == [0, 8]
-    assert [round(v, 6) for v in c["head_xy_m"]] == [1.209931, 1.942784]
+    assert [round(v, 6) for v in c["lead_xy_m"]] == [1.209931, 1.942784]
     rows = read_sheets(out / "result2.xlsx")["Sheet1"]
     assert rows[0] == (None, "横坐标x (m)", "纵坐标y (m)", "速度 (m/s)")
     assert rows[1][1:3] == (1.209931, 1.942784)
@@ -97,7 +97,7 @@ def test_study_commands_print_json(tmp_path, capsys):
         ("[path\npitch = 1", "TOML syntax error"),
         ("[path]\npich = 1", "path.pich: unknown key"),
         ('[path]\npitch = "x"', "path.pitch"),
-        ("[motion]\nhead_speed = -1", "motion.head_speed"),
+        ("[motion]\nlead_speed = -1", "motion.lead_speed"),
     ],
 )
 def test_bad_scenario_one_line_exit_2_results_untouched(tmp_path, capsys, text, needle):

@@ -52,7 +52,7 @@ BASE: dict = {
         ]
     },
     "path": {"pitch": 0.4, "start_turns": 8.0, "clockwise": True},
-    "motion": {"head_speed": 1.0},
+    "motion": {"lead_speed": 1.0},
     "turn": {"pitch": 1.0, "radius": 2.5, "arc_ratio": 2.0},
     "limits": {"speed_limit": 1.5},
     "uncertainty": {"sigma": 0.0, "probability_bound": 0.01, "samples": 1000, "seed": 0},

@@ -96,15 +96,15 @@ def _cases():
     add("segment-point-nan", lambda: LINE.segments[0].point(NAN), "u")
     for kw, field in (
         ({"pitch": -0.5}, "pitch"),
-        ({"theta_head": NAN}, "theta_head"),
-        ({"theta_head": 1e200}, "theta_head"),
+        ({"theta_lead": NAN}, "theta_lead"),
+        ({"theta_lead": 1e200}, "theta_lead"),
         ({"trail": -1.0}, "trail"),
         ({"trail": 1e308}, "trail"),
         ({"r0": INF}, "r0"),
         ({"clockwise": 1}, "clockwise"),
         ({"theta_end": 50.0}, "theta_end"),
     ):
-        args = {"pitch": 0.55, "theta_head": 40.0, "trail": 10.0} | kw
+        args = {"pitch": 0.55, "theta_lead": 40.0, "trail": 10.0} | kw
         add(f"inward_spiral-{field}-{next(iter(kw.values()))}", lambda a=args: pth.inward_spiral(**a), field)
     # -- formation ---------------------------------------------------------------------------
     for v, tag in ((NAN, "nan"), (-1.0, "negative"), (True, "bool"), ("2", "string"), (INF, "inf")):
@@ -151,30 +151,30 @@ def _cases():
         add(f"time_grid-{field}-{kw}", lambda a=kw: kin.time_grid(*a), field)
     add("place_chain-path-type", lambda: kin.place_chain("path", F, [0.0]), "path")
     add("place_chain-formation-type", lambda: kin.place_chain(PATH, [Body(2.0, 0.3, 0.2)], [0.0]), "formation")
-    add("place_chain-s_head-nan", lambda: kin.place_chain(PATH, F, [0.0, NAN]), "s_head")
-    add("place_chain-s_head-2d", lambda: kin.place_chain(PATH, F, np.zeros((2, 2))), "s_head")
-    add("place_chain-s_head-string", lambda: kin.place_chain(PATH, F, ["a"]), "s_head")
-    add("place_chain-s_head-bool", lambda: kin.place_chain(PATH, F, [True]), "s_head")
-    add("place_chain-s_head-off-path", lambda: kin.place_chain(PATH, F, [1e9]))
-    add("place_chain-head_speed-nan", lambda: kin.place_chain(PATH, F, [0.0], head_speed=NAN), "head_speed")
-    add("place_chain-head_speed-negative", lambda: kin.place_chain(PATH, F, [0.0], head_speed=-1.0), "head_speed")
-    add("place_chain-head_speed-zero", lambda: kin.place_chain(PATH, F, [0.0], head_speed=0.0), "head_speed")
-    add("place_chain-head_speed-bool", lambda: kin.place_chain(PATH, F, [0.0], head_speed=True), "head_speed")
-    add("place_chain-head_speed-shape", lambda: kin.place_chain(PATH, F, [0.0, 1.0], head_speed=[1.0]), "head_speed")
+    add("place_chain-s_lead-nan", lambda: kin.place_chain(PATH, F, [0.0, NAN]), "s_lead")
+    add("place_chain-s_lead-2d", lambda: kin.place_chain(PATH, F, np.zeros((2, 2))), "s_lead")
+    add("place_chain-s_lead-string", lambda: kin.place_chain(PATH, F, ["a"]), "s_lead")
+    add("place_chain-s_lead-bool", lambda: kin.place_chain(PATH, F, [True]), "s_lead")
+    add("place_chain-s_lead-off-path", lambda: kin.place_chain(PATH, F, [1e9]))
+    add("place_chain-lead_speed-nan", lambda: kin.place_chain(PATH, F, [0.0], lead_speed=NAN), "lead_speed")
+    add("place_chain-lead_speed-negative", lambda: kin.place_chain(PATH, F, [0.0], lead_speed=-1.0), "lead_speed")
+    add("place_chain-lead_speed-zero", lambda: kin.place_chain(PATH, F, [0.0], lead_speed=0.0), "lead_speed")
+    add("place_chain-lead_speed-bool", lambda: kin.place_chain(PATH, F, [0.0], lead_speed=True), "lead_speed")
+    add("place_chain-lead_speed-shape", lambda: kin.place_chain(PATH, F, [0.0, 1.0], lead_speed=[1.0]), "lead_speed")
     add(
-        "place_chain-head_speed-array-negative",
-        lambda: kin.place_chain(PATH, F, [0.0, 1.0], head_speed=[1.0, -1.0]),
-        "head_speed",
+        "place_chain-lead_speed-array-negative",
+        lambda: kin.place_chain(PATH, F, [0.0, 1.0], lead_speed=[1.0, -1.0]),
+        "lead_speed",
     )
     add("place_chain-t-shape", lambda: kin.place_chain(PATH, F, [0.0, 1.0], t=[0.0]), "t")
     add("place_chain-t-inf", lambda: kin.place_chain(PATH, F, [0.0], t=[INF]), "t")
     add("place_chain-path-ends", lambda: kin.place_chain(LINE, F, [3.0]), None)
-    add("place_chain-over-budget", lambda: _with_budget(lambda: kin.place_chain(PATH, F, np.zeros(10**5))), "s_head")
+    add("place_chain-over-budget", lambda: _with_budget(lambda: kin.place_chain(PATH, F, np.zeros(10**5))), "s_lead")
     add("simulate-t-2d", lambda: kin.simulate(PATH, F, np.zeros((2, 3))), "t")
     add("simulate-t-nan", lambda: kin.simulate(PATH, F, [NAN]), "t")
-    add("simulate-t-overflow", lambda: kin.simulate(PATH, F, [1e308], head_speed=10.0), "t")
+    add("simulate-t-overflow", lambda: kin.simulate(PATH, F, [1e308], lead_speed=10.0), "t")
     add("simulate-s0-nan", lambda: kin.simulate(PATH, F, [0.0], s0=NAN), "s0")
-    add("simulate-head_speed-string", lambda: kin.simulate(PATH, F, [0.0], head_speed="1"), "head_speed")
+    add("simulate-lead_speed-string", lambda: kin.simulate(PATH, F, [0.0], lead_speed="1"), "lead_speed")
     far = pth.inward_spiral(0.55, 2 * math.pi * 2e8, 10.0)
     add("place_chain-unresolvable-path", lambda: kin.place_chain(far, F, [0.0]))
     # -- collision ---------------------------------------------------------------------------
@@ -274,13 +274,13 @@ def _cases():
         add(f"{n}-pitch-bool", lambda fn=fn: fn(pitch=True), "pitch")
         add(f"{n}-pitch-string", lambda fn=fn: fn(pitch="0.55"), "pitch")
         add(f"{n}-clockwise-string", lambda fn=fn: fn(clockwise="yes"), "clockwise")
-        add(f"{n}-head_speed-nan", lambda fn=fn: fn(head_speed=NAN), "head_speed")
-        add(f"{n}-theta_head-huge", lambda fn=fn: fn(theta_head=2 * math.pi * 2e8), "theta_head")
+        add(f"{n}-lead_speed-nan", lambda fn=fn: fn(lead_speed=NAN), "lead_speed")
+        add(f"{n}-theta_lead-huge", lambda fn=fn: fn(theta_lead=2 * math.pi * 2e8), "theta_lead")
         add(f"{n}-pitch-huge", lambda fn=fn: fn(pitch=1e12), "pitch")
         add(f"{n}-t_end-past-centre", lambda fn=fn: fn(t_end=1000.0), "t_end")
         add(f"{n}-t_start-before-path", lambda fn=fn: fn(t_start=-1e7), "t_start")
         add(f"{n}-dt-zero", lambda fn=fn: fn(dt=0.0), "dt")
-    add("default_spiral_path-formation", lambda: S.default_spiral_path(None, theta_head=-1.0), "theta_head")
+    add("default_spiral_path-formation", lambda: S.default_spiral_path(None, theta_lead=-1.0), "theta_lead")
     add("default_spiral_path-clockwise", lambda: S.default_spiral_path(F, clockwise=None), "clockwise")
     for fn in (S.first_contact, S.first_contact_cost):
         n = fn.__name__
@@ -288,7 +288,7 @@ def _cases():
         add(f"{n}-dt_scan-nan", lambda fn=fn: fn(dt_scan=NAN), "dt_scan")
         add(f"{n}-rate-huge", lambda fn=fn: fn(rate=1e9), "rate")
         add(f"{n}-rate-bool", lambda fn=fn: fn(rate=True), "rate")
-        add(f"{n}-theta_head-zero", lambda fn=fn: fn(theta_head=0.0), "theta_head")
+        add(f"{n}-theta_lead-zero", lambda fn=fn: fn(theta_lead=0.0), "theta_lead")
         add(f"{n}-formation-list", lambda fn=fn: fn([Body(2.0, 0.3, 0.2)]), "formation")
     for fn in (S.min_pitch, S.min_pitch_cost):
         n = fn.__name__
@@ -302,10 +302,10 @@ def _cases():
         ({"radius": 100.0}, "radius"),
         ({"radius": -1.0}, "radius"),
         ({"pitch": 0.0}, "pitch"),
-        ({"head_speed": INF}, "head_speed"),
-        ({"theta_head": NAN}, "theta_head"),
+        ({"lead_speed": INF}, "lead_speed"),
+        ({"theta_lead": NAN}, "theta_lead"),
     ):
-        args = {"pitch": 0.55, "theta_head": 32 * math.pi, "radius": 4.5} | kw
+        args = {"pitch": 0.55, "theta_lead": 32 * math.pi, "radius": 4.5} | kw
         add(f"time_to_radius-{field}", lambda a=args: contact.time_to_radius(**a), field)
     for fn in (S.collision_probability_peak, S.collision_probability_peak_cost):
         n = fn.__name__
@@ -319,10 +319,10 @@ def _cases():
     for fn in (S.turn_motion, S.turn_motion_cost):
         n = fn.__name__
         add(f"{n}-dt-nan", lambda fn=fn: fn(dt=NAN), "dt")
-        add(f"{n}-head_speed-negative", lambda fn=fn: fn(head_speed=-1.0), "head_speed")
+        add(f"{n}-lead_speed-negative", lambda fn=fn: fn(lead_speed=-1.0), "lead_speed")
         add(f"{n}-turn_radius-too-small", lambda fn=fn: fn(turn_radius=1.0), "turn_radius")
         add(f"{n}-t_end-before-start", lambda fn=fn: fn(t_start=10.0, t_end=0.0), "t_end")
-    for fn in (S.max_head_speed, S.max_head_speed_cost):
+    for fn in (S.max_lead_speed, S.max_lead_speed_cost):
         n = fn.__name__
         add(f"{n}-speed_limit-zero", lambda fn=fn: fn(speed_limit=0.0), "speed_limit")
         add(f"{n}-xtol-zero", lambda fn=fn: fn(xtol=0.0), "xtol")
@@ -345,8 +345,8 @@ def _cases():
         add(f"{n}-refine-string", lambda fn=fn: fn(refine="no"), "refine")
     add("turn_clearance-scan_step-tiny", lambda: S.turn_clearance(scan_step=1e-12), "scan_step")
     add("place_on_turn-paths", lambda: turn.place_on_turn(PATH, F, [0.0]), "paths")
-    add("place_on_turn-s_head-empty", lambda: turn.place_on_turn(TP, F, []), "s_head")
-    add("place_on_turn-s_head-nan", lambda: turn.place_on_turn(TP, F, [NAN]), "s_head")
+    add("place_on_turn-s_lead-empty", lambda: turn.place_on_turn(TP, F, []), "s_lead")
+    add("place_on_turn-s_lead-nan", lambda: turn.place_on_turn(TP, F, [NAN]), "s_lead")
     add("peak_speed_ratio-window", lambda: turn.peak_speed_ratio(TP, F, 1.0, 0.0), "s_b")
     add("peak_speed_ratio-xtol", lambda: turn.peak_speed_ratio(TP, F, 0.0, 1.0, xtol=-1.0), "xtol")
     add("turn_paths-turn", lambda: turn.turn_paths(None, 10.0, 10.0), "turn")
@@ -409,7 +409,7 @@ def test_the_table_is_large():
 
 
 def test_place_chain_per_time_speeds_are_finite_and_positive():
-    st = kin.place_chain(PATH, F, [0.0, 5.0], head_speed=[1.0, 2.5])
+    st = kin.place_chain(PATH, F, [0.0, 5.0], lead_speed=[1.0, 2.5])
     assert np.isfinite(st.speed).all() and (st.speed > 0).all()
     np.testing.assert_allclose(st.speed[:, 0], [1.0, 2.5])
     np.testing.assert_allclose(st.speed[1] / 2.5, kin.place_chain(PATH, F, [5.0]).speed[0], rtol=1e-14)
@@ -439,16 +439,16 @@ RUNAWAYS = [
     pytest.param(lambda: S.trajectory(dt=1e-9), "dt", id="trajectory-step-1e-9"),
     pytest.param(lambda: S.turn_motion(t_start=-1e7), "t_start", id="turn_motion-t_start-1e7"),
     pytest.param(lambda: S.turn_motion(t_start=-1e308), "t_start", id="turn_motion-t_start-1e308"),
-    pytest.param(lambda: S.trajectory(theta_head=2 * math.pi * 2e8), "theta_head", id="start_turns-2e8"),
-    pytest.param(lambda: S.first_contact(theta_head=2 * math.pi * 2e8), "theta_head", id="contact-start_turns-2e8"),
+    pytest.param(lambda: S.trajectory(theta_lead=2 * math.pi * 2e8), "theta_lead", id="start_turns-2e8"),
+    pytest.param(lambda: S.first_contact(theta_lead=2 * math.pi * 2e8), "theta_lead", id="contact-start_turns-2e8"),
     pytest.param(lambda: S.first_contact(pitch=1e6), "t_max", id="first_contact-pitch-1e6"),
     pytest.param(lambda: S.min_pitch(pitch_hi=1e6), None, id="min_pitch-pitch_hi-1e6"),
     pytest.param(lambda: S.trajectory(HUGE), "formation", id="trajectory-1e6-bodies"),
     pytest.param(lambda: S.first_contact(HUGE), "formation", id="first_contact-1e6-bodies"),
     pytest.param(lambda: S.min_pitch(HUGE), "formation", id="min_pitch-1e6-bodies"),
     pytest.param(lambda: S.turn_motion(HUGE), "formation", id="turn_motion-1e6-bodies"),
-    pytest.param(lambda: S.max_head_speed(HUGE), "formation", id="max_head_speed-1e6-bodies"),
-    pytest.param(lambda: S.max_head_speed(margin=1e9), "margin", id="max_head_speed-margin-1e9"),
+    pytest.param(lambda: S.max_lead_speed(HUGE), "formation", id="max_lead_speed-1e6-bodies"),
+    pytest.param(lambda: S.max_lead_speed(margin=1e9), "margin", id="max_lead_speed-margin-1e9"),
     pytest.param(lambda: S.turn_clearance(scan_step=1e-7), "scan_step", id="turn_clearance-scan_step-1e-7"),
     pytest.param(lambda: S.entry_radius_study(entry_radii=np.linspace(4.0, 4.5, 5000)), "entry_radii", id="ers-radii"),
     pytest.param(lambda: S.collision_probability_peak(ST, F, 0.01, n_samples=10**9), "n_samples", id="mc-samples"),
@@ -488,7 +488,7 @@ def test_ten_million_bodies_are_cheap_to_build_and_to_cost():
             S.trajectory_cost(f),
             S.first_contact_cost(f),
             S.turn_motion_cost(f),
-            S.max_head_speed_cost(f),
+            S.max_lead_speed_cost(f),
         ]
         elapsed = time.perf_counter() - t0
         _, peak = tracemalloc.get_traced_memory()

@@ -12,7 +12,7 @@ from coilpath.paths import CompositePath, LineSegment, inward_spiral
 from coilpath.studies import trajectory
 
 # DESIGN.md §4 (published answers of the contest problem this scenario shares).
-HEAD_REF = {
+LEAD_REF = {
     0: (8.800000, 0.000000),
     60: (5.799209, -5.771092),
     120: (-4.084887, -6.304479),
@@ -29,7 +29,7 @@ def default_run():
 
 def test_head_positions_match_reference(default_run):
     xy = default_run.state.xy
-    for t, ref in HEAD_REF.items():
+    for t, ref in LEAD_REF.items():
         np.testing.assert_array_equal(np.round(xy[t, 0], 6) + 0.0, ref)
 
 
@@ -94,7 +94,7 @@ def test_chain_invariants_on_spirals(pitch, links, r_head, times, v):
     r0 = 2 * max(links) + 20 * v + r_head * 10 * max(links)
     path = inward_spiral(pitch, r0 / b, f.total_link_length)
     t = np.asarray(times)
-    st_ = simulate(path, f, t, head_speed=v)
+    st_ = simulate(path, f, t, lead_speed=v)
     # Links keep their length.
     chord = np.linalg.norm(st_.xy[:, 1:] - st_.xy[:, :-1], axis=-1)
     np.testing.assert_allclose(chord, np.broadcast_to(f.links, chord.shape), rtol=0, atol=1e-10)
@@ -107,8 +107,8 @@ def test_chain_invariants_on_spirals(pitch, links, r_head, times, v):
     # difference's truncation error (~h²) against rounding in positions of spirals up
     # to ~100 m across (~1e-11 m, divided by 2h).
     h = 2e-4
-    xp = simulate(path, f, t + h, head_speed=v).xy
-    xm = simulate(path, f, t - h, head_speed=v).xy
+    xp = simulate(path, f, t + h, lead_speed=v).xy
+    xm = simulate(path, f, t - h, lead_speed=v).xy
     fd = np.linalg.norm(xp - xm, axis=-1) / (2 * h)
     np.testing.assert_allclose(st_.speed, fd, rtol=0, atol=1e-6)
 
@@ -137,11 +137,11 @@ def test_chain_on_a_composite_path_straddles_joints(links, s):
     np.testing.assert_allclose(st_.speed[0], fd[0], atol=1e-6)
 
 
-def test_speeds_scale_with_head_speed():
+def test_speeds_scale_with_lead_speed():
     f = Formation([Body(2.0, 0.3, 0.2)] * 5)
     path = inward_spiral(0.7, 30.0, f.total_link_length)
-    a = simulate(path, f, [0.0, 3.0], head_speed=1.0)
-    b = simulate(path, f, [0.0, 1.5], head_speed=2.0)
+    a = simulate(path, f, [0.0, 3.0], lead_speed=1.0)
+    b = simulate(path, f, [0.0, 1.5], lead_speed=2.0)
     np.testing.assert_allclose(b.speed, 2.0 * a.speed, rtol=1e-13)
     np.testing.assert_allclose(b.xy, a.xy, atol=1e-12)
 
@@ -181,11 +181,11 @@ def test_path_too_short_behind_names_time_and_handle():
         ({"pitch": 0.0}, "pitch"),
         ({"pitch": -0.5}, "pitch"),
         ({"pitch": float("inf")}, "pitch"),
-        ({"head_speed": 0.0}, "head_speed"),
+        ({"lead_speed": 0.0}, "lead_speed"),
         ({"dt": 0.0}, "dt"),
         ({"dt": -1.0}, "dt"),
-        ({"theta_head": 0.0}, "theta_head"),
-        ({"theta_head": float("nan")}, "theta_head"),
+        ({"theta_lead": 0.0}, "theta_lead"),
+        ({"theta_lead": float("nan")}, "theta_lead"),
     ],
 )
 def test_trajectory_bad_input(kwargs, field):

@@ -145,7 +145,7 @@ def test_spiral_bad_input_names_the_field(kwargs, field):
 
 
 def test_inward_spiral_bad_input():
-    with pytest.raises(InputError, match="theta_head"):
+    with pytest.raises(InputError, match="theta_lead"):
         inward_spiral(0.55, 0.0, 10.0)
     with pytest.raises(InputError, match="trail"):
         inward_spiral(0.55, 10.0, -1.0)

@@ -16,7 +16,7 @@ STUDY_FUNCTIONS = {
     "min_pitch": studies.min_pitch,
     "turnaround": studies.turnaround_geometry,
     "turn_motion": studies.turn_motion,
-    "max_speed": studies.max_head_speed,
+    "max_speed": studies.max_lead_speed,
     "entry_radius": studies.entry_radius_study,
     "collision_probability": studies.collision_probability_peak,
 }
@@ -33,7 +33,7 @@ def test_arguments_come_from_the_scenario():
     sc = Scenario().with_values({"studies.trajectory.dt": 0.5, "path.start_turns": 10.0, "turn.radius": 4.0})
     kw = study_arguments(sc, "trajectory")
     assert kw["dt"] == 0.5
-    assert kw["theta_head"] == pytest.approx(20 * 3.141592653589793, rel=1e-15)
+    assert kw["theta_lead"] == pytest.approx(20 * 3.141592653589793, rel=1e-15)
     assert study_arguments(sc, "max_speed")["turn_radius"] == 4.0
 
 

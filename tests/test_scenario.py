@@ -77,7 +77,7 @@ bodies = [{count = 1, length = 1.2, width = 0.25, hole = 0.1}, {count = 39, leng
         ('[path]\npitch = "wide"', ["path.pitch", "number"]),
         ("[path]\npitch = -0.5", ["path.pitch", "greater than 0"]),
         ("[path]\npitch = nan", ["path.pitch"]),
-        ("[motion]\nhead_speed = 0", ["motion.head_speed", "greater than 0"]),
+        ("[motion]\nlead_speed = 0", ["motion.lead_speed", "greater than 0"]),
         ("[turn]\nradius = 4\nentry_radius = 5", ["turn", "entry_radius must be in (0, radius = 4]"]),
         ("[formation]\nbodies = []", ["formation.bodies", "at least 1"]),
         ("[formation]\nbodies = [{length = 2, width = 0.3, hole = 1}]", ["formation.bodies[0]", "hole must be <"]),
@@ -101,7 +101,7 @@ def test_bad_files_name_the_field(text, needles):
 
 def test_all_problems_are_reported_at_once():
     with pytest.raises(ScenarioError) as e:
-        parse_scenario("[path]\npitch = -1\nfoo = 1\n[motion]\nhead_speed = -2\n", "x.toml")
+        parse_scenario("[path]\npitch = -1\nfoo = 1\n[motion]\nlead_speed = -2\n", "x.toml")
     assert len(e.value.problems) == 3
     assert "and 2 more problems" in str(e.value)
 
@@ -628,3 +628,14 @@ def test_build_takes_the_runs_as_they_are():
     assert f.n_bodies == 10_000_000 and f.runs == ((10_000_000, 2.2, 0.3, 0.275),)
     uav = load_scenario(SCENARIOS / "uav40.toml")
     assert uav.build_formation().runs == uav.formation.runs() == ((1, 1.2, 0.25, 0.1), (39, 0.9, 0.25, 0.1))
+
+
+def test_the_old_name_head_speed_is_read_with_a_warning():
+    with pytest.warns(FutureWarning, match="motion.head_speed is the old name of motion.lead_speed"):
+        sc = parse_scenario("[motion]\nhead_speed = 1.5\n")
+    assert sc.motion.lead_speed == 1.5
+    with pytest.raises(ScenarioError, match="give lead_speed only"):
+        parse_scenario("[motion]\nhead_speed = 1.5\nlead_speed = 1.0\n")
+    with pytest.warns(FutureWarning):
+        sw = parse_scenario('[sweep]\ngrid."motion.head_speed" = [1.0, 1.2]\n')
+    assert sw.sweep.axes() == {"motion.lead_speed": [1.0, 1.2]}

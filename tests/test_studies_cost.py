@@ -21,7 +21,7 @@ PAIRS = [
     (S.first_contact, S.first_contact_cost, (), {}),
     (S.min_pitch, S.min_pitch_cost, (), {}),
     (S.turn_motion, S.turn_motion_cost, (), {}),
-    (S.max_head_speed, S.max_head_speed_cost, (), {}),
+    (S.max_lead_speed, S.max_lead_speed_cost, (), {}),
     (S.turn_clearance, S.turn_clearance_cost, (), {}),
     (S.entry_radius_study, S.entry_radius_study_cost, (), {}),
     (S.collision_probability_peak, S.collision_probability_peak_cost, (STATE, bench_dragon(), 0.01), {}),
@@ -63,7 +63,7 @@ def test_every_study_requires_its_cost_first(study, cost_fn, args, kw):
 BAD = [
     (S.trajectory, S.trajectory_cost, {"dt": -1.0}, "dt"),
     (S.trajectory, S.trajectory_cost, {"t_end": 1e4}, "t_end"),
-    (S.trajectory, S.trajectory_cost, {"theta_head": 1e12}, "theta_head"),
+    (S.trajectory, S.trajectory_cost, {"theta_lead": 1e12}, "theta_lead"),
     (S.trajectory, S.trajectory_cost, {"formation": 3}, "formation"),
     (S.first_contact, S.first_contact_cost, {"rate": 0.0}, "rate"),
     (S.first_contact, S.first_contact_cost, {"clockwise": 0}, "clockwise"),
@@ -71,7 +71,7 @@ BAD = [
     (S.min_pitch, S.min_pitch_cost, {"n_scan": 1}, "n_scan"),
     (S.turn_motion, S.turn_motion_cost, {"entry_radius": 1.0}, "entry_radius"),
     (S.turn_motion, S.turn_motion_cost, {"ratio": -2.0}, "ratio"),
-    (S.max_head_speed, S.max_head_speed_cost, {"margin": 0.0}, "margin"),
+    (S.max_lead_speed, S.max_lead_speed_cost, {"margin": 0.0}, "margin"),
     (S.turn_clearance, S.turn_clearance_cost, {"xtol": math.nan}, "xtol"),
     (S.entry_radius_study, S.entry_radius_study_cost, {"entry_radii": [4.5, 0.0]}, "entry_radius"),
 ]
@@ -89,9 +89,9 @@ def test_cost_validates_exactly_as_the_study(study, cost_fn, kw, field):
 
 def test_fields_name_what_to_change():
     assert S.trajectory_cost(dt=1e-3).field == "dt"
-    assert S.trajectory_cost(t_start=-300.0, t_end=0.0, theta_head=200.0).field == "t_start"
+    assert S.trajectory_cost(t_start=-300.0, t_end=0.0, theta_lead=200.0).field == "t_start"
     big = Formation.from_runs([(1, 3.41, 0.30, 0.275), (99_999, 2.20, 0.30, 0.275)])
-    for fn in (S.trajectory_cost, S.first_contact_cost, S.turn_motion_cost, S.max_head_speed_cost):
+    for fn in (S.trajectory_cost, S.first_contact_cost, S.turn_motion_cost, S.max_lead_speed_cost):
         assert fn(big).field == "formation", fn.__name__
     assert S.first_contact_cost(dt_scan=1e-4).field == "dt_scan"
     assert S.first_contact_cost(pitch=1e6).field == "t_max"
@@ -99,7 +99,7 @@ def test_fields_name_what_to_change():
     assert S.min_pitch_cost(pitch_hi=100.0).field == "pitch_hi"
     assert S.turn_motion_cost(dt=1e-4).field == "dt"
     assert S.turn_motion_cost(t_start=-1e6).field == "t_start"
-    assert S.max_head_speed_cost(scan_step=1e-5).field == "scan_step"
+    assert S.max_lead_speed_cost(scan_step=1e-5).field == "scan_step"
     assert S.turn_clearance_cost(scan_step=1e-5).field == "scan_step"
     assert S.collision_probability_peak_cost(301, None, 0.01, n_samples=10**8).field == "n_samples"
 
@@ -131,7 +131,7 @@ def test_cost_of_a_huge_formation_is_cheap():
     # 10¹¹ bodies: each cost function answers (a cost naming the formation) or refuses (an error
     # naming it) at once; nothing of the size of the formation is built.
     f = Formation.from_runs([(1, 3.41, 0.30, 0.275), (10**11, 2.20, 0.30, 0.275)])
-    for fn in (S.trajectory_cost, S.first_contact_cost, S.min_pitch_cost, S.turn_motion_cost, S.max_head_speed_cost):
+    for fn in (S.trajectory_cost, S.first_contact_cost, S.min_pitch_cost, S.turn_motion_cost, S.max_lead_speed_cost):
         tracemalloc.start()
         t0 = time.perf_counter()
         try:

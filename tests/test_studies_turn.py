@@ -10,7 +10,7 @@ from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import place_chain
 from coilpath.studies.turn import (
     entry_radius_study,
-    max_head_speed,
+    max_lead_speed,
     place_on_turn,
     turn_clearance,
     turn_motion,
@@ -30,7 +30,7 @@ def motion():
 
 @pytest.fixture(scope="module")
 def fastest():
-    return max_head_speed()
+    return max_lead_speed()
 
 
 def test_geometry_summary():
@@ -84,14 +84,14 @@ def test_motion_chain_invariants(motion):
 
 
 def test_motion_speed_scales(motion):
-    fast = turn_motion(head_speed=1.5, t_start=-10, t_end=10)
+    fast = turn_motion(lead_speed=1.5, t_start=-10, t_end=10)
     # at 1.5 m/s, t = 2 s puts the lead where 1 m/s puts it at t = 3 s
     np.testing.assert_allclose(fast.state.xy[12], motion.state.xy[103], atol=1e-12)
     np.testing.assert_allclose(fast.state.speed[12], 1.5 * motion.state.speed[103], atol=1e-12)
     assert motion.summary()["handles"] == 224
 
 
-def test_max_head_speed_reference(fastest):
+def test_max_lead_speed_reference(fastest):
     assert abs(fastest.speed_mps - MAX_SPEED) <= 1e-6
     assert abs(fastest.peak_ratio - PEAK_RATIO) <= 1e-6
     assert abs(fastest.at_time_s - PEAK_TIME) <= 0.01
@@ -100,22 +100,22 @@ def test_max_head_speed_reference(fastest):
     assert set(fastest.summary()) == {"speed_mps", "peak_ratio", "at_time_s", "handle"}
 
 
-def test_max_head_speed_is_the_peak(fastest):
+def test_max_lead_speed_is_the_peak(fastest):
     # No handle exceeds the limit at the maximum speed on a fine grid around the peak,
     # and the peak handle reaches it.
     paths = turn_paths(fastest.turn, 400.0, 40.0)
     s = fastest.at_lead_s_m + np.linspace(-0.3, 0.3, 61)
     r = place_chain(paths.path, Formation(bench_dragon().bodies[:12]), s).speed
     assert r.max() <= fastest.peak_ratio * (1 + 1e-12)
-    v = place_chain(paths.path, bench_dragon(), [fastest.at_lead_s_m], head_speed=fastest.speed_mps).speed
+    v = place_chain(paths.path, bench_dragon(), [fastest.at_lead_s_m], lead_speed=fastest.speed_mps).speed
     assert v.max() == pytest.approx(2.0, rel=1e-12)
     assert int(np.argmax(v[0] >= 2.0 * (1 - 1e-9))) == PEAK_HANDLE
     lo, hi = fastest.window_m
     assert lo < 0.0 and hi > fastest.turn.length + bench_dragon().total_link_length
 
 
-def test_max_head_speed_scales_with_limit():
-    slow = max_head_speed(Formation(bench_dragon().bodies[:8]), speed_limit=1.0)
+def test_max_lead_speed_scales_with_limit():
+    slow = max_lead_speed(Formation(bench_dragon().bodies[:8]), speed_limit=1.0)
     assert abs(slow.speed_mps - MAX_SPEED / 2) <= 1e-6  # the peak is in the first links
 
 
@@ -156,15 +156,15 @@ def test_entry_radius_study_logic():
 @pytest.mark.parametrize(
     ("fn", "kwargs", "field"),
     [
-        (max_head_speed, {"speed_limit": 0.0}, "speed_limit"),
-        (max_head_speed, {"speed_limit": -2.0}, "speed_limit"),
-        (max_head_speed, {"turn_radius": 4.0}, "turn_radius"),
-        (max_head_speed, {"ratio": 0.0}, "ratio"),
+        (max_lead_speed, {"speed_limit": 0.0}, "speed_limit"),
+        (max_lead_speed, {"speed_limit": -2.0}, "speed_limit"),
+        (max_lead_speed, {"turn_radius": 4.0}, "turn_radius"),
+        (max_lead_speed, {"ratio": 0.0}, "ratio"),
         (turn_motion, {"turn_radius": 3.0}, "turn_radius"),
         (turn_motion, {"entry_radius": 4.6}, "entry_radius"),
         (turn_motion, {"entry_radius": 0.0}, "entry_radius"),
         (turn_motion, {"ratio": -1.0}, "ratio"),
-        (turn_motion, {"head_speed": 0.0}, "head_speed"),
+        (turn_motion, {"lead_speed": 0.0}, "lead_speed"),
         (turnaround_geometry, {"pitch": 0.0}, "pitch"),
         (entry_radius_study, {"entry_radii": (4.6,), "clearance_fn": _stub_clearance}, "entry_radius"),
     ],

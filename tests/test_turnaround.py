@@ -110,15 +110,15 @@ def test_length_does_not_depend_on_k(k, pitch, radius, frac):
     assert t.inside  # an S-curve from R' stays within radius R' <= R
 
 
-def _check_invariants(path, formation, s_head):
-    state = place_chain(path, formation, s_head)
+def _check_invariants(path, formation, s_lead):
+    state = place_chain(path, formation, s_lead)
     xy = state.xy
     chords = np.hypot(*(xy[:, :-1] - xy[:, 1:]).transpose(2, 0, 1))
     np.testing.assert_allclose(chords, np.broadcast_to(formation.links, chords.shape), rtol=0, atol=1e-10)
     np.testing.assert_allclose(xy, path.point(state.s), rtol=0, atol=1e-10)
     h = 1e-6
-    fwd = place_chain(path, formation, s_head + h).xy
-    bwd = place_chain(path, formation, s_head - h).xy
+    fwd = place_chain(path, formation, s_lead + h).xy
+    bwd = place_chain(path, formation, s_lead - h).xy
     fd = np.hypot(*((fwd - bwd) / (2 * h)).transpose(2, 0, 1))
     np.testing.assert_allclose(state.speed, fd, rtol=0, atol=1e-6)
     assert np.all(np.diff(state.s, axis=1) < 0)  # every follower is behind its leader
@@ -130,14 +130,14 @@ def _check_invariants(path, formation, s_head):
 def test_chain_invariants_across_joints(path, offsets, joint):
     # The lead is past the joint and, since an arc is never shorter than its chord,
     # the tail is before it: some link straddles the joint at every lead position.
-    s_head = path.joints[joint] + SHORT.total_link_length * np.array(offsets)
-    state = _check_invariants(path, SHORT, s_head)
+    s_lead = path.joints[joint] + SHORT.total_link_length * np.array(offsets)
+    state = _check_invariants(path, SHORT, s_lead)
     assert np.all(state.segment[:, -1] <= joint) and np.all(state.segment[:, 0] > joint)
 
 
 def test_chain_invariants_every_joint_straddled(path):
-    s_head = np.linspace(-1.0, 40.0, 400)
-    state = _check_invariants(path, SHORT, s_head)
+    s_lead = np.linspace(-1.0, 40.0, 400)
+    state = _check_invariants(path, SHORT, s_lead)
     straddle = state.segment[:, :-1] != state.segment[:, 1:]
     for j in range(3):  # some link has its ends on segments j and j + 1
         assert np.any(straddle & (state.segment[:, 1:] == j) & (state.segment[:, :-1] == j + 1))
@@ -155,8 +155,8 @@ def test_chain_invariants_random_turns(pitch, radius, k, offsets):
     assume(radius >= minimum_turn_radius(pitch, k, LEAD_LINK) * 1.02)
     turn = s_curve(pitch, radius, k, link=LEAD_LINK)
     path = turnaround_path(turn, 40.0, 40.0)
-    s_head = (turn.length + 1.1 * SHORT.total_link_length) * np.array(offsets)
-    _check_invariants(path, SHORT, s_head)
+    s_lead = (turn.length + 1.1 * SHORT.total_link_length) * np.array(offsets)
+    _check_invariants(path, SHORT, s_lead)
 
 
 def test_minimum_turn_radius_formula():

@@ -7,6 +7,6 @@ numpy arrays; ``scenario``, ``io``, ``plot`` and ``cli`` are the interfaces.
 
 from .errors import CoilpathError, InputError, PathDomainError, PlacementError
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["CoilpathError", "InputError", "PathDomainError", "PlacementError", "__version__"]

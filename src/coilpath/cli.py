@@ -298,7 +298,7 @@ def _opt(help_text: str, *names: str):
 
 PitchOpt = Annotated[float | None, typer.Option(help="Spiral pitch (m), > 0; path.pitch.", show_default=False)]
 SpeedOpt = Annotated[
-    float | None, typer.Option("--speed", help="Lead speed (m/s), > 0; motion.head_speed.", show_default=False)
+    float | None, typer.Option("--speed", help="Lead speed (m/s), > 0; motion.lead_speed.", show_default=False)
 ]
 TurnsOpt = Annotated[
     float | None,
@@ -343,7 +343,7 @@ def trajectory_cmd(
         "--end": "studies.trajectory.t_end",
         "--step": "studies.trajectory.dt",
         "--pitch": "path.pitch",
-        "--speed": "motion.head_speed",
+        "--speed": "motion.lead_speed",
         "--theta": "path.start_turns",
     }
     values = {"--start": start, "--end": end, "--step": step, "--pitch": pitch, "--speed": speed, "--theta": theta}
@@ -376,7 +376,7 @@ def contact_cmd(
     """First contact between non-neighbour bodies on the inward spiral: result2.xlsx at that instant."""
     flags = {
         "--pitch": "path.pitch",
-        "--speed": "motion.head_speed",
+        "--speed": "motion.lead_speed",
         "--theta": "path.start_turns",
         "--t-max": "studies.first_contact.t_max",
     }
@@ -449,7 +449,7 @@ def turnaround_cmd(
     """The S-curve turnaround and the motion through it (result4.xlsx); with --entry-radius, shorter turns."""
     flags = {
         **_TURN_FLAGS,
-        "--speed": "motion.head_speed",
+        "--speed": "motion.lead_speed",
         "--start": "studies.turnaround.t_start",
         "--end": "studies.turnaround.t_end",
         "--step": "studies.turnaround.dt",
@@ -635,7 +635,7 @@ def design_cmd(
                 pitch=sc.turn.pitch,
                 turn_radius=sc.turn.radius,
                 speed_limit=sc.limits.speed_limit,
-                lead_speed=sc.motion.head_speed,
+                lead_speed=sc.motion.lead_speed,
                 objective=objective,
                 algorithm=algorithm,
                 population=population,

@@ -701,7 +701,7 @@ def clearance_chunked(
     path: CompositePath,
     formation: Formation,
     t: ArrayLike,
-    head_speed: float = 1.0,
+    lead_speed: float = 1.0,
     s0: float = 0.0,
     *,
     horizon: float = DEFAULT_HORIZON,
@@ -709,7 +709,7 @@ def clearance_chunked(
 ) -> Clearance:
     """Simulate the formation and take its :func:`clearance`, a chunk of times at a time.
 
-    Equivalent to ``clearance(simulate(path, formation, t, head_speed, s0), formation,
+    Equivalent to ``clearance(simulate(path, formation, t, lead_speed, s0), formation,
     horizon=horizon)``, but only one chunk's :class:`~coilpath.kinematics.ChainState`
     exists at any moment, so the peak memory is bounded by the chunk, not by the run
     (the state of 10,000 bodies × 1,000 times alone is about 0.6 GB).
@@ -720,7 +720,7 @@ def clearance_chunked(
     formation : Formation
     t : array_like, shape (T,)
         Times (s).
-    head_speed : float, default 1
+    lead_speed : float, default 1
         Lead speed (m/s), > 0.
     s0 : float, default 0
         Lead arc-length coordinate at ``t = 0`` (m).
@@ -763,7 +763,7 @@ def clearance_chunked(
     value = np.empty(T)
     pair = np.empty((T, 2), dtype=np.intp)
     for k in range(0, T, step):
-        st = simulate(path, formation, t[k : k + step], head_speed, s0)
+        st = simulate(path, formation, t[k : k + step], lead_speed, s0)
         part = _clearance_batched(st.xy, formation, horizon, None)
         del st
         value[k : k + step], pair[k : k + step] = part.value, part.pair

@@ -1299,7 +1299,7 @@ def verify_design(
         if abs(step) <= 1e-9 * (1.0 + abs(s_b)):
             break
     s_a = -margin
-    # Speed envelope, exactly as max_head_speed.
+    # Speed envelope, exactly as max_lead_speed.
     peak, best_x, handle = _turn.peak_speed_ratio(
         paths, formation, s_a, s_b, step=speed_scan_step, n_candidates=n_candidates, xtol=1e-9
     )

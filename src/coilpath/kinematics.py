@@ -431,15 +431,15 @@ def _safe_newton(path, cs, lo, hi, px, py, L2):
     return x
 
 
-def _head_speed(head_speed: float | ArrayLike, T: int) -> float | FloatArray:
+def _lead_speed(lead_speed: float | ArrayLike, T: int) -> float | FloatArray:
     """A lead speed (m/s, finite, > 0): a number, or one per time as a (T, 1) column."""
-    if np.ndim(head_speed) == 0:
-        return check_positive("head_speed", head_speed, "m/s")
-    v = check_array("head_speed", head_speed, ndim=1)
+    if np.ndim(lead_speed) == 0:
+        return check_positive("lead_speed", lead_speed, "m/s")
+    v = check_array("lead_speed", lead_speed, ndim=1)
     if v.shape != (T,):
-        raise InputError("head_speed", f"a number or one speed per lead position, shape ({T},)", f"shape {v.shape}")
+        raise InputError("lead_speed", f"a number or one speed per lead position, shape ({T},)", f"shape {v.shape}")
     if T and not v.min() > 0:
-        raise InputError("head_speed", "> 0 m/s", float(v.min()))
+        raise InputError("lead_speed", "> 0 m/s", float(v.min()))
     return v.reshape(-1, 1)
 
 
@@ -462,20 +462,20 @@ def _failure(k: int, where: str, L: float, why: int) -> str:
 def place_chain(
     path: CompositePath,
     formation: Formation,
-    s_head: ArrayLike,
-    head_speed: float | ArrayLike = 1.0,
+    s_lead: ArrayLike,
+    lead_speed: float | ArrayLike = 1.0,
     t: ArrayLike | None = None,
 ) -> ChainState:
-    """Place the whole formation behind the lead at arc positions ``s_head``.
+    """Place the whole formation behind the lead at arc positions ``s_lead``.
 
     Parameters
     ----------
     path : CompositePath
         The path; the formation trails behind the lead along decreasing ``s``.
     formation : Formation
-    s_head : array_like, shape (T,)
+    s_lead : array_like, shape (T,)
         Lead arc-length coordinates (m).
-    head_speed : float or array_like of shape (T,), default 1
+    lead_speed : float or array_like of shape (T,), default 1
         Lead speed (m/s); all speeds scale with it.
     t : array_like, shape (T,), optional
         Times, carried along for error messages and the result.
@@ -495,27 +495,27 @@ def place_chain(
         raise InputError("path", "a CompositePath", type(path).__name__)
     if not isinstance(formation, Formation):
         raise InputError("formation", "a Formation", type(formation).__name__)
-    s_head = np.atleast_1d(check_array("s_head", s_head, ndim=(0, 1)))
-    T, H = s_head.shape[0], formation.n_handles
+    s_lead = np.atleast_1d(check_array("s_lead", s_lead, ndim=(0, 1)))
+    T, H = s_lead.shape[0], formation.n_handles
     if t is None:
-        times = np.full(s_head.shape, np.nan)
+        times = np.full(s_lead.shape, np.nan)
     else:
         times = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
-        if times.shape != s_head.shape:
+        if times.shape != s_lead.shape:
             raise InputError("t", f"one time per lead position, shape ({T},)", f"shape {times.shape}")
-    v = _head_speed(head_speed, T)
-    require(placement_cost(T, H, field="s_head" if T >= H else "formation"))
+    v = _lead_speed(lead_speed, T)
+    require(placement_cost(T, H, field="s_lead" if T >= H else "formation"))
     check_resolution(path, formation)
-    off = ~((s_head >= path.s_min) & (s_head <= path.s_max))
+    off = ~((s_lead >= path.s_min) & (s_lead <= path.s_max))
     if off.any():
         i = int(np.flatnonzero(off)[0])
-        when = f"t = {times[i]:.6g} s" if t is not None else f"lead s = {s_head[i]:.6g} m"
+        when = f"t = {times[i]:.6g} s" if t is not None else f"lead s = {s_lead[i]:.6g} m"
         raise PlacementError(
-            f"the lead is off the path at {when}: its arc position {s_head[i]:.6g} m is outside "
+            f"the lead is off the path at {when}: its arc position {s_lead[i]:.6g} m is outside "
             f"[{path.s_min:.6g}, {path.s_max:.6g}] m"
         )
-    seg0, q0 = path.locate(s_head)
-    where, label = (times, "t = {:.6g} s") if t is not None else (s_head, "lead s = {:.6g} m")
+    seg0, q0 = path.locate(s_lead)
+    where, label = (times, "t = {:.6g} s") if t is not None else (s_lead, "lead s = {:.6g} m")
     if _kernel.AVAILABLE and path._coef is not None and not _FORCE_NUMPY:
         # Compiled per-time loop over handles (same algorithm, scalar code).
         seg, q, x, y, fail, why = _kernel.place_followers(path, seg0, q0, formation.links)
@@ -563,7 +563,7 @@ def simulate(
     path: CompositePath,
     formation: Formation,
     t: ArrayLike,
-    head_speed: float = 1.0,
+    lead_speed: float = 1.0,
     s0: float = 0.0,
 ) -> ChainState:
     """The formation at times ``t`` with the lead at constant speed.
@@ -574,7 +574,7 @@ def simulate(
     formation : Formation
     t : array_like, shape (T,)
         Times (s).
-    head_speed : float, default 1
+    lead_speed : float, default 1
         Lead speed (m/s), > 0.
     s0 : float, default 0
         Lead arc-length coordinate at ``t = 0`` (m).
@@ -582,13 +582,13 @@ def simulate(
     Returns
     -------
     ChainState
-        With the lead at ``s0 + head_speed * t``.
+        With the lead at ``s0 + lead_speed * t``.
     """
-    v = check_positive("head_speed", head_speed, "m/s")
+    v = check_positive("lead_speed", lead_speed, "m/s")
     t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
     s0 = check_finite("s0", s0)
     with np.errstate(over="ignore", invalid="ignore"):
         s = s0 + v * t
     if s.size and not np.isfinite(s).all():
         raise InputError("t", f"times at which the lead's arc position s0 + {v:g}·t is a finite number", t)
-    return place_chain(path, formation, s, head_speed=v, t=t)
+    return place_chain(path, formation, s, lead_speed=v, t=t)

@@ -731,16 +731,16 @@ class CompositePath:
 
 def inward_spiral(
     pitch: float,
-    theta_head: float,
+    theta_lead: float,
     trail: float,
     *,
     r0: float = 0.0,
     clockwise: bool = True,
     theta_end: float | None = None,
 ) -> CompositePath:
-    """An inward spiral path with ``s = 0`` at spiral angle ``theta_head``.
+    """An inward spiral path with ``s = 0`` at spiral angle ``theta_lead``.
 
-    The path starts ``trail`` metres of arc behind the head's start (so a formation
+    The path starts ``trail`` metres of arc behind the lead's start (so a formation
     whose links add up to at most ``trail`` fits behind it) and runs in to
     ``theta_end`` (default: the centre, ``r = 0``).
 
@@ -748,7 +748,7 @@ def inward_spiral(
     ----------
     pitch : float
         Spiral pitch (m), > 0.
-    theta_head : float
+    theta_lead : float
         Spiral angle of the lead at ``s = 0`` (rad), e.g. ``32π`` for the 16th turn.
     trail : float
         Arc length (m) the path must extend behind ``s = 0``, >= 0.
@@ -757,7 +757,7 @@ def inward_spiral(
     clockwise : bool, default True
         Rotation sense while coiling in.
     theta_end : float, optional
-        Where the path ends (rad), < ``theta_head``.
+        Where the path ends (rad), < ``theta_lead``.
 
     Returns
     -------
@@ -765,7 +765,7 @@ def inward_spiral(
         One :class:`ArchimedeanSpiral` segment; ``s`` increases inward.
     """
     pitch = check_positive("pitch", pitch, "m")
-    theta_head = check_finite("theta_head", theta_head)
+    theta_lead = check_finite("theta_lead", theta_lead)
     trail = check_finite("trail", trail)
     r0 = check_finite("r0", r0)
     check_bool("clockwise", clockwise)
@@ -775,21 +775,21 @@ def inward_spiral(
     phi0 = r0 / b
     if not np.isfinite(phi0):
         raise InputError("r0", f"a radius at θ = 0 that is a finite number of turns at pitch {pitch:g} m", r0)
-    if theta_head + phi0 <= 0:
-        raise InputError("theta_head", f"> {-phi0:g} rad (the head must start off the spiral centre)", theta_head)
+    if theta_lead + phi0 <= 0:
+        raise InputError("theta_lead", f"> {-phi0:g} rad (the lead must start off the spiral centre)", theta_lead)
     theta_end = -phi0 if theta_end is None else check_finite("theta_end", theta_end)
-    if theta_end >= theta_head:
-        raise InputError("theta_end", f"< theta_head = {theta_head:g} rad", theta_end)
+    if theta_end >= theta_lead:
+        raise InputError("theta_end", f"< theta_lead = {theta_lead:g} rad", theta_end)
     with np.errstate(over="ignore", invalid="ignore"):
-        S_head = float(_arc_S(np.asarray(theta_head + phi0, dtype=float), b))
-    if not np.isfinite(S_head):
+        S_lead = float(_arc_S(np.asarray(theta_lead + phi0, dtype=float), b))
+    if not np.isfinite(S_lead):
         raise InputError(
-            "theta_head", f"an angle whose arc length from the centre is finite at pitch {pitch:g} m", theta_head
+            "theta_lead", f"an angle whose arc length from the centre is finite at pitch {pitch:g} m", theta_lead
         )
     # 1 m of slack so a lead at s = 0 never sits on the path's first point.
     try:
-        phi_far = float(spiral_arc_length_inverse(S_head + trail + 1.0, b))
+        phi_far = float(spiral_arc_length_inverse(S_lead + trail + 1.0, b))
     except InputError:  # the far end's angle is beyond the float range
-        raise InputError("trail", "an arc length behind the head whose spiral angle is finite (m)", trail) from None
+        raise InputError("trail", "an arc length behind the lead whose spiral angle is finite (m)", trail) from None
     seg = ArchimedeanSpiral(pitch, phi_far - phi0, theta_end, r0=r0, clockwise=clockwise)
-    return CompositePath([seg], s_start=-(float(spiral_arc_length(phi_far, b)) - S_head))
+    return CompositePath([seg], s_start=-(float(spiral_arc_length(phi_far, b)) - S_lead))

@@ -40,7 +40,7 @@ __all__ = [
 
 # Published reference numbers (DESIGN.md §4) shown beside ours for the contest geometry.
 REFERENCES = {
-    "head300": "(4.420274, 2.320429)",
+    "lead300": "(4.420274, 2.320429)",
     "v1_300": "0.999709 m/s",
     "contact": "412.473838 s, bodies 0–8",
     "contact_xy": "(1.209931, 1.942784)",
@@ -80,8 +80,8 @@ class RunReport:
 STUDY_FIELDS: dict[str, dict[str, str]] = {
     "trajectory": {
         "pitch": "path.pitch",
-        "head_speed": "motion.head_speed",
-        "theta_head": "path.start_turns",
+        "lead_speed": "motion.lead_speed",
+        "theta_lead": "path.start_turns",
         "t_start": "studies.trajectory.t_start",
         "t_end": "studies.trajectory.t_end",
         "dt": "studies.trajectory.dt",
@@ -89,8 +89,8 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
     },
     "first_contact": {
         "pitch": "path.pitch",
-        "head_speed": "motion.head_speed",
-        "theta_head": "path.start_turns",
+        "lead_speed": "motion.lead_speed",
+        "theta_lead": "path.start_turns",
         "t_max": "studies.first_contact.t_max",
         "clockwise": "path.clockwise",
     },
@@ -98,8 +98,8 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "turn_radius": "turn.radius",
         "pitch_lo": "studies.min_pitch.pitch_lo",
         "pitch_hi": "studies.min_pitch.pitch_hi",
-        "head_speed": "motion.head_speed",
-        "theta_head": "path.start_turns",
+        "lead_speed": "motion.lead_speed",
+        "theta_lead": "path.start_turns",
     },
     "turnaround": {
         "pitch": "turn.pitch",
@@ -112,7 +112,7 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "turn_radius": "turn.radius",
         "ratio": "turn.arc_ratio",
         "entry_radius": "turn.entry_radius",
-        "head_speed": "motion.head_speed",
+        "lead_speed": "motion.lead_speed",
         "t_start": "studies.turnaround.t_start",
         "t_end": "studies.turnaround.t_end",
         "dt": "studies.turnaround.dt",
@@ -149,9 +149,9 @@ def study_arguments(sc: Scenario, name: str) -> dict:
     w = sc.studies
     values = {
         "path.pitch": sc.path.pitch,
-        "path.start_turns": sc.theta_head,  # the studies take the angle in rad
+        "path.start_turns": sc.theta_lead,  # the studies take the angle in rad
         "path.clockwise": sc.path.clockwise,
-        "motion.head_speed": sc.motion.head_speed,
+        "motion.lead_speed": sc.motion.lead_speed,
         "turn.pitch": sc.turn.pitch,
         "turn.radius": sc.turn.radius,
         "turn.arc_ratio": sc.turn.arc_ratio,
@@ -219,7 +219,7 @@ def run_study(sc: Scenario, formation, name: str, state=None):
         "min_pitch": studies.min_pitch,
         "turnaround": lambda _formation, **kw: studies.turnaround_geometry(**kw),
         "turn_motion": studies.turn_motion,
-        "max_speed": studies.max_head_speed,
+        "max_speed": studies.max_lead_speed,
         "entry_radius": studies.entry_radius_study,
         "collision_probability": lambda _formation, **kw: studies.collision_probability_peak(
             state, _formation, kw.pop("sigma"), **kw
@@ -304,7 +304,7 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         "min_pitch": studies.min_pitch_cost,
         "turnaround": lambda _formation, **kw: Cost(what="the S-curve geometry"),
         "turn_motion": studies.turn_motion_cost,
-        "max_speed": studies.max_head_speed_cost,
+        "max_speed": studies.max_lead_speed_cost,
         "entry_radius": studies.entry_radius_study_cost,
     }
     plan = []
@@ -398,7 +398,7 @@ def _trajectory(r: _Run) -> None:
     w = r.sc.studies.trajectory
     default_window = (w.t_start, w.t_end, w.dt) == (0.0, 300.0, 1.0)
     t_end = traj.t[-1]
-    r.headline(f"lead (x, y) at {t_end:g} s", _fmt_xy(traj.state.xy[-1, 0]), r.ref("head300") * default_window)
+    r.headline(f"lead (x, y) at {t_end:g} s", _fmt_xy(traj.state.xy[-1, 0]), r.ref("lead300") * default_window)
     r.headline(
         f"speed of handle 1 at {t_end:g} s", f"{traj.state.speed[-1, 1]:.6f} m/s", r.ref("v1_300") * default_window
     )
@@ -427,7 +427,7 @@ def _first_contact(r: _Run) -> None:
         r.headline(
             f"first contact (pitch {r.sc.path.pitch:g} m)", f"{fc.time_s:.6f} s, bodies {i}–{j}", r.ref("contact")
         )
-        r.headline("lead (x, y) at first contact", _fmt_xy(fc.head_xy_m), r.ref("contact_xy"))
+        r.headline("lead (x, y) at first contact", _fmt_xy(fc.lead_xy_m), r.ref("contact_xy"))
     else:
         lo, hi = fc.t_window_s
         r.headline("first contact", f"none in {lo:g}–{hi:g} s")
@@ -453,8 +453,8 @@ def _turnaround(r: _Run) -> None:
 
 def _max_speed(r: _Run) -> None:
     ms = r.study("max_speed")
-    r.results["max_head_speed"] = ms
-    r.report.summary["max_head_speed"] = ms.summary()
+    r.results["max_lead_speed"] = ms
+    r.report.summary["max_lead_speed"] = ms.summary()
     r.headline(
         f"maximum lead speed (limit {r.sc.limits.speed_limit:g} m/s)", f"{ms.speed_mps:.6f} m/s", r.ref("max_speed")
     )
@@ -594,7 +594,7 @@ def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     geo = results.get("turnaround")
     if geo is not None:
         save(plot.turnaround_figure(_geometry_dict(geo, sc)), "turnaround")
-    tm, ms = results.get("turn_motion"), results.get("max_head_speed")
+    tm, ms = results.get("turn_motion"), results.get("max_lead_speed")
     if tm is not None and ms is not None:
         from .kinematics import place_chain
 
@@ -645,7 +645,7 @@ def _animation(stage: Path, sc: Scenario, formation, results: dict) -> None:
     tm = turn_motion(
         formation,
         pitch=sc.turn.pitch,
-        head_speed=sc.motion.head_speed,
+        lead_speed=sc.motion.lead_speed,
         turn_radius=sc.turn.radius,
         ratio=sc.turn.arc_ratio,
         entry_radius=sc.turn.entry_radius,

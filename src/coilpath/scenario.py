@@ -23,6 +23,7 @@ import stat
 import tomllib
 import types
 import typing
+import warnings
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -170,8 +171,29 @@ class PathSpec(_Model):
     clockwise: bool = True
 
 
+#: Fields that were renamed: old dotted name → new. The old names are still read, with a
+#: FutureWarning (``coilpath: warning: …`` on the command line).
+RENAMED_FIELDS = {"motion.head_speed": "motion.lead_speed"}
+
+
+def _renamed(old: str) -> str:
+    new = RENAMED_FIELDS[old]
+    warnings.warn(f"{old} is the old name of {new}: please rename it", FutureWarning, stacklevel=2)
+    return new
+
+
 class MotionSpec(_Model):
-    head_speed: PosFloat = Field(1.0, description="constant lead speed (m/s)")
+    lead_speed: PosFloat = Field(1.0, description="constant lead speed (m/s)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _old_names(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "head_speed" in data:
+            if "lead_speed" in data:
+                raise ValueError("give lead_speed only: head_speed is its old name")
+            data = dict(data)
+            data[_renamed("motion.head_speed").rsplit(".", 1)[1]] = data.pop("head_speed")
+        return data
 
 
 class TurnSpec(_Model):
@@ -373,6 +395,14 @@ class SweepSpec(_Model):
             raise ValueError(f"the grid has {n:,} points; allowed at most {MAX_SWEEP_POINTS:,}")
         return v
 
+    @model_validator(mode="before")
+    @classmethod
+    def _old_names(cls, data: Any) -> Any:
+        grid = data.get("grid") if isinstance(data, dict) else None
+        if isinstance(grid, dict) and any(k in RENAMED_FIELDS for k in grid):
+            data = {**data, "grid": {(_renamed(k) if k in RENAMED_FIELDS else k): v for k, v in grid.items()}}
+        return data
+
     @model_validator(mode="after")
     def _check_grid(self) -> SweepSpec:
         for name, values in self.grid.items():
@@ -476,7 +506,7 @@ class Scenario(_Model):
         return Scenario.model_validate(data)
 
     @property
-    def theta_head(self) -> float:
+    def theta_lead(self) -> float:
         """The lead's spiral angle at t = 0 (rad)."""
         return 2.0 * math.pi * self.path.start_turns
 

@@ -121,9 +121,9 @@ STUDY_COLUMNS: dict[str, tuple[str, ...]] = {
         "time_s",
         "bodies.0",
         "bodies.1",
-        "head_polar_angle_rad",
-        "head_xy_m.0",
-        "head_xy_m.1",
+        "lead_polar_angle_rad",
+        "lead_xy_m.0",
+        "lead_xy_m.1",
     ),
     "min_pitch": ("pitch_m", "turn_radius_m"),
     "turnaround": (
@@ -152,7 +152,7 @@ STUDY_COLUMNS: dict[str, tuple[str, ...]] = {
 _FIELD_UNITS = {
     "path.pitch": "m",
     "path.start_turns": "turns",
-    "motion.head_speed": "m/s",
+    "motion.lead_speed": "m/s",
     "turn.pitch": "m",
     "turn.radius": "m",
     "turn.arc_ratio": "",

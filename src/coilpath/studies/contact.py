@@ -48,7 +48,7 @@ from ..errors import CoilpathError, InputError, check_bool, check_finite, check_
 from ..formation import Formation
 from ..kinematics import ChainState, format_count, place_chain
 from ..paths import CompositePath, check_length, spiral_arc_length
-from .trajectory import DEFAULT_THETA_HEAD, _check_theta_head, check_formation, default_spiral_path
+from .trajectory import DEFAULT_THETA_LEAD, _check_theta_lead, check_formation, default_spiral_path
 
 __all__ = [
     "CONTACT_BYTES_PER_HANDLE_SAMPLE",
@@ -152,7 +152,7 @@ class _ScanOutcome:
 def _contact_scan(
     path: CompositePath,
     formation: Formation,
-    head_speed: float,
+    lead_speed: float,
     t_start: float,
     t_end: float,
     *,
@@ -164,7 +164,7 @@ def _contact_scan(
     verify: bool = True,
 ) -> _ScanOutcome:
     """Earliest contact in ``[t_start, t_end]``; see the module docstring."""
-    v = head_speed
+    v = lead_speed
     K = rate * v
     n = max(1, math.ceil((t_end - t_start) / dt_scan - 1e-9))
     t_grid = np.linspace(t_start, t_end, n + 1)
@@ -176,7 +176,7 @@ def _contact_scan(
     while k0 < t_grid.size - 1 or (k0 == 0 and t_grid.size == 1):
         k1 = min(t_grid.size, k0 + chunk + 1)
         tc = t_grid[k0:k1]
-        st = place_chain(path, formation, v * tc, head_speed=v, t=tc)
+        st = place_chain(path, formation, v * tc, lead_speed=v, t=tc)
         ps = _pair_separations(st.xy, formation, horizon)
         cl = _reduce_min(tc.size, ps, horizon)
         values.append(cl.value if k0 == 0 else cl.value[1:])
@@ -201,7 +201,7 @@ def _contact_scan(
     t_star, pr = found
     # Verify on the whole formation and keep the state at the contact time.
     tv = np.array([t_star, max(t_start, t_star - _VERIFY_DT), min(t_end, t_star + _VERIFY_DT)])
-    st = place_chain(path, formation, v * tv, head_speed=v, t=tv)
+    st = place_chain(path, formation, v * tv, lead_speed=v, t=tv)
     ok = True
     if verify:
         cv = _reduce_min(3, _pair_separations(st.xy, formation, horizon), horizon)
@@ -267,7 +267,7 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         times = ta_[owner] + (tb_ - ta_)[owner] * (kk / n[owner])
         tu, inv = np.unique(times, return_inverse=True)
         f = _truncate(formation, int(pj_.max()) + 1)
-        st = place_chain(path, f, v * tu, head_speed=v, t=tu)
+        st = place_chain(path, f, v * tu, lead_speed=v, t=tu)
         sep = pair_separation(st, f, pi_[owner], pj_[owner], inv)
         big = owner.size
         first_neg = np.minimum.reduceat(np.where(sep <= 0.0, np.arange(big), big), starts)
@@ -295,7 +295,7 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         ii, jj = np.array([i]), np.array([j])
 
         def g_(t, f=f, ii=ii, jj=jj):
-            s = place_chain(path, f, np.array([v * t]), head_speed=v)
+            s = place_chain(path, f, np.array([v * t]), lead_speed=v)
             return float(pair_separation(s, f, ii, jj)[0, 0])
 
         root = brentq(g_, ta, tb, xtol=1e-10, rtol=4 * np.finfo(float).eps, maxiter=200)
@@ -324,8 +324,8 @@ def _merge(pi, pj, ta, tb):
     return pi[idx], pj[idx], ta[idx], np.maximum.reduceat(tb, idx)
 
 
-def _scan_params(head_speed, dt_scan, rate):
-    v = check_positive("head_speed", head_speed, "m/s")
+def _scan_params(lead_speed, dt_scan, rate):
+    v = check_positive("lead_speed", lead_speed, "m/s")
     dt = _DS_SCAN / v if dt_scan is None else check_positive("dt_scan", dt_scan, "s")
     if rate is None:
         r = _RATE
@@ -351,12 +351,12 @@ class FirstContactResult:
         Earliest contact time (s).
     bodies : tuple of int or None
         The two bodies ``(i, j)`` that touch, ``i < j``, 0-based (body 0 is the lead).
-    head_polar_angle_rad : float or None
+    lead_polar_angle_rad : float or None
         The lead's *spiral angle* θ at contact (rad): the unwrapped polar angle of the
-        spiral ``r = bθ``, which starts at ``theta_head`` (32π) and decreases while coiling in.
-    head_polar_angle_wrapped_rad : float or None
+        spiral ``r = bθ``, which starts at ``theta_lead`` (32π) and decreases while coiling in.
+    lead_polar_angle_wrapped_rad : float or None
         The ordinary polar angle ``atan2(y, x)`` of the lead, in ``[0, 2π)``.
-    head_xy_m : tuple of float or None
+    lead_xy_m : tuple of float or None
         Lead handle position (m).
     state : ChainState or None
         Every handle at the contact time (one time), e.g. for result2.xlsx.
@@ -364,7 +364,7 @@ class FirstContactResult:
         Scanned time window (s).
     verified : bool
         The whole formation is clear at ``t − 1e-6 s`` and in contact at ``t + 1e-6 s``.
-    pitch, head_speed, theta_head : float
+    pitch, lead_speed, theta_lead : float
     scan_t, scan_clearance : ndarray
         Level-0 scan times (s) and clearance (m, saturated at the scan horizon).
     """
@@ -372,15 +372,15 @@ class FirstContactResult:
     found: bool
     time_s: float | None
     bodies: tuple[int, int] | None
-    head_polar_angle_rad: float | None
-    head_polar_angle_wrapped_rad: float | None
-    head_xy_m: tuple[float, float] | None
+    lead_polar_angle_rad: float | None
+    lead_polar_angle_wrapped_rad: float | None
+    lead_xy_m: tuple[float, float] | None
     state: ChainState | None
     t_window_s: tuple[float, float]
     verified: bool
     pitch: float
-    head_speed: float
-    theta_head: float
+    lead_speed: float
+    theta_lead: float
     scan_t: np.ndarray = field(repr=False)
     scan_clearance: np.ndarray = field(repr=False)
 
@@ -389,8 +389,8 @@ class FirstContactResult:
         return {
             "time_s": self.time_s,
             "bodies": list(self.bodies) if self.bodies is not None else None,
-            "head_polar_angle_rad": self.head_polar_angle_rad,
-            "head_xy_m": list(self.head_xy_m) if self.head_xy_m is not None else None,
+            "lead_polar_angle_rad": self.lead_polar_angle_rad,
+            "lead_xy_m": list(self.lead_xy_m) if self.lead_xy_m is not None else None,
         }
 
 
@@ -399,7 +399,7 @@ class _ContactPlan:
     formation: Formation
     path: CompositePath
     pitch: float
-    theta_head: float
+    theta_lead: float
     v: float
     dt: float
     rate: float
@@ -407,15 +407,15 @@ class _ContactPlan:
     cost: Cost
 
 
-def _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise) -> _ContactPlan:
+def _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise) -> _ContactPlan:
     formation = check_formation(formation)
     pitch = check_length("pitch", pitch)
-    theta_head = _check_theta_head(theta_head)
+    theta_lead = _check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
-    v, dt, r = _scan_params(head_speed, dt_scan, rate)
+    v, dt, r = _scan_params(lead_speed, dt_scan, rate)
     if t_max is not None:
         t_max = check_positive("t_max", t_max, "s")
-    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
+    path = default_spiral_path(formation, pitch, theta_lead, clockwise=clockwise)
     t_end = path.s_max / v if t_max is None else min(path.s_max / v, t_max)
     H = formation.n_handles
     samples = t_end / dt
@@ -423,15 +423,15 @@ def _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan
         formation=H / 224.0,
         **{"dt_scan" if dt_scan is not None and dt < _DS_SCAN / v else "t_max": samples / 220.0},
     )
-    return _ContactPlan(formation, path, pitch, theta_head, v, dt, r, t_end, _scan_cost(H, t_end, dt, 1.0, field))
+    return _ContactPlan(formation, path, pitch, theta_lead, v, dt, r, t_end, _scan_cost(H, t_end, dt, 1.0, field))
 
 
 def first_contact_cost(
     formation: Formation | None = None,
     *,
     pitch: float = 0.55,
-    head_speed: float = 1.0,
-    theta_head: float = DEFAULT_THETA_HEAD,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
     t_max: float | None = None,
     dt_scan: float | None = None,
     rate: float | None = None,
@@ -444,15 +444,15 @@ def first_contact_cost(
     throughput (:data:`CONTACT_SECONDS_PER_HANDLE_SAMPLE`). ``field`` is
     ``"formation"``, ``"dt_scan"`` (when given below its default) or ``"t_max"``.
     """
-    return _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise).cost
+    return _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise).cost
 
 
 def first_contact(
     formation: Formation | None = None,
     *,
     pitch: float = 0.55,
-    head_speed: float = 1.0,
-    theta_head: float = DEFAULT_THETA_HEAD,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
     t_max: float | None = None,
     dt_scan: float | None = None,
     rate: float | None = None,
@@ -466,9 +466,9 @@ def first_contact(
         Default: the paper's 223-agent echelon.
     pitch : float, default 0.55
         Spiral pitch (m), > 0.
-    head_speed : float, default 1
+    lead_speed : float, default 1
         Lead speed (m/s), > 0.
-    theta_head : float, default 32π
+    theta_lead : float, default 32π
         Spiral angle of the lead at t = 0 (rad), > 0.
     t_max : float, optional
         End of the scan window (s), > 0. The window also ends when the lead reaches
@@ -486,10 +486,10 @@ def first_contact(
     FirstContactResult
         ``found=False`` when nothing touches in the window.
     """
-    plan = _first_contact_plan(formation, pitch, head_speed, theta_head, t_max, dt_scan, rate, clockwise)
+    plan = _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise)
     require(plan.cost)
     formation, path, v, dt, r, t_end = plan.formation, plan.path, plan.v, plan.dt, plan.rate, plan.t_end
-    pitch, theta_head = plan.pitch, plan.theta_head
+    pitch, theta_lead = plan.pitch, plan.theta_lead
     out = _contact_scan(path, formation, v, 0.0, t_end, dt_scan=dt, rate=r)
     if out.time_s is None:
         return FirstContactResult(
@@ -504,7 +504,7 @@ def first_contact(
             True,
             pitch,
             v,
-            theta_head,
+            theta_lead,
             out.t_grid,
             out.clearance.value,
         )
@@ -526,7 +526,7 @@ def first_contact(
         out.verified,
         pitch,
         v,
-        theta_head,
+        theta_lead,
         out.t_grid,
         out.clearance.value,
     )
@@ -573,18 +573,18 @@ class MinPitchResult:
         return {"pitch_m": self.pitch_m, "turn_radius_m": self.turn_radius_m}
 
 
-def time_to_radius(pitch: float, theta_head: float, radius: float, head_speed: float = 1.0) -> float:
-    """Time (s) at which the lead, starting at spiral angle ``theta_head``, reaches ``radius`` (m).
+def time_to_radius(pitch: float, theta_lead: float, radius: float, lead_speed: float = 1.0) -> float:
+    """Time (s) at which the lead, starting at spiral angle ``theta_lead``, reaches ``radius`` (m).
 
     Parameters
     ----------
     pitch : float
         m, > 0.
-    theta_head : float
+    theta_lead : float
         Start angle (rad), > 0.
     radius : float
         m, in ``[0, start radius]``: the lead coils in, so a radius outside its start is never reached.
-    head_speed : float, default 1
+    lead_speed : float, default 1
         m/s, > 0.
 
     Returns
@@ -593,24 +593,24 @@ def time_to_radius(pitch: float, theta_head: float, radius: float, head_speed: f
         s, >= 0.
     """
     pitch = check_positive("pitch", pitch, "m")
-    theta_head = _check_theta_head(theta_head)
-    v = check_positive("head_speed", head_speed, "m/s")
+    theta_lead = _check_theta_lead(theta_lead)
+    v = check_positive("lead_speed", lead_speed, "m/s")
     b = pitch / (2 * math.pi)
-    r_start = b * theta_head
+    r_start = b * theta_lead
     radius = check_range("radius", radius, 0.0, r_start, unit=f"m (the lead starts at radius {r_start:g} m)")
-    s = float(spiral_arc_length(theta_head, b)) - float(spiral_arc_length(radius / b, b))
+    s = float(spiral_arc_length(theta_lead, b)) - float(spiral_arc_length(radius / b, b))
     return max(s, 0.0) / v
 
 
-def _way_in(formation, pitch, theta_head, radius, v, dt, r, levels=_LEVELS):
+def _way_in(formation, pitch, theta_lead, radius, v, dt, r, levels=_LEVELS):
     """Contact scan of the way in at one pitch: ``(feasible, margin, outcome)``.
 
     ``levels = 0``: level-0 samples only (the grid always contains the end, where
     the lead's radius is ``radius``); otherwise the full zoom of the module docstring.
     ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon.
     """
-    path = default_spiral_path(formation, pitch, theta_head)
-    t_r = time_to_radius(pitch, theta_head, radius, v)
+    path = default_spiral_path(formation, pitch, theta_lead)
+    t_r = time_to_radius(pitch, theta_lead, radius, v)
     out = _contact_scan(path, formation, v, 0.0, t_r, dt_scan=dt, rate=r, levels=levels, verify=False)
     return out.time_s is None, float(out.clearance.value.min()), out
 
@@ -626,44 +626,44 @@ class _PitchPlan:
     v: float
     dt: float
     rate: float
-    theta_head: float
+    theta_lead: float
     cost: Cost
 
 
-def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate):
+def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate):
     formation = check_formation(formation)
     R = check_length("turn_radius", turn_radius)
     lo = check_length("pitch_lo", pitch_lo)
     hi = check_length("pitch_hi", pitch_hi)
     if lo >= hi:
         raise InputError("pitch_hi", f"> pitch_lo = {lo:g} m (the pitch range is empty)", hi)
-    theta_head = check_finite("theta_head", theta_head)
-    if theta_head <= 0:
-        raise InputError("theta_head", "> 0 rad", theta_head)
-    r_start_lo = lo * theta_head / (2 * math.pi)
-    if R >= hi * theta_head / (2 * math.pi):
+    theta_lead = check_finite("theta_lead", theta_lead)
+    if theta_lead <= 0:
+        raise InputError("theta_lead", "> 0 rad", theta_lead)
+    r_start_lo = lo * theta_lead / (2 * math.pi)
+    if R >= hi * theta_lead / (2 * math.pi):
         raise InputError(
             "turn_radius",
-            f"< {hi * theta_head / (2 * math.pi):g} m (the lead's start radius at pitch_hi: the circle must lie "
+            f"< {hi * theta_lead / (2 * math.pi):g} m (the lead's start radius at pitch_hi: the circle must lie "
             "inside the start)",
             R,
         )
     if R >= r_start_lo:
         raise InputError(
             "pitch_lo",
-            f"> {2 * math.pi * R / theta_head:g} m (at smaller pitches the lead starts inside the turning circle)",
+            f"> {2 * math.pi * R / theta_lead:g} m (at smaller pitches the lead starts inside the turning circle)",
             lo,
         )
     # Below ~1e-12 m the bracket is at the float spacing of a pitch: bisection could not shrink it.
     tol = check_range("tol", tol, _MIN_TOL, hi - lo, unit="m (at most the pitch range)")
     n_scan = check_int("n_scan", n_scan, 2, _MAX_SCAN)
     v, dt, r = _scan_params(
-        head_speed, dt_scan if dt_scan is not None else 1.0 / check_positive("head_speed", head_speed, "m/s"), rate
+        lead_speed, dt_scan if dt_scan is not None else 1.0 / check_positive("lead_speed", lead_speed, "m/s"), rate
     )
     # The widest pitch has the longest way in and the largest path: check both ends can be built.
-    default_spiral_path(formation, lo, theta_head)
-    default_spiral_path(formation, hi, theta_head)
-    window = time_to_radius(hi, theta_head, R, v)
+    default_spiral_path(formation, lo, theta_lead)
+    default_spiral_path(formation, hi, theta_lead)
+    window = time_to_radius(hi, theta_lead, R, v)
     # Scans: the grid, bisection to _PITCH_BISECT, a few root steps, and the fallback bisection to tol.
     width = (hi - lo) / (n_scan - 1)
     bisect = max(0.0, math.ceil(math.log2(width / _PITCH_BISECT))) if width > _PITCH_BISECT else 0.0
@@ -675,10 +675,10 @@ def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, hea
         formation=H / 224.0,
         n_scan=n_scan / 6.0,
         tol=fallback / 12.0,
-        **{"dt_scan" if dt_scan is not None else ("pitch_hi" if hi > 0.55 else "theta_head"): window / dt / 300.0},
+        **{"dt_scan" if dt_scan is not None else ("pitch_hi" if hi > 0.55 else "theta_lead"): window / dt / 300.0},
     )
     cost = _scan_cost(H, window, dt, scans, field, WAY_IN_SECONDS_PER_HANDLE_SAMPLE)
-    return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_head, cost)
+    return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_lead, cost)
 
 
 def min_pitch_cost(
@@ -689,8 +689,8 @@ def min_pitch_cost(
     pitch_hi: float = 0.55,
     n_scan: int = 6,
     tol: float = 1e-6,
-    head_speed: float = 1.0,
-    theta_head: float = DEFAULT_THETA_HEAD,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
     dt_scan: float | None = None,
     rate: float | None = None,
 ) -> Cost:
@@ -702,7 +702,7 @@ def min_pitch_cost(
     the longest way in (at ``pitch_hi``) at :data:`CONTACT_SECONDS_PER_HANDLE_SAMPLE`.
     """
     return _min_pitch_plan(
-        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate
+        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate
     ).cost
 
 
@@ -714,14 +714,14 @@ def min_pitch(
     pitch_hi: float = 0.55,
     n_scan: int = 6,
     tol: float = 1e-6,
-    head_speed: float = 1.0,
-    theta_head: float = DEFAULT_THETA_HEAD,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
     dt_scan: float | None = None,
     rate: float | None = None,
 ) -> MinPitchResult:
     """Smallest spiral pitch for which the lead reaches the turning circle without contact.
 
-    "On the way in" means: from the start (the lead at spiral angle ``theta_head``,
+    "On the way in" means: from the start (the lead at spiral angle ``theta_lead``,
     16 turns out by default) until the lead's radius equals ``turn_radius``, both
     ends included; no two non-neighbour bodies may touch at any time in between
     (first-contact scan of the module docstring on that window).
@@ -736,14 +736,14 @@ def min_pitch(
     formation : Formation, optional
     turn_radius : float, default 4.5
         Radius R of the turning circle (m), > 0 and below the lead's start radius
-        ``pitch_lo·theta_head/2π``.
+        ``pitch_lo·theta_lead/2π``.
     pitch_lo, pitch_hi : float
         Search range (m), ``0 < pitch_lo < pitch_hi``.
     n_scan : int, default 6
         Scan pitches (>= 2), evenly spaced; each gets the full contact scan.
     tol : float, default 1e-6
         Bracket width (m).
-    head_speed, theta_head, dt_scan, rate
+    lead_speed, theta_lead, dt_scan, rate
         As in :func:`first_contact`.
 
     Returns
@@ -758,17 +758,17 @@ def min_pitch(
         If no scanned pitch in the range is feasible.
     """
     plan = _min_pitch_plan(
-        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, head_speed, theta_head, dt_scan, rate
+        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate
     )
     require(plan.cost)
     formation, R, lo, hi, n_scan, tol = plan.formation, plan.R, plan.lo, plan.hi, plan.n_scan, plan.tol
-    v, dt, r, theta_head = plan.v, plan.dt, plan.rate, plan.theta_head
+    v, dt, r, theta_lead = plan.v, plan.dt, plan.rate, plan.theta_lead
     grid = np.linspace(lo, hi, int(n_scan))
     feas = np.zeros(grid.size, dtype=bool)
     margin = np.zeros(grid.size)
     outs = []
     for k, p in enumerate(grid):
-        feas[k], margin[k], out = _way_in(formation, float(p), theta_head, R, v, dt, r)
+        feas[k], margin[k], out = _way_in(formation, float(p), theta_lead, R, v, dt, r)
         outs.append(out)
     if not feas.any():
         raise CoilpathError(
@@ -786,7 +786,7 @@ def min_pitch(
     # close as the pitch changes, roughly every few mm of pitch) ...
     while b - a > _PITCH_BISECT:
         mid = 0.5 * (a + b)
-        ok, _, out = _way_in(formation, mid, theta_head, R, v, dt, r)
+        ok, _, out = _way_in(formation, mid, theta_lead, R, v, dt, r)
         if ok:
             b = mid
         else:
@@ -795,13 +795,13 @@ def min_pitch(
     for _ in range(20):
         # Depth of the contact found at a, as a smooth function of pitch: the minimum
         # over a window around that contact of the contacting pair's separation.
-        d = _dip_depth(formation, theta_head, R, v, out_a.pair, out_a.time_s)
+        d = _dip_depth(formation, theta_lead, R, v, out_a.pair, out_a.time_s)
         da, db = d(a), d(b)
         if not (da <= 0.0 < db):
             break
         root = brentq(d, a, b, xtol=1e-3 * tol, rtol=4 * np.finfo(float).eps)
         hi_p = min(b, root + 0.5 * tol)
-        ok_hi, _, out_hi = _way_in(formation, hi_p, theta_head, R, v, dt, r)
+        ok_hi, _, out_hi = _way_in(formation, hi_p, theta_lead, R, v, dt, r)
         if ok_hi:
             lo_p = max(a, root - 0.5 * tol)
             if d(lo_p) > 0.0:
@@ -814,7 +814,7 @@ def min_pitch(
         mid = 0.5 * (a + b)
         if not a < mid < b:  # the bracket is down to adjacent floats
             break
-        ok, _, out = _way_in(formation, mid, theta_head, R, v, dt, r)
+        ok, _, out = _way_in(formation, mid, theta_lead, R, v, dt, r)
         if ok:
             b = mid
         else:
@@ -822,26 +822,26 @@ def min_pitch(
     return MinPitchResult(float(b), R, float(a), grid, margin, feas, out_a.time_s, out_a.pair)
 
 
-def _dip_depth(formation, theta_head, R, v, pair, t_contact, window=(3.0, 3.0)):
+def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0)):
     """``d(p)``: minimum of pair ``(i, j)``'s separation over lead travel around ``t_contact`` at pitch p."""
     i, j = pair
     f = _truncate(formation, max(i, j) + 1)
     ii, jj = np.array([i]), np.array([j])
 
     def d(p: float) -> float:
-        path = default_spiral_path(f, p, theta_head)
-        t_r = time_to_radius(p, theta_head, R, v)
+        path = default_spiral_path(f, p, theta_lead)
+        t_r = time_to_radius(p, theta_lead, R, v)
         lo_t = max(0.0, t_contact - window[0] / v)
         hi_t = min(t_r, t_contact + window[1] / v)
         if hi_t <= lo_t:
             return math.inf
         ts = np.linspace(lo_t, hi_t, 61)
-        st = place_chain(path, f, v * ts, head_speed=v)
+        st = place_chain(path, f, v * ts, lead_speed=v)
         sep = pair_separation(st, f, ii, jj)[:, 0]
         k = int(np.argmin(sep))
 
         def h(t: float) -> float:
-            s1 = place_chain(path, f, np.array([v * t]), head_speed=v)
+            s1 = place_chain(path, f, np.array([v * t]), lead_speed=v)
             return float(pair_separation(s1, f, ii, jj)[0, 0])
 
         a_t, b_t = ts[max(k - 1, 0)], ts[min(k + 1, ts.size - 1)]

@@ -13,7 +13,7 @@ from ..kinematics import RESOLUTION_FRACTION, ChainState, placement_cost, simula
 from ..paths import CompositePath, check_length, inward_spiral, spiral_resolution
 
 __all__ = [
-    "DEFAULT_THETA_HEAD",
+    "DEFAULT_THETA_LEAD",
     "TrajectoryResult",
     "check_formation",
     "default_spiral_path",
@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 #: The lead starts on the 16th turn, θ = 32π (point (8.8, 0) for pitch 0.55 m).
-DEFAULT_THETA_HEAD = 32.0 * np.pi
+DEFAULT_THETA_LEAD = 32.0 * np.pi
 
 
 def check_formation(formation: Formation | None) -> Formation:
@@ -35,18 +35,18 @@ def check_formation(formation: Formation | None) -> Formation:
     return formation
 
 
-def _check_theta_head(theta_head: float) -> float:
-    theta_head = check_finite("theta_head", theta_head)
-    if theta_head <= 0:
-        raise InputError("theta_head", "> 0 rad (the lead must start on the spiral, off its centre)", theta_head)
-    return theta_head
+def _check_theta_lead(theta_lead: float) -> float:
+    theta_lead = check_finite("theta_lead", theta_lead)
+    if theta_lead <= 0:
+        raise InputError("theta_lead", "> 0 rad (the lead must start on the spiral, off its centre)", theta_lead)
+    return theta_lead
 
 
-def _resolution_error(formation: Formation, pitch: float, theta_head: float, res: float) -> InputError:
+def _resolution_error(formation: Formation, pitch: float, theta_lead: float, res: float) -> InputError:
     # Blame the pitch when even the default start cannot be resolved at it, else the start angle.
     L = formation.shortest_link
-    default_ok = spiral_resolution(pitch, DEFAULT_THETA_HEAD) <= RESOLUTION_FRACTION * L
-    field, value = ("theta_head", theta_head) if default_ok else ("pitch", pitch)
+    default_ok = spiral_resolution(pitch, DEFAULT_THETA_LEAD) <= RESOLUTION_FRACTION * L
+    field, value = ("theta_lead", theta_lead) if default_ok else ("pitch", pitch)
     return InputError(
         field,
         f"a spiral on which float precision resolves the shortest link: positions there are resolved only to "
@@ -56,7 +56,7 @@ def _resolution_error(formation: Formation, pitch: float, theta_head: float, res
 
 
 def default_spiral_path(
-    formation: Formation, pitch: float = 0.55, theta_head: float = DEFAULT_THETA_HEAD, *, clockwise: bool = True
+    formation: Formation, pitch: float = 0.55, theta_lead: float = DEFAULT_THETA_LEAD, *, clockwise: bool = True
 ) -> CompositePath:
     """The inward spiral with ``s = 0`` at the lead's start and room for the whole formation behind it.
 
@@ -69,24 +69,24 @@ def default_spiral_path(
     ------
     InputError
         A bad argument, or a spiral so large (``pitch``) or a start so far out
-        (``theta_head``) that float precision cannot resolve the shortest link
+        (``theta_lead``) that float precision cannot resolve the shortest link
         (see :func:`coilpath.kinematics.check_resolution`).
     """
     formation = check_formation(formation)
     pitch = check_length("pitch", pitch)
-    theta_head = _check_theta_head(theta_head)
+    theta_lead = _check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
-    res = spiral_resolution(pitch, theta_head)  # scalars: refuse before building anything
+    res = spiral_resolution(pitch, theta_lead)  # scalars: refuse before building anything
     if not res <= RESOLUTION_FRACTION * formation.shortest_link:
-        raise _resolution_error(formation, pitch, theta_head, res)
+        raise _resolution_error(formation, pitch, theta_lead, res)
     b = pitch / (2.0 * np.pi)
-    phi = max(theta_head, 1e-9)
+    phi = max(theta_lead, 1e-9)
     kappa = (2.0 + phi * phi) / (b * (1.0 + phi * phi) ** 1.5)
     half = 0.5 * formation.links * kappa
     arcs = np.where(half < 1.0, 2.0 * np.arcsin(np.minimum(half, 1.0)) / kappa, 0.5 * np.pi * formation.links)
-    path = inward_spiral(pitch, theta_head, float(arcs.sum()), clockwise=clockwise)
+    path = inward_spiral(pitch, theta_lead, float(arcs.sum()), clockwise=clockwise)
     if not path.resolution <= RESOLUTION_FRACTION * formation.shortest_link:  # the far end, behind the lead
-        raise _resolution_error(formation, pitch, theta_head, path.resolution)
+        raise _resolution_error(formation, pitch, theta_lead, path.resolution)
     return path
 
 
@@ -108,32 +108,32 @@ class _Plan:
     formation: Formation
     path: CompositePath
     pitch: float
-    head_speed: float
-    theta_head: float
+    lead_speed: float
+    theta_lead: float
     cost: Cost
 
 
-def _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise) -> _Plan:
+def _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise) -> _Plan:
     formation = check_formation(formation)
     pitch = check_length("pitch", pitch)
-    head_speed = check_positive("head_speed", head_speed, "m/s")
-    theta_head = _check_theta_head(theta_head)
+    lead_speed = check_positive("lead_speed", lead_speed, "m/s")
+    theta_lead = _check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
     t0, step, n = time_grid_size(t_start, t_end, dt)
-    path = default_spiral_path(formation, pitch, theta_head, clockwise=clockwise)
+    path = default_spiral_path(formation, pitch, theta_lead, clockwise=clockwise)
     t_last = t0 + step * (n - 1.0)  # the grid's last time, as time_grid computes it
-    if t_last * head_speed > path.s_max or t0 * head_speed < path.s_min:
-        late = t_last * head_speed > path.s_max
+    if t_last * lead_speed > path.s_max or t0 * lead_speed < path.s_min:
+        late = t_last * lead_speed > path.s_max
         raise InputError(
             "t_end" if late else "t_start",
-            f"a time at which the lead is still on the spiral: [{path.s_min / head_speed:.6g}, "
-            f"{path.s_max / head_speed:.6g}] s",
+            f"a time at which the lead is still on the spiral: [{path.s_min / lead_speed:.6g}, "
+            f"{path.s_max / lead_speed:.6g}] s",
             float(t_end if late else t0),
         )
     H = formation.n_handles
     field = "formation" if H > n else window_field(step, 1.0, t0, float(t_end))
     cost = placement_cost(n, H, field=field)
-    return _Plan(formation, path, pitch, head_speed, theta_head, cost)
+    return _Plan(formation, path, pitch, lead_speed, theta_lead, cost)
 
 
 @dataclass(frozen=True)
@@ -148,9 +148,9 @@ class TrajectoryResult:
     path : CompositePath
     pitch : float
         m.
-    head_speed : float
+    lead_speed : float
         m/s.
-    theta_head : float
+    theta_lead : float
         Spiral angle of the lead at t = 0 (rad).
     """
 
@@ -158,8 +158,8 @@ class TrajectoryResult:
     formation: Formation
     path: CompositePath
     pitch: float
-    head_speed: float
-    theta_head: float
+    lead_speed: float
+    theta_lead: float
 
     @property
     def t(self) -> np.ndarray:
@@ -181,8 +181,8 @@ def trajectory(
     formation: Formation | None = None,
     *,
     pitch: float = 0.55,
-    head_speed: float = 1.0,
-    theta_head: float = DEFAULT_THETA_HEAD,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
     t_start: float = 0.0,
     t_end: float = 300.0,
     dt: float = 1.0,
@@ -196,9 +196,9 @@ def trajectory(
         Default: the paper's 223-agent echelon.
     pitch : float, default 0.55
         Spiral pitch (m), > 0.
-    head_speed : float, default 1
+    lead_speed : float, default 1
         Lead speed (m/s), > 0.
-    theta_head : float, default 32π
+    theta_lead : float, default 32π
         Spiral angle of the lead at t = 0 (rad), > 0.
     t_start, t_end, dt : float
         Time grid (s): ``t_start, t_start + dt, …, t_end``; ``dt > 0``.
@@ -216,19 +216,19 @@ def trajectory(
     BudgetError
         If the table is over the compute budget (see :func:`trajectory_cost`).
     """
-    plan = _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise)
+    plan = _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise)
     require(plan.cost)
     t = time_grid(t_start, t_end, dt)
-    state = simulate(plan.path, plan.formation, t, head_speed=plan.head_speed)
-    return TrajectoryResult(state, plan.formation, plan.path, plan.pitch, plan.head_speed, plan.theta_head)
+    state = simulate(plan.path, plan.formation, t, lead_speed=plan.lead_speed)
+    return TrajectoryResult(state, plan.formation, plan.path, plan.pitch, plan.lead_speed, plan.theta_lead)
 
 
 def trajectory_cost(
     formation: Formation | None = None,
     *,
     pitch: float = 0.55,
-    head_speed: float = 1.0,
-    theta_head: float = DEFAULT_THETA_HEAD,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
     t_start: float = 0.0,
     t_end: float = 300.0,
     dt: float = 1.0,
@@ -248,4 +248,4 @@ def trajectory_cost(
         window end, ``"t_start"`` / ``"t_end"``, when ``dt`` is not below 1 s) for
         too many times, ``"formation"`` for too many bodies.
     """
-    return _plan(formation, pitch, head_speed, theta_head, t_start, t_end, dt, clockwise).cost
+    return _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise).cost

@@ -56,14 +56,14 @@ __all__ = [
     "DEFAULT_ENTRY_RADII",
     "EntryRadiusRow",
     "EntryRadiusStudy",
-    "MaxHeadSpeedResult",
+    "MaxLeadSpeedResult",
     "TurnClearanceResult",
     "TurnMotionResult",
     "TurnPaths",
     "entry_radius_study",
     "entry_radius_study_cost",
-    "max_head_speed",
-    "max_head_speed_cost",
+    "max_lead_speed",
+    "max_lead_speed_cost",
     "peak_speed_ratio",
     "place_on_turn",
     "turn_clearance",
@@ -81,7 +81,7 @@ _ENVELOPE_CHUNK = 80.0  # m of lead travel per placement call of the speed envel
 _MAX_CANDIDATES = 10_000  # most local maxima / minima refined
 _MAX_ENTRY_RADII = 10_000  # most entry radii of one study
 #: Time of the speed scans over the bare placement time of the handle-steps they place
-#: (speed ratios, envelopes, Python overhead of small calls): max_head_speed measured at
+#: (speed ratios, envelopes, Python overhead of small calls): max_lead_speed measured at
 #: 0.6–0.8 of the estimate with factor 1 on the default run and on 1,002 handles; 1.2 keeps
 #: the estimate above the measured time.
 _SPEED_SCAN_FACTOR = 1.2
@@ -171,8 +171,8 @@ def _first_behind(formation: Formation, s_max: float) -> int | None:
 def place_on_turn(
     paths: TurnPaths,
     formation: Formation,
-    s_head: ArrayLike,
-    head_speed: float = 1.0,
+    s_lead: ArrayLike,
+    lead_speed: float = 1.0,
     t: ArrayLike | None = None,
 ) -> ChainState:
     """:func:`~coilpath.kinematics.place_chain` on the turnaround path, split for speed.
@@ -180,15 +180,15 @@ def place_on_turn(
     The front of the chain (handles that may be past the entry at some lead
     position) is placed on the full path, the rest — certainly behind the entry —
     on the in-spiral alone, starting from the last front handle. The result equals
-    ``place_chain(paths.path, formation, s_head, ...)`` to rounding (~1e-13 m).
+    ``place_chain(paths.path, formation, s_lead, ...)`` to rounding (~1e-13 m).
 
     Parameters
     ----------
     paths : TurnPaths
     formation : Formation
-    s_head : array_like, shape (T,)
+    s_lead : array_like, shape (T,)
         Lead arc positions (m).
-    head_speed : float, default 1
+    lead_speed : float, default 1
         Lead speed (m/s).
     t : array_like, shape (T,), optional
         Times (s) carried into the result.
@@ -200,17 +200,17 @@ def place_on_turn(
     if not isinstance(paths, TurnPaths):
         raise InputError("paths", "a TurnPaths (see turn_paths)", type(paths).__name__)
     formation = check_formation(formation)
-    s_head = np.atleast_1d(check_array("s_head", s_head, ndim=(0, 1), min_size=1))
-    k = _first_behind(formation, float(s_head.max()))
+    s_lead = np.atleast_1d(check_array("s_lead", s_lead, ndim=(0, 1), min_size=1))
+    k = _first_behind(formation, float(s_lead.max()))
     if k is None or k >= formation.n_bodies:
-        return place_chain(paths.path, formation, s_head, head_speed, t)
+        return place_chain(paths.path, formation, s_lead, lead_speed, t)
     k = max(k, 1)
-    front = place_chain(paths.path, _sub(formation, 0, k), s_head, head_speed, t)
+    front = place_chain(paths.path, _sub(formation, 0, k), s_lead, lead_speed, t)
     back = place_chain(paths.inward, _sub(formation, k), front.s[:, -1], 1.0, t)
     return _concat(front, back)
 
 
-def _front_ratios(paths: TurnPaths, formation: Formation, s_head: np.ndarray) -> np.ndarray:
+def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray) -> np.ndarray:
     """Speed ratios of the handles that can hold the envelope ``max_k v_k/v_lead``.
 
     Behind the first handle that is certainly on the in-spiral, every link lies on
@@ -223,24 +223,24 @@ def _front_ratios(paths: TurnPaths, formation: Formation, s_head: np.ndarray) ->
     -------
     ndarray, shape (T, K + 1)
     """
-    k = _first_behind(formation, float(np.max(s_head)))
+    k = _first_behind(formation, float(np.max(s_lead)))
     sub = formation if k is None or k >= formation.n_bodies else _sub(formation, 0, max(k, 1))
-    return place_chain(paths.path, sub, s_head).speed
+    return place_chain(paths.path, sub, s_lead).speed
 
 
-def _envelope(paths: TurnPaths, formation: Formation, s_head: np.ndarray, chunk: float = _ENVELOPE_CHUNK):
-    """``max_k v_k/v_lead`` and its first arg-max handle at sorted lead positions ``s_head``.
+def _envelope(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, chunk: float = _ENVELOPE_CHUNK):
+    """``max_k v_k/v_lead`` and its first arg-max handle at sorted lead positions ``s_lead``.
 
     Chunks of ``chunk`` m of lead travel, so that each chunk places only the handles
     that may be past the entry (see :func:`_front_ratios`).
     """
-    env = np.empty(s_head.shape)
-    arg = np.empty(s_head.shape, dtype=np.intp)
-    edges = np.searchsorted(s_head, np.arange(s_head[0], s_head[-1] + chunk, chunk), side="left")
-    edges = np.unique(np.concatenate((edges, [s_head.size])))
+    env = np.empty(s_lead.shape)
+    arg = np.empty(s_lead.shape, dtype=np.intp)
+    edges = np.searchsorted(s_lead, np.arange(s_lead[0], s_lead[-1] + chunk, chunk), side="left")
+    edges = np.unique(np.concatenate((edges, [s_lead.size])))
     for i0, i1 in itertools.pairwise(edges):
         if i1 > i0:
-            r = _front_ratios(paths, formation, s_head[i0:i1])
+            r = _front_ratios(paths, formation, s_lead[i0:i1])
             env[i0:i1] = r.max(axis=1)
             arg[i0:i1] = r.argmax(axis=1)
     return env, arg
@@ -303,7 +303,7 @@ class TurnMotionResult:
     formation : Formation
     turn : Turnaround
     path : CompositePath
-    head_speed : float
+    lead_speed : float
         m/s.
     """
 
@@ -311,7 +311,7 @@ class TurnMotionResult:
     formation: Formation
     turn: Turnaround
     path: CompositePath
-    head_speed: float
+    lead_speed: float
 
     @property
     def t(self) -> np.ndarray:
@@ -325,8 +325,8 @@ class TurnMotionResult:
             "t_end_s": float(t[-1]),
             "dt_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
             "handles": int(self.state.n_handles),
-            "head_speed_mps": self.head_speed,
-            "exit_time_s": self.turn.length / self.head_speed,
+            "lead_speed_mps": self.lead_speed,
+            "exit_time_s": self.turn.length / self.lead_speed,
         }
 
 
@@ -334,7 +334,7 @@ def turn_motion(
     formation: Formation | None = None,
     *,
     pitch: float = 1.7,
-    head_speed: float = 1.0,
+    lead_speed: float = 1.0,
     turn_radius: float = 4.5,
     ratio: float = 2.0,
     entry_radius: float | None = None,
@@ -350,7 +350,7 @@ def turn_motion(
         Default: the 223-agent echelon.
     pitch : float, default 1.7
         m, > 0.
-    head_speed : float, default 1
+    lead_speed : float, default 1
         Constant lead speed (m/s), > 0.
     turn_radius, ratio, entry_radius : float
         The S-curve (see :func:`turnaround_geometry`).
@@ -368,20 +368,20 @@ def turn_motion(
         for the longest link (:func:`coilpath.turnaround.minimum_turn_radius`).
     """
     formation, v, turn, cost = _turn_motion_plan(
-        formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt
+        formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt
     )
     require(cost)
     t = time_grid(t_start, t_end, dt)
     before = max(0.0, -float(t[0]) * v) + _chain_extent(formation)
     after = max(0.0, float(t[-1]) * v - turn.length) + 5.0
     paths = turn_paths(turn, before, after)
-    state = place_on_turn(paths, formation, v * t, head_speed=v, t=t)
+    state = place_on_turn(paths, formation, v * t, lead_speed=v, t=t)
     return TurnMotionResult(state, formation, turn, paths.path, v)
 
 
-def _turn_motion_plan(formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt):
+def _turn_motion_plan(formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt):
     formation = check_formation(formation)
-    v = check_positive("head_speed", head_speed, "m/s")
+    v = check_positive("lead_speed", lead_speed, "m/s")
     turn = _checked_turn(formation, pitch, turn_radius, ratio, entry_radius)
     t0, step, n = time_grid_size(t_start, t_end, dt)
     t_last = t0 + step * (n - 1.0)
@@ -401,7 +401,7 @@ def turn_motion_cost(
     formation: Formation | None = None,
     *,
     pitch: float = 1.7,
-    head_speed: float = 1.0,
+    lead_speed: float = 1.0,
     turn_radius: float = 4.5,
     ratio: float = 2.0,
     entry_radius: float | None = None,
@@ -416,7 +416,7 @@ def turn_motion_cost(
     ``field`` is ``"dt"`` (below 1 s) or the window end further from the entry
     (``"t_start"`` / ``"t_end"``) for too many times, ``"formation"`` for too many bodies.
     """
-    return _turn_motion_plan(formation, pitch, head_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt)[-1]
+    return _turn_motion_plan(formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt)[-1]
 
 
 def _check_traversal_resolution(formation: Formation, turn: Turnaround, margin: float) -> None:
@@ -485,8 +485,8 @@ def _traversal(formation: Formation, turn: Turnaround, margin: float) -> tuple[T
 
 
 @dataclass(frozen=True)
-class MaxHeadSpeedResult:
-    """Result of :func:`max_head_speed`.
+class MaxLeadSpeedResult:
+    """Result of :func:`max_lead_speed`.
 
     Attributes
     ----------
@@ -518,7 +518,7 @@ class MaxHeadSpeedResult:
     turn: Turnaround
 
     def summary(self) -> dict:
-        """The ``"max_head_speed"`` entry of summary.json."""
+        """The ``"max_lead_speed"`` entry of summary.json."""
         return {
             "speed_mps": self.speed_mps,
             "peak_ratio": self.peak_ratio,
@@ -676,7 +676,7 @@ def _max_speed_plan(formation, pitch, turn_radius, ratio, speed_limit, entry_rad
     return _SpeedPlan(formation, turn, limit, margin, step, cost)
 
 
-def max_head_speed_cost(
+def max_lead_speed_cost(
     formation: Formation | None = None,
     *,
     pitch: float = 1.7,
@@ -689,9 +689,9 @@ def max_head_speed_cost(
     n_candidates: int = 4,
     xtol: float = 1e-9,
 ) -> Cost:
-    """What :func:`max_head_speed` with the same arguments would cost, without doing it.
+    """What :func:`max_lead_speed` with the same arguments would cost, without doing it.
 
-    The same validation (and errors) as :func:`max_head_speed`. The estimate counts
+    The same validation (and errors) as :func:`max_lead_speed`. The estimate counts
     the handle placements of the coarse scan (only the handles that may be past the
     entry, per 80 m chunk of lead positions) and of the refinement (33 points per
     bracket shrink of 16×, ``n_candidates`` brackets) at the measured placement
@@ -702,7 +702,7 @@ def max_head_speed_cost(
     ).cost
 
 
-def max_head_speed(
+def max_lead_speed(
     formation: Formation | None = None,
     *,
     pitch: float = 1.7,
@@ -714,7 +714,7 @@ def max_head_speed(
     scan_step: float = 0.25,
     n_candidates: int = 4,
     xtol: float = 1e-9,
-) -> MaxHeadSpeedResult:
+) -> MaxLeadSpeedResult:
     """Largest constant lead speed for which no handle exceeds ``speed_limit`` in the turn.
 
     Every speed is the lead speed times a ratio that depends only on the lead's arc
@@ -749,7 +749,7 @@ def max_head_speed(
 
     Returns
     -------
-    MaxHeadSpeedResult
+    MaxLeadSpeedResult
 
     Raises
     ------
@@ -763,7 +763,7 @@ def max_head_speed(
     formation, turn, limit, margin, step = plan.formation, plan.turn, plan.limit, plan.margin, plan.step
     paths, s_a, s_b = _traversal(formation, turn, margin)
     peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, step=step, n_candidates=n_candidates, xtol=xtol)
-    return MaxHeadSpeedResult(
+    return MaxLeadSpeedResult(
         speed_mps=limit / peak,
         peak_ratio=float(peak),
         at_lead_s_m=x,
