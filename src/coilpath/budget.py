@@ -199,7 +199,7 @@ def limit(max_bytes: float | None = None, max_seconds: float | None = None) -> I
     ...     b.max_seconds
     10.0
     """
-    from .errors import check_positive
+    from .checks import check_positive
 
     old = current()
     new = Budget(

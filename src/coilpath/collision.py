@@ -54,7 +54,8 @@ from scipy.spatial import cKDTree
 from scipy.special import ndtr, owens_t
 
 from .budget import Cost, require
-from .errors import CoilpathError, InputError, check_array, check_finite, check_int, check_positive
+from .checks import check_array, check_finite, check_int, check_positive
+from .errors import CoilpathError, InputError
 from .formation import Formation
 from .kinematics import ChainState, _count_arg, format_count, placement_cost, simulate
 from .paths import CompositePath

@@ -70,7 +70,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import CoilpathError, InputError, check_finite, check_positive
+from .checks import check_finite, check_positive
+from .errors import CoilpathError, InputError
 from .formation import Formation, bench_dragon
 from .kinematics import place_chain
 from .paths import (

@@ -15,7 +15,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, check_int, check_positive, check_range
+from .checks import check_int, check_positive, check_range
+from .errors import InputError
 
 __all__ = ["MAX_BODIES", "MAX_BODY_SIZE", "Body", "Formation", "bench_dragon", "handle_labels"]
 

@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _chain_kernel as _kernel
 from .budget import Cost, require
-from .errors import InputError, PlacementError, check_array, check_finite, check_positive
+from .checks import check_array, check_finite, check_positive
+from .errors import InputError, PlacementError
 from .formation import Formation
 from .paths import CompositePath, polar_frame, polar_step_back
 

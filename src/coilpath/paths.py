@@ -21,7 +21,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError, PathDomainError, check_array, check_bool, check_finite, check_int, check_positive
+from .checks import check_array, check_bool, check_finite, check_int, check_positive
+from .errors import InputError, PathDomainError
 
 __all__ = [
     "LENGTH_RANGE",

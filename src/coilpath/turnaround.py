@@ -43,7 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError, check_finite, check_positive
+from .checks import check_finite, check_positive
+from .errors import InputError
 from .paths import (
     ArchimedeanSpiral,
     CircularArc,

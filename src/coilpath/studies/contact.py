@@ -36,6 +36,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from ..budget import Cost, require
+from ..checks import check_bool, check_finite, check_int, check_positive, check_range
 from ..collision import (
     Clearance,
     _pair_separations,
@@ -44,7 +45,7 @@ from ..collision import (
     collision_probability_mc,
     pair_separation,
 )
-from ..errors import CoilpathError, InputError, check_bool, check_finite, check_int, check_positive, check_range
+from ..errors import CoilpathError, InputError
 from ..formation import Formation
 from ..kinematics import ChainState, format_count, place_chain
 from ..paths import CompositePath, check_length, spiral_arc_length

@@ -26,16 +26,8 @@ from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
 
 from ..budget import Cost, require
-from ..errors import (
-    CoilpathError,
-    InputError,
-    check_array,
-    check_bool,
-    check_finite,
-    check_int,
-    check_positive,
-    check_range,
-)
+from ..checks import check_array, check_bool, check_finite, check_int, check_positive, check_range
+from ..errors import CoilpathError, InputError
 from ..formation import Formation
 from ..kinematics import (
     PLACEMENT_BYTES_PER_HANDLE_STEP,
