@@ -1,0 +1,548 @@
+"""The scenario model: every section and field of a scenario file, with its default and its limits.
+
+The models are pydantic in strict mode: a number field takes a TOML integer or float
+(never a boolean or a string), a boolean takes ``true`` or ``false``, every float is
+finite. Every field has a default, so ``Scenario()`` is the default scenario (the
+paper's 223-agent echelon). The defaults of every study command live here, once.
+
+Examples
+--------
+>>> sc = Scenario()
+>>> sc.path.pitch, sc.turn.pitch, sc.turn.radius, sc.motion.lead_speed
+(0.55, 1.7, 4.5, 1.0)
+>>> sc.formation.n_bodies
+223
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+import warnings
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from ..formation import Formation, bench_dragon
+from .fields import is_leaf_path, is_number_field, resolve
+from .messages import ScenarioError, problem_lines, quoted_key
+
+__all__ = [
+    "MAX_BODIES",
+    "MAX_BUDGET_GIB",
+    "MAX_DEPTH",
+    "MAX_SWEEP_POINTS",
+    "RENAMED_FIELDS",
+    "SWEEP_STUDIES",
+    "BodyRun",
+    "BudgetSpec",
+    "EntryRadiusStudy",
+    "FirstContactStudy",
+    "FormationSpec",
+    "GridRange",
+    "HeatmapSpec",
+    "LimitsSpec",
+    "MinPitchStudy",
+    "MotionSpec",
+    "OutputsSpec",
+    "PathSpec",
+    "Scenario",
+    "StudiesSpec",
+    "SweepSpec",
+    "Toggle",
+    "TrajectoryStudy",
+    "TurnMotionStudy",
+    "TurnSpec",
+    "UncertaintySpec",
+    "validation_problems",
+]
+
+#: Deepest nesting of arrays and inline tables, and most parts of one dotted key.
+#: Scenarios need 3; tomllib recurses once per level (about 500 exhaust Python's
+#: recursion limit) and handles a dotted key in time quadratic in its parts.
+MAX_DEPTH = 32
+
+#: Most bodies in a formation (all runs together).
+MAX_BODIES = 10_000_000
+
+#: Most points of a sweep grid (the product of the axis lengths).
+MAX_SWEEP_POINTS = 1_000_000
+
+
+PosFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Model(BaseModel):
+    # strict: `pitch = true` or `pitch = "0.55"` is an error, not 1.0 or 0.55 (an int
+    # for a float field is still fine: `pitch = 1`).
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class BodyRun(_Model):
+    """``count`` identical bodies in a row."""
+
+    count: Annotated[int, Field(ge=1, le=1_000_000)] = 1
+    length: PosFloat = Field(description="overall length (m)")
+    width: PosFloat = Field(description="overall width (m)")
+    hole: NonNegFloat = Field(description="distance of each handle from its end of the body (m), < length/2")
+
+    @model_validator(mode="after")
+    def _hole_inside(self) -> BodyRun:
+        if not self.hole < self.length / 2:
+            raise ValueError(f"hole must be < length/2 = {self.length / 2:g} m, got {self.hole:g} m")
+        return self
+
+
+class FormationSpec(_Model):
+    """Either a preset or a list of body runs (front first)."""
+
+    preset: Literal["bench-dragon"] | None = None
+    bodies: list[BodyRun] | None = Field(default=None, min_length=1)
+
+    @field_validator("bodies")
+    @classmethod
+    def _not_too_many(cls, v: list[BodyRun] | None) -> list[BodyRun] | None:
+        if v is not None:
+            n = sum(r.count for r in v)
+            if n > MAX_BODIES:
+                raise ValueError(f"{n:,} bodies in all; allowed at most {MAX_BODIES:,}")
+        return v
+
+    @model_validator(mode="after")
+    def _one_source(self) -> FormationSpec:
+        if self.preset is not None and self.bodies is not None:
+            raise ValueError("give either preset or bodies, not both")
+        return self
+
+    @property
+    def n_bodies(self) -> int:
+        """Number of bodies, counted from the runs without building anything."""
+        if self.bodies is None:
+            return bench_dragon().n_bodies
+        return sum(r.count for r in self.bodies)
+
+    def runs(self) -> tuple[tuple[int, float, float, float], ...]:
+        """The formation as ``(count, length, width, hole)`` runs, front first, equal neighbours merged."""
+        if self.bodies is None:
+            return bench_dragon().runs
+        merged: list[list] = []
+        for r in self.bodies:
+            if merged and merged[-1][1:] == [r.length, r.width, r.hole]:
+                merged[-1][0] += r.count
+            else:
+                merged.append([r.count, r.length, r.width, r.hole])
+        return tuple((int(c), float(l_), float(w), float(h)) for c, l_, w, h in merged)
+
+    def build(self) -> Formation:
+        if self.bodies is None:
+            return bench_dragon()
+        # O(number of runs): ten million equal bodies are one run, not ten million objects.
+        return Formation.from_runs([(r.count, r.length, r.width, r.hole) for r in self.bodies])
+
+
+class PathSpec(_Model):
+    """The inward spiral of the coiling run."""
+
+    pitch: PosFloat = 0.55
+    start_turns: PosFloat = Field(16.0, description="the lead's spiral angle at t = 0, in turns (θ = 2π·turns)")
+    clockwise: bool = True
+
+
+#: Fields that were renamed: old dotted name → new. The old names are still read, with a
+#: FutureWarning (``coilpath: warning: …`` on the command line).
+RENAMED_FIELDS = {"motion.head_speed": "motion.lead_speed"}
+
+
+def _renamed(old: str) -> str:
+    new = RENAMED_FIELDS[old]
+    warnings.warn(f"{old} is the old name of {new}: please rename it", FutureWarning, stacklevel=2)
+    return new
+
+
+class MotionSpec(_Model):
+    lead_speed: PosFloat = Field(1.0, description="constant lead speed (m/s)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _old_names(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "head_speed" in data:
+            if "lead_speed" in data:
+                raise ValueError("give lead_speed only: head_speed is its old name")
+            data = dict(data)
+            data[_renamed("motion.head_speed").rsplit(".", 1)[1]] = data.pop("head_speed")
+        return data
+
+
+class TurnSpec(_Model):
+    """The turning area and the S-curve turnaround."""
+
+    pitch: PosFloat = Field(1.7, description="pitch of the in- and out-spirals of the turnaround (m)")
+    radius: PosFloat = Field(4.5, description="radius of the circular turning area (m)")
+    arc_ratio: PosFloat = Field(2.0, description="radius of the first arc over the second")
+    entry_radius: PosFloat | None = Field(None, description="where the turn starts (m), <= radius; default radius")
+
+    @model_validator(mode="after")
+    def _entry_inside(self) -> TurnSpec:
+        if self.entry_radius is not None and self.entry_radius > self.radius:
+            raise ValueError(f"entry_radius must be in (0, radius = {self.radius:g}] m, got {self.entry_radius:g} m")
+        return self
+
+
+class LimitsSpec(_Model):
+    speed_limit: PosFloat = Field(2.0, description="no handle may exceed this speed (m/s)")
+
+
+#: Largest ``budget.max_memory_gib`` (1 PiB): keeps the byte count a finite float.
+MAX_BUDGET_GIB = float(1 << 20)
+
+
+class BudgetSpec(_Model):
+    """The compute budget of the run (see :mod:`coilpath.budget`); ``None`` keeps its default."""
+
+    max_memory_gib: Annotated[float, Field(gt=0, le=MAX_BUDGET_GIB, allow_inf_nan=False)] | None = Field(
+        None, description="peak memory of one study (GiB); default half of this machine's memory"
+    )
+    max_seconds: PosFloat | None = Field(None, description="estimated run time of one study (s); default 300 s")
+
+
+class UncertaintySpec(_Model):
+    sigma: NonNegFloat = Field(0.0, description="std of the Gaussian position error of every handle (m)")
+    probability_bound: Annotated[float, Field(gt=0, lt=1)] = 0.01
+    samples: Annotated[int, Field(ge=100, le=10_000_000)] = 20_000
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class _Window(_Model):
+    enabled: bool = True
+    t_start: Finite = 0.0
+    t_end: Finite = 300.0
+    dt: PosFloat = 1.0
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.t_end < self.t_start:
+            raise ValueError(f"t_end must be >= t_start = {self.t_start:g} s, got {self.t_end:g} s")
+        if not math.isfinite(self.t_end - self.t_start):  # e.g. -1e308 … 1e308: no float can hold the length
+            raise ValueError(f"the window t_end - t_start = {self.t_end:g} - ({self.t_start:g}) s overflows a float")
+        return self
+
+
+class TrajectoryStudy(_Window):
+    pass
+
+
+class TurnMotionStudy(_Window):
+    t_start: Finite = -100.0
+    t_end: Finite = 100.0
+
+
+class FirstContactStudy(_Model):
+    enabled: bool = True
+    t_max: PosFloat | None = Field(
+        None, description="end of the scanned window (s); default: until the lead nears the centre"
+    )
+
+
+class MinPitchStudy(_Model):
+    enabled: bool = True
+    pitch_lo: PosFloat = 0.3
+    pitch_hi: PosFloat = 0.6
+
+    @model_validator(mode="after")
+    def _range(self) -> MinPitchStudy:
+        if not self.pitch_lo < self.pitch_hi:
+            raise ValueError(f"pitch_lo must be < pitch_hi = {self.pitch_hi:g} m, got {self.pitch_lo:g} m")
+        return self
+
+
+class Toggle(_Model):
+    enabled: bool = True
+
+
+class EntryRadiusStudy(_Model):
+    """Shorter turns: the S-curve started at entry radii ``R' <= turn.radius``, with their clearance."""
+
+    enabled: bool = False
+    radii: list[PosFloat] = Field(
+        default_factory=list, max_length=1000, description="entry radii R' to compare (m), each <= turn.radius"
+    )
+
+    @model_validator(mode="after")
+    def _some_radii(self) -> EntryRadiusStudy:
+        if self.enabled and not self.radii:
+            raise ValueError("radii: give at least one entry radius (m) when the study is enabled")
+        return self
+
+
+class StudiesSpec(_Model):
+    trajectory: TrajectoryStudy = TrajectoryStudy()
+    first_contact: FirstContactStudy = FirstContactStudy()
+    min_pitch: MinPitchStudy = MinPitchStudy()
+    turnaround: TurnMotionStudy = TurnMotionStudy()
+    max_speed: Toggle = Toggle()
+    collision_probability: Toggle = Toggle(enabled=False)
+    entry_radius: EntryRadiusStudy = EntryRadiusStudy()
+
+
+class OutputsSpec(_Model):
+    csv: bool = True
+    workbooks: Literal["auto", "always", "never"] = Field(
+        "auto", description="contest workbooks: auto = only for the contest geometry"
+    )
+    figures: bool = True
+    figure_formats: list[Literal["png", "svg", "pdf"]] = Field(default_factory=lambda: ["png", "svg"], min_length=1)
+    animation: bool = False
+
+
+class GridRange(_Model):
+    """An evenly spaced range: ``num`` values from ``start`` to ``stop`` inclusive."""
+
+    start: Finite
+    stop: Finite
+    num: Annotated[int, Field(ge=1, le=100_000)]
+
+    @model_validator(mode="after")
+    def _finite_step(self) -> GridRange:
+        if not math.isfinite(self.stop - self.start):
+            raise ValueError(f"stop - start = {self.stop:g} - ({self.start:g}) overflows a float")
+        return self
+
+    def values(self) -> list[float]:
+        if self.num == 1:
+            return [self.start]
+        step = (self.stop - self.start) / (self.num - 1)
+        # Rounded to 12 decimals so that {start = 1.2, stop = 2.1, num = 10} gives 1.7, not 1.7000000000000002.
+        return [round(self.start + i * step, 12) + 0.0 for i in range(self.num)]
+
+
+SWEEP_STUDIES = ("trajectory", "first_contact", "min_pitch", "turnaround", "max_speed")
+
+
+def _grid_kind(v: Any) -> str | None:
+    if isinstance(v, dict | GridRange):
+        return "range"
+    if isinstance(v, list | tuple):
+        return "list"
+    return None  # neither: one error naming both forms, not one per form
+
+
+GridValues = Annotated[
+    Annotated[list[Finite], Tag("list")] | Annotated[GridRange, Tag("range")],
+    Discriminator(
+        _grid_kind,
+        custom_error_type="grid_values",
+        custom_error_message="expected a list of numbers or a table {start, stop, num}",
+    ),
+]
+
+
+def _n_points(grid: dict) -> int:
+    return math.prod(v.num if isinstance(v, GridRange) else len(v) for v in grid.values())
+
+
+class HeatmapSpec(_Model):
+    x: str
+    y: str
+    value: str
+
+
+class SweepSpec(_Model):
+    """A parameter sweep: a grid over dotted scenario fields and the studies to run at each point.
+
+    ``grid`` maps a field path such as ``"turn.radius"`` or ``"path.pitch"`` to a
+    list of values or a :class:`GridRange`; the points are the Cartesian product.
+    """
+
+    studies: list[Literal["trajectory", "first_contact", "min_pitch", "turnaround", "max_speed"]] = Field(
+        default_factory=lambda: ["turnaround", "max_speed"], min_length=1
+    )
+    grid: dict[str, GridValues] = Field(default_factory=dict)
+    heatmap: HeatmapSpec | None = None
+
+    @field_validator("grid")
+    @classmethod
+    def _not_too_many(cls, v: dict) -> dict:
+        n = _n_points(v)
+        if n > MAX_SWEEP_POINTS:
+            raise ValueError(f"the grid has {n:,} points; allowed at most {MAX_SWEEP_POINTS:,}")
+        return v
+
+    @model_validator(mode="before")
+    @classmethod
+    def _old_names(cls, data: Any) -> Any:
+        grid = data.get("grid") if isinstance(data, dict) else None
+        if isinstance(grid, dict) and any(k in RENAMED_FIELDS for k in grid):
+            data = {**data, "grid": {(_renamed(k) if k in RENAMED_FIELDS else k): v for k, v in grid.items()}}
+        return data
+
+    @model_validator(mode="after")
+    def _check_grid(self) -> SweepSpec:
+        for name, values in self.grid.items():
+            if not is_number_field(Scenario, name):
+                allowed = "allowed a numeric scenario field such as 'path.pitch'"
+                raise ValueError(f"unknown parameter {quoted_key(name)}: {allowed}")
+            if isinstance(values, list) and not values:
+                raise ValueError(f"empty grid for {quoted_key(name)}: give at least one value")
+        if self.heatmap is not None:
+            for axis in (self.heatmap.x, self.heatmap.y):
+                if axis not in self.grid:
+                    names = ", ".join(quoted_key(k) for k in itertools.islice(self.grid, 10)) or "none"
+                    raise ValueError(f"heatmap axis {quoted_key(axis)} is not a grid parameter ({names})")
+        return self
+
+    @property
+    def n_points(self) -> int:
+        """Number of grid points (the product of the axis lengths), without listing them."""
+        return _n_points(self.grid)
+
+    def axes(self) -> dict[str, list[float]]:
+        """Each grid parameter with its list of values, in file order."""
+        return {k: (v.values() if isinstance(v, GridRange) else [float(x) for x in v]) for k, v in self.grid.items()}
+
+
+_NAME_BAD = re.compile(r"[/\\\x00-\x1f\x7f]")
+
+
+class Scenario(_Model):
+    """A whole scenario. All sections are optional."""
+
+    name: Annotated[str, Field(min_length=1, max_length=100)] = "default"
+    description: str = ""
+    formation: FormationSpec = FormationSpec()
+    path: PathSpec = PathSpec()
+    motion: MotionSpec = MotionSpec()
+    turn: TurnSpec = TurnSpec()
+    limits: LimitsSpec = LimitsSpec()
+    uncertainty: UncertaintySpec = UncertaintySpec()
+    studies: StudiesSpec = StudiesSpec()
+    outputs: OutputsSpec = OutputsSpec()
+    budget: BudgetSpec = BudgetSpec()
+    sweep: SweepSpec | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, v: str) -> str:
+        # The name becomes a folder name (sweep-<name>): no separators, no control characters.
+        if _NAME_BAD.search(v):
+            raise ValueError("name must not contain '/', '\\' or control characters (it names the sweep folder)")
+        return v
+
+    def with_values(self, values: dict[str, float]) -> Scenario:
+        """A copy with numeric dotted fields set, e.g. ``{"turn.radius": 4.0}``; validated again.
+
+        The sweep's form of :meth:`with_overrides`: only numeric fields (sweep
+        parameters) may be named. An integral float for an integer field (a sweep's
+        ``uncertainty.samples = 1000.0``) is taken as that integer.
+
+        Raises :class:`ScenarioError` (listing every problem) if the result is invalid.
+        """
+        for name in values:
+            if not isinstance(name, str) or not is_number_field(Scenario, name):
+                raise ScenarioError([f"scenario: {name!r}: unknown parameter: allowed a numeric scenario field"])
+        return self.with_overrides(values)
+
+    def with_overrides(self, values: dict[str, object]) -> Scenario:
+        """A copy with dotted fields set to any value, e.g. ``{"studies.min_pitch.enabled": False}``.
+
+        The command line's flags are overrides of scenario fields made this way; the
+        copy is validated again as a whole.
+
+        Raises :class:`ScenarioError` (listing every problem, each naming the field)
+        if a name is not a field or the result is invalid.
+
+        Examples
+        --------
+        >>> Scenario().with_overrides({"path.pitch": 0.6, "studies.min_pitch.enabled": False}).path.pitch
+        0.6
+        """
+        data = self.model_dump()
+        for name, value in values.items():
+            parts = tuple(name.split(".")) if isinstance(name, str) else ()
+            ann, _ = resolve(Scenario, parts)
+            if ann is None or not is_leaf_path(Scenario, parts):
+                raise ScenarioError([f"scenario: {name!r}: unknown field"])
+            if type(value).__module__ == "numpy" and hasattr(value, "item"):
+                value = value.item()  # a numpy scalar: strict validation wants Python numbers
+            if ann is int and isinstance(value, float) and value.is_integer():
+                value = int(value)
+            node = data
+            *head, last = parts
+            for part in head:
+                if node.get(part) is None:  # an optional section left out (e.g. no [sweep])
+                    node[part] = {}
+                node = node[part]
+            node[last] = value
+        problems = validation_problems(data, "scenario")
+        if problems:
+            raise ScenarioError(problems)
+        return Scenario.model_validate(data)
+
+    @property
+    def theta_lead(self) -> float:
+        """The lead's spiral angle at t = 0 (rad)."""
+        return 2.0 * math.pi * self.path.start_turns
+
+    def build_formation(self) -> Formation:
+        return self.formation.build()
+
+    def budget_limits(self) -> dict[str, float | None]:
+        """Keyword arguments of :func:`coilpath.budget.limit` from the ``[budget]`` table.
+
+        Returns
+        -------
+        dict
+            ``max_bytes`` (bytes) and ``max_seconds`` (s); ``None`` keeps the default.
+        """
+        gib = self.budget.max_memory_gib
+        return {
+            "max_bytes": None if gib is None else float(gib) * 2.0**30,
+            "max_seconds": None if self.budget.max_seconds is None else float(self.budget.max_seconds),
+        }
+
+    def is_contest_geometry(self) -> bool:
+        """True when formation and paths are the contest's, so its workbooks make sense.
+
+        Compares the body runs, so a formation is never built for it.
+        """
+        contest = Scenario()
+        return (
+            self.formation.runs() == contest.formation.runs()
+            and self.path == contest.path
+            and self.motion == contest.motion
+            and self.turn.model_dump(exclude={"entry_radius"}) == contest.turn.model_dump(exclude={"entry_radius"})
+            and self.turn.entry_radius in (None, contest.turn.radius)
+        )
+
+
+def validation_problems(data: dict, source: str = "scenario") -> list[str]:
+    """Every problem of a parsed scenario, one line each, naming the field path; ``[]`` if valid.
+
+    At most :data:`coilpath.scenario.messages.MAX_PROBLEMS` are listed; a last line
+    counts the others.
+
+    Examples
+    --------
+    >>> validation_problems({"path": {"pitch": 0.5}})
+    []
+    >>> validation_problems({"path": {"pich": 0.5}}, "s.toml")
+    ['s.toml: path.pich: unknown key: allowed pitch, start_turns, clockwise']
+    """
+    try:
+        Scenario.model_validate(data)
+    except ValidationError as e:
+        return problem_lines(e, source, Scenario)
+    except RecursionError:  # pragma: no cover - parse_scenario bounds the depth first
+        return [f"{source}: nested too deeply: allowed at most {MAX_DEPTH} levels"]
+    return []
