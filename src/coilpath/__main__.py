@@ -2,4 +2,6 @@
 
 from .cli import main
 
-main()
+# Guarded so that importing the module (pytest --doctest-modules collects every module) runs nothing.
+if __name__ == "__main__":
+    main()
