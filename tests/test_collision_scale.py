@@ -16,11 +16,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from coilpath import collision as C
+from coilpath.collision import exact
 from coilpath.errors import InputError
 from coilpath.formation import Body, Formation, bench_dragon
 from coilpath.kinematics import simulate
 from coilpath.studies.trajectory import default_spiral_path
-from coilpath.turnaround import s_curve, turnaround_path
+from coilpath.turn import s_curve, turnaround_path
 
 
 def folded_chain(seed: int, n_bodies: int, n_times: int, fold: float, lead_scale: float):
@@ -107,8 +108,9 @@ def near_set(xy, f, horizon):
     ii, jj = np.triu_indices(f.n_bodies, 2)
     t, k = np.nonzero(sep_all < horizon)
     ref = set(zip(t.tolist(), ii[k].tolist(), jj[k].tolist(), strict=True))
-    ps = C._near_below(xy, f, horizon)
-    return ref, set(zip(ps.t_index.tolist(), ps.i.tolist(), ps.j.tolist(), strict=True))
+    ps = C.pair_separations(xy, f, horizon)
+    near = ps.sep < horizon
+    return ref, set(zip(ps.t_index[near].tolist(), ps.i[near].tolist(), ps.j[near].tolist(), strict=True))
 
 
 @settings(max_examples=300, deadline=None)
@@ -207,7 +209,7 @@ def test_clearance_batching_is_exact_on_a_coil(horizon, monkeypatch):
     path = default_spiral_path(f, 0.55)
     st_ = simulate(path, f, np.arange(380.0, 420.0))
     ref = C.clearance(st_, f, horizon=horizon, chunk=40)
-    monkeypatch.setattr(C, "_NARROW_BATCH", 61)
+    monkeypatch.setattr(exact, "_NARROW_BATCH", 61)
     for chunk in (1, 3, None):
         cl = C.clearance(st_, f, horizon=horizon, chunk=chunk)
         np.testing.assert_array_equal(cl.value, ref.value)

@@ -161,7 +161,7 @@ def place_followers(path, seg0, q0, links):
     Parameters
     ----------
     path : CompositePath
-        All segments polar (``path._coef`` set).
+        All segments polar (``path.table.polar``): the kernel reads ``path.table``.
     seg0, q0 : ndarray, shape (T,)
         The lead's segment indices and native parameters.
     links : ndarray, shape (N,)
@@ -181,14 +181,15 @@ def place_followers(path, seg0, q0, links):
     x = np.empty((H, T))
     y = np.empty((H, T))
     why = np.zeros(T, dtype=np.int64)
+    table = path.table
     fail = _place(
-        np.ascontiguousarray(path._coef, dtype=np.float64),
-        np.ascontiguousarray(path._q_start, dtype=np.float64),
-        np.ascontiguousarray(path._q_end, dtype=np.float64),
+        np.ascontiguousarray(table.coef, dtype=np.float64),
+        np.ascontiguousarray(table.q_start, dtype=np.float64),
+        np.ascontiguousarray(table.q_end, dtype=np.float64),
         np.ascontiguousarray(seg0, dtype=np.int64),
         np.ascontiguousarray(q0, dtype=np.float64),
         np.ascontiguousarray(links, dtype=np.float64),
-        float(path.q_scale),
+        float(table.q_scale),
         seg,
         q,
         x,

@@ -34,6 +34,7 @@ __all__ = [
     "PLACEMENT_SECONDS_PER_HANDLE_STEP",
     "RESOLUTION_FRACTION",
     "ChainState",
+    "check_count",
     "check_resolution",
     "format_count",
     "place_chain",
@@ -113,8 +114,14 @@ def format_count(n: float) -> str:
     return f"{int(n):,}" if math.isfinite(n) and abs(n) < 1e15 and n == int(n) else f"{n:.4g}"
 
 
-def _count_arg(field: str, value: float) -> float:
-    """A count for a cost estimate: a number >= 0 (inf allowed: the work is unbounded)."""
+def check_count(field: str, value: float) -> float:
+    """A count for a cost estimate: a number >= 0 (inf allowed: the work is unbounded), else an InputError.
+
+    Examples
+    --------
+    >>> check_count("n_times", 301), check_count("n_times", float("inf"))
+    (301.0, inf)
+    """
     x = check_finite(field, value) if not (isinstance(value, float) and value == math.inf) else math.inf
     if x < 0:
         raise InputError(field, ">= 0", value)
@@ -180,7 +187,7 @@ def placement_cost(n_times: float, n_handles: float, *, field: str = "") -> Cost
     -------
     Cost
     """
-    n_times, n_handles = _count_arg("n_times", n_times), _count_arg("n_handles", n_handles)
+    n_times, n_handles = check_count("n_times", n_times), check_count("n_handles", n_handles)
     hs = n_times * n_handles
     return Cost(
         bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * hs,
@@ -226,14 +233,15 @@ def _follow(
     the point coordinates x, y of the new handle, each of shape (T,).
     """
     L2 = L * L
-    q_start, q_end = path._q_start, path._q_end
+    table = path.table
+    q_start, q_end = table.q_start, table.q_end
     # The chord of an arc no longer than L is shorter than L, so every root lies at
     # least L of arc behind. Step back by the arc of a circular chord at the leader's
     # curvature, L(1 + L²κ²/24): it usually lands just past the root, which brackets
     # it; where it falls short, the first Newton step goes on backwards, and its
     # result is kept only within the next L/4 step (see _solve).
-    polar = path._coef is not None
-    coef = path._coef_at(seg) if polar else None
+    polar = table.polar
+    coef = path.coef_at(seg) if polar else None
     back = polar_step_back(coef, q, L) if polar else path.step_back_q(seg, q, L)
     lo = q - back
     if len(q_start) > 1:
@@ -266,7 +274,7 @@ def _follow(
         hi_i = q_end[c_i]
         left = np.maximum(back[i] - (q[i] - qs[i] if np.ndim(qs) else q[i] - qs), 0.0) * path.speed_q(seg[i], q[i])
         lo_i = hi_i - np.maximum(left, 1e-3 * L) / path.speed_q(c_i, hi_i)
-        c2, x2, X2, Y2, redo2, _ = _solve(path, path._coef_at(c_i) if polar else None, c_i, hi_i, lo_i, px[i], py[i], L)
+        c2, x2, X2, Y2, redo2, _ = _solve(path, path.coef_at(c_i) if polar else None, c_i, hi_i, lo_i, px[i], py[i], L)
         cs[i], x[i], X[i], Y[i] = c2, x2, X2, Y2
         if redo is None:
             redo = np.zeros(x.shape, dtype=bool)
@@ -308,7 +316,8 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
         # the first L/4 step back from lo, the bracket the compiled kernel (and
         # _bracket) would search next: further back, the chord need not be monotone
         # (near a spiral's centre) and Newton may have jumped over the first root.
-        qs = path._q_start[cs] if len(path._q_start) > 1 else path._q_start[0]
+        q_start = path.table.q_start
+        qs = q_start[cs] if len(q_start) > 1 else q_start[0]
         reach = np.maximum(lo - (_STEP_FRACTION * L) / np.sqrt(DX * DX + DY * DY), qs)
         lo_b = np.where(short, reach, lo)
         hi_b = np.where(short, lo, hi)
@@ -361,7 +370,7 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     if not _min(prod) >= 0:  # also catches NaN
         bad = ~(prod >= 0)
         redo = bad if redo is None else redo | bad
-    qs = path._q_start
+    qs = path.table.q_start
     if len(qs) > 1 or _min(x) < qs[0]:
         off = x < qs[cs]
         redo = off if redo is None else redo | off
@@ -374,7 +383,7 @@ def _bracket(path, seg, q, lo, px, py, L, handle, times, where_label):
     Returns ``cs, lo, hi`` with ``g(lo) >= 0 > g(hi)`` on segment ``cs``, for every time.
     """
     L2 = L * L
-    q_start, q_end = path._q_start, path._q_end
+    q_start, q_end = path.table.q_start, path.table.q_end
     cs, hi = seg, q
     pending = None
     for _ in range(_kernel.MAX_BRACKET_STEPS + 1):
@@ -517,7 +526,7 @@ def place_chain(
         )
     seg0, q0 = path.locate(s_lead)
     where, label = (times, "t = {:.6g} s") if t is not None else (s_lead, "lead s = {:.6g} m")
-    if _kernel.AVAILABLE and path._coef is not None and not _FORCE_NUMPY:
+    if _kernel.AVAILABLE and path.table.polar and not _FORCE_NUMPY:
         # Compiled per-time loop over handles (same algorithm, scalar code).
         seg, q, x, y, fail, why = _kernel.place_followers(path, seg0, q0, formation.links)
         if fail.any():

@@ -538,6 +538,45 @@ class LineSegment(PolarSegment):
         return np.asarray(u, dtype=float)
 
 
+@dataclass(frozen=True)
+class SegmentTable:
+    """The per-segment numbers of a :class:`CompositePath` that solvers work with, one row a segment.
+
+    The public view the follower solvers (the vectorised one in
+    :mod:`coilpath.kinematics` and the compiled one in ``coilpath._chain_kernel``)
+    read instead of the path's internals. The arrays are read-only.
+
+    Attributes
+    ----------
+    q_start, q_end : ndarray, shape (n_segments,)
+        Native-parameter range of each segment (``q`` increases with travel).
+    q_scale : float
+        ``1 + max |q|`` over the path: the scale of relative convergence tests in ``q``.
+    coef : ndarray, shape (n_segments, 6), or None
+        Polar coefficients ``(Cx, Cy, ρ0, β, ω, a0)`` of each segment (see
+        :class:`PolarSegment`) when every segment is polar; ``None`` otherwise.
+
+    Examples
+    --------
+    >>> path = CompositePath([LineSegment((0.0, 0.0), (3.0, 0.0)), LineSegment((3.0, 0.0), (5.0, 0.0))])
+    >>> t = path.table
+    >>> t.q_start.tolist(), t.q_end.tolist(), t.q_scale, t.polar
+    ([0.0, 0.0], [3.0, 2.0], 4.0, True)
+    >>> t.coef[1].tolist()
+    [3.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+    """
+
+    q_start: FloatArray
+    q_end: FloatArray
+    q_scale: float
+    coef: FloatArray | None
+
+    @property
+    def polar(self) -> bool:
+        """Every segment is of the polar family (the compiled kernel handles these)."""
+        return self.coef is not None
+
+
 class CompositePath:
     """Segments joined end to start with G1 continuity, parametrised by arc length.
 
@@ -550,10 +589,26 @@ class CompositePath:
         Arc-length coordinate of the first point (m), so that ``s = 0`` can be put
         anywhere, e.g. at the lead's start or at the entry of a turn.
 
+    Attributes
+    ----------
+    segments : tuple of Segment
+    table : SegmentTable
+        The per-segment native-parameter ranges and polar coefficients the solvers read.
+    q_scale : float
+        ``table.q_scale``.
+
     Raises
     ------
     InputError
         If there are no segments or a joint is not G1.
+
+    Examples
+    --------
+    >>> path = CompositePath([LineSegment((0.0, 0.0), (3.0, 0.0)), CircularArc((3.0, 1.0), 1.0, -np.pi / 2, np.pi)])
+    >>> round(path.length, 6), path.joints.tolist()
+    (6.141593, [3.0])
+    >>> path.point([1.0, 3.0]).tolist()
+    [[1.0, 0.0], [3.0, 0.0]]
     """
 
     def __init__(self, segments: Sequence[Segment], s_start: float = 0.0) -> None:
@@ -582,12 +637,17 @@ class CompositePath:
         self._offsets = s_start + np.concatenate(([0.0], np.cumsum(lengths)))
         if not np.isfinite(self._offsets[-1]):
             raise InputError("segments", "segments of finite total length", float(self._offsets[-1]))
-        self._q_start = np.array([seg.q_start for seg in segments])
-        self._q_end = np.array([seg.q_end for seg in segments])
+        q_start = np.array([seg.q_start for seg in segments])
+        q_end = np.array([seg.q_end for seg in segments])
         polar = all(isinstance(seg, PolarSegment) for seg in segments)
-        self._coef = np.array([seg.coef for seg in segments]) if polar else None
+        coef = np.array([seg.coef for seg in segments]) if polar else None
+        for a in (q_start, q_end, coef):
+            if a is not None:
+                a.setflags(write=False)  # shared with the public table, which is frozen
+        self._q_start, self._q_end, self._coef = q_start, q_end, coef
         # Scale of |q| over the path, for relative convergence tests.
-        self.q_scale = 1.0 + float(max(np.abs(self._q_start).max(), np.abs(self._q_end).max()))
+        self.q_scale = 1.0 + float(max(np.abs(q_start).max(), np.abs(q_end).max()))
+        self.table = SegmentTable(q_start, q_end, self.q_scale, coef)
 
     @cached_property
     def resolution(self) -> float:
@@ -661,7 +721,20 @@ class CompositePath:
             out[m] = fn(self.segments[j], q[m], j)
         return out
 
-    def _coef_at(self, seg):
+    def coef_at(self, seg: NDArray[np.intp]) -> tuple:
+        """Polar coefficients ``(Cx, Cy, ρ0, β, ω, a0)`` of segments ``seg``, one array each (floats for one segment).
+
+        The form :func:`polar_frame` and the other polar functions take. Only for
+        paths of polar segments (``path.table.polar``).
+
+        Examples
+        --------
+        >>> path = CompositePath([LineSegment((0.0, 0.0), (0.0, 2.0))])
+        >>> path.coef_at(0)
+        (0.0, 0.0, 0.0, 1.0, 0.0, 1.5707963267948966)
+        """
+        if self._coef is None:
+            raise InputError("path", "a path of polar segments (spirals, arcs, lines)", self)
         if len(self.segments) == 1:
             return self.segments[0].coef
         c = self._coef[seg]
@@ -674,7 +747,7 @@ class CompositePath:
         """
         q = np.asarray(q, dtype=float)
         if self._coef is not None:
-            return polar_frame(self._coef_at(seg), q)
+            return polar_frame(self.coef_at(seg), q)
         f = self._per_segment(seg, q, lambda g, qq, j: np.stack(g.frame_q(qq), axis=-1), (4,))
         return f[..., 0], f[..., 1], f[..., 2], f[..., 3]
 
@@ -691,13 +764,13 @@ class CompositePath:
     def speed_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
         """``ds/dq`` at native parameters ``q`` on segments ``seg``."""
         if self._coef is not None:
-            return polar_speed(self._coef_at(seg), np.asarray(q, dtype=float))
+            return polar_speed(self.coef_at(seg), np.asarray(q, dtype=float))
         return self._per_segment(seg, q, lambda g, qq, j: g.speed_q(qq), ())
 
     def step_back_q(self, seg: NDArray[np.intp], q: FloatArray, L: float) -> FloatArray:
         """Estimated native-parameter distance back to a chord of length ``L`` (see :func:`polar_step_back`)."""
         if self._coef is not None:
-            return polar_step_back(self._coef_at(seg), np.asarray(q, dtype=float), L)
+            return polar_step_back(self.coef_at(seg), np.asarray(q, dtype=float), L)
         kappa = self.curvature_q(seg, q)
         f = (L * L / 24.0) * kappa * kappa
         return L * np.where(f <= _STEP_BACK_F_MAX, 1.0 + f, 1.0) / self.speed_q(seg, q)
@@ -705,7 +778,7 @@ class CompositePath:
     def curvature_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
         """Signed curvature (1/m) at native parameters ``q`` on segments ``seg``."""
         if self._coef is not None:
-            return polar_curvature(self._coef_at(seg), np.asarray(q, dtype=float))
+            return polar_curvature(self.coef_at(seg), np.asarray(q, dtype=float))
         return self._per_segment(seg, q, lambda g, qq, j: g.curvature_q(qq), ())
 
     def point(self, s: ArrayLike) -> FloatArray:

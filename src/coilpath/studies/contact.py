@@ -39,11 +39,10 @@ from ..budget import Cost, require
 from ..checks import check_bool, check_finite, check_int, check_positive, check_range
 from ..collision import (
     Clearance,
-    _pair_separations,
-    _reduce_min,
     collision_probability,
     collision_probability_mc,
     pair_separation,
+    pair_separations,
 )
 from ..errors import CoilpathError, InputError
 from ..formation import Formation
@@ -178,8 +177,8 @@ def _contact_scan(
         k1 = min(t_grid.size, k0 + chunk + 1)
         tc = t_grid[k0:k1]
         st = place_chain(path, formation, v * tc, lead_speed=v, t=tc)
-        ps = _pair_separations(st.xy, formation, horizon)
-        cl = _reduce_min(tc.size, ps, horizon)
+        ps = pair_separations(st.xy, formation, horizon)
+        cl = Clearance.from_pairs(tc.size, ps, horizon)
         values.append(cl.value if k0 == 0 else cl.value[1:])
         pairs.append(cl.pair if k0 == 0 else cl.pair[1:])
         if (k0 == 0 and cl.value[0] <= 0.0) or (levels == 0 and np.any(cl.value <= 0.0)):
@@ -205,7 +204,7 @@ def _contact_scan(
     st = place_chain(path, formation, v * tv, lead_speed=v, t=tv)
     ok = True
     if verify:
-        cv = _reduce_min(3, _pair_separations(st.xy, formation, horizon), horizon)
+        cv = Clearance.from_pairs(3, pair_separations(st.xy, formation, horizon), horizon)
         ok = bool((cv.value[1] > 0 or tv[1] == t_start) and cv.value[2] <= 0)
     return _ScanOutcome(float(t_star), pr, tg, clr, ok, _slice_state(st, 0))
 

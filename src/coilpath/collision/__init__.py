@@ -1,0 +1,84 @@
+"""Collision between the bodies of a formation: exact clearance, the paper's point sets, probability.
+
+Bodies are the rectangles of :mod:`coilpath.geometry` (the one body-rectangle
+function, the one corner order and the one separating-axis routine); only bodies
+whose indices differ by at least 2 can collide (hinged neighbours share a handle).
+
+:mod:`coilpath.collision.exact`
+    The exact model: signed SAT separations of body pairs, the k-d tree broad
+    phase, the clearance per time (batched, chunked for large formations) and its
+    cost estimate.
+:mod:`coilpath.collision.pointset`
+    The paper's discrete point-set model (Section III): point grids, the
+    quaternion rotation, the centre-distance pre-check.
+:mod:`coilpath.collision.probability`
+    The probability of contact under Gaussian handle errors: closed form and
+    Monte Carlo.
+
+Everything public is re-exported here, with the rectangle functions of
+:mod:`coilpath.geometry` that collision users work with.
+
+Examples
+--------
+>>> from coilpath.formation import Formation
+>>> f = Formation.uniform(4, 2.0, 0.3, 0.2)
+>>> xy = [[0.0, 0.0], [1.6, 0.0], [1.6, 0.6], [0.0, 0.6], [0.0, -1.0]]  # folded: body 3 crosses body 0
+>>> clearance(xy, f).value.round(12).tolist(), pointset_contact(xy, f).flag.tolist()
+([-0.35], [True])
+"""
+
+from ..geometry import body_corners, body_frames, rectangle_params, separation
+from .exact import (
+    DEFAULT_HORIZON,
+    Clearance,
+    PairSeparations,
+    candidate_pairs,
+    check_horizon,
+    check_state,
+    clearance,
+    clearance_all_pairs,
+    clearance_chunked,
+    clearance_cost,
+    pair_separation,
+    pair_separations,
+)
+from .pointset import (
+    PointsetContact,
+    PointsetGrid,
+    body_points,
+    pointset_contact,
+    pointset_grid,
+    pointset_overlap,
+    quaternion_z_rotation,
+)
+from .probability import PROBABILITY_BATCH, check_sigma, collision_probability, collision_probability_mc
+
+__all__ = [
+    "DEFAULT_HORIZON",
+    "PROBABILITY_BATCH",
+    "Clearance",
+    "PairSeparations",
+    "PointsetContact",
+    "PointsetGrid",
+    "body_corners",
+    "body_frames",
+    "body_points",
+    "candidate_pairs",
+    "check_horizon",
+    "check_sigma",
+    "check_state",
+    "clearance",
+    "clearance_all_pairs",
+    "clearance_chunked",
+    "clearance_cost",
+    "collision_probability",
+    "collision_probability_mc",
+    "pair_separation",
+    "pair_separations",
+    "pointset_contact",
+    "pointset_grid",
+    "pointset_overlap",
+    "quaternion_z_rotation",
+    "rectangle_params",
+    "separation",
+]
