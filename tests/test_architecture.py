@@ -12,7 +12,10 @@
 
 import ast
 import importlib
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -205,17 +208,46 @@ def test_every_public_module_declares_all_and_defines_its_names():
         if decl is None:
             missing.append(_rel(path))
             continue
-        names = ast.literal_eval(decl)
         bound = _bound_names(tree)
-        if bound is None:  # lazy names: ask the module itself
+        if bound is None:  # lazy names: ask the module itself (its __all__ may be computed)
             module = importlib.import_module(_module_name(path))
-            absent = [n for n in names if not hasattr(module, n)]
+            absent = [n for n in module.__all__ if not hasattr(module, n)]
         else:
-            absent = [n for n in names if n not in bound]
+            absent = [n for n in ast.literal_eval(decl) if n not in bound]
         if absent:
             unknown[_rel(path)] = absent
     assert missing == [], f"public modules without __all__: {missing}"
     assert unknown == {}, f"names in __all__ that the module does not define: {unknown}"
+
+
+def test_import_coilpath_loads_no_numerical_library():
+    # The entry points of the top level load on first use: `coilpath --help` and
+    # `import coilpath` do not pay for numpy, scipy, pydantic, matplotlib or numba.
+    code = (
+        "import sys, coilpath\n"
+        "heavy = ('numpy', 'scipy', 'pydantic', 'matplotlib', 'numba', 'pymoo', 'dask')\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & set(heavy)))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert done.stdout.strip() == "[]"
+
+
+def test_the_top_level_names_load_on_first_use():
+    import coilpath
+
+    assert {"load_scenario", "Formation", "bench_dragon", "simulate", "place_chain", "clearance"} <= set(
+        coilpath.__all__
+    )
+    assert {"trajectory", "first_contact", "min_pitch", "max_lead_speed", "s_curve"} <= set(coilpath.__all__)
+    for name in coilpath.__all__:
+        obj = getattr(coilpath, name)
+        if callable(obj):  # the very object of the module that defines it
+            assert getattr(importlib.import_module(obj.__module__), obj.__name__) is obj, name
+    assert set(coilpath.__all__) <= set(dir(coilpath))
+    assert coilpath.studies is importlib.import_module("coilpath.studies")  # submodules too
+    with pytest.raises(AttributeError, match="has no attribute 'nope'"):
+        _ = coilpath.nope
 
 
 # ---------------------------------------------------------------------------------------------
