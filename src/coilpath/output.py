@@ -35,6 +35,19 @@ Rules
 Signal handlers may call :func:`interrupt`: it raises :class:`KeyboardInterrupt` at
 once, or, during the few file-system calls of the swap and the clean-up, when they end,
 so that an interrupt never leaves a half-done swap behind.
+
+Examples
+--------
+>>> import pathlib, shutil, tempfile
+>>> tmp = pathlib.Path(tempfile.mkdtemp())
+>>> target = check_output(tmp / "results")  # 1. before any work: a new folder is fine
+>>> with staged_output(target, command="demo") as stage:  # 2. write, then publish as a whole
+...     _ = (stage / "table.csv").write_text("x\\n1\\n")
+>>> sorted(p.name for p in (tmp / "results").iterdir())
+['.coilpath-manifest.json', 'table.csv']
+>>> sorted(p.name for p in tmp.iterdir())  # no staging or lock left beside it
+['results']
+>>> shutil.rmtree(tmp)
 """
 
 from __future__ import annotations
@@ -103,6 +116,14 @@ class OutputTarget:
         Absolute path of the folder (links in the parent path are not resolved).
     given : str
         The folder as the caller gave it, for messages.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> given = os.path.join(tempfile.gettempdir(), "coilpath-example-results")
+    >>> t = check_output(given)
+    >>> t.path.is_absolute(), str(t) == given, os.fspath(t) == str(t.path)
+    (True, True, True)
     """
 
     path: Path
@@ -262,6 +283,19 @@ def read_manifest(folder: Path | str) -> dict | None:
     -------
     dict or None
         ``{"tool", "version", "command", "id", "written", "files": [{"path", "bytes"}], "dirs"}``.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> with staged_output(tmp / "r", command="demo") as stage:
+    ...     _ = (stage / "a.csv").write_text("1\\n")
+    >>> m = read_manifest(tmp / "r")
+    >>> m["tool"], m["command"], m["files"]
+    ('coilpath', 'demo', [{'path': 'a.csv', 'bytes': 2}])
+    >>> read_manifest(tmp) is None  # a folder coilpath did not write
+    True
+    >>> shutil.rmtree(tmp)
     """
     p = Path(folder) / MANIFEST
     try:
@@ -514,6 +548,24 @@ def check_output(out_dir: Path | str | OutputTarget) -> OutputTarget:
         root or mount point, a symbolic link, a file, a folder holding anything
         coilpath did not write, a name longer than the file system allows, or a parent
         that cannot be written. The message names the folder and the reason.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> (tmp / "mine").mkdir()
+    >>> _ = (tmp / "mine" / "notes.txt").write_text("a user's file")
+    >>> check_output(tmp / "mine")
+    Traceback (most recent call last):
+        ...
+    coilpath.output.OutputError: output folder '.../mine' is not coilpath's: it holds 'notes.txt' and no ...
+    >>> check_output(".")
+    Traceback (most recent call last):
+        ...
+    coilpath.output.OutputError: output folder '.' is the current folder; coilpath replaces its output folder ...
+    >>> check_output(tmp / "new").path == tmp / "new"  # a folder that does not exist yet
+    True
+    >>> shutil.rmtree(tmp)
     """
     given = out_dir.given if isinstance(out_dir, OutputTarget) else os.fspath(out_dir)
     if isinstance(given, bytes):
@@ -631,6 +683,24 @@ def staged_output(out_dir: Path | str | OutputTarget, *, command: str | None = N
     OutputError
         The folder is refused (see :func:`check_output`), cannot be written, or has
         become not coilpath's while the block ran (the new result is then discarded).
+
+    Examples
+    --------
+    A block that fails leaves the earlier result as it was:
+
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> with staged_output(tmp / "r") as stage:
+    ...     _ = (stage / "old.csv").write_text("1\\n")
+    >>> with staged_output(tmp / "r") as stage:
+    ...     _ = (stage / "new.csv").write_text("2\\n")
+    ...     raise RuntimeError("the study failed")
+    Traceback (most recent call last):
+        ...
+    RuntimeError: the study failed
+    >>> sorted(p.name for p in (tmp / "r").iterdir()), sorted(p.name for p in tmp.iterdir())
+    (['.coilpath-manifest.json', 'old.csv'], ['r'])
+    >>> shutil.rmtree(tmp)
     """
     target = check_output(out_dir)
     out, parent = target.path, target.path.parent
