@@ -3,6 +3,25 @@
 The writers write into the staging folder of :func:`coilpath.output.staged_output`
 (re-exported here with :func:`~coilpath.output.check_output`): only a complete set of
 files replaces the output folder, and only a folder coilpath wrote is ever replaced.
+
+Examples
+--------
+Two handles' worth of a chain on a straight line, written as coilpath writes a run:
+
+>>> import pathlib, shutil, tempfile
+>>> from coilpath.formation import Formation
+>>> from coilpath.kinematics import simulate
+>>> from coilpath.paths import CompositePath, LineSegment
+>>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+>>> state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], lead_speed=0.5, s0=4.0)
+>>> tmp = pathlib.Path(tempfile.mkdtemp())
+>>> with staged_output(tmp / "results", command="example") as stage:
+...     write_state_csv(stage / "trajectory.csv", state, f.labels())
+...     write_table_workbook(stage / "result1.xlsx", state, f.labels())
+...     write_summary(stage / "summary.json", {"trajectory": {"handles": state.n_handles}})
+>>> sorted(p.name for p in (tmp / "results").iterdir())
+['.coilpath-manifest.json', 'result1.xlsx', 'summary.json', 'trajectory.csv']
+>>> shutil.rmtree(tmp)
 """
 
 from __future__ import annotations
@@ -38,7 +57,13 @@ DECIMALS = 6
 
 
 def position_labels(names: Sequence[str]) -> list[str]:
-    """Row labels of the ``位置`` sheet: ``"<name>x (m)"``, ``"<name>y (m)"`` per handle."""
+    """Row labels of the ``位置`` sheet: ``"<name>x (m)"``, ``"<name>y (m)"`` per handle.
+
+    Examples
+    --------
+    >>> position_labels(["龙头", "龙尾"])
+    ['龙头x (m)', '龙头y (m)', '龙尾x (m)', '龙尾y (m)']
+    """
     return [f"{n}{axis} (m)" for n in names for axis in "xy"]
 
 
@@ -47,6 +72,11 @@ def speed_labels(names: Sequence[str]) -> list[str]:
 
     The templates put two spaces before ``(m/s)`` for the body handles and ``龙尾``,
     one for ``龙头`` and ``龙尾（后）``.
+
+    Examples
+    --------
+    >>> speed_labels(["龙头", "第1节龙身", "龙尾", "龙尾（后）"])
+    ['龙头 (m/s)', '第1节龙身  (m/s)', '龙尾  (m/s)', '龙尾（后） (m/s)']
     """
     out = []
     for i, n in enumerate(names):
@@ -56,7 +86,13 @@ def speed_labels(names: Sequence[str]) -> list[str]:
 
 
 def time_labels(t: np.ndarray) -> list[str]:
-    """Column labels ``"0 s"``, ``"1 s"``, …, ``"-100 s"`` (``%g`` for fractional times)."""
+    """Column labels ``"0 s"``, ``"1 s"``, …, ``"-100 s"`` (``%g`` for fractional times).
+
+    Examples
+    --------
+    >>> time_labels([-100.0, -0.0, 0.5, 300.0])
+    ['-100 s', '0 s', '0.5 s', '300 s']
+    """
     return [f"{x:.0f} s" if float(x).is_integer() else f"{x:g} s" for x in np.asarray(t, dtype=float) + 0.0]
 
 
@@ -66,7 +102,30 @@ def _round(a: np.ndarray) -> np.ndarray:
 
 
 def write_state_csv(path: Path, state: ChainState, labels: Sequence[str]) -> None:
-    """Tidy CSV: one row per (time, handle) with ``t_s, handle, label, x_m, y_m, speed_mps``."""
+    """Tidy CSV: one row per (time, handle) with ``t_s, handle, label, x_m, y_m, speed_mps``.
+
+    Positions and speeds are written to 6 decimals, ``-0`` as ``0``.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> from coilpath.formation import Formation
+    >>> from coilpath.kinematics import simulate
+    >>> from coilpath.paths import CompositePath, LineSegment
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)  # links of 1.6 m
+    >>> state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0)
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> write_state_csv(tmp / "t.csv", state, f.labels())
+    >>> print((tmp / "t.csv").read_text(encoding="utf-8"), end="")
+    t_s,handle,label,x_m,y_m,speed_mps
+    0,0,龙头,4.000000,0.000000,0.500000
+    0,1,龙尾,2.400000,0.000000,0.500000
+    0,2,龙尾（后）,0.800000,0.000000,0.500000
+    1,0,龙头,4.500000,0.000000,0.500000
+    1,1,龙尾,2.900000,0.000000,0.500000
+    1,2,龙尾（后）,1.300000,0.000000,0.500000
+    >>> shutil.rmtree(tmp)
+    """
     T, H = state.n_times, state.n_handles
     t = np.repeat(state.t, H)
     handle = np.tile(np.arange(H), T)
@@ -114,12 +173,13 @@ def write_rows_csv(path: Path, rows: Sequence[dict]) -> None:
 
     Examples
     --------
-    >>> import tempfile, pathlib
-    >>> f = pathlib.Path(tempfile.mkdtemp()) / "rows.csv"
-    >>> write_rows_csv(f, [{"r_m": 4.4, "pair": [0, 16], "ok": True}])
-    >>> print(f.read_text(encoding="utf-8").strip())
-    r_m,pair.0,pair.1,ok
-    4.400000,0,16,true
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> write_rows_csv(tmp / "rows.csv", [{"r_m": 4.4, "pair": [0, 16], "ok": True, "t_s": None}])
+    >>> print((tmp / "rows.csv").read_text(encoding="utf-8").strip())
+    r_m,pair.0,pair.1,ok,t_s
+    4.400000,0,16,true,
+    >>> shutil.rmtree(tmp)
     """
     flat = [_flat(r) for r in rows]
     columns = list(flat[0]) if flat else []
@@ -134,6 +194,22 @@ def write_table_workbook(path: Path, state: ChainState, names: Sequence[str]) ->
 
     Rows are handles (x and y rows for positions), columns are times, values are
     rounded to 6 decimals.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> import openpyxl
+    >>> from coilpath.formation import Formation
+    >>> from coilpath.kinematics import simulate
+    >>> from coilpath.paths import CompositePath, LineSegment
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    >>> state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0)
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> write_table_workbook(tmp / "result1.xlsx", state, f.labels())
+    >>> wb = openpyxl.load_workbook(tmp / "result1.xlsx", read_only=True)
+    >>> wb.sheetnames, list(wb["位置"].iter_rows(max_row=3, values_only=True))
+    (['位置', '速度'], [(None, '0 s', '1 s'), ('龙头x (m)', 4, 4.5), ('龙头y (m)', 0, 0)])
+    >>> wb.close(); shutil.rmtree(tmp)
     """
     wb = xlsxwriter.Workbook(str(path), {"constant_memory": True})
     cols = time_labels(state.t)
@@ -153,7 +229,24 @@ def write_table_workbook(path: Path, state: ChainState, names: Sequence[str]) ->
 
 
 def write_snapshot_workbook(path: Path, state: ChainState, names: Sequence[str], index: int = 0) -> None:
-    """Contest workbook ``Sheet1`` with one row per handle: x, y and speed at one instant (result2.xlsx)."""
+    """Contest workbook ``Sheet1`` with one row per handle: x, y and speed at one instant (result2.xlsx).
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> import openpyxl
+    >>> from coilpath.formation import Formation
+    >>> from coilpath.kinematics import simulate
+    >>> from coilpath.paths import CompositePath, LineSegment
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    >>> state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0)
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> write_snapshot_workbook(tmp / "result2.xlsx", state, f.labels(), index=1)  # the instant t = 1 s
+    >>> wb = openpyxl.load_workbook(tmp / "result2.xlsx", read_only=True)
+    >>> list(wb["Sheet1"].iter_rows(max_row=2, values_only=True))
+    [(None, '横坐标x (m)', '纵坐标y (m)', '速度 (m/s)'), ('龙头', 4.5, 0, 0.5)]
+    >>> wb.close(); shutil.rmtree(tmp)
+    """
     wb = xlsxwriter.Workbook(str(path))
     ws = wb.add_worksheet("Sheet1")
     ws.write_row(0, 1, ["横坐标x (m)", "纵坐标y (m)", "速度 (m/s)"])
@@ -167,7 +260,22 @@ def write_snapshot_workbook(path: Path, state: ChainState, names: Sequence[str],
 
 
 def write_summary(path: Path, summary: dict) -> None:
-    """summary.json, UTF-8, indented, keys in insertion order."""
+    """summary.json, UTF-8, indented, keys in insertion order.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> write_summary(tmp / "summary.json", {"turnaround": {"length_m": 13.621245}, "label": "龙头"})
+    >>> print((tmp / "summary.json").read_text(encoding="utf-8"), end="")
+    {
+      "turnaround": {
+        "length_m": 13.621245
+      },
+      "label": "龙头"
+    }
+    >>> shutil.rmtree(tmp)
+    """
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(summary, fh, ensure_ascii=False, indent=2)
         fh.write("\n")
