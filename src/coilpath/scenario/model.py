@@ -134,7 +134,17 @@ class FormationSpec(_Model):
         return sum(r.count for r in self.bodies)
 
     def runs(self) -> tuple[tuple[int, float, float, float], ...]:
-        """The formation as ``(count, length, width, hole)`` runs, front first, equal neighbours merged."""
+        """The formation as ``(count, length, width, hole)`` runs, front first, equal neighbours merged.
+
+        Examples
+        --------
+        >>> spec = FormationSpec(bodies=[BodyRun(length=1.2, width=0.25, hole=0.1)] + 2 * [
+        ...     BodyRun(count=19, length=0.9, width=0.25, hole=0.1)])
+        >>> spec.runs(), spec.n_bodies
+        (((1, 1.2, 0.25, 0.1), (38, 0.9, 0.25, 0.1)), 39)
+        >>> FormationSpec().runs()  # the preset: the paper's 223 bodies
+        ((1, 3.41, 0.3, 0.275), (222, 2.2, 0.3, 0.275))
+        """
         if self.bodies is None:
             return bench_dragon().runs
         merged: list[list] = []
@@ -146,6 +156,7 @@ class FormationSpec(_Model):
         return tuple((int(c), float(l_), float(w), float(h)) for c, l_, w, h in merged)
 
     def build(self) -> Formation:
+        """The :class:`~coilpath.formation.Formation` of these runs (the preset when none are given)."""
         if self.bodies is None:
             return bench_dragon()
         # O(number of runs): ten million equal bodies are one run, not ten million objects.
@@ -320,6 +331,15 @@ class GridRange(_Model):
         return self
 
     def values(self) -> list[float]:
+        """The ``num`` values from ``start`` to ``stop``, rounded to 12 decimals.
+
+        Examples
+        --------
+        >>> GridRange(start=1.2, stop=2.1, num=10).values()[5]  # not 1.7000000000000002
+        1.7
+        >>> GridRange(start=4.0, stop=5.0, num=1).values()
+        [4.0]
+        """
         if self.num == 1:
             return [self.start]
         step = (self.stop - self.start) / (self.num - 1)
@@ -408,7 +428,14 @@ class SweepSpec(_Model):
         return _n_points(self.grid)
 
     def axes(self) -> dict[str, list[float]]:
-        """Each grid parameter with its list of values, in file order."""
+        """Each grid parameter with its list of values, in file order.
+
+        Examples
+        --------
+        >>> sweep = SweepSpec(grid={"turn.radius": GridRange(start=4, stop=5, num=3), "path.pitch": [0.5, 0.55]})
+        >>> sweep.axes(), sweep.n_points
+        ({'turn.radius': [4.0, 4.5, 5.0], 'path.pitch': [0.5, 0.55]}, 6)
+        """
         return {k: (v.values() if isinstance(v, GridRange) else [float(x) for x in v]) for k, v in self.grid.items()}
 
 
@@ -447,6 +474,15 @@ class Scenario(_Model):
         ``uncertainty.samples = 1000.0``) is taken as that integer.
 
         Raises :class:`ScenarioError` (listing every problem) if the result is invalid.
+
+        Examples
+        --------
+        >>> Scenario().with_values({"uncertainty.samples": 1000.0}).uncertainty.samples
+        1000
+        >>> Scenario().with_values({"path.clockwise": 0.0})
+        Traceback (most recent call last):
+            ...
+        coilpath.scenario.messages.ScenarioError: scenario: 'path.clockwise': unknown parameter: allowed a numeric ...
         """
         for name in values:
             if not isinstance(name, str) or not is_number_field(Scenario, name):
@@ -495,6 +531,7 @@ class Scenario(_Model):
         return 2.0 * math.pi * self.path.start_turns
 
     def build_formation(self) -> Formation:
+        """The formation of ``[formation]``, built (see :meth:`FormationSpec.build`)."""
         return self.formation.build()
 
     def budget_limits(self) -> dict[str, float | None]:
@@ -504,6 +541,11 @@ class Scenario(_Model):
         -------
         dict
             ``max_bytes`` (bytes) and ``max_seconds`` (s); ``None`` keeps the default.
+
+        Examples
+        --------
+        >>> Scenario(budget=BudgetSpec(max_memory_gib=2, max_seconds=60)).budget_limits()
+        {'max_bytes': 2147483648.0, 'max_seconds': 60.0}
         """
         gib = self.budget.max_memory_gib
         return {
@@ -515,6 +557,11 @@ class Scenario(_Model):
         """True when formation and paths are the contest's, so its workbooks make sense.
 
         Compares the body runs, so a formation is never built for it.
+
+        Examples
+        --------
+        >>> Scenario().is_contest_geometry(), Scenario(path=PathSpec(pitch=0.5)).is_contest_geometry()
+        (True, False)
         """
         contest = Scenario()
         return (

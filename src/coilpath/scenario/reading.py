@@ -105,7 +105,17 @@ def parse_scenario(text: str, source: str = "scenario") -> Scenario:
     """Parse and validate TOML text. Raises :class:`ScenarioError` listing every problem.
 
     Text longer than :data:`MAX_FILE_BYTES` characters, nesting deeper than
-    :data:`MAX_DEPTH` and dotted keys with more parts are refused before parsing.
+    :data:`~coilpath.scenario.model.MAX_DEPTH` and dotted keys with more parts are
+    refused before parsing.
+
+    Examples
+    --------
+    >>> parse_scenario("[studies.min_pitch]\\nenabled = false").studies.min_pitch.enabled
+    False
+    >>> parse_scenario("a = " + "[" * 100 + "]" * 100, "deep.toml")
+    Traceback (most recent call last):
+        ...
+    coilpath.scenario.messages.ScenarioError: deep.toml: nested more than 32 levels deep (arrays or inline tables) ...
     """
     if len(text) > MAX_FILE_BYTES:
         raise ScenarioError([f"{source}: larger than {MAX_FILE_BYTES >> 20} MiB: not a scenario file"])
@@ -172,6 +182,20 @@ def load_scenario(path: Path | str | None) -> Scenario:
     Raises :class:`ScenarioError` for a missing file, a folder, a file larger than
     :data:`MAX_FILE_BYTES`, an empty file, text that is not UTF-8, TOML errors and
     every field that does not validate.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (tmp / "uav.toml").write_text('name = "uav"\\n[motion]\\nlead_speed = 0.8\\n', encoding="utf-8")
+    >>> load_scenario(tmp / "uav.toml").motion.lead_speed
+    0.8
+    >>> _ = (tmp / "empty.toml").write_text("")
+    >>> load_scenario(tmp / "empty.toml")
+    Traceback (most recent call last):
+        ...
+    coilpath.scenario.messages.ScenarioError: .../empty.toml: the file is empty: write at least name = "..." ...
+    >>> shutil.rmtree(tmp)
     """
     if path is None:
         return Scenario()
