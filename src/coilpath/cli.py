@@ -547,9 +547,9 @@ def sweep_cmd(
         else:
             res.to_parquet(stage / "sweep.parquet")
         if sc.sweep.heatmap is not None:
-            from .plot import save_figure
+            from .plot import save_figure, sweep_heatmap_figure
 
-            save_figure(res.heatmap_figure(), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
+            save_figure(sweep_heatmap_figure(res), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
     summary = {
         "sweep": {"points": res.n_points, "errors": res.n_errors, "lost": res.n_lost, "columns": list(res.columns)}
     }
@@ -597,7 +597,7 @@ def design_cmd(
     target = io.check_output(out_dir)
     import importlib.util
 
-    from .sweep import WorkersLost, dask_pool
+    from .parallel import WorkersLost, dask_pool
 
     pool = contextlib.nullcontext(None)
     # Without Dask installed and no scheduler asked for, the population is evaluated in this process.

@@ -1,0 +1,200 @@
+"""What every figure shares: an Agg figure without pyplot, array checks, plan-view axes, styles, saving.
+
+Figures are built with :class:`matplotlib.figure.Figure` on an Agg canvas — no
+pyplot, no global backend switch, no global style — so importing :mod:`coilpath.plot`
+never changes a user's matplotlib state. Nothing here touches the file system except
+:func:`save_figure`.
+
+Examples
+--------
+>>> fig = new_figure((4.0, 3.0))
+>>> fig.get_size_inches().tolist(), type(fig.canvas).__name__
+([4.0, 3.0], 'FigureCanvasAgg')
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+
+__all__ = [
+    "CIRCLE_STYLE",
+    "FIGURE_DPI",
+    "FIGURE_FORMATS",
+    "PATH_STYLE",
+    "SPEED_CMAP",
+    "FloatArray",
+    "as_array",
+    "bounds",
+    "circle_points",
+    "fmt_number",
+    "new_figure",
+    "plan_axes",
+    "polyline",
+    "save_figure",
+    "single_axes",
+    "speed_norm",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Resolution of saved raster figures (dots per inch).
+FIGURE_DPI = 150
+#: Colour map for speeds.
+SPEED_CMAP = "viridis"
+#: The file formats :func:`save_figure` writes.
+FIGURE_FORMATS = ("png", "svg", "pdf")
+#: A path polyline, drawn thin behind the bodies.
+PATH_STYLE = {"color": "0.55", "lw": 0.6, "zorder": 1}
+#: The turning circle, dashed.
+CIRCLE_STYLE = {"fill": False, "ec": "tab:red", "lw": 1.0, "ls": "--", "zorder": 1}
+
+
+def new_figure(figsize: tuple[float, float]) -> Figure:
+    """A figure of ``figsize`` inches on its own Agg canvas (no pyplot state), laid out "constrained"."""
+    fig = Figure(figsize=figsize, dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def single_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    """``(figure, ax)`` of a given axes, or a new figure of ``figsize`` inches with one axes."""
+    if ax is not None:
+        try:
+            return ax.get_figure(root=True), ax
+        except TypeError:  # matplotlib < 3.10: ax.figure is the root figure
+            return ax.figure, ax
+    fig = new_figure(figsize)
+    return fig, fig.add_subplot()
+
+
+def as_array(field: str, value: ArrayLike, shape: tuple[int | None, ...]) -> FloatArray:
+    """``value`` as float64 with the given shape (``None`` = any length), or an InputError naming ``field``.
+
+    Examples
+    --------
+    >>> as_array("t", [0, 1, 2], (None,)).tolist()
+    [0.0, 1.0, 2.0]
+    >>> as_array("xy", [1.0, 2.0], (None, 2))
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: xy = 'shape (2,)' is out of range: allowed an array of shape (*, 2)
+    """
+    a = np.asarray(value, dtype=float)
+    if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape, strict=True)):
+        want = "(" + ", ".join("*" if n is None else str(n) for n in shape) + ")"
+        raise InputError(field, f"an array of shape {want}", f"shape {a.shape}")
+    return a
+
+
+def polyline(field: str, value: ArrayLike | None) -> FloatArray | None:
+    """An optional polyline ``(M, 2)`` (m) as float64; ``None`` stays ``None``."""
+    return None if value is None else as_array(field, value, (None, 2))
+
+
+def plan_axes(ax: Axes) -> None:
+    """Make ``ax`` an equal-aspect plan view with metre axes and a light grid."""
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.3, alpha=0.5)
+
+
+def fmt_number(x: float, digits: int = 4) -> str:
+    """``x`` with at most ``digits`` decimals and no trailing zeros (for labels).
+
+    Examples
+    --------
+    >>> fmt_number(4.5), fmt_number(3.0054181), fmt_number(float("inf"))
+    ('4.5', '3.0054', 'inf')
+    """
+    return f"{x:.{digits}f}".rstrip("0").rstrip(".") if math.isfinite(x) else str(x)
+
+
+def speed_norm(values: FloatArray, vmin: float | None, vmax: float | None) -> Normalize:
+    """Colour scale over the finite ``values`` (m/s), widened a little if they are all equal.
+
+    Examples
+    --------
+    >>> n = speed_norm(np.array([1.0, np.nan, 2.0]), None, None)
+    >>> float(n.vmin), float(n.vmax)
+    (1.0, 2.0)
+    """
+    finite = values[np.isfinite(values)]
+    lo = float(vmin) if vmin is not None else (float(finite.min()) if finite.size else 0.0)
+    hi = float(vmax) if vmax is not None else (float(finite.max()) if finite.size else 1.0)
+    if hi <= lo:
+        lo, hi = lo - 0.005 * max(abs(lo), 1.0), hi + 0.005 * max(abs(hi), 1.0)
+    return Normalize(lo, hi)
+
+
+def bounds(*arrays: FloatArray | None, pad: float = 0.04) -> tuple[float, float, float, float]:
+    """``(x0, x1, y0, y1)`` around every finite point of ``arrays`` (any shape ending in 2; ``None`` skipped).
+
+    The box is widened by ``pad`` times its larger side on each side.
+
+    Examples
+    --------
+    >>> [round(float(v), 6) for v in bounds(np.array([[0.0, 0.0], [10.0, 5.0]]), None, pad=0.1)]
+    [-1.0, 11.0, -1.0, 6.0]
+    """
+    pts = np.concatenate([a.reshape(-1, 2) for a in arrays if a is not None and a.size])
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    m = pad * float(max(hi - lo)) + 1e-9
+    return lo[0] - m, hi[0] + m, lo[1] - m, hi[1] + m
+
+
+def circle_points(radius: float | None) -> FloatArray | None:
+    """The corners of the square around a circle of ``radius`` (m) about the origin, for :func:`bounds`."""
+    if radius is None:
+        return None
+    return np.array([[-radius, -radius], [radius, radius]], dtype=float)
+
+
+def save_figure(
+    fig: Figure, stem: Path | str, formats: Sequence[str] = ("png", "svg"), dpi: int = FIGURE_DPI
+) -> list[Path]:
+    """Write ``fig`` as ``stem.<format>`` for every format.
+
+    Parameters
+    ----------
+    fig : Figure
+    stem : Path or str
+        Output path without the extension; its folder is created if missing.
+        ``stem.name`` is kept whole (``"fig.v2"`` gives ``fig.v2.png``).
+    formats : sequence of str, default ("png", "svg")
+        Any of ``"png"``, ``"svg"``, ``"pdf"``.
+    dpi : int, default 150
+        Resolution of raster output.
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``formats``.
+    """
+    stem = Path(stem)
+    for fmt in formats:
+        if fmt not in FIGURE_FORMATS:
+            raise InputError("formats", f"any of {', '.join(FIGURE_FORMATS)}", fmt)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    written = []
+    # Deterministic SVG ids and no timestamps, so reruns give identical files.
+    with matplotlib.rc_context({"svg.hashsalt": "coilpath", "svg.fonttype": "path"}):
+        for fmt in formats:
+            out = stem.parent / f"{stem.name}.{fmt}"
+            metadata = {"Date": None} if fmt == "svg" else ({"CreationDate": None} if fmt == "pdf" else None)
+            fig.savefig(out, format=fmt, dpi=dpi, metadata=metadata)
+            written.append(out)
+    return written

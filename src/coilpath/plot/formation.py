@@ -1,0 +1,210 @@
+"""The formation drawn as rectangles: body corners, body speeds and the formation figure.
+
+Every function takes arrays and the :class:`~coilpath.formation.Formation` (SI units:
+m, m/s), never a study result: the caller passes what a result holds. The body
+rectangles are :func:`coilpath.geometry.body_corners` — the one body-rectangle
+function and corner order of the package.
+
+Shapes: ``H`` handles, ``N = H - 1`` bodies, ``K`` instants, ``M`` points of a polyline.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+from numpy.typing import ArrayLike
+
+from ..errors import InputError
+from ..formation import Formation
+from ..geometry import body_corners
+from .base import (
+    CIRCLE_STYLE,
+    PATH_STYLE,
+    SPEED_CMAP,
+    FloatArray,
+    bounds,
+    circle_points,
+    fmt_number,
+    new_figure,
+    plan_axes,
+    polyline,
+    speed_norm,
+)
+
+__all__ = ["body_polygons", "body_speeds", "draw_bodies", "formation_figure"]
+
+
+def body_polygons(xy: ArrayLike, formation: Formation) -> FloatArray:
+    """Corner coordinates of every body's rectangle (:func:`coilpath.geometry.body_corners`).
+
+    Body ``k`` joins handle ``k`` (front) and handle ``k + 1`` (rear). Its rectangle
+    reaches ``hole`` beyond each handle along the body axis and ``width / 2`` to
+    each side of it.
+
+    Parameters
+    ----------
+    xy : array_like, shape (H, 2) or (T, H, 2)
+        Handle positions (m), ``H = formation.n_handles``.
+    formation : Formation
+
+    Returns
+    -------
+    ndarray, shape (N, 4, 2) or (T, N, 4, 2)
+        Corners (m) counter-clockwise from front-left: front-left, rear-left,
+        rear-right, front-right, "left" meaning left of the axis from the rear
+        handle to the front one.
+
+    Raises
+    ------
+    InputError
+        If ``xy`` does not have ``formation.n_handles`` handles.
+
+    Examples
+    --------
+    >>> f = Formation.uniform(1, 2.0, 0.5, 0.25)
+    >>> body_polygons([[1.5, 0.0], [0.0, 0.0]], f).tolist()
+    [[[1.75, 0.25], [-0.25, 0.25], [-0.25, -0.25], [1.75, -0.25]]]
+    """
+    p = np.asarray(xy, dtype=float)
+    if p.ndim not in (2, 3) or p.shape[-2:] != (formation.n_handles, 2):
+        raise InputError("xy", f"an array of shape (H, 2) or (T, H, 2) with H = {formation.n_handles}", p.shape)
+    return body_corners(p, formation)
+
+
+def body_speeds(speed: ArrayLike, n_bodies: int) -> FloatArray:
+    """Speed used to colour each body (m/s).
+
+    Parameters
+    ----------
+    speed : array_like, shape (..., H) or (..., N)
+        Handle speeds (``H = N + 1``; each body gets the mean of its two handles'
+        speeds) or body speeds (used as they are).
+    n_bodies : int
+
+    Returns
+    -------
+    ndarray, shape (..., N)
+
+    Examples
+    --------
+    >>> body_speeds([1.0, 2.0, 4.0], 2).tolist()
+    [1.5, 3.0]
+    """
+    v = np.asarray(speed, dtype=float)
+    if v.shape[-1] == n_bodies + 1:
+        return 0.5 * (v[..., :-1] + v[..., 1:])
+    if v.shape[-1] == n_bodies:
+        return v
+    raise InputError("speed", f"a last axis of {n_bodies + 1} handle or {n_bodies} body speeds", v.shape)
+
+
+def draw_bodies(
+    ax: Axes, polys: FloatArray, values: FloatArray, norm: Normalize, cmap: str, lw: float = 0.3
+) -> PolyCollection:
+    """Add the body rectangles ``polys`` (N, 4, 2) to ``ax``, coloured by ``values`` (N,) on ``norm``."""
+    pc = PolyCollection(polys, array=values, cmap=cmap, norm=norm, edgecolors="k", linewidths=lw, zorder=3)
+    ax.add_collection(pc, autolim=False)
+    return pc
+
+
+def formation_figure(
+    xy: ArrayLike | Sequence[ArrayLike],
+    speed: ArrayLike | Sequence[ArrayLike],
+    formation: Formation,
+    path_xy: ArrayLike | None = None,
+    times: Sequence[float | str] | None = None,
+    *,
+    turn_radius: float | None = None,
+    ncols: int | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    cmap: str = SPEED_CMAP,
+    title: str | None = None,
+) -> Figure:
+    """The formation drawn as rectangles coloured by speed, at one or several times.
+
+    Parameters
+    ----------
+    xy : array_like, shape (H, 2) or (K, H, 2), or a list of K arrays (H, 2)
+        Handle positions (m) at each of ``K`` instants; one subplot per instant.
+    speed : array_like, shape (H,) or (K, H) (or body speeds, (N,) / (K, N))
+        Speeds (m/s); a body is coloured by the mean of its two handles.
+    formation : Formation
+    path_xy : array_like, shape (M, 2), optional
+        Path polyline (m), drawn thin behind the bodies.
+    times : sequence of float or str, length K, optional
+        Subplot labels: numbers are times in s (``"t = 60 s"``), strings are used as is.
+    turn_radius : float, optional
+        Radius (m) of a turning circle about the origin to draw, dashed.
+    ncols : int, optional
+        Subplot columns (default: up to 3).
+    vmin, vmax : float, optional
+        Colour scale limits (m/s); default the range over all instants.
+    cmap : str, default "viridis"
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    Figure
+        All subplots share the same limits and one colour bar "speed (m/s)". The lead
+        handle is marked with a red dot.
+    """
+    p = np.asarray(xy, dtype=float)
+    if p.ndim == 2:
+        p = p[None]
+    v = np.asarray(speed, dtype=float)
+    if v.ndim == 1:
+        v = v[None]
+    H = formation.n_handles
+    if p.ndim != 3 or p.shape[1:] != (H, 2):
+        raise InputError("xy", f"arrays of shape (H, 2) with H = {H}", p.shape)
+    K = p.shape[0]
+    if v.shape[0] != K:
+        raise InputError("speed", f"{K} speed rows, one per instant", v.shape)
+    vb = body_speeds(v, formation.n_bodies)
+    if times is not None and len(times) != K:
+        raise InputError("times", f"{K} labels, one per instant", len(times))
+    path = polyline("path_xy", path_xy)
+
+    polys = body_polygons(p, formation)
+    norm = speed_norm(vb, vmin, vmax)
+    x0, x1, y0, y1 = bounds(polys, path, circle_points(turn_radius))
+
+    ncols = min(K, 3) if ncols is None else max(1, min(int(ncols), K))
+    nrows = math.ceil(K / ncols)
+    panel = 4.2 if K > 1 else 6.0
+    fig = new_figure((panel * ncols + 1.0, panel * nrows + (0.4 if title else 0.0)))
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True)
+    used = []
+    for i, ax in enumerate(axes.flat):
+        if i >= K:
+            ax.set_visible(False)
+            continue
+        used.append(ax)
+        if path is not None:
+            ax.plot(path[:, 0], path[:, 1], **PATH_STYLE)
+        if turn_radius is not None:
+            ax.add_patch(Circle((0.0, 0.0), turn_radius, **CIRCLE_STYLE))
+        pc = draw_bodies(ax, polys[i], vb[i], norm, cmap, lw=0.25 if formation.n_bodies > 50 else 0.5)
+        ax.plot(p[i, 0, 0], p[i, 0, 1], "o", ms=3.5, color="tab:red", zorder=4)
+        if times is not None:
+            lab = times[i]
+            ax.set_title(lab if isinstance(lab, str) else f"t = {fmt_number(float(lab), 3)} s", fontsize=10)
+        plan_axes(ax)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.label_outer()
+    cb = fig.colorbar(pc, ax=used, shrink=0.85 if nrows == 1 else 0.6, pad=0.02)
+    cb.set_label("speed (m/s)")
+    cb.formatter.set_useOffset(False)
+    cb.update_ticks()
+    fig.suptitle(title or f"Formation of {formation.n_bodies} bodies, coloured by speed")
+    return fig
