@@ -251,6 +251,85 @@ def test_the_top_level_names_load_on_first_use():
 
 
 # ---------------------------------------------------------------------------------------------
+# The layers: every import is one docs/architecture.md allows.
+
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
+
+
+def _unit(module: str) -> str:
+    """The unit of the architecture a dotted module belongs to: ``coilpath.turn.design.ga`` → ``turn``."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "coilpath"
+
+
+def _imports(path: Path) -> set[str]:
+    """The coilpath modules a module imports (anywhere in it, lazily or not)."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.split(".")[0] == "coilpath"}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                source = ".".join([*base, *([node.module] if node.module else [])])
+            elif (node.module or "").split(".")[0] == "coilpath":
+                source = node.module
+            else:
+                continue
+            folder = SRC.parent.joinpath(*source.split("."))
+            for a in node.names:  # `from . import io` imports a module; `from . import __version__` a name
+                is_module = (folder / f"{a.name}.py").is_file() or (folder / a.name / "__init__.py").is_file()
+                found.add(f"{source}.{a.name}" if is_module else source)
+    return found
+
+
+def _allowed_imports() -> dict[str, set[str] | None]:
+    """The table of docs/architecture.md: unit → the units it may import (``None``: anything)."""
+    text = ARCHITECTURE.read_text(encoding="utf-8").split("\n## Modules\n", 1)[1].split("\n## ", 1)[0]
+    table = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 3 or not cells[0].startswith("`"):
+            continue
+        unit = re.match(r"`([\w.]+)`", cells[0]).group(1)
+        table[unit] = None if cells[2].startswith("anything") else set(re.findall(r"`([\w.]+)`", cells[2]))
+    return table
+
+
+def test_every_import_is_one_the_architecture_allows():
+    allowed = _allowed_imports()
+    units = {_unit(_module_name(p)) for p in MODULES}
+    assert units - set(allowed) == set(), "modules docs/architecture.md does not describe"
+    assert set(allowed) - units == set(), "docs/architecture.md describes modules that do not exist"
+    wrong = {}
+    for path in MODULES:
+        unit = _unit(_module_name(path))
+        deps = {_unit(m) for m in _imports(path)} - {unit}
+        if allowed[unit] is not None and deps - allowed[unit]:
+            wrong[_rel(path)] = sorted(deps - allowed[unit])
+    assert wrong == {}, f"imports docs/architecture.md does not allow (move the code or update the table): {wrong}"
+
+
+def test_the_import_check_reads_relative_and_lazy_imports(tmp_path, monkeypatch):
+    pkg = tmp_path / "coilpath"
+    (pkg / "turn").mkdir(parents=True)
+    for f in ("__init__.py", "io.py", "kinematics.py", "turn/__init__.py", "turn/geometry.py"):
+        (pkg / f).write_text("")
+    (pkg / "turn" / "traversal.py").write_text(
+        "from .. import __version__, io\n"
+        "from ..kinematics import place_chain\n"
+        "from .geometry import s_curve\n"
+        "def f():\n    import coilpath.plot.base\n"
+    )
+    monkeypatch.setattr(__import__(__name__), "SRC", pkg)
+    found = _imports(pkg / "turn" / "traversal.py")
+    assert found == {"coilpath", "coilpath.io", "coilpath.kinematics", "coilpath.turn.geometry", "coilpath.plot.base"}
+    assert {_unit(m) for m in found} == {"coilpath", "io", "kinematics", "turn", "plot"}
+
+
+# ---------------------------------------------------------------------------------------------
 # Docs that are true: every cited file and section exists; every coilpath.x.y imports.
 
 DOC_FILES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
