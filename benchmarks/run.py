@@ -209,8 +209,8 @@ def run_design(population: int, generations: int) -> bool:
     designs are often screened cheaply; evolved ones cost ~10–13 ms) plus ~15 s of exact
     verification of the winners and the S-curve baseline.
     """
-    from coilpath.design import design_turnaround, evaluate_chunk, initial_population, make_context
     from coilpath.sweep import dask_pool
+    from coilpath.turn.design import design_turnaround, evaluate_chunk, initial_population, make_context
 
     kw = dict(population=population, generations=generations, seed=0, algorithm="default")
     ctx = make_context()

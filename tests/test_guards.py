@@ -16,11 +16,12 @@ from coilpath import collision as col
 from coilpath import kinematics as kin
 from coilpath import paths as pth
 from coilpath import studies as S
-from coilpath import turnaround as ta
 from coilpath.budget import BudgetError, Cost, limit
 from coilpath.errors import CoilpathError, InputError, PlacementError
 from coilpath.formation import Body, Formation, bench_dragon, handle_labels
-from coilpath.studies import contact, turn
+from coilpath.studies import contact
+from coilpath.turn import geometry as ta
+from coilpath.turn import traversal as trv
 
 NAN, INF = math.nan, math.inf
 F = Formation([Body(2.0, 0.3, 0.2)] * 6)  # links of 1.6 m
@@ -29,7 +30,7 @@ LINE = pth.CompositePath([pth.LineSegment((0.0, 0.0), (30.0, 0.0))])
 ST = kin.place_chain(PATH, F, [0.0, 1.0, 2.0])
 XY = ST.xy
 TURN = ta.s_curve(1.7)
-TP = turn.turn_paths(TURN, 20.0, 20.0)
+TP = trv.turn_paths(TURN, 20.0, 20.0)
 RECT = col.body_corners(ST, F)[0, :2]  # two rectangles, shape (2, 4, 2)
 
 
@@ -344,12 +345,12 @@ def _cases():
         add(f"{n}-rtol-zero", lambda fn=fn: fn(rtol=0.0), "rtol")
         add(f"{n}-refine-string", lambda fn=fn: fn(refine="no"), "refine")
     add("turn_clearance-scan_step-tiny", lambda: S.turn_clearance(scan_step=1e-12), "scan_step")
-    add("place_on_turn-paths", lambda: turn.place_on_turn(PATH, F, [0.0]), "paths")
-    add("place_on_turn-s_lead-empty", lambda: turn.place_on_turn(TP, F, []), "s_lead")
-    add("place_on_turn-s_lead-nan", lambda: turn.place_on_turn(TP, F, [NAN]), "s_lead")
-    add("peak_speed_ratio-window", lambda: turn.peak_speed_ratio(TP, F, 1.0, 0.0), "s_b")
-    add("peak_speed_ratio-xtol", lambda: turn.peak_speed_ratio(TP, F, 0.0, 1.0, xtol=-1.0), "xtol")
-    add("turn_paths-turn", lambda: turn.turn_paths(None, 10.0, 10.0), "turn")
+    add("place_on_turn-paths", lambda: trv.place_on_turn(PATH, F, [0.0]), "paths")
+    add("place_on_turn-s_lead-empty", lambda: trv.place_on_turn(TP, F, []), "s_lead")
+    add("place_on_turn-s_lead-nan", lambda: trv.place_on_turn(TP, F, [NAN]), "s_lead")
+    add("peak_speed_ratio-window", lambda: trv.peak_speed_ratio(TP, F, 1.0, 0.0), "s_b")
+    add("peak_speed_ratio-xtol", lambda: trv.peak_speed_ratio(TP, F, 0.0, 1.0, xtol=-1.0), "xtol")
+    add("turn_paths-turn", lambda: trv.turn_paths(None, 10.0, 10.0), "turn")
     # -- cost helpers ------------------------------------------------------------------------
     add("placement_cost-nan", lambda: kin.placement_cost(NAN, 3), "n_times")
     add("placement_cost-negative", lambda: kin.placement_cost(3, -1), "n_handles")

@@ -108,7 +108,10 @@ def test_run_refuses_a_folder_holding_a_user_file_before_any_work(tmp_path, monk
         (["trajectory", "--end", "1"], "coilpath.studies.trajectory"),
         (["contact"], "coilpath.studies.first_contact"),
         (["turnaround", "--start", "-1", "--end", "1"], "coilpath.studies.turn_motion"),
-        (["design", "--population", "4", "--generations", "1", "--workers", "1"], "coilpath.design.design_turnaround"),
+        (
+            ["design", "--population", "4", "--generations", "1", "--workers", "1"],
+            "coilpath.turn.design.design_turnaround",
+        ),
     ],
 )
 def test_every_writing_command_refuses_before_any_work(tmp_path, monkeypatch, capsys, args, study):

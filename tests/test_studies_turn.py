@@ -1,4 +1,4 @@
-"""Tests for coilpath.studies.turn: motion through the turn, maximum lead speed, clearance."""
+"""Tests for coilpath.studies.turn: the S-curve geometry, motion through the turn, clearance, entry radii."""
 
 from types import SimpleNamespace
 
@@ -10,27 +10,16 @@ from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import place_chain
 from coilpath.studies.turn import (
     entry_radius_study,
-    max_lead_speed,
-    place_on_turn,
     turn_clearance,
     turn_motion,
-    turn_paths,
     turnaround_geometry,
 )
-from coilpath.turnaround import minimum_turn_radius, s_curve
-
-# DESIGN.md §4.
-MAX_SPEED, PEAK_RATIO, PEAK_TIME, PEAK_HANDLE = 1.246266, 1.604793, 14.48, 3
+from coilpath.turn.geometry import minimum_turn_radius, s_curve
 
 
 @pytest.fixture(scope="module")
 def motion():
     return turn_motion()
-
-
-@pytest.fixture(scope="module")
-def fastest():
-    return max_lead_speed()
 
 
 def test_geometry_summary():
@@ -91,34 +80,6 @@ def test_motion_speed_scales(motion):
     assert motion.summary()["handles"] == 224
 
 
-def test_max_lead_speed_reference(fastest):
-    assert abs(fastest.speed_mps - MAX_SPEED) <= 1e-6
-    assert abs(fastest.peak_ratio - PEAK_RATIO) <= 1e-6
-    assert abs(fastest.at_time_s - PEAK_TIME) <= 0.01
-    assert fastest.handle == PEAK_HANDLE
-    assert fastest.speed_mps == pytest.approx(2.0 / fastest.peak_ratio, rel=1e-15)
-    assert set(fastest.summary()) == {"speed_mps", "peak_ratio", "at_time_s", "handle"}
-
-
-def test_max_lead_speed_is_the_peak(fastest):
-    # No handle exceeds the limit at the maximum speed on a fine grid around the peak,
-    # and the peak handle reaches it.
-    paths = turn_paths(fastest.turn, 400.0, 40.0)
-    s = fastest.at_lead_s_m + np.linspace(-0.3, 0.3, 61)
-    r = place_chain(paths.path, Formation(bench_dragon().bodies[:12]), s).speed
-    assert r.max() <= fastest.peak_ratio * (1 + 1e-12)
-    v = place_chain(paths.path, bench_dragon(), [fastest.at_lead_s_m], lead_speed=fastest.speed_mps).speed
-    assert v.max() == pytest.approx(2.0, rel=1e-12)
-    assert int(np.argmax(v[0] >= 2.0 * (1 - 1e-9))) == PEAK_HANDLE
-    lo, hi = fastest.window_m
-    assert lo < 0.0 and hi > fastest.turn.length + bench_dragon().total_link_length
-
-
-def test_max_lead_speed_scales_with_limit():
-    slow = max_lead_speed(Formation(bench_dragon().bodies[:8]), speed_limit=1.0)
-    assert abs(slow.speed_mps - MAX_SPEED / 2) <= 1e-6  # the peak is in the first links
-
-
 def test_default_traversal_is_collision_free():
     c = turn_clearance()
     assert c.collision_free and c.min_clearance_m > 0.0
@@ -156,10 +117,6 @@ def test_entry_radius_study_logic():
 @pytest.mark.parametrize(
     ("fn", "kwargs", "field"),
     [
-        (max_lead_speed, {"speed_limit": 0.0}, "speed_limit"),
-        (max_lead_speed, {"speed_limit": -2.0}, "speed_limit"),
-        (max_lead_speed, {"turn_radius": 4.0}, "turn_radius"),
-        (max_lead_speed, {"ratio": 0.0}, "ratio"),
         (turn_motion, {"turn_radius": 3.0}, "turn_radius"),
         (turn_motion, {"entry_radius": 4.6}, "entry_radius"),
         (turn_motion, {"entry_radius": 0.0}, "entry_radius"),
@@ -173,12 +130,3 @@ def test_bad_inputs(fn, kwargs, field):
     with pytest.raises(InputError) as err:
         fn(**kwargs)
     assert err.value.field == field
-
-
-def test_place_on_turn_matches_place_chain():
-    f = bench_dragon()
-    paths = turn_paths(s_curve(1.7), 450.0, 100.0)
-    s = np.array([-30.0, 0.0, 4.0, 12.0, 60.0])
-    a, b = place_on_turn(paths, f, s), place_chain(paths.path, f, s)
-    np.testing.assert_allclose(a.xy, b.xy, rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(a.segment, b.segment)

@@ -586,7 +586,7 @@ def design_cmd(
     """Design a turnaround curve with the genetic algorithm and verify it exactly against the S-curve."""
     import contextlib
 
-    from .design import design_turnaround
+    from .turn.design import design_turnaround
     from .errors import InputError
     from .scenario import load_scenario
 

@@ -614,7 +614,7 @@ def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
 
 def _geometry_dict(geo, sc: Scenario) -> dict:
     """Plain geometry for :func:`coilpath.plot.turnaround_figure`."""
-    from .turnaround import turnaround_path
+    from .turn import turnaround_path
 
     path = turnaround_path(geo, 30.0, 30.0)
     j = path.joints  # entry (0), join, exit

@@ -25,19 +25,17 @@ from .contact import (
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
 from .turn import (
     EntryRadiusStudy,
-    MaxLeadSpeedResult,
     TurnClearanceResult,
     TurnMotionResult,
     entry_radius_study,
     entry_radius_study_cost,
-    max_lead_speed,
-    max_lead_speed_cost,
     turn_clearance,
     turn_clearance_cost,
     turn_motion,
     turn_motion_cost,
     turnaround_geometry,
 )
+from .turn_speed import MaxLeadSpeedResult, max_lead_speed, max_lead_speed_cost
 
 __all__ = [
     "EntryRadiusStudy",

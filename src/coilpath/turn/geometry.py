@@ -1,11 +1,11 @@
-"""Turnaround planning: coil in, an S-curve of two tangent arcs, coil out.
+"""Geometry of the turn: coil in, an S-curve of two tangent arcs, coil out.
 
 The in-spiral is the clockwise Archimedean spiral ``r = bθ`` (``b = pitch/2π``,
 point ``bθ(cos θ, sin θ)``) travelled inward (θ decreasing). The out-spiral is the
 in-spiral rotated by π about the origin (central symmetry), travelled outward, so
 it turns counter-clockwise.
 
-The S-curve (the paper's Section IV A–B, DESIGN.md §1) starts at the entry point
+The S-curve (the paper's Section IV A–B) starts at the entry point
 ``P`` on the in-spiral, at radius ``R'`` (the turning radius ``R`` by default),
 with travel tangent ``T`` and the unit normal ``N ⟂ T`` on the centre side
 (``N·P < 0``). The exit point is ``−P``, where the out-spiral has the same travel
@@ -34,6 +34,17 @@ A formation can traverse the turn only if its longest link fits as a chord of th
 tighter arc, ``2 min(r1, r2) > L``: otherwise the rigid-link speed formula becomes
 singular. With ``min(r1, r2) = min(k, 1) √(R'² + b²)/(k + 1)`` this gives the
 bound :func:`minimum_turn_radius`, which the studies enforce.
+
+The entry frame (:func:`entry_frame`), the spiral legs on either side of a turn
+(:func:`spiral_legs`) and the largest radius of an arc (:func:`arc_max_radius`) are
+shared with the genetic designer (:mod:`coilpath.turn.design`), whose curves start
+and end at the same points with the same tangents.
+
+Examples
+--------
+>>> turn = s_curve(1.7)
+>>> round(turn.length, 6), [round(r, 6) for r in turn.radii]
+(13.621245, [3.005418, 1.502709])
 """
 
 from __future__ import annotations
@@ -43,9 +54,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import check_finite, check_positive
-from .errors import InputError
-from .paths import (
+from ..checks import check_finite, check_positive
+from ..errors import InputError
+from ..paths import (
     ArchimedeanSpiral,
     CircularArc,
     CompositePath,
@@ -54,7 +65,16 @@ from .paths import (
     spiral_arc_length_inverse,
 )
 
-__all__ = ["Turnaround", "minimum_turn_radius", "s_curve", "turnaround_path"]
+__all__ = [
+    "Turnaround",
+    "arc_max_radius",
+    "entry_frame",
+    "minimum_turn_radius",
+    "s_curve",
+    "spiral_legs",
+    "turn_polylines",
+    "turnaround_path",
+]
 
 Vec = tuple[float, float]
 
@@ -138,6 +158,10 @@ class Turnaround:
         """Arc-length coordinates of the entry, join and exit (m)."""
         return (0.0, self.s_join, self.s_exit)
 
+    def path(self, before: float, after: float) -> CompositePath:
+        """:func:`turnaround_path` of this turn: the turn path the traversal engine places a formation on."""
+        return turnaround_path(self, before, after)
+
     def summary(self) -> dict:
         """Plain-number summary (m, rad)."""
         return {
@@ -153,16 +177,84 @@ class Turnaround:
         }
 
 
-def _arc_max_radius(c: np.ndarray, r: float, a0: float, sweep: float) -> float:
-    """Largest ``|C + r e(a)|`` for ``a`` between ``a0`` and ``a0 + sweep``."""
-    ends = [a0, a0 + sweep]
-    best = max(float(np.hypot(c[0] + r * math.cos(a), c[1] + r * math.sin(a))) for a in ends)
+def arc_max_radius(center: Vec, radius: float, start_angle: float, sweep: float) -> float:
+    """Largest distance from the origin of a circular arc.
+
+    The distance ``|C + r e(a)|`` is largest at an end of the arc or where ``e(a)``
+    points along ``C``, if the arc passes that angle.
+
+    Parameters
+    ----------
+    center : tuple of 2 floats
+        Centre ``C`` (m).
+    radius : float
+        Radius ``r`` (m).
+    start_angle : float
+        Angle of the first point seen from the centre (rad).
+    sweep : float
+        Signed sweep (rad, positive counter-clockwise).
+
+    Returns
+    -------
+    float
+        m.
+
+    Examples
+    --------
+    >>> import math
+    >>> arc_max_radius((1.0, 0.0), 1.0, -math.pi / 2, math.pi)  # passes (2, 0)
+    2.0
+    >>> round(arc_max_radius((1.0, 0.0), 1.0, math.pi / 2, math.pi / 2), 12)  # from (1, 1) to (0, 0)
+    1.414213562373
+    """
+    c = np.asarray(center, dtype=float)
+    ends = [start_angle, start_angle + sweep]
+    best = max(float(np.hypot(c[0] + radius * math.cos(a), c[1] + radius * math.sin(a))) for a in ends)
     ac = math.atan2(c[1], c[0])  # |Γ| is largest where e(a) points along C
-    lo = min(a0, a0 + sweep)
+    lo = min(start_angle, start_angle + sweep)
     off = (ac - lo) % (2.0 * math.pi)
     if off <= abs(sweep):
-        best = max(best, float(np.hypot(c[0], c[1])) + r)
+        best = max(best, float(np.hypot(c[0], c[1])) + radius)
     return best
+
+
+def entry_frame(pitch: float, entry_radius: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Entry point, travel tangent and spiral angle of a turn entered at radius ``entry_radius``.
+
+    The in-spiral ``r = bθ`` (``b = pitch/2π``) is travelled inward, so the unit
+    travel tangent is ``−dΓ/dθ / |dΓ/dθ|``. No argument checks: :func:`s_curve` and
+    :func:`coilpath.turn.design.decode` validate first.
+
+    Parameters
+    ----------
+    pitch : float
+        Spiral pitch (m), > 0.
+    entry_radius : float
+        ``R'`` (m), > 0.
+
+    Returns
+    -------
+    point : ndarray, shape (2,)
+        ``P`` (m).
+    tangent : ndarray, shape (2,)
+        Unit travel tangent ``T`` at ``P``.
+    theta : float
+        Spiral angle of ``P``, ``R'/b`` (rad).
+
+    Examples
+    --------
+    >>> P, T, th = entry_frame(1.7, 4.5)
+    >>> [round(float(v), 6) for v in P], round(th, 6)
+    ([-2.711856, -3.591078], 16.631961)
+    """
+    b = pitch / (2.0 * math.pi)
+    th = entry_radius / b
+    c, s = math.cos(th), math.sin(th)
+    P = np.array([entry_radius * c, entry_radius * s])
+    # Travel (θ decreasing) tangent: −dΓ/dθ = −b((cos θ, sin θ) + θ(−sin θ, cos θ)).
+    T = -np.array([c - th * s, s + th * c])
+    T /= math.hypot(T[0], T[1])
+    return P, T, th
 
 
 def _check_ratio(ratio: float) -> float:
@@ -192,6 +284,13 @@ def minimum_turn_radius(pitch: float, ratio: float, link: float) -> float:
     -------
     float
         The bound (m); 0 when every entry radius works.
+
+    Examples
+    --------
+    >>> round(minimum_turn_radius(1.7, 2.0, 3.0), 6)
+    4.491859
+    >>> minimum_turn_radius(1.7, 1.0, 0.1)
+    0.0
     """
     b = check_length("pitch", pitch) / (2.0 * math.pi)
     k = _check_ratio(ratio)
@@ -240,6 +339,14 @@ def s_curve(
         ``(0, R]``, an entry (or turning) radius below :func:`minimum_turn_radius`
         when ``link`` is given, or (with ``require_inside``) an S-curve outside the
         turning circle.
+
+    Examples
+    --------
+    >>> turn = s_curve(1.7, 4.5, 2.0)
+    >>> round(turn.length, 6), round(turn.sweep, 6), turn.inside
+    (13.621245, 3.021487, True)
+    >>> round(s_curve(1.7, 4.5, 2.0, 4.3).length, 6)  # a smaller entry radius: a shorter turn
+    12.994081
     """
     p = check_length("pitch", pitch)
     R = check_length("turn_radius", turn_radius)
@@ -262,13 +369,7 @@ def s_curve(
                 f"min(k, 1)·√(R² + b²)/(k + 1), must hold the longest link ({link:g} m) as a chord",
                 Re,
             )
-    b = p / (2.0 * math.pi)
-    th = Re / b
-    c, s = math.cos(th), math.sin(th)
-    P = np.array([Re * c, Re * s])
-    # Travel (θ decreasing) tangent: −dΓ/dθ = −b((cos θ, sin θ) + θ(−sin θ, cos θ)).
-    T = -np.array([c - th * s, s + th * c])
-    T /= math.hypot(T[0], T[1])
+    P, T, th = entry_frame(p, Re)
     N = np.array([T[1], -T[0]])  # right-hand normal: the centre side of a clockwise spiral
     pn = float(P @ N)
     if not pn < 0:  # pragma: no cover - impossible for θ > 0
@@ -284,7 +385,7 @@ def s_curve(
     phi = math.atan2(-(a[0] * u[1] - a[1] * u[0]), float(a @ u)) % (2.0 * math.pi)
     a1 = math.atan2(-N[1], -N[0])
     a2 = math.atan2(-u[1], -u[0])
-    rmax = max(_arc_max_radius(C1, r1, a1, -phi), _arc_max_radius(C2, r2, a2, phi))
+    rmax = max(arc_max_radius(C1, r1, a1, -phi), arc_max_radius(C2, r2, a2, phi))
     inside = rmax <= R * (1.0 + 1e-12)
     if require_inside and not inside:  # pragma: no cover - guarded by the geometry (see module notes)
         raise InputError(
@@ -315,6 +416,54 @@ def s_curve(
     )
 
 
+def spiral_legs(pitch: float, theta_entry: float, before: float, after: float):
+    """The in-spiral up to a turn's entry and the out-spiral from its exit.
+
+    The in-spiral runs from ``before`` metres of arc outside the entry point
+    (spiral angle ``theta_entry``) inward to it; the out-spiral (the in-spiral rotated
+    by π) from the exit point outward for ``after`` metres.
+
+    Parameters
+    ----------
+    pitch : float
+        Spiral pitch (m), > 0.
+    theta_entry : float
+        Spiral angle of the entry point (rad), > 0.
+    before, after : float
+        Arc lengths of the two legs (m), > 0.
+
+    Returns
+    -------
+    spiral_in, spiral_out : ArchimedeanSpiral
+
+    Raises
+    ------
+    InputError
+        ``before`` or ``after`` not positive, or so long that its spiral angle is not a
+        finite number.
+
+    Examples
+    --------
+    >>> spiral_in, spiral_out = spiral_legs(1.7, 16.6, 10.0, 20.0)
+    >>> round(spiral_in.length, 9), round(spiral_out.length, 9)
+    (10.0, 20.0)
+    """
+    before = check_positive("before", before, "m")
+    after = check_positive("after", after, "m")
+    b = pitch / (2.0 * math.pi)
+    S0 = float(spiral_arc_length(theta_entry, b))
+    ends = []
+    for name, extent in (("before", before), ("after", after)):
+        try:
+            ends.append(float(spiral_arc_length_inverse(S0 + extent, b)))
+        except InputError:  # beyond the float range: no spiral angle that far out
+            raise InputError(name, "an arc length whose spiral angle is a finite number (m)", extent) from None
+    th_in, th_out = ends
+    spiral_in = ArchimedeanSpiral(pitch, th_in, theta_entry, clockwise=True)
+    spiral_out = ArchimedeanSpiral(pitch, theta_entry, th_out, clockwise=False, rotation=math.pi)
+    return spiral_in, spiral_out
+
+
 def turnaround_path(turn: Turnaround, before: float, after: float) -> CompositePath:
     """The whole coil-in / S-curve / coil-out path as one composite path.
 
@@ -336,24 +485,60 @@ def turnaround_path(turn: Turnaround, before: float, after: float) -> CompositeP
     -------
     CompositePath
         ``s`` in ``[−before, turn.length + after]`` (to rounding).
+
+    Examples
+    --------
+    >>> path = turnaround_path(s_curve(1.7), 30.0, 30.0)
+    >>> len(path.segments), round(path.s_min, 9), [round(float(j), 6) for j in path.joints]
+    (4, -30.0, [0.0, 9.08083, 13.621245])
     """
     if not isinstance(turn, Turnaround):
         raise InputError("turn", "a Turnaround (see s_curve)", type(turn).__name__)
-    before = check_positive("before", before, "m")
-    after = check_positive("after", after, "m")
-    p, b, th = turn.pitch, turn.pitch / (2.0 * math.pi), turn.theta_entry
-    S0 = float(spiral_arc_length(th, b))
-    ends = []
-    for name, extent in (("before", before), ("after", after)):
-        try:
-            ends.append(float(spiral_arc_length_inverse(S0 + extent, b)))
-        except InputError:  # beyond the float range: no spiral angle that far out
-            raise InputError(name, "an arc length whose spiral angle is a finite number (m)", extent) from None
-    th_in, th_out = ends
-    spiral_in = ArchimedeanSpiral(p, th_in, th, clockwise=True)
+    spiral_in, spiral_out = spiral_legs(turn.pitch, turn.theta_entry, before, after)
     (c1, c2), (r1, r2) = turn.centres, turn.radii
     N, J = turn.normal, turn.join
     arc1 = CircularArc(c1, r1, math.atan2(-N[1], -N[0]), turn.sweeps[0])
     arc2 = CircularArc(c2, r2, math.atan2(J[1] - c2[1], J[0] - c2[0]), turn.sweeps[1])
-    spiral_out = ArchimedeanSpiral(p, th, th_out, clockwise=False, rotation=math.pi)
     return CompositePath([spiral_in, arc1, arc2, spiral_out], s_start=-spiral_in.length)
+
+
+def turn_polylines(turn: Turnaround, before: float = 30.0, after: float = 30.0) -> dict:
+    """Plain geometry of a turn for drawing: its points, centres and sampled pieces.
+
+    Parameters
+    ----------
+    turn : Turnaround
+    before, after : float, default 30
+        Arc lengths of in-spiral and out-spiral drawn (m), > 0.
+
+    Returns
+    -------
+    dict
+        ``turn_radius`` (m), ``entry``, ``exit``, ``join`` (2,), ``centres`` (2, 2),
+        ``radii`` (2,) as arrays (m); ``arc1_xy``, ``arc2_xy`` (200 points each),
+        ``in_spiral_xy``, ``out_spiral_xy`` (400 points each), shape (n, 2) (m), evenly
+        spaced in arc length; ``length`` (m).
+
+    Examples
+    --------
+    >>> g = turn_polylines(s_curve(1.7))
+    >>> g["arc1_xy"].shape, g["in_spiral_xy"].shape, round(g["length"], 6)
+    ((200, 2), (400, 2), 13.621245)
+    >>> bool(np.allclose(g["arc1_xy"][-1], g["join"]))
+    True
+    """
+    path = turnaround_path(turn, before, after)
+    j = path.joints  # entry (0), join, exit
+    return {
+        "turn_radius": turn.turn_radius,
+        "entry": np.asarray(turn.entry),
+        "exit": np.asarray(turn.exit),
+        "centres": np.asarray(turn.centres),
+        "radii": np.asarray(turn.radii),
+        "join": np.asarray(turn.join),
+        "arc1_xy": path.point(np.linspace(j[0], j[1], 200)),
+        "arc2_xy": path.point(np.linspace(j[1], j[2], 200)),
+        "in_spiral_xy": path.point(np.linspace(path.s_min, j[0], 400)),
+        "out_spiral_xy": path.point(np.linspace(j[2], path.s_max, 400)),
+        "length": turn.length,
+    }

@@ -1,4 +1,4 @@
-"""Tests for coilpath.turnaround: the S-curve construction and the composite turn path."""
+"""Tests for coilpath.turn.geometry: the S-curve construction, the composite turn path and the shared pieces."""
 
 import math
 
@@ -11,9 +11,17 @@ from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import place_chain
 from coilpath.paths import ArchimedeanSpiral, CircularArc
-from coilpath.turnaround import minimum_turn_radius, s_curve, turnaround_path
+from coilpath.turn.geometry import (
+    arc_max_radius,
+    entry_frame,
+    minimum_turn_radius,
+    s_curve,
+    spiral_legs,
+    turn_polylines,
+    turnaround_path,
+)
 
-# DESIGN.md §1/§4 (pitch 1.7 m, R = 4.5 m, k = 2).
+# The reference S-curve (pitch 1.7 m, R = 4.5 m, k = 2; docs/validation.md).
 R1, R2, LENGTH, ENTRY = 3.005418, 1.502709, 13.621245, (-2.711856, -3.591078)
 LEAD_LINK = 2.86
 
@@ -207,3 +215,73 @@ def test_path_extent_errors(turn):
         turnaround_path(turn, 0.0, 10.0)
     with pytest.raises(InputError):
         turnaround_path(turn, 10.0, -1.0)
+
+
+def test_turn_path_method_is_turnaround_path(turn):
+    a, b = turn.path(20.0, 30.0), turnaround_path(turn, 20.0, 30.0)
+    s = np.linspace(a.s_min, a.s_max, 101)
+    np.testing.assert_array_equal(a.point(s), b.point(s))
+    assert turn.s_exit == turn.s_join + turn.arc_lengths[1]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    cx=st.floats(-5.0, 5.0),
+    cy=st.floats(-5.0, 5.0),
+    r=st.floats(0.1, 4.0),
+    a0=st.floats(-math.pi, math.pi),
+    sweep=st.floats(-2 * math.pi, 2 * math.pi),
+)
+def test_arc_max_radius_is_the_largest_sampled_distance(cx, cy, r, a0, sweep):
+    a = a0 + np.linspace(0.0, sweep, 20001)
+    dense = float(np.hypot(cx + r * np.cos(a), cy + r * np.sin(a)).max())
+    best = arc_max_radius((cx, cy), r, a0, sweep)
+    # Never below a sampled point; above the densest sample by at most the chord sagitta r(Δa)²/8.
+    assert best >= dense - 1e-12
+    assert best <= dense + r * (abs(sweep) / 20000) ** 2 / 8 + 1e-12
+
+
+def test_entry_frame_is_on_the_spiral_and_points_inward():
+    for pitch, re in ((1.7, 4.5), (0.55, 2.0), (3.0, 9.0)):
+        P, T, th = entry_frame(pitch, re)
+        b = pitch / (2 * math.pi)
+        assert th == pytest.approx(re / b, rel=1e-15)
+        np.testing.assert_allclose(P, re * np.array([math.cos(th), math.sin(th)]), rtol=0, atol=1e-15 * re)
+        assert np.hypot(*T) == pytest.approx(1.0, rel=1e-15)
+        # Travel inward: a small step along T gets closer to the centre, and T is the spiral's tangent.
+        step = 1e-6 * re
+        assert np.hypot(*(P + step * T)) < re
+        Q = b * (th - 1e-7) * np.array([math.cos(th - 1e-7), math.sin(th - 1e-7)])
+        np.testing.assert_allclose((Q - P) / np.hypot(*(Q - P)), T, rtol=0, atol=1e-6)
+
+
+def test_spiral_legs_meet_the_turn(turn):
+    spiral_in, spiral_out = spiral_legs(turn.pitch, turn.theta_entry, 25.0, 35.0)
+    assert spiral_in.length == pytest.approx(25.0, rel=1e-12)
+    assert spiral_out.length == pytest.approx(35.0, rel=1e-12)
+    np.testing.assert_allclose(spiral_in.end, turn.entry, atol=1e-12)
+    np.testing.assert_allclose(spiral_out.start, turn.exit, atol=1e-12)
+    np.testing.assert_allclose(spiral_in.end_tangent(), turn.tangent, atol=1e-12)
+    np.testing.assert_allclose(spiral_out.start_tangent(), turn.tangent, atol=1e-12)
+    with pytest.raises(InputError) as err:
+        spiral_legs(turn.pitch, turn.theta_entry, 10.0, 1e308)
+    assert err.value.field == "after"
+
+
+def test_turn_polylines_sample_the_pieces(turn, path):
+    g = turn_polylines(turn)
+    assert g["turn_radius"] == turn.turn_radius and g["length"] == turn.length
+    np.testing.assert_array_equal(g["centres"], np.asarray(turn.centres))
+    sixty = path  # the fixture has 60 m of spiral on either side; the default draws 30 m
+    for key, n, lo, hi in (
+        ("arc1_xy", 200, 0.0, turn.s_join),
+        ("arc2_xy", 200, turn.s_join, turn.s_exit),
+        ("in_spiral_xy", 400, -30.0, 0.0),
+        ("out_spiral_xy", 400, turn.s_exit, turn.s_exit + 30.0),
+    ):
+        assert g[key].shape == (n, 2), key
+        np.testing.assert_allclose(g[key], sixty.point(np.linspace(lo, hi, n)), rtol=0, atol=1e-9, err_msg=key)
+    np.testing.assert_allclose(g["arc1_xy"][0], turn.entry, atol=1e-12)
+    np.testing.assert_allclose(g["arc2_xy"][0], turn.join, atol=1e-12)
+    np.testing.assert_allclose(g["out_spiral_xy"][0], turn.exit, atol=1e-12)
+    assert turn_polylines(turn, 5.0, 5.0)["in_spiral_xy"].shape == (400, 2)

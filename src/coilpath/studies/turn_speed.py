@@ -1,0 +1,325 @@
+"""The maximum lead speed through the turn: the largest constant lead speed at which no
+handle exceeds the speed limit while the formation coils in, turns and coils out.
+
+Every handle speed is the lead speed times a ratio that depends only on the lead's
+arc position, so the answer is ``speed_limit / peak ratio``; the peak is found by the
+traversal engine (:func:`coilpath.turn.traversal.peak_speed_ratio`) over the
+traversal window of :mod:`coilpath.studies.turn`. The result also carries the
+speed-ratio profile of every handle that the speed-ratio figure draws.
+
+Examples
+--------
+>>> r = max_lead_speed(n_profile=0)
+>>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle
+(1.246266, 1.604793, 3)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..budget import Cost, require
+from ..checks import check_int, check_positive
+from ..formation import Formation
+from ..kinematics import (
+    PLACEMENT_BYTES_PER_HANDLE_STEP,
+    PLACEMENT_SECONDS_PER_HANDLE_STEP,
+    format_count,
+    placement_cost,
+)
+from ..turn.geometry import Turnaround, s_curve
+from ..turn.traversal import (
+    ENVELOPE_CHUNK,
+    MAX_CANDIDATES,
+    TurnPaths,
+    check_traversal_resolution,
+    handles_within,
+    peak_speed_ratio,
+    speed_profile,
+    traversal,
+    traversal_estimate,
+)
+from .trajectory import check_formation
+
+__all__ = ["MaxLeadSpeedResult", "max_lead_speed", "max_lead_speed_cost"]
+
+_MAX_PROFILE = 100_000  # most lead positions of the speed-ratio profile
+_PROFILE_CHUNK = 100  # lead positions per placement call of the profile
+
+#: Time of the speed scans over the bare placement time of the handle-steps they place
+#: (speed ratios, envelopes, Python overhead of small calls): max_lead_speed measured at
+#: 0.6–0.8 of the estimate with factor 1 on the default run and on 1,002 handles; 1.2 keeps
+#: the estimate above the measured time.
+_SPEED_SCAN_FACTOR = 1.2
+
+
+def _blame(**factors: float) -> str:
+    """The parameter whose factor (its size over the default's) is largest: the one a user would change."""
+    return max(factors.items(), key=lambda kv: kv[1])[0]
+
+
+@dataclass(frozen=True)
+class MaxLeadSpeedResult:
+    """Result of :func:`max_lead_speed`.
+
+    Attributes
+    ----------
+    speed_mps : float
+        Largest constant lead speed keeping every handle at or below the limit (m/s).
+    peak_ratio : float
+        Largest speed ratio ``v_k / v_lead`` over the traversal.
+    at_lead_s_m : float
+        Lead arc position at the peak (m, 0 at the entry).
+    at_time_s : float
+        Time of the peak at 1 m/s lead speed, ``at_lead_s_m / (1 m/s)`` (s, 0 at entry).
+        (At the maximum speed the same instant is ``at_lead_s_m / speed_mps``.)
+    handle : int
+        First handle attaining the peak (handles on the same arc share it exactly).
+    speed_limit : float
+        m/s.
+    window_m : tuple of 2 floats
+        Lead arc window of the traversal (m).
+    turn : Turnaround
+    profile_s : ndarray, shape (M,)
+        Lead arc positions of the speed-ratio profile (m; = time at 1 m/s): ``n_profile``
+        points evenly spaced on ``[−0.25, 3] × turn.length``, clipped to the window.
+    profile_ratio : ndarray, shape (M, H)
+        Speed ratio ``v_k / v_lead`` of every handle at ``profile_s`` (what the
+        speed-ratio figure draws).
+    """
+
+    speed_mps: float
+    peak_ratio: float
+    at_lead_s_m: float
+    at_time_s: float
+    handle: int
+    speed_limit: float
+    window_m: tuple[float, float]
+    turn: Turnaround
+    profile_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0), repr=False, compare=False)
+    profile_ratio: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 0)), repr=False, compare=False)
+
+    def summary(self) -> dict:
+        """The ``"max_lead_speed"`` entry of summary.json."""
+        return {
+            "speed_mps": self.speed_mps,
+            "peak_ratio": self.peak_ratio,
+            "at_time_s": self.at_time_s,
+            "handle": self.handle,
+        }
+
+
+@dataclass(frozen=True)
+class _SpeedPlan:
+    formation: Formation
+    turn: Turnaround
+    limit: float
+    margin: float
+    step: float
+    n_profile: int
+    cost: Cost
+
+
+def _speed_scan_cost(formation, turn, margin, step, n_candidates, xtol, field_step) -> Cost:
+    """Placements of :func:`peak_speed_ratio` over the traversal window: coarse scan and refinement."""
+    s_a, s_b = traversal_estimate(formation, turn.s_exit, margin)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n_grid = max(3.0, float(np.ceil((s_b - s_a) / step)) + 1.0)
+    # Each 80 m chunk of lead positions places the handles that may be past the entry.
+    xs = np.linspace(s_a, s_b, 257)
+    front = handles_within(formation, xs + ENVELOPE_CHUNK)
+    iters = max(1.0, math.ceil(math.log(max(step / xtol, 1.0)) / math.log(16.0)) + 1.0)
+    refine = n_candidates * iters * 33.0 * float(front[-1])
+    steps = n_grid * float(front.mean()) + refine + 20.0 * formation.n_handles
+    per_chunk = min(n_grid, ENVELOPE_CHUNK / step + 1.0) * float(front.max())
+    H = formation.n_handles
+    field = _blame(
+        formation=H / 224.0,
+        **{field_step: 0.25 / step},
+        margin=margin / 5.0,
+        xtol=iters / 8.0,
+        n_candidates=n_candidates / 4.0,
+    )
+    return Cost(
+        bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * max(per_chunk, 33.0 * float(front[-1])),
+        seconds=_SPEED_SCAN_FACTOR * PLACEMENT_SECONDS_PER_HANDLE_STEP * steps,
+        what=f"a speed scan of {format_count(n_grid)} lead positions × up to {H:,} handles",
+        field=field,
+    )
+
+
+def _profile_cost(scan: Cost, n_profile: int, n_handles: int) -> Cost:
+    """``scan`` plus the speed-ratio profile: placements in chunks and the (M, H) table it keeps."""
+    chunk = min(n_profile, _PROFILE_CHUNK)
+    place = placement_cost(n_profile, n_handles)
+    kept = 8.0 * n_profile * n_handles
+    return Cost(
+        bytes=max(scan.bytes, PLACEMENT_BYTES_PER_HANDLE_STEP * chunk * n_handles + kept),
+        seconds=scan.seconds + _SPEED_SCAN_FACTOR * place.seconds,
+        what=scan.what,
+        field=scan.field,
+    )
+
+
+def _max_speed_plan(
+    formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_cand, xtol, n_profile
+):
+    formation = check_formation(formation)
+    limit = check_positive("speed_limit", speed_limit, "m/s")
+    margin = check_positive("margin", margin, "m")
+    step = check_positive("scan_step", scan_step, "m")
+    n_cand = check_int("n_candidates", n_cand, 1, MAX_CANDIDATES)
+    xtol = check_positive("xtol", xtol, "m")
+    n_profile = check_int("n_profile", n_profile, 0, _MAX_PROFILE)
+    turn = s_curve(pitch, turn_radius, ratio, entry_radius, link=formation.longest_link)
+    check_traversal_resolution(formation, turn, margin)
+    cost = _speed_scan_cost(formation, turn, margin, step, n_cand, xtol, "scan_step")
+    cost = _profile_cost(cost, n_profile, formation.n_handles)
+    return _SpeedPlan(formation, turn, limit, margin, step, n_profile, cost)
+
+
+def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaround, s_a: float, s_b: float, n: int):
+    """``n`` lead positions on ``[−0.25, 3] × turn.length`` clipped to ``[s_a, s_b]`` and every handle's ratio there."""
+    if n == 0:
+        return np.empty(0), np.empty((0, formation.n_handles))
+    s = np.linspace(max(-0.25 * turn.length, s_a), min(3.0 * turn.length, s_b), n)
+    # Chunks of lead positions keep the placement's working memory small; the table is (n, H).
+    ratio = np.vstack([speed_profile(paths, formation, c) for c in np.array_split(s, math.ceil(n / _PROFILE_CHUNK))])
+    return s, ratio
+
+
+def max_lead_speed_cost(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    speed_limit: float = 2.0,
+    entry_radius: float | None = None,
+    margin: float = 5.0,
+    scan_step: float = 0.25,
+    n_candidates: int = 4,
+    xtol: float = 1e-9,
+    n_profile: int = 1200,
+) -> Cost:
+    """What :func:`max_lead_speed` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`max_lead_speed`. The estimate counts
+    the handle placements of the coarse scan (only the handles that may be past the
+    entry, per 80 m chunk of lead positions) and of the refinement (33 points per
+    bracket shrink of 16×, ``n_candidates`` brackets) and of the ``n_profile`` lead
+    positions of the profile at the measured placement throughput.
+
+    Examples
+    --------
+    >>> c = max_lead_speed_cost()
+    >>> c.field, c.seconds < 5.0
+    ('formation', True)
+    """
+    return _max_speed_plan(
+        formation,
+        pitch,
+        turn_radius,
+        ratio,
+        speed_limit,
+        entry_radius,
+        margin,
+        scan_step,
+        n_candidates,
+        xtol,
+        n_profile,
+    ).cost
+
+
+def max_lead_speed(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    ratio: float = 2.0,
+    speed_limit: float = 2.0,
+    entry_radius: float | None = None,
+    margin: float = 5.0,
+    scan_step: float = 0.25,
+    n_candidates: int = 4,
+    xtol: float = 1e-9,
+    n_profile: int = 1200,
+) -> MaxLeadSpeedResult:
+    """Largest constant lead speed for which no handle exceeds ``speed_limit`` in the turn.
+
+    Every speed is the lead speed times a ratio that depends only on the lead's arc
+    position, so the answer is ``speed_limit / peak_ratio`` with the peak taken over
+    all handles and the traversal window (module notes). The peak is found by a
+    coarse scan of lead positions (``scan_step``), then each of the best
+    ``n_candidates`` local maxima of the envelope ``max_k ratio_k`` is refined on the
+    bracket of ±1 scan step around it by vectorised bracket shrinking (33 points
+    per placement call, the bracket shrinks 16× per call) on the envelope of the
+    handles up to the last one within 5 % of the envelope there — the peak may
+    switch handles inside the bracket, and one call serves all of them. This
+    converges like golden section (kinks allowed) at a fraction of the calls that
+    per-handle Brent would need. Candidates whose grid value plus twice the largest
+    neighbouring change cannot reach the best refined peak are skipped.
+
+    Parameters
+    ----------
+    formation : Formation, optional
+        Default: the 223-agent echelon.
+    pitch, turn_radius, ratio, entry_radius : float
+        The turnaround (m, m, -, m).
+    speed_limit : float, default 2
+        Largest admissible handle speed (m/s), > 0.
+    margin : float, default 5
+        Window margin before the entry and past the exit (m), > 0.
+    scan_step : float, default 0.25
+        Coarse-scan spacing of lead positions (m), > 0.
+    n_candidates : int, default 4
+        Local maxima refined.
+    xtol : float, default 1e-9
+        Absolute tolerance on the lead position of the peak (m).
+    n_profile : int, default 1200
+        Lead positions of the speed-ratio profile kept in the result (``profile_s``,
+        ``profile_ratio``: every handle at each); 0 for none (a sweep needs none).
+
+    Returns
+    -------
+    MaxLeadSpeedResult
+
+    Raises
+    ------
+    InputError
+        ``speed_limit <= 0`` or another parameter out of range.
+    """
+    plan = _max_speed_plan(
+        formation,
+        pitch,
+        turn_radius,
+        ratio,
+        speed_limit,
+        entry_radius,
+        margin,
+        scan_step,
+        n_candidates,
+        xtol,
+        n_profile,
+    )
+    require(plan.cost)
+    formation, turn, limit, margin, step = plan.formation, plan.turn, plan.limit, plan.margin, plan.step
+    paths, s_a, s_b = traversal(turn, formation, margin)
+    peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, step=step, n_candidates=n_candidates, xtol=xtol)
+    profile_s, profile_ratio = _speed_ratio_profile(paths, formation, turn, s_a, s_b, plan.n_profile)
+    return MaxLeadSpeedResult(
+        speed_mps=limit / peak,
+        peak_ratio=float(peak),
+        at_lead_s_m=x,
+        at_time_s=x / 1.0,
+        handle=handle,
+        speed_limit=limit,
+        window_m=(s_a, s_b),
+        turn=turn,
+        profile_s=profile_s,
+        profile_ratio=profile_ratio,
+    )

@@ -1,0 +1,573 @@
+"""Fast (tabulated) fitness of turnaround designs: curve tables, follower maps, chunk evaluation.
+
+Fitness
+-------
+Objectives: the turn length (m), and/or the admissible lead speed
+``speed_limit / peak speed ratio`` over the traversal. Constraints (pymoo, ``G <= 0``):
+
+* ``g0 = max|Γ| − R`` — the curve stays inside the turning circle (analytic per arc);
+* ``g1 = clearance_margin − min clearance`` — no contact between non-neighbour bodies
+  over the whole traversal;
+* ``g2 = peak ratio × lead_speed − speed_limit`` — every handle under the limit at the
+  chosen lead speed;
+* ``g3 = ratio_floor − min speed ratio`` — the chain can follow the curve (a ratio ``<= 0``
+  means the first-point-behind root jumps: a handle would move backwards or teleport).
+
+With ``screen=True`` a design that leaves the circle is not simulated: its other
+constraints are reported as satisfied (0), so the constraint violation pymoo ranks it
+by is its distance outside the circle (staged evaluation; no penalty is added to the
+objectives).
+
+The fast evaluation (:func:`evaluate_chunk`) and its error against the exact models
+(:func:`coilpath.turn.design.verify.verify_design`) are described in
+``docs/validation.md`` (section "The genetic turnaround designer"). Contacts use the
+one separating-axis routine, :func:`coilpath.geometry.sat_separation`, on the body
+rectangles of :func:`coilpath.geometry.rectangle_frames`.
+
+Examples
+--------
+>>> from coilpath.turn.design.genes import s_curve_genes
+>>> ctx = make_context()
+>>> r = evaluate_chunk(s_curve_genes()[None], ctx)
+>>> round(float(r.F[0, 0]), 6), bool((r.G <= 0).all())
+(13.621245, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ...checks import check_finite, check_positive
+from ...errors import CoilpathError, InputError
+from ...formation import Formation, bench_dragon
+from ...geometry import rectangle_frames, sat_separation
+from ...kinematics import place_chain
+from ...paths import ArchimedeanSpiral, CompositePath, spiral_arc_length, spiral_arc_length_inverse
+from .genes import Design, decode
+from .tables import CurveTable, follower_map
+
+__all__ = [
+    "N_CONSTRAINTS",
+    "OBJECTIVES",
+    "ChunkResult",
+    "DesignContext",
+    "FastEvaluation",
+    "evaluate_chunk",
+    "fast_evaluate",
+    "make_context",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+# ----------------------------------------------------------------------------------------------
+# Fast evaluation
+# ----------------------------------------------------------------------------------------------
+
+#: The objectives a design can be optimised for (see the module notes).
+OBJECTIVES = ("length", "speed", "pareto")
+#: Number of constraints (see the module notes).
+N_CONSTRAINTS = 4
+# Constraint value used when the chain cannot be simulated at all (m or dimensionless).
+_BROKEN = 1e3
+
+
+@dataclass(frozen=True)
+class DesignContext:
+    """Everything the fast evaluation needs, scenario-wide and picklable (no global state).
+
+    Build it with :func:`make_context`. Attributes are SI (m, m/s); ``prefactor[m, i]`` is
+    the speed ratio ``v_m / v_lead`` when handle ``m`` is at ``steady_offsets[i]`` past the
+    out-spiral's crossing of the region radius and everything ahead is on the out-spiral
+    (design-independent), ``lead_offset[m, i]`` the lead's position there.
+    """
+
+    pitch: float
+    turn_radius: float
+    speed_limit: float
+    lead_speed: float
+    objective: str
+    margin: float
+    region_margin: float
+    horizon: float
+    clearance_margin: float
+    ratio_floor: float
+    screen: bool
+    h: float
+    n_bodies: int
+    link0: float
+    link1: float
+    hole0: float
+    hole1: float
+    width0: float
+    width1: float
+    steady_offsets: FloatArray = field(repr=False)
+    delta: float = 0.0
+    prefactor: FloatArray = field(repr=False, default=None)
+    lead_offset: FloatArray = field(repr=False, default=None)
+
+    @property
+    def region_radius(self) -> float:
+        """Radius of the region whose bodies are checked for contact (m)."""
+        return self.turn_radius + self.region_margin
+
+    @property
+    def n_objectives(self) -> int:
+        return 2 if self.objective == "pareto" else 1
+
+
+def _uniform_rest(formation: Formation) -> None:
+    b = formation.bodies
+    if len(b) < 3 or any(x != b[1] for x in b[2:]):
+        raise InputError(
+            "formation",
+            "a lead body followed by >= 2 identical bodies (the fast evaluation tabulates one follower "
+            "map per link length; use verify_design for other formations)",
+            f"{len(b)} bodies",
+        )
+
+
+def make_context(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    speed_limit: float = 2.0,
+    lead_speed: float = 1.0,
+    objective: str = "length",
+    margin: float = 5.0,
+    region_margin: float = 1.0,
+    horizon: float = 0.5,
+    clearance_margin: float = 0.0,
+    ratio_floor: float = 0.0,
+    screen: bool = True,
+    table_step: float = 0.1,
+    n_steady: int = 32,
+) -> DesignContext:
+    """Build the :class:`DesignContext` of a scenario (≈ 0.1 s: the out-spiral prefactor table).
+
+    Parameters
+    ----------
+    formation : Formation, optional
+        Default :func:`~coilpath.formation.bench_dragon`; bodies 1.. must be identical.
+    pitch, turn_radius : float
+        m.
+    speed_limit : float, default 2
+        Largest handle speed (m/s).
+    lead_speed : float, default 1
+        Lead speed at which the speed constraint is checked (m/s).
+    objective : {"length", "speed", "pareto"}
+    margin : float, default 5
+        Traversal window margin before the entry / past the exit (m), as in
+        :mod:`coilpath.turn.traversal`.
+    region_margin : float, default 1
+        Bodies with a handle within ``turn_radius + region_margin`` of the centre are
+        checked for contact. A body with both handles outside stays > 0.2 m from every
+        body on the curve (default bodies, R = 4.5 m), so contacts (clearance < 0) are
+        never missed; clearances above ~0.2 m may be overestimated by the fast model.
+    horizon : float, default 0.5
+        Clearances are saturated at this value (m).
+    clearance_margin : float, default 0
+        Required clearance (m).
+    ratio_floor : float, default 0
+        Smallest admissible link speed ratio.
+    screen : bool, default True
+        Do not simulate designs that leave the turning circle.
+    table_step : float, default 0.1
+        Knot spacing of the curve and follower tables (m).
+    n_steady : int, default 32
+        Chain configurations per period of the steady phase (lead-phase resolution
+        ``≈ 1.65 m / n_steady`` of lead travel).
+    """
+    formation = bench_dragon() if formation is None else formation
+    _uniform_rest(formation)
+    if objective not in OBJECTIVES:
+        raise InputError("objective", "one of 'length', 'speed', 'pareto'", objective)
+    p = check_positive("pitch", pitch, "m")
+    R = check_positive("turn_radius", turn_radius, "m")
+    limit = check_positive("speed_limit", speed_limit, "m/s")
+    v = check_positive("lead_speed", lead_speed, "m/s")
+    margin = check_positive("margin", margin, "m")
+    rm = check_positive("region_margin", region_margin, "m")
+    hz = check_positive("horizon", horizon, "m")
+    h = check_positive("table_step", table_step, "m")
+    if int(n_steady) != n_steady or n_steady < 4:
+        raise InputError("n_steady", "an integer >= 4", n_steady)
+    b0, b1 = formation.bodies[0], formation.bodies[1]
+    N = formation.n_bodies
+    # Universal out-spiral: s = 0 where it crosses the region radius.
+    bb = p / (2.0 * math.pi)
+    th_c = (R + rm) / bb
+    ahead = 1.05 * formation.total_link_length + 20.0
+    Sc = float(spiral_arc_length(th_c, bb))
+    th_a = float(spiral_arc_length_inverse(max(Sc - 3.0 * b0.link - 2.0, 1e-3), bb))
+    th_b = float(spiral_arc_length_inverse(Sc + ahead, bb))
+    sp = ArchimedeanSpiral(p, th_a, th_b, clockwise=False)
+    path = CompositePath([sp], s_start=-(Sc - float(spiral_arc_length(th_a, bb))))
+    grid = np.arange(-0.5, ahead - 3.0 * b0.link, 0.05)
+    t1 = place_chain(path, Formation([b1]), grid)
+    t0 = place_chain(path, Formation([b0]), grid)
+    f1r, r1 = t1.s[:, 1], t1.speed[:, 1]
+    f0r, r0 = t0.s[:, 1], t0.speed[:, 1]
+    delta = float(np.interp(0.0, f1r, grid))  # front whose follower is at 0
+    offs = delta * np.arange(n_steady) / n_steady
+    P = np.full((N + 1, n_steady), np.nan)
+    Y = np.full((N + 1, n_steady), np.nan)
+    y = offs.copy()
+    cum = np.ones(n_steady)
+    for m in range(1, N + 1):
+        # Handle m at offs; y = position of handle 1 (after m - 1 forward steps).
+        lead = np.interp(y, f0r, grid)
+        P[m] = np.interp(lead, grid, r0) * cum
+        Y[m] = lead
+        y = np.interp(y, f1r, grid)
+        cum = cum * np.interp(y, grid, r1)
+    return DesignContext(
+        pitch=p,
+        turn_radius=R,
+        speed_limit=limit,
+        lead_speed=v,
+        objective=objective,
+        margin=margin,
+        region_margin=rm,
+        horizon=hz,
+        clearance_margin=float(check_finite("clearance_margin", clearance_margin)),
+        ratio_floor=float(check_finite("ratio_floor", ratio_floor)),
+        screen=bool(screen),
+        h=h,
+        n_bodies=N,
+        link0=b0.link,
+        link1=b1.link,
+        hole0=b0.hole,
+        hole1=b1.hole,
+        width0=b0.width,
+        width1=b1.width,
+        steady_offsets=offs,
+        delta=delta,
+        prefactor=P,
+        lead_offset=Y,
+    )
+
+
+@dataclass(frozen=True)
+class FastEvaluation:
+    """Fast (tabulated) evaluation of one design.
+
+    Attributes
+    ----------
+    length : float
+        m.
+    max_radius : float
+        m.
+    peak_ratio : float
+        Largest handle speed ratio over the traversal (inf if the chain cannot follow).
+    peak_lead_s : float
+        Lead arc position of the peak (m, 0 at the entry).
+    peak_handle : int
+    min_clearance : float
+        Smallest separation of non-neighbour bodies (m), saturated at the horizon.
+    min_link_ratio : float
+        Smallest link speed ratio ``v_{k+1}/v_k`` on the traversal.
+    simulated : bool
+        False when the design was screened out (outside the circle) or could not be followed.
+    """
+
+    length: float
+    max_radius: float
+    peak_ratio: float
+    peak_lead_s: float
+    peak_handle: int
+    min_clearance: float
+    min_link_ratio: float
+    simulated: bool
+
+    def admissible_speed(self, speed_limit: float) -> float:
+        """``speed_limit / peak_ratio`` (m/s); 0 if the chain cannot follow."""
+        return speed_limit / self.peak_ratio if math.isfinite(self.peak_ratio) and self.peak_ratio > 0 else 0.0
+
+
+def _min_sep(cA, uA, aA, hA, cB, uB, aB, hB, reach: float) -> float:
+    """Smallest separation over broadcast pairs, broad phase on centre distance (inf if none near)."""
+    cA, cB = np.broadcast_arrays(cA, cB)
+    uA, uB = np.broadcast_arrays(uA, uB)
+    aA, aB = np.broadcast_arrays(aA, aB)
+    d2 = ((cA - cB) ** 2).sum(-1)
+    lim = np.sqrt(aA * aA + hA * hA) + np.sqrt(aB * aB + hB * hB) + reach
+    near = d2 < lim * lim
+    if not near.any():
+        return math.inf
+    return float(sat_separation(cA[near], uA[near], aA[near], hA, cB[near], uB[near], aB[near], hB).min())
+
+
+def _link_ratio(pf, tf, pr, tr):
+    """``v_rear / v_front = (T_f·u)/(T_r·u)`` of links from their end points and unit tangents."""
+    ux, uy = pf[..., 0] - pr[..., 0], pf[..., 1] - pr[..., 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (tf[..., 0] * ux + tf[..., 1] * uy) / (tr[..., 0] * ux + tr[..., 1] * uy)
+
+
+def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
+    """Evaluate one design with the tabulated follower maps (see the module notes).
+
+    The state of the chain depends only on where its handles are along the path, and
+    the rear hinge of a link only on its front hinge: per design, the follower map
+    ``s_rear = F_L(s_front)`` and the link ratio ``ρ_L = F_L'`` are tabulated once per
+    link length on knots every ``ctx.h`` m (plus the joints and the fronts whose rear is
+    on a joint; exact first-root-behind solves on the exact curve, cubic Hermite
+    between knots). Bodies 1.. are identical, so every configuration of the region
+    around the turn is fixed by the position ``x`` of the first handle past the region on
+    the out-spiral (one period of ``x``, ``ctx.n_steady`` samples), and the lead phase is
+    read off the same chains with handle 1 at each sampled position. Speed ratios:
+    products of link ratios times the out-spiral prefactor of ``ctx``; the peak is refined
+    locally. Contacts: exact SAT on all non-neighbour pairs in the region (broad phase on
+    centre distance).
+    """
+    R = ctx.turn_radius
+    length, rmax = design.length, design.max_radius
+    if ctx.screen and rmax > R * (1.0 + 1e-12):
+        return FastEvaluation(length, rmax, math.inf, math.nan, -1, math.nan, math.nan, False)
+    b = ctx.pitch / (2.0 * math.pi)
+    E = float(spiral_arc_length((R + ctx.region_margin) / b, b) - spiral_arc_length(design.theta_entry, b))
+    X0 = length + E
+    L0, L1, h = ctx.link0, ctx.link1, ctx.h
+    x_ref = X0 + ctx.steady_offsets
+    lo = -E - 2.2 * max(L0, L1) - 2.0
+    hi = X0 + ctx.delta + 2.2 * L0 + 2.0
+    path = design.path(-lo + 1.0, hi - length + 1.0)
+    ct = CurveTable.build(path, lo, hi, h)
+    try:
+        f1 = follower_map(ct, -E - h, X0 + ctx.delta + h, L1)
+        f0 = follower_map(ct, -ctx.margin - h, X0 + 1.5 * L0 + h, L0)
+    except (CoilpathError, IndexError, ValueError):  # pragma: no cover - defensive
+        f1 = f0 = None
+    if f1 is None or not (f1.ok and f0.ok):
+        mr = -math.inf if f1 is None else min(f1.min_rho, f0.min_rho)
+        return FastEvaluation(length, rmax, math.inf, math.nan, -1, math.nan, mr, False)
+    min_rho = min(f1.min_rho, f0.min_rho)
+    # Virtual chain of identical links behind x (handle 0 at x), until all are behind the region.
+    rows = [x_ref]
+    while rows[-1].max() >= -E and len(rows) < 4 * ctx.n_bodies:
+        rows.append(f1(rows[-1]))
+    S = np.array(rows)  # (J, n)
+    J, n = S.shape
+    # Link ratios from the interpolated positions and tangents (more accurate than
+    # interpolating the tabulated ratio, which flattens peaks).
+    xy, tan = ct.point(S, deriv=True)  # (J, n, 2)
+    rho = _link_ratio(xy[:-1], tan[:-1], xy[1:], tan[1:])  # (J-1, n)
+    C = np.vstack((np.ones(n), np.cumprod(rho, axis=0)))  # v_j / v_x
+    # Steady phase: handle x is m = N - j of the real chain (largest prefactor).
+    N = ctx.n_bodies
+    jj = np.arange(J)
+    m = N - jj
+    okm = m >= 1
+    Pm = ctx.prefactor[np.clip(m, 1, N)]  # (J, n)
+    steady = np.where(okm[:, None], Pm * C, -np.inf)
+    k = int(np.argmax(steady))
+    ks, ki = divmod(k, n)
+    best = (float(steady[ks, ki]), float(X0 + ctx.lead_offset[N - ks, ki]), int(N))
+    # Lead phase: handle 1 at S[j, i] (j >= 1) with the lead ahead of it.
+    y = S[1:]
+    s_lead = f0.inverse(y)
+    lead_ok = (s_lead >= -ctx.margin) & (y <= X0)
+    rm = np.maximum.accumulate(C[::-1], axis=0)[::-1]  # max over handles behind
+    p_lead, t_lead = ct.point(s_lead, deriv=True)
+    rho0 = _link_ratio(p_lead, t_lead, xy[1:], tan[1:])
+    lead_ratio = rho0 * rm[1:] / C[1:]
+    lead_ratio = np.where(lead_ok, lead_ratio, -np.inf)
+    if lead_ratio.size and np.isfinite(lead_ratio).any():
+        k = int(np.argmax(lead_ratio))
+        kj, ki = divmod(k, n)
+        if lead_ratio[kj, ki] > best[0]:
+            # Refine by bracket shrinking (the envelope has kinks where a handle
+            # crosses a joint, so the peak can be a cusp between samples).
+            y0 = float(y[kj, ki])
+
+            def lead_env(yy):
+                sl = f0.inverse(yy)
+                ok = (sl >= -ctx.margin) & (yy <= X0)
+                env = np.ones_like(yy)
+                cur = yy
+                pc, tc = ct.point(cur, deriv=True)
+                cum = np.ones_like(yy)
+                handle = np.ones(yy.shape, dtype=np.intp)
+                for t in range(1, 4 * ctx.n_bodies):
+                    nxt = f1(cur)
+                    pn, tn = ct.point(nxt, deriv=True)
+                    cum = cum * _link_ratio(pc, tc, pn, tn)
+                    better = cum > env * (1.0 + 1e-9)
+                    env = np.where(better, cum, env)
+                    handle = np.where(better, t + 1, handle)
+                    cur, pc, tc = nxt, pn, tn
+                    if cur.max() < 0.0:  # all links now on the in-spiral: ratios <= 1 (Vogt)
+                        break
+                pl, tl = ct.point(sl, deriv=True)
+                pyy, tyy = ct.point(yy, deriv=True)
+                tot = np.where(ok, _link_ratio(pl, tl, pyy, tyy) * env, -np.inf)
+                return tot, sl, handle
+
+            w = 1.5 * ctx.delta / n
+            lo_y, hi_y = y0 - w, y0 + w
+            while True:
+                yy = np.linspace(lo_y, hi_y, 33)
+                tot, sl, handle = lead_env(yy)
+                q = int(np.argmax(tot))
+                if np.isfinite(tot[q]) and tot[q] > best[0]:
+                    best = (float(tot[q]), float(sl[q]), int(handle[q]))
+                if hi_y - lo_y <= 2e-4:
+                    break
+                lo_y, hi_y = yy[max(q - 1, 0)], yy[min(q + 1, yy.size - 1)]
+    if steady[ks, ki] >= 0.98 * best[0]:
+        # The steady phase may hold the peak: refine it the same way over x.
+        xo = ctx.steady_offsets
+
+        def steady_env(xx):
+            cur = xx
+            pc, tc = ct.point(cur, deriv=True)
+            cum = np.ones_like(xx)
+            env = np.interp(xx - X0, xo, ctx.prefactor[N])
+            for j in range(1, N):
+                nxt = f1(cur)
+                pn, tn = ct.point(nxt, deriv=True)
+                cum = cum * _link_ratio(pc, tc, pn, tn)
+                env = np.maximum(env, np.interp(xx - X0, xo, ctx.prefactor[N - j]) * cum)
+                cur, pc, tc = nxt, pn, tn
+                if cur.max() < 0.0:
+                    break
+            return env
+
+        w = ctx.delta / n
+        lo_x, hi_x = float(x_ref[ki]) - w, float(x_ref[ki]) + w
+        while True:
+            xx = np.linspace(lo_x, hi_x, 33)
+            env = steady_env(xx)
+            q = int(np.argmax(env))
+            if env[q] > best[0]:
+                best = (float(env[q]), best[1], int(N))
+            if hi_x - lo_x <= 2e-4:
+                break
+            lo_x, hi_x = xx[max(q - 1, 0)], xx[min(q + 1, xx.size - 1)]
+    peak, peak_s, peak_h = best
+    # Contacts, steady phase: non-neighbour pairs of region bodies. Pairs of bodies that
+    # stay on the same spiral are skipped (their clearance does not depend on the design:
+    # consecutive turns are a pitch apart); the rest pass a bounding-box test over the
+    # samples before the exact SAT at every sample.
+    c, u, a = rectangle_frames(xy[:-1], xy[1:], ctx.hole1)  # bodies (J-1, n)
+    nb = J - 1
+    hw = 0.5 * ctx.width1
+    reach = math.sqrt(2.0) * ctx.horizon
+    inreg = (S[:-1] >= -E).any(axis=1)
+    on_in = S[:-1].max(axis=1) < 0.0
+    on_out = S[1:].min(axis=1) > length
+    rad = np.sqrt(a.max(axis=1) ** 2 + hw * hw) + 0.5 * reach
+    lo_b, hi_b = c.min(axis=1) - rad[:, None], c.max(axis=1) + rad[:, None]
+    ia, ib = np.triu_indices(nb, 2)
+    keep = inreg[ia] & inreg[ib] & ~(on_in[ia] & on_in[ib]) & ~(on_out[ia] & on_out[ib])
+    keep &= np.all((lo_b[ia] <= hi_b[ib]) & (lo_b[ib] <= hi_b[ia]), axis=1)
+    ia, ib = ia[keep], ib[keep]
+    clear = _min_sep(c[ia], u[ia], a[ia], hw, c[ib], u[ib], a[ib], hw, reach) if ia.size else math.inf
+    # Lead phase: body 0 (lead at s_lead, handle 1 at S[j]) against virtual bodies j+1 ...
+    if lead_ok.any():
+        jl, il = np.nonzero(lead_ok)  # jl is j - 1
+        j1 = jl + 1
+        p0 = ct.point(s_lead[jl, il])
+        c0, u0, a0 = rectangle_frames(p0, xy[j1, il], ctx.hole0)
+        r0 = math.sqrt(float(a0.max()) ** 2 + 0.25 * ctx.width0**2)
+        off = np.arange(1, nb)
+        bj = j1[:, None] + off[None, :]
+        valid = bj < nb
+        bjc = np.minimum(bj, nb - 1)
+        ilc = np.broadcast_to(il[:, None], bjc.shape)
+        cb = c[bjc, ilc]
+        d2 = ((cb - c0[:, None, :]) ** 2).sum(-1)
+        lim = r0 + rad[bjc] + 0.5 * reach
+        near = valid & inreg[bjc] & (d2 < lim * lim)
+        if near.any():
+            q0, q1 = np.nonzero(near)
+            bq, iq = bjc[q0, q1], ilc[q0, q1]
+            cl = float(
+                sat_separation(c0[q0], u0[q0], a0[q0], 0.5 * ctx.width0, c[bq, iq], u[bq, iq], a[bq, iq], hw).min()
+            )
+            clear = min(clear, cl)
+    clear = min(clear, ctx.horizon)
+    return FastEvaluation(length, rmax, peak, peak_s, peak_h, clear, min_rho, True)
+
+
+# ----------------------------------------------------------------------------------------------
+# Chunk evaluation (pure, picklable: map it over population chunks, e.g. with Dask)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """Objectives and constraints of a chunk of designs.
+
+    Attributes
+    ----------
+    F : ndarray, shape (n, n_obj)
+        Minimised objectives: ``length`` (m) and/or ``−admissible lead speed`` (m/s).
+    G : ndarray, shape (n, 4)
+        Constraints, feasible when ``<= 0`` (see the module notes).
+    info : ndarray, shape (n, 6)
+        ``length, admissible speed, peak ratio, min clearance, min link ratio, max radius``.
+    """
+
+    F: FloatArray
+    G: FloatArray
+    info: FloatArray
+
+
+def _objectives(ctx: DesignContext, length: float, v_adm: float) -> list[float]:
+    if ctx.objective == "length":
+        return [length]
+    if ctx.objective == "speed":
+        return [-v_adm]
+    return [length, -v_adm]
+
+
+def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
+    """Fast evaluation of a chunk of gene vectors (pure function of its arguments).
+
+    Parameters
+    ----------
+    genes : array_like, shape (n, 10)
+        Gene vectors within the bounds.
+    ctx : DesignContext
+
+    Returns
+    -------
+    ChunkResult
+    """
+    X = np.atleast_2d(np.asarray(genes, dtype=float))
+    n = X.shape[0]
+    F = np.empty((n, ctx.n_objectives))
+    G = np.empty((n, N_CONSTRAINTS))
+    info = np.empty((n, 6))
+    R = ctx.turn_radius
+    for i in range(n):
+        d = decode(X[i], pitch=ctx.pitch, turn_radius=R)
+        ev = fast_evaluate(d, ctx)
+        v_adm = ev.admissible_speed(ctx.speed_limit)
+        F[i] = _objectives(ctx, d.length, v_adm)
+        g0 = d.max_radius - R * (1.0 + 1e-12)  # rounding: an S-curve touches the circle at P
+        if not ev.simulated and ctx.screen and g0 > 0:
+            G[i] = (g0, 0.0, 0.0, 0.0)  # staged: the cheap constraint alone ranks it
+        elif not ev.simulated:  # the chain cannot follow the curve
+            G[i] = (
+                g0,
+                _BROKEN,
+                _BROKEN,
+                _BROKEN if not math.isfinite(ev.min_link_ratio) else ctx.ratio_floor - ev.min_link_ratio + 1.0,
+            )
+        else:
+            G[i] = (
+                g0,
+                ctx.clearance_margin - ev.min_clearance,
+                ev.peak_ratio * ctx.lead_speed - ctx.speed_limit,
+                ctx.ratio_floor - ev.min_link_ratio,
+            )
+        info[i] = (d.length, v_adm, ev.peak_ratio, ev.min_clearance, ev.min_link_ratio, d.max_radius)
+    return ChunkResult(F, G, info)

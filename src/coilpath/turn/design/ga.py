@@ -1,0 +1,536 @@
+"""The genetic algorithm of the turnaround designer (pymoo): problem, algorithms, run and result.
+
+:func:`design_turnaround` builds the :class:`~coilpath.turn.design.fast.DesignContext`,
+runs pymoo's ``minimize`` on :class:`DesignProblem` (population chunks evaluated by
+:func:`~coilpath.turn.design.fast.evaluate_chunk`, in process or through ``map_fn``),
+then verifies the best distinct candidates and the S-curve baseline exactly
+(:func:`~coilpath.turn.design.verify.verify_design`).
+
+Examples
+--------
+>>> from coilpath.turn.design.fast import make_context
+>>> problem = DesignProblem(make_context())
+>>> problem.n_var, problem.n_obj, problem.n_ieq_constr
+(10, 1, 4)
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.core.callback import Callback
+from pymoo.core.problem import Problem
+from pymoo.operators.crossover.pntx import TwoPointCrossover
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.gauss import GaussianMutation
+from pymoo.operators.mutation.pm import PM
+from pymoo.optimize import minimize
+from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+from ...errors import InputError
+from ...formation import Formation, bench_dragon
+from .fast import (
+    N_CONSTRAINTS,
+    OBJECTIVES,
+    ChunkResult,
+    DesignContext,
+    FastEvaluation,
+    evaluate_chunk,
+    fast_evaluate,
+    make_context,
+)
+from .genes import GENE_LOWER, GENE_UPPER, N_GENES, decode, s_curve_design
+from .operators import ElitistReplacement, RouletteWheelSelection, SCurveSampling, feasibility_first_order
+from .verify import DesignEvaluation, verify_design
+
+__all__ = [
+    "ALGORITHMS",
+    "DesignProblem",
+    "DesignResult",
+    "MapFn",
+    "Progress",
+    "default_algorithm",
+    "design_problem",
+    "design_turnaround",
+    "paper_algorithm",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The algorithms of :func:`design_turnaround`.
+ALGORITHMS = ("paper", "default")
+
+#: ``map_fn(func, chunks)``: evaluates ``func`` on every chunk, results in order.
+MapFn = Callable[[Callable[..., ChunkResult], list], Iterable[ChunkResult]]
+
+
+class DesignProblem(Problem):
+    """The design problem for pymoo: 10 real genes, 1 or 2 objectives, 4 inequality constraints.
+
+    ``map_fn(func, chunks)`` (e.g. ``concurrent.futures.Executor.map`` or a Dask client's
+    map + gather, order-preserving) evaluates :func:`evaluate_chunk` over population
+    chunks; default: in process.
+    """
+
+    def __init__(self, ctx: DesignContext, map_fn: MapFn | None = None, chunk_size: int = 64) -> None:
+        super().__init__(
+            n_var=N_GENES, n_obj=ctx.n_objectives, n_ieq_constr=N_CONSTRAINTS, xl=GENE_LOWER, xu=GENE_UPPER
+        )
+        self.ctx = ctx
+        self.map_fn = map_fn
+        self.chunk_size = int(chunk_size)
+        self.n_evaluated = 0
+
+    def _evaluate(self, x, out, *args, **kwargs):
+        X = np.clip(np.asarray(x, dtype=float), GENE_LOWER, GENE_UPPER)
+        chunks = [X[i : i + self.chunk_size] for i in range(0, X.shape[0], self.chunk_size)]
+        if self.map_fn is None:
+            res = [evaluate_chunk(c, self.ctx) for c in chunks]
+        else:
+            res = list(self.map_fn(functools.partial(evaluate_chunk, ctx=self.ctx), chunks))
+        out["F"] = np.vstack([r.F for r in res])
+        out["G"] = np.vstack([r.G for r in res])
+        self.n_evaluated += X.shape[0]
+
+
+def design_problem(ctx: DesignContext, map_fn: MapFn | None = None) -> DesignProblem:
+    """The pymoo :class:`~pymoo.core.problem.Problem` of a context."""
+    return DesignProblem(ctx, map_fn)
+
+
+def paper_algorithm(pop_size: int, sampling=None) -> GA:
+    """The paper's GA: roulette wheel, two-point crossover (p = 0.9), Gaussian mutation, one elite.
+
+    Examples
+    --------
+    >>> type(paper_algorithm(10).mating.selection).__name__
+    'RouletteWheelSelection'
+    """
+    return GA(
+        pop_size=pop_size,
+        sampling=sampling,
+        selection=RouletteWheelSelection(),
+        crossover=TwoPointCrossover(prob=0.9),
+        mutation=GaussianMutation(sigma=0.05, prob=0.1),
+        survival=ElitistReplacement(n_elite=1),
+        eliminate_duplicates=False,
+    )
+
+
+def default_algorithm(pop_size: int, n_obj: int, sampling=None) -> GA | NSGA2:
+    """pymoo's GA (one objective) or NSGA-II (two): SBX η = 15, polynomial mutation η = 20.
+
+    Examples
+    --------
+    >>> type(default_algorithm(10, 2)).__name__
+    'NSGA2'
+    """
+    if n_obj == 2:
+        return NSGA2(
+            pop_size=pop_size,
+            sampling=sampling,
+            crossover=SBX(prob=0.9, eta=15),
+            mutation=PM(eta=20),
+            eliminate_duplicates=True,
+        )
+    return GA(
+        pop_size=pop_size,
+        sampling=sampling,
+        crossover=SBX(prob=0.9, eta=15),
+        mutation=PM(eta=20),
+        eliminate_duplicates=True,
+    )
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What the per-generation callback receives.
+
+    Attributes
+    ----------
+    generation, n_generations : int
+        1-based generation and the total.
+    best, mean : float
+        Best and mean fitness of the feasible individuals in natural units (turn length in
+        m for ``length``/``pareto``, admissible lead speed in m/s for ``speed``); NaN if none
+        is feasible yet.
+    n_feasible : int
+    n_evaluations : int
+        Evaluations so far.
+    best_genes : tuple of floats
+        Genes of the best individual (feasibility first), or () if unknown.
+    """
+
+    generation: int
+    n_generations: int
+    best: float
+    mean: float
+    n_feasible: int
+    n_evaluations: int
+    best_genes: tuple[float, ...]
+
+
+def _natural(ctx: DesignContext, F: FloatArray) -> FloatArray:
+    """Objective 0 in natural units (length m, or admissible speed m/s)."""
+    return -F[:, 0] if ctx.objective == "speed" else F[:, 0]
+
+
+class _Recorder(Callback):
+    def __init__(self, ctx: DesignContext, n_gen: int, user: Callable[[Progress], Any] | None) -> None:
+        super().__init__()
+        self.ctx, self.n_gen, self.user = ctx, n_gen, user
+        self.best: list[float] = []
+        self.mean: list[float] = []
+        self.genes: list[tuple[float, ...]] = []
+        self.n_feasible: list[int] = []
+
+    def notify(self, algorithm) -> None:
+        pop = algorithm.pop
+        F, cv, X = pop.get("F"), pop.get("CV")[:, 0], pop.get("X")
+        feas = cv <= 0
+        order = feasibility_first_order(F, cv)
+        nat = _natural(self.ctx, F)
+        if feas.any():
+            b = float(nat[order[0]])
+            m = float(np.mean(nat[feas]))
+        else:
+            b = m = math.nan
+        self.best.append(b)
+        self.mean.append(m)
+        self.genes.append(tuple(float(v) for v in X[order[0]]))
+        self.n_feasible.append(int(feas.sum()))
+        if self.user is not None:
+            self.user(
+                Progress(
+                    generation=len(self.best),
+                    n_generations=self.n_gen,
+                    best=b,
+                    mean=m,
+                    n_feasible=int(feas.sum()),
+                    n_evaluations=int(algorithm.evaluator.n_eval),
+                    best_genes=self.genes[-1],
+                )
+            )
+
+
+def _dominates(a: DesignEvaluation, b: DesignEvaluation) -> bool:
+    """``a`` is shorter and at least as fast as ``b``, or faster and no longer (and feasible)."""
+    if not a.feasible:
+        return False
+    return (a.length < b.length and a.admissible_speed >= b.admissible_speed) or (
+        a.admissible_speed > b.admissible_speed and a.length <= b.length
+    )
+
+
+def _snapshot_generations(n: int, k: int = 6) -> list[int]:
+    g = np.unique(np.round(np.geomspace(1, n, min(k, n))).astype(int))
+    return [int(x) for x in g]
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """Result of :func:`design_turnaround`.
+
+    Attributes
+    ----------
+    best : DesignEvaluation
+        The chosen design, re-verified exactly.
+    best_fast : FastEvaluation
+        Its fast evaluation (the GA's view).
+    baseline : DesignEvaluation
+        The two-arc S-curve (k = 2, R' = R), evaluated exactly the same way.
+    baseline_fast : FastEvaluation
+    verified : tuple of DesignEvaluation
+        Every candidate verified exactly (best first as chosen).
+    history_best, history_mean : tuple of floats
+        Best and mean feasible fitness per generation (natural units, see :class:`Progress`).
+    history_feasible : tuple of ints
+        Feasible individuals per generation.
+    generation_best : tuple of tuples
+        Best genes of every generation.
+    snapshots : tuple of (int, ndarray (M, 2))
+        Best curve of several generations (the paper's Fig. 8).
+    front : ndarray, shape (K, 2) or None
+        ``pareto``: the feasible non-dominated ``(length m, admissible speed m/s)`` of the last
+        population (fast evaluation).
+    settings : dict
+        Inputs of the run.
+    n_evaluations : int
+    """
+
+    best: DesignEvaluation
+    best_fast: FastEvaluation
+    baseline: DesignEvaluation
+    baseline_fast: FastEvaluation
+    verified: tuple[DesignEvaluation, ...]
+    history_best: tuple[float, ...]
+    history_mean: tuple[float, ...]
+    history_feasible: tuple[int, ...]
+    generation_best: tuple[tuple[float, ...], ...]
+    snapshots: tuple[tuple[int, FloatArray], ...] = field(repr=False)
+    front: FloatArray | None = field(repr=False)
+    settings: dict = field(repr=False)
+    n_evaluations: int = 0
+
+    @property
+    def dominates_baseline(self) -> bool:
+        """Whether the best design dominates the S-curve (exact values)."""
+        return _dominates(self.best, self.baseline)
+
+    def summary(self) -> dict:
+        """Plain-number summary (the ``--json`` object)."""
+
+        def finite(x):
+            return None if not math.isfinite(x) else x
+
+        return {
+            "settings": dict(self.settings),
+            "best": {**self.best.summary(), "design": self.best.design.summary()},
+            "best_fast": {
+                "length_m": self.best_fast.length,
+                "peak_ratio": self.best_fast.peak_ratio,
+                "min_clearance_m": self.best_fast.min_clearance,
+            },
+            "baseline_s_curve": self.baseline.summary(),
+            "dominates_baseline": self.dominates_baseline,
+            "history": {
+                "best": [finite(x) for x in self.history_best],
+                "mean": [finite(x) for x in self.history_mean],
+                "feasible": list(self.history_feasible),
+            },
+            "n_evaluations": self.n_evaluations,
+            "n_verified": len(self.verified),
+        }
+
+
+@functools.lru_cache(maxsize=8)
+def _verified_baseline(pitch, turn_radius, formation, speed_limit, lead_speed, scan_step) -> DesignEvaluation:
+    """Exact evaluation of the S-curve baseline (memoised: a pure function of its arguments)."""
+    return verify_design(
+        s_curve_design(pitch, turn_radius),
+        formation,
+        speed_limit=speed_limit,
+        lead_speed=lead_speed,
+        scan_step=scan_step,
+    )
+
+
+def _check_int(name: str, value: Any, lo: int) -> int:
+    if isinstance(value, bool) or int(value) != value or value < lo:
+        raise InputError(name, f"an integer >= {lo}", value)
+    return int(value)
+
+
+def design_turnaround(
+    formation: Formation | None = None,
+    *,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    speed_limit: float = 2.0,
+    lead_speed: float = 1.0,
+    objective: str = "length",
+    algorithm: str = "paper",
+    population: int = 1000,
+    generations: int = 50,
+    seed: int = 0,
+    callback: Callable[[Progress], Any] | None = None,
+    map_fn: MapFn | None = None,
+    n_verify: int = 3,
+    scan_step: float = 0.1,
+    clearance_margin: float = 0.0,
+    region_margin: float = 1.0,
+    n_steady: int = 32,
+    table_step: float = 0.1,
+    seeded_fraction: float = 0.1,
+    workers: int = 1,
+) -> DesignResult:
+    """Design a turnaround curve with a genetic algorithm (pymoo) and verify it exactly.
+
+    Parameters
+    ----------
+    formation : Formation, optional
+        Default: the 223-agent echelon (bodies 1.. must be identical).
+    pitch, turn_radius : float, default 1.7, 4.5
+        m.
+    speed_limit : float, default 2
+        Largest handle speed (m/s).
+    lead_speed : float, default 1
+        Lead speed at which every handle must stay under the limit (m/s).
+    objective : {"length", "speed", "pareto"}
+        Minimise the turn length, maximise the admissible lead speed, or both (NSGA-II
+        front; with ``algorithm="paper"`` the paper's GA is single-objective, so
+        ``pareto`` always uses NSGA-II).
+    algorithm : {"paper", "default"}
+        ``paper``: roulette-wheel selection, two-point crossover (p = 0.9), Gaussian
+        mutation (σ = 5 % of the range, p = 0.1 per gene), generational replacement with
+        one elite. ``default``: pymoo's GA (binary tournament on feasibility first, SBX
+        η = 15, polynomial mutation η = 20, (μ + λ) survival) or NSGA-II.
+    population : int, default 1000
+        >= 2.
+    generations : int, default 50
+        >= 1 (the initial population is generation 1).
+    seed : int, default 0
+        Same seed → the same result, bit for bit (the evaluation is deterministic).
+    callback : callable, optional
+        Called with a :class:`Progress` after every generation.
+    map_fn : callable, optional
+        ``map_fn(func, chunks)`` evaluating population chunks (order-preserving), e.g.
+        ``ProcessPoolExecutor(2).map``; default in process.
+    n_verify : int, default 3
+        Best distinct candidates (fast, feasibility first) verified exactly; the best
+        exactly feasible one is returned.
+    scan_step : float, default 0.1
+        Lead-travel step of the exact clearance scan (m).
+    clearance_margin, region_margin, n_steady, table_step
+        See :func:`make_context`.
+    workers : int, default 1
+        With ``workers > 1`` and no ``map_fn``, chunks are evaluated in a
+        :class:`concurrent.futures.ProcessPoolExecutor` of that many processes (the
+        result is bit for bit the same as in process).
+    seeded_fraction : float, default 0.1
+        Fraction of the initial population that are S-curve variants
+        (:func:`~coilpath.turn.design.operators.initial_population`); 0 for a purely random start as in
+        the paper.
+
+    Returns
+    -------
+    DesignResult
+
+    Raises
+    ------
+    InputError
+        ``population < 2``, ``generations < 1``, an unknown objective or algorithm, or
+        another parameter out of range.
+    """
+    pop = _check_int("population", population, 2)
+    gens = _check_int("generations", generations, 1)
+    n_verify = _check_int("n_verify", n_verify, 1)
+    seed = _check_int("seed", seed, 0)
+    if objective not in OBJECTIVES:
+        raise InputError("objective", "one of 'length', 'speed', 'pareto'", objective)
+    if algorithm not in ALGORITHMS:
+        raise InputError("algorithm", "one of 'paper', 'default'", algorithm)
+    formation = bench_dragon() if formation is None else formation
+    ctx = make_context(
+        formation,
+        pitch=pitch,
+        turn_radius=turn_radius,
+        speed_limit=speed_limit,
+        lead_speed=lead_speed,
+        objective=objective,
+        clearance_margin=clearance_margin,
+        region_margin=region_margin,
+        n_steady=n_steady,
+        table_step=table_step,
+    )
+    workers = _check_int("workers", workers, 1)
+    if workers > 1 and map_fn is None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers) as pool:
+            return design_turnaround(
+                formation,
+                pitch=pitch,
+                turn_radius=turn_radius,
+                speed_limit=speed_limit,
+                lead_speed=lead_speed,
+                objective=objective,
+                algorithm=algorithm,
+                population=population,
+                generations=generations,
+                seed=seed,
+                callback=callback,
+                map_fn=pool.map,
+                n_verify=n_verify,
+                scan_step=scan_step,
+                clearance_margin=clearance_margin,
+                region_margin=region_margin,
+                n_steady=n_steady,
+                table_step=table_step,
+                seeded_fraction=seeded_fraction,
+            )
+    problem = DesignProblem(ctx, map_fn)
+    X0 = SCurveSampling(seed, pitch=ctx.pitch, turn_radius=ctx.turn_radius, seeded_fraction=seeded_fraction)
+    if algorithm == "paper" and ctx.n_objectives == 1:
+        alg = paper_algorithm(pop, X0)
+    else:
+        alg = default_algorithm(pop, ctx.n_objectives, X0)
+    rec = _Recorder(ctx, gens, callback)
+    res = minimize(problem, alg, ("n_gen", gens), seed=seed, callback=rec, verbose=False, save_history=False)
+    final = res.algorithm.pop
+    F, cv, X = final.get("F"), final.get("CV")[:, 0], final.get("X")
+    front = None
+    if ctx.n_objectives == 2:
+        feas = np.flatnonzero(cv <= 0)
+        if feas.size:
+            nd = feas[NonDominatedSorting().do(F[feas], only_non_dominated_front=True)]
+            nd = nd[np.argsort(F[nd, 0], kind="stable")]
+            front = np.column_stack((F[nd, 0], -F[nd, 1]))
+            pick = np.unique(np.round(np.linspace(0, nd.size - 1, min(n_verify, nd.size))).astype(int))
+            order = nd[pick]
+        else:
+            order = np.argsort(cv, kind="stable")
+    else:
+        order = feasibility_first_order(F, cv)
+    cands: list[FloatArray] = []
+    for i in order:
+        if not any(np.array_equal(X[i], c) for c in cands):
+            cands.append(X[i])
+        if len(cands) >= n_verify:
+            break
+    vopts = {"speed_limit": ctx.speed_limit, "lead_speed": ctx.lead_speed, "scan_step": scan_step}
+    verified = [
+        verify_design(decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius), formation, **vopts) for c in cands
+    ]
+    feasible = [v for v in verified if v.feasible]
+    if feasible:
+        if objective == "speed":
+            best = max(feasible, key=lambda v: v.admissible_speed)
+        else:
+            best = min(feasible, key=lambda v: v.length)
+    else:
+        best = verified[0]
+    base_design = s_curve_design(ctx.pitch, ctx.turn_radius)
+    baseline = _verified_baseline(ctx.pitch, ctx.turn_radius, formation, ctx.speed_limit, ctx.lead_speed, scan_step)
+    if objective == "pareto":
+        dom = [v for v in feasible if _dominates(v, baseline)]
+        if dom:
+            best = min(dom, key=lambda v: v.length)
+    snaps = tuple(
+        (g, decode(rec.genes[g - 1], pitch=ctx.pitch, turn_radius=ctx.turn_radius).polyline(300))
+        for g in _snapshot_generations(len(rec.genes))
+    )
+    settings = {
+        "pitch_m": ctx.pitch,
+        "turn_radius_m": ctx.turn_radius,
+        "speed_limit_mps": ctx.speed_limit,
+        "lead_speed_mps": ctx.lead_speed,
+        "objective": objective,
+        "algorithm": algorithm,
+        "population": pop,
+        "generations": gens,
+        "seed": seed,
+    }
+    return DesignResult(
+        best=best,
+        best_fast=fast_evaluate(best.design, ctx),
+        baseline=baseline,
+        baseline_fast=fast_evaluate(base_design, ctx),
+        verified=tuple([best] + [v for v in verified if v is not best]),
+        history_best=tuple(rec.best),
+        history_mean=tuple(rec.mean),
+        history_feasible=tuple(rec.n_feasible),
+        generation_best=tuple(rec.genes),
+        snapshots=snaps,
+        front=front,
+        settings=settings,
+        n_evaluations=int(problem.n_evaluated),
+    )

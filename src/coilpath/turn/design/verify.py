@@ -1,0 +1,211 @@
+"""Exact verification of a turnaround design: the studies' traversal engine on its path.
+
+Examples
+--------
+>>> from coilpath.formation import Formation
+>>> from coilpath.turn.design.genes import s_curve_design
+>>> e = verify_design(s_curve_design(), Formation.uniform(12, 2.2, 0.3, 0.275), scan_step=0.5)
+>>> round(e.peak_ratio, 6), e.peak_handle
+(1.114302, 11)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...checks import check_positive
+from ...errors import InputError
+from ...formation import Formation, bench_dragon
+from ...kinematics import place_chain
+from ..traversal import clearance_scan, peak_speed_ratio, traversal
+from .genes import Design
+
+__all__ = ["DesignEvaluation", "verify_design"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DesignEvaluation:
+    """Exact evaluation of one design (full resolution, exact kinematics and SAT collision).
+
+    Attributes
+    ----------
+    design : Design
+    length : float
+        m.
+    max_radius : float
+        m.
+    inside : bool
+        Curve inside the turning circle.
+    peak_ratio : float
+        Largest handle speed ratio over the traversal.
+    peak_lead_s : float
+        Lead arc position of the peak (m, 0 at the entry; = time at 1 m/s).
+    peak_handle : int
+    admissible_speed : float
+        ``speed_limit / peak_ratio`` (m/s).
+    min_clearance : float
+        Smallest separation between non-neighbour bodies over the traversal (m).
+    clearance_lead_s : float
+        Lead arc position of the minimum clearance (m).
+    clearance_pair : tuple of 2 ints
+    min_speed_ratio : float
+        Smallest handle speed ratio (<= 0: the chain cannot follow).
+    speed_limit, lead_speed : float
+        m/s.
+    window_m : tuple of 2 floats
+        Lead window of the traversal (m).
+    tightest_xy : ndarray, shape (H, 2)
+        Handle positions at the minimum clearance (m): the formation at its tightest
+        moment, as the design figure draws it.
+    tightest_speed : ndarray, shape (H,)
+        Handle speed ratios there.
+    tightest_path_xy : ndarray, shape (K, 2)
+        The path around it, 80 m of arc behind to 20 m ahead of the lead (m).
+    """
+
+    design: Design
+    length: float
+    max_radius: float
+    inside: bool
+    peak_ratio: float
+    peak_lead_s: float
+    peak_handle: int
+    admissible_speed: float
+    min_clearance: float
+    clearance_lead_s: float
+    clearance_pair: tuple[int, int]
+    min_speed_ratio: float
+    speed_limit: float
+    lead_speed: float
+    window_m: tuple[float, float]
+    tightest_xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False, compare=False)
+    tightest_speed: FloatArray = field(default_factory=lambda: np.empty(0), repr=False, compare=False)
+    tightest_path_xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False, compare=False)
+
+    @property
+    def feasible(self) -> bool:
+        """Inside, collision-free, chain can follow, all handles under the limit at the lead speed."""
+        return (
+            self.inside
+            and self.min_clearance > 0.0
+            and self.min_speed_ratio > 0.0
+            and self.peak_ratio * self.lead_speed <= self.speed_limit
+        )
+
+    def summary(self) -> dict:
+        return {
+            "length_m": self.length,
+            "admissible_lead_speed_mps": self.admissible_speed,
+            "peak_ratio": self.peak_ratio,
+            "peak_at_lead_s_m": self.peak_lead_s,
+            "peak_handle": self.peak_handle,
+            "min_clearance_m": self.min_clearance,
+            "min_clearance_at_lead_s_m": self.clearance_lead_s,
+            "min_clearance_pair": list(self.clearance_pair),
+            "min_speed_ratio": self.min_speed_ratio,
+            "max_radius_m": self.max_radius,
+            "inside": self.inside,
+            "feasible": self.feasible,
+        }
+
+
+def verify_design(
+    design: Design,
+    formation: Formation | None = None,
+    *,
+    speed_limit: float = 2.0,
+    lead_speed: float = 1.0,
+    margin: float = 5.0,
+    scan_step: float = 0.1,
+    speed_scan_step: float = 0.25,
+    n_candidates: int = 4,
+) -> DesignEvaluation:
+    """Evaluate a design exactly, as :mod:`coilpath.studies.turn` evaluates the S-curve.
+
+    The traversal engine of :mod:`coilpath.turn.traversal` on the design's turn path.
+    Traversal: the lead from ``margin`` m before the entry until the last handle is
+    ``margin`` m past the exit (:func:`~coilpath.turn.traversal.traversal`). Speed:
+    :func:`~coilpath.turn.traversal.peak_speed_ratio`, a scan of the envelope
+    ``max_k v_k/v_lead`` every ``speed_scan_step`` m (front handles only, Vogt), best
+    local maxima refined to 1e-9 m. Clearance:
+    :func:`~coilpath.turn.traversal.clearance_scan` with the exact SAT clearance of
+    :mod:`coilpath.collision` on every ``scan_step`` m of lead travel, three lowest
+    minima refined by Brent. Costs ~2 s for the default formation.
+
+    Parameters
+    ----------
+    design : Design
+    formation : Formation, optional
+        Default: the 223-agent echelon.
+    speed_limit, lead_speed : float, default 2, 1
+        m/s, > 0.
+    margin : float, default 5
+        Window margin (m), > 0.
+    scan_step : float, default 0.1
+        Lead-position spacing of the clearance scan (m), > 0.
+    speed_scan_step : float, default 0.25
+        Lead-position spacing of the speed scan (m), > 0.
+    n_candidates : int, default 4
+        Local maxima of the speed envelope refined.
+
+    Returns
+    -------
+    DesignEvaluation
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> e = verify_design(s_curve_design(), Formation.uniform(12, 2.2, 0.3, 0.275), scan_step=0.5)
+    >>> round(e.length, 6), e.feasible, e.tightest_xy.shape
+    (13.621245, True, (13, 2))
+    """
+    if not isinstance(design, Design):
+        raise InputError("design", "a Design (see decode)", type(design).__name__)
+    formation = bench_dragon() if formation is None else formation
+    limit = check_positive("speed_limit", speed_limit, "m/s")
+    v = check_positive("lead_speed", lead_speed, "m/s")
+    margin = check_positive("margin", margin, "m")
+    scan_step = check_positive("scan_step", scan_step, "m")
+    paths, s_a, s_b = traversal(design, formation, margin)
+    # Speed envelope and clearance, exactly as max_lead_speed and turn_clearance.
+    peak, best_x, handle = peak_speed_ratio(
+        paths, formation, s_a, s_b, step=speed_scan_step, n_candidates=n_candidates, xtol=1e-9
+    )
+    c = clearance_scan(paths, formation, s_a, s_b, step=scan_step)
+    xy, speed, path_xy = _tightest(design, formation, c.at_lead_s)
+    return DesignEvaluation(
+        design=design,
+        length=design.length,
+        max_radius=design.max_radius,
+        inside=design.inside,
+        peak_ratio=peak,
+        peak_lead_s=float(best_x),
+        peak_handle=handle,
+        admissible_speed=limit / peak if peak > 0 else 0.0,
+        min_clearance=float(c.min_clearance),
+        clearance_lead_s=float(c.at_lead_s),
+        clearance_pair=c.pair,
+        min_speed_ratio=float(c.min_speed_ratio),
+        speed_limit=limit,
+        lead_speed=v,
+        window_m=(float(s_a), float(s_b)),
+        tightest_xy=xy,
+        tightest_speed=speed,
+        tightest_path_xy=path_xy,
+    )
+
+
+def _tightest(design: Design, formation: Formation, s_lead: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The formation at lead position ``s_lead`` (clamped to a path that holds it) and the path around it."""
+    chain = formation.total_link_length * 1.2
+    path = design.path(chain + 10.0, 30.0)
+    s = min(max(s_lead, path.s_min + chain), path.s_max)
+    st = place_chain(path, formation, [s])
+    path_xy = path.point(np.linspace(max(path.s_min, s - 80.0), min(path.s_max, s + 20.0), 1500))
+    return st.xy[0], st.speed[0], path_xy
