@@ -586,9 +586,9 @@ def design_cmd(
     """Design a turnaround curve with the genetic algorithm and verify it exactly against the S-curve."""
     import contextlib
 
-    from .turn.design import design_turnaround
     from .errors import InputError
     from .scenario import load_scenario
+    from .turn.design import design_turnaround
 
     sc = load_scenario(scenario)
     formation = sc.build_formation()
