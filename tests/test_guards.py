@@ -4,6 +4,7 @@ are refused fast, before anything big is allocated."""
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 import tracemalloc
@@ -19,9 +20,11 @@ from coilpath import studies as S
 from coilpath.budget import BudgetError, Cost, limit
 from coilpath.errors import CoilpathError, InputError, PlacementError
 from coilpath.formation import Body, Formation, bench_dragon, handle_labels
-from coilpath.studies import contact
+from coilpath.studies.min_pitch import time_to_radius
 from coilpath.turn import geometry as ta
-from coilpath.turn import traversal as trv
+
+# The module, not the function of the same name that coilpath.turn exports.
+trv = importlib.import_module("coilpath.turn.traversal")
 
 NAN, INF = math.nan, math.inf
 F = Formation([Body(2.0, 0.3, 0.2)] * 6)  # links of 1.6 m
@@ -178,11 +181,16 @@ def _cases():
     add("simulate-lead_speed-string", lambda: kin.simulate(PATH, F, [0.0], lead_speed="1"), "lead_speed")
     far = pth.inward_spiral(0.55, 2 * math.pi * 2e8, 10.0)
     add("place_chain-unresolvable-path", lambda: kin.place_chain(far, F, [0.0]))
-    # -- collision ---------------------------------------------------------------------------
-    add("body_frames-xy-nan", lambda: col.body_frames(np.full((1, 7, 2), NAN), F), "state")
-    add("body_frames-xy-shape", lambda: col.body_frames(np.zeros((1, 7, 3)), F), "state")
-    add("body_frames-handles", lambda: col.body_frames(np.zeros((1, 5, 2)), F), "state.xy")
+    # -- collision (the rectangle functions are coilpath.geometry's, re-exported) -------------
+    add("body_frames-xy-nan", lambda: col.body_frames(np.full((1, 7, 2), NAN), F), "xy")
+    add("body_frames-xy-shape", lambda: col.body_frames(np.zeros((1, 7, 3)), F), "xy")
+    add("body_frames-handles", lambda: col.body_frames(np.zeros((1, 5, 2)), F), "xy")
     add("body_frames-formation", lambda: col.body_frames(XY, "F"), "formation")
+    add("check_state-formation", lambda: col.check_state(XY, "F"), "formation")
+    add("check_state-handles", lambda: col.check_state(np.zeros((1, 5, 2)), F), "state.xy")
+    add("check_state-4d", lambda: col.check_state(np.zeros((1, 1, 7, 2)), F), "state")
+    add("pair_separations-horizon", lambda: col.pair_separations(XY, F, 0.0), "horizon")
+    add("pair_separations-state-nan", lambda: col.pair_separations(np.full((1, 7, 2), NAN), F), "state")
     add("body_corners-coincident", lambda: col.body_corners(np.zeros((1, 7, 2)), F))
     add("rectangle_params-shape", lambda: col.rectangle_params(np.zeros((3, 2))), "corners")
     add("rectangle_params-degenerate", lambda: col.rectangle_params(np.zeros((4, 2))), "corners")
@@ -307,7 +315,7 @@ def _cases():
         ({"theta_lead": NAN}, "theta_lead"),
     ):
         args = {"pitch": 0.55, "theta_lead": 32 * math.pi, "radius": 4.5} | kw
-        add(f"time_to_radius-{field}", lambda a=args: contact.time_to_radius(**a), field)
+        add(f"time_to_radius-{field}", lambda a=args: time_to_radius(**a), field)
     for fn in (S.collision_probability_peak, S.collision_probability_peak_cost):
         n = fn.__name__
         add(f"{n}-sigma-nan", lambda fn=fn: fn(ST, F, NAN), "sigma")
@@ -418,8 +426,8 @@ def test_place_chain_per_time_speeds_are_finite_and_positive():
 
 def test_time_to_radius_is_never_negative():
     r0 = 0.55 * 16  # the lead's start radius (m) at pitch 0.55 on turn 16
-    assert contact.time_to_radius(0.55, 32 * math.pi, r0) == 0.0
-    assert contact.time_to_radius(0.55, 32 * math.pi, 0.0) > contact.time_to_radius(0.55, 32 * math.pi, 4.5) > 0.0
+    assert time_to_radius(0.55, 32 * math.pi, r0) == 0.0
+    assert time_to_radius(0.55, 32 * math.pi, 0.0) > time_to_radius(0.55, 32 * math.pi, 4.5) > 0.0
 
 
 def test_empty_inputs_give_empty_results():

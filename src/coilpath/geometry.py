@@ -126,6 +126,8 @@ def body_frames(xy: ArrayLike, formation) -> tuple[FloatArray, FloatArray, Float
     >>> c.tolist(), u.tolist(), a.tolist(), h.tolist()
     ([[0.75, 0.0]], [[1.0, 0.0]], [1.0], [0.25])
     """
+    if not isinstance(getattr(formation, "n_handles", None), int):  # a Formation (not imported: same layer)
+        raise InputError("formation", "a Formation", type(formation).__name__)
     p = check_array("xy", getattr(xy, "xy", xy), last=2)
     if p.ndim < 2 or p.shape[-2] != formation.n_handles:
         raise InputError("xy", f"handle positions of shape (..., {formation.n_handles}, 2)", p.shape)

@@ -107,6 +107,28 @@ class ChainState:
     def n_handles(self) -> int:
         return self.s.shape[1]
 
+    def at(self, k: int | slice) -> ChainState:
+        """The state at time index ``k`` (kept as a state of one time), or at the times of a slice.
+
+        Examples
+        --------
+        >>> from coilpath.formation import Formation
+        >>> from coilpath.paths import CompositePath, LineSegment
+        >>> path = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
+        >>> st = place_chain(path, Formation.uniform(2, 2.0, 0.3, 0.2), [4.0, 5.0, 6.0])
+        >>> st.at(1).xy.round(9).tolist(), st.at(slice(0, 2)).n_times
+        ([[[5.0, 0.0], [3.4, 0.0], [1.8, 0.0]]], 2)
+        """
+        sl = slice(k, k + 1) if isinstance(k, int) else k
+        return ChainState(
+            t=self.t[sl],
+            s=self.s[sl],
+            xy=self.xy[sl],
+            tangent=self.tangent[sl],
+            speed=self.speed[sl],
+            segment=self.segment[sl],
+        )
+
 
 def format_count(n: float) -> str:
     """A count in words for messages: ``"301"``, ``"1,000,001"``, ``"3e+302"``."""

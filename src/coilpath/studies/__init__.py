@@ -7,21 +7,18 @@ Every study ``name`` has a ``name_cost`` with the same parameters: it validates
 them as the study does (the same errors), checks the cheap preconditions and
 returns a :class:`coilpath.budget.Cost` (estimated peak memory and time, and the
 parameter to change) without allocating anything proportional to the work. Each
-study calls :func:`coilpath.budget.require` on it before it allocates.
+study calls :func:`coilpath.budget.require` on it before it allocates (the
+parameters are written once, on the study: see :mod:`coilpath.studies.costing`).
+
+Modules: :mod:`~coilpath.studies.trajectory` (and the helpers every spiral study
+shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pitch`
+(both on the contact scan of :mod:`~coilpath.studies.contact_scan`),
+:mod:`~coilpath.studies.probability`, and the turn studies.
 """
 
-from .contact import (
-    FirstContactResult,
-    MinPitchResult,
-    ProbabilityPeakResult,
-    collision_probability_peak,
-    collision_probability_peak_cost,
-    first_contact,
-    first_contact_cost,
-    min_pitch,
-    min_pitch_cost,
-    time_to_radius,
-)
+from .first_contact import FirstContactResult, first_contact, first_contact_cost
+from .min_pitch import MinPitchResult, min_pitch, min_pitch_cost, time_to_radius
+from .probability import ProbabilityPeakResult, collision_probability_peak, collision_probability_peak_cost
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
 from .turn import (
     EntryRadiusStudy,

@@ -1,4 +1,10 @@
-"""The trajectory study: every handle's position and speed on the inward spiral."""
+"""The trajectory study: every handle's position and speed on the inward spiral.
+
+Also the pieces every spiral study shares: the default formation
+(:func:`check_formation`), the start angle check, the spiral path with room for
+the formation behind the lead (:func:`default_spiral_path`) and the choice of the
+parameter a cost error names (:func:`blame`, :func:`window_field`).
+"""
 
 from __future__ import annotations
 
@@ -12,11 +18,14 @@ from ..errors import InputError
 from ..formation import Formation, bench_dragon
 from ..kinematics import RESOLUTION_FRACTION, ChainState, placement_cost, simulate, time_grid, time_grid_size
 from ..paths import CompositePath, check_length, inward_spiral, spiral_resolution
+from .costing import arguments, same_parameters
 
 __all__ = [
     "DEFAULT_THETA_LEAD",
     "TrajectoryResult",
+    "blame",
     "check_formation",
+    "check_theta_lead",
     "default_spiral_path",
     "trajectory",
     "trajectory_cost",
@@ -28,7 +37,13 @@ DEFAULT_THETA_LEAD = 32.0 * np.pi
 
 
 def check_formation(formation: Formation | None) -> Formation:
-    """``formation``, or the paper's 223-agent echelon for ``None``; anything else is an :class:`InputError`."""
+    """``formation``, or the paper's 223-agent echelon for ``None``; anything else is an :class:`InputError`.
+
+    Examples
+    --------
+    >>> check_formation(None).n_bodies
+    223
+    """
     if formation is None:
         return bench_dragon()
     if not isinstance(formation, Formation):
@@ -36,7 +51,14 @@ def check_formation(formation: Formation | None) -> Formation:
     return formation
 
 
-def _check_theta_lead(theta_lead: float) -> float:
+def check_theta_lead(theta_lead: float) -> float:
+    """The lead's start angle on the spiral (rad): a finite number > 0, else an InputError naming ``theta_lead``.
+
+    Examples
+    --------
+    >>> check_theta_lead(DEFAULT_THETA_LEAD) == 32 * np.pi
+    True
+    """
     theta_lead = check_finite("theta_lead", theta_lead)
     if theta_lead <= 0:
         raise InputError("theta_lead", "> 0 rad (the lead must start on the spiral, off its centre)", theta_lead)
@@ -72,10 +94,17 @@ def default_spiral_path(
         A bad argument, or a spiral so large (``pitch``) or a start so far out
         (``theta_lead``) that float precision cannot resolve the shortest link
         (see :func:`coilpath.kinematics.check_resolution`).
+
+    Examples
+    --------
+    >>> from coilpath.formation import bench_dragon
+    >>> path = default_spiral_path(bench_dragon(), 0.55)
+    >>> round(float(np.hypot(*path.point([0.0])[0])), 6), round(path.s_min, 3)
+    (8.8, -370.711)
     """
     formation = check_formation(formation)
     pitch = check_length("pitch", pitch)
-    theta_lead = _check_theta_lead(theta_lead)
+    theta_lead = check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
     res = spiral_resolution(pitch, theta_lead)  # scalars: refuse before building anything
     if not res <= RESOLUTION_FRACTION * formation.shortest_link:
@@ -96,10 +125,26 @@ def window_field(dt: float, dt_default: float, t_start: float, t_end: float) -> 
 
     ``dt`` when it is below the study's default, else the end of the window that is
     further from ``t = 0``.
+
+    Examples
+    --------
+    >>> window_field(0.01, 1.0, 0.0, 300.0), window_field(1.0, 1.0, -500.0, 100.0)
+    ('dt', 't_start')
     """
     if dt < dt_default:
         return "dt"
     return "t_start" if abs(t_start) > abs(t_end) else "t_end"
+
+
+def blame(**factors: float) -> str:
+    """The parameter whose factor (its size over the default's) is largest: the one a user would change.
+
+    Examples
+    --------
+    >>> blame(formation=1.0, dt=40.0, t_end=2.0)
+    'dt'
+    """
+    return max(factors.items(), key=lambda kv: kv[1])[0]
 
 
 @dataclass(frozen=True)
@@ -115,10 +160,11 @@ class _Plan:
 
 
 def _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise) -> _Plan:
+    """The trajectory's arguments checked, its path built and its cost estimated."""
     formation = check_formation(formation)
     pitch = check_length("pitch", pitch)
     lead_speed = check_positive("lead_speed", lead_speed, "m/s")
-    theta_lead = _check_theta_lead(theta_lead)
+    theta_lead = check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
     t0, step, n = time_grid_size(t_start, t_end, dt)
     path = default_spiral_path(formation, pitch, theta_lead, clockwise=clockwise)
@@ -164,6 +210,7 @@ class TrajectoryResult:
 
     @property
     def t(self) -> np.ndarray:
+        """Times (s), shape (T,)."""
         return self.state.t
 
     def summary(self) -> dict:
@@ -216,6 +263,14 @@ def trajectory(
         On a parameter out of range, or a window in which the lead leaves the spiral.
     BudgetError
         If the table is over the compute budget (see :func:`trajectory_cost`).
+
+    Examples
+    --------
+    >>> tr = trajectory(t_end=100.0, dt=50.0)
+    >>> tr.t.tolist(), tr.state.xy.shape
+    ([0.0, 50.0, 100.0], (3, 224, 2))
+    >>> np.hypot(*tr.state.xy[:, 0].T).round(3).tolist(), tr.summary()["handles"]
+    ([8.8, 8.288, 7.742], 224)
     """
     plan = _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise)
     require(plan.cost)
@@ -224,22 +279,13 @@ def trajectory(
     return TrajectoryResult(state, plan.formation, plan.path, plan.pitch, plan.lead_speed, plan.theta_lead)
 
 
-def trajectory_cost(
-    formation: Formation | None = None,
-    *,
-    pitch: float = 0.55,
-    lead_speed: float = 1.0,
-    theta_lead: float = DEFAULT_THETA_LEAD,
-    t_start: float = 0.0,
-    t_end: float = 300.0,
-    dt: float = 1.0,
-    clockwise: bool = True,
-) -> Cost:
+@same_parameters(trajectory)
+def trajectory_cost(*args, **kwargs) -> Cost:
     """What :func:`trajectory` with the same arguments would cost, without doing it.
 
-    Validates every argument exactly as :func:`trajectory` does (the same
-    :class:`~coilpath.errors.InputError`) and checks that the lead stays on the
-    spiral over the window; allocates nothing proportional to the work.
+    Takes the parameters of :func:`trajectory`, validates every one exactly as it
+    does (the same :class:`~coilpath.errors.InputError`) and checks that the lead
+    stays on the spiral over the window; allocates nothing proportional to the work.
 
     Returns
     -------
@@ -248,5 +294,13 @@ def trajectory_cost(
         (:func:`coilpath.kinematics.placement_cost`); ``field`` is ``"dt"`` (or the
         window end, ``"t_start"`` / ``"t_end"``, when ``dt`` is not below 1 s) for
         too many times, ``"formation"`` for too many bodies.
+
+    Examples
+    --------
+    >>> c = trajectory_cost()
+    >>> c.bytes, c.field
+    (11866624.0, 't_end')
+    >>> trajectory_cost(dt=1e-3).field
+    'dt'
     """
-    return _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise).cost
+    return _plan(**arguments(trajectory, args, kwargs)).cost

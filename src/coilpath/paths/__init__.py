@@ -1,0 +1,63 @@
+"""Plane curves parametrised by arc length: spirals, arcs, lines and composite paths.
+
+:mod:`coilpath.paths.segments`
+    The segment interface (native parameter ``q``, increasing with travel), the
+    polar family ``Γ(q) = C + (ρ0 + βq)(cos(ωq + a0), sin(ωq + a0))`` and its
+    formulas, circular arcs and lines.
+:mod:`coilpath.paths.spiral`
+    The Archimedean spiral: closed-form arc length and its inverse, float
+    resolution, the inward spiral path of the studies.
+:mod:`coilpath.paths.composite`
+    :class:`CompositePath`: segments joined with G1 continuity, evaluated at
+    arrays of arc length ``s`` (m); its :class:`SegmentTable`.
+
+Everything public is re-exported here.
+
+Examples
+--------
+>>> import numpy as np
+>>> path = inward_spiral(0.55, 32 * np.pi, 10.0)
+>>> round(float(np.hypot(*path.point([0.0])[0])), 6), round(path.s_min, 6)
+(8.8, -11.0)
+"""
+
+from .composite import CompositePath, SegmentTable
+from .segments import (
+    G1_ANGLE_TOL,
+    G1_POSITION_TOL,
+    LENGTH_RANGE,
+    STEP_BACK_F_MAX,
+    CircularArc,
+    LineSegment,
+    PolarSegment,
+    Segment,
+    check_length,
+    polar_curvature,
+    polar_frame,
+    polar_speed,
+    polar_step_back,
+)
+from .spiral import ArchimedeanSpiral, inward_spiral, spiral_arc_length, spiral_arc_length_inverse, spiral_resolution
+
+__all__ = [
+    "G1_ANGLE_TOL",
+    "G1_POSITION_TOL",
+    "LENGTH_RANGE",
+    "STEP_BACK_F_MAX",
+    "ArchimedeanSpiral",
+    "CircularArc",
+    "CompositePath",
+    "LineSegment",
+    "PolarSegment",
+    "Segment",
+    "SegmentTable",
+    "check_length",
+    "inward_spiral",
+    "polar_curvature",
+    "polar_frame",
+    "polar_speed",
+    "polar_step_back",
+    "spiral_arc_length",
+    "spiral_arc_length_inverse",
+    "spiral_resolution",
+]

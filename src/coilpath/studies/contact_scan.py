@@ -1,0 +1,386 @@
+"""The contact scan: the earliest time at which non-neighbour bodies touch, in a time window.
+
+Used by :mod:`coilpath.studies.first_contact` (the whole inward spiral) and
+:mod:`coilpath.studies.min_pitch` (the way in to the turning circle, at each pitch).
+
+Contact windows open and close (the lead's corner sweeps past the bodies of the
+next turn out one after another, each giving a parabolic dip of the clearance), so
+the scan never bisects blindly. It works on the *separations of individual pairs*:
+
+1. Level 0, the whole formation: lead positions every ``ds_scan`` metres of lead
+   travel (``dt_scan = ds_scan / v``); exact clearance with the broad phase.
+2. Zoom. A pair can only touch inside ``(t_k, t_k+1)`` if at one of the two samples
+   its separation is at most ``K·dt/2``, where ``K`` bounds how fast a separation
+   can fall (``rate`` m per metre of lead travel, so ``K = rate · v``). Every such
+   pair is re-sampled ``zoom`` times more finely on the neighbouring intervals,
+   using only the front of the formation that the flagged pairs need (handles
+   ``0 … max j + 1``: a body's position depends only on the handles in front of
+   it). This repeats for ``levels`` levels; each level proves the unflagged
+   intervals contact-free (given ``K``) and keeps both sign changes and near-zero
+   local minima (short contact windows) for the next level.
+3. Refinement: the first sign change of any flagged pair at the finest level is
+   refined with :func:`scipy.optimize.brentq` (``xtol`` 1e-10 s) on that pair's
+   exact separation; the earliest root wins. A contact window can only be missed
+   if its penetration is below ``K·dt_min/2`` (1.25e-5 m with the defaults).
+4. Verification: the whole formation at ``t* ± 1e-6 s`` must be clear / in contact.
+
+The default ``rate = 0.1`` is about 3 times the steepest fall of any near-contact
+separation in the default run (see docs/validation.md, "The first-contact scan").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..budget import Cost, require
+from ..checks import check_positive, check_range
+from ..collision import Clearance, pair_separation, pair_separations
+from ..formation import Formation
+from ..kinematics import ChainState, format_count, place_chain
+from ..paths import CompositePath
+
+__all__ = [
+    "CONTACT_BYTES_PER_HANDLE_SAMPLE",
+    "CONTACT_SECONDS_PER_HANDLE_SAMPLE",
+    "DS_SCAN",
+    "LEVELS",
+    "ScanOutcome",
+    "check_scan",
+    "contact_scan",
+    "front",
+    "scan_cost",
+]
+
+#: Default level-0 step of the scan (m of lead travel between samples).
+DS_SCAN = 2.0
+#: Zoom levels of the scan.
+LEVELS = 4
+_RATE = 0.1  # m of separation per m of lead travel
+_ZOOM = 10
+_VERIFY_DT = 1e-6
+_RATE_MAX = 100.0  # m per m: no separation falls faster than a few times the lead speed
+_CHUNK = 512  # level-0 samples placed at once by the contact scan
+
+#: Time of the contact scan per handle and level-0 sample (s), zoom, refinement and
+#: verification included: first_contact measured on the 2-core Xeon of docs/performance.md
+#: at 1.5–2.1 µs (the default run, 220 samples × 224 handles; 1,002 handles; dt_scan = 0.2 s),
+#: rounded up.
+CONTACT_SECONDS_PER_HANDLE_SAMPLE = 3e-6
+#: Peak memory of the contact scan per handle and level-0 sample of one chunk (bytes):
+#: placement (176 B) plus the broad phase and pair separations, measured with
+#: tracemalloc on the same runs and min_pitch (≤ 850 B), rounded up; at most 513 samples are held.
+CONTACT_BYTES_PER_HANDLE_SAMPLE = 1000.0
+
+
+def scan_cost(
+    n_handles: int, window: float, dt: float, scans: float, field: str, rate: float = CONTACT_SECONDS_PER_HANDLE_SAMPLE
+) -> Cost:
+    """Cost of ``scans`` contact scans over ``window`` seconds at level-0 step ``dt``, ``rate`` s per handle-sample.
+
+    Parameters
+    ----------
+    n_handles : int
+    window, dt : float
+        Scanned time window and level-0 step (s).
+    scans : float
+        How many scans of that window.
+    field : str
+        The parameter the cost names.
+    rate : float, default :data:`CONTACT_SECONDS_PER_HANDLE_SAMPLE`
+        Measured throughput (s per handle and level-0 sample).
+
+    Returns
+    -------
+    Cost
+        Memory of one chunk of samples (at most 513), time of every sample of every scan.
+
+    Examples
+    --------
+    >>> c = scan_cost(224, 440.0, 2.0, 1.0, "t_max")
+    >>> round(c.seconds, 4), c.bytes, c.field
+    (0.1485, 49504000.0, 't_max')
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        samples = float(np.ceil(window / dt - 1e-9)) + 1.0
+    H = float(n_handles)
+    return Cost(
+        bytes=CONTACT_BYTES_PER_HANDLE_SAMPLE * min(samples, _CHUNK + 1.0) * H,
+        seconds=rate * samples * H * scans,
+        what=f"{format_count(scans)} contact scan(s) of {format_count(samples)} samples × {n_handles:,} handles",
+        field=field,
+    )
+
+
+def front(formation: Formation, n_bodies: int) -> Formation:
+    """The first ``n_bodies`` bodies of ``formation`` (at least one, at most all).
+
+    A body's position depends only on the handles in front of it, so the scan places
+    only the front of the formation that the pairs it follows need.
+
+    Examples
+    --------
+    >>> front(Formation.uniform(5, 2.0, 0.3, 0.2), 3).n_bodies, front(Formation.uniform(5, 2.0, 0.3, 0.2), 9).n_bodies
+    (3, 5)
+    """
+    n = max(1, min(formation.n_bodies, int(n_bodies)))
+    return formation if n == formation.n_bodies else formation.sub(0, n)
+
+
+@dataclass(frozen=True)
+class ScanOutcome:
+    """What :func:`contact_scan` found.
+
+    Attributes
+    ----------
+    time_s : float or None
+        Earliest contact time (s); ``None`` when nothing touches in the window.
+    pair : tuple of int or None
+        The two bodies that touch then.
+    t_grid : ndarray
+        Level-0 times (s).
+    clearance : Clearance
+        Level-0 clearance (saturated at the scan horizon).
+    verified : bool
+        The whole formation is clear just before and in contact just after ``time_s``.
+    state : ChainState or None
+        The whole formation at the contact time.
+    """
+
+    time_s: float | None
+    pair: tuple[int, int] | None
+    t_grid: np.ndarray
+    clearance: Clearance
+    verified: bool
+    state: ChainState | None
+
+
+def contact_scan(
+    path: CompositePath,
+    formation: Formation,
+    lead_speed: float,
+    t_start: float,
+    t_end: float,
+    *,
+    dt_scan: float,
+    rate: float,
+    zoom: int = _ZOOM,
+    levels: int = LEVELS,
+    chunk: int = _CHUNK,
+    verify: bool = True,
+) -> ScanOutcome:
+    """Earliest contact in ``[t_start, t_end]`` with the lead at constant speed; see the module docstring.
+
+    No argument checks: the studies validate (see :func:`check_scan`) and size the scan first.
+
+    Parameters
+    ----------
+    path : CompositePath
+        The lead is at ``s = lead_speed·t``.
+    formation : Formation
+    lead_speed : float
+        m/s.
+    t_start, t_end : float
+        The window (s).
+    dt_scan : float
+        Level-0 step (s).
+    rate : float
+        Bound on how fast a separation falls (m per m of lead travel).
+    zoom, levels : int
+        Refinement per level and number of levels (0: level-0 samples only).
+    chunk : int
+        Level-0 samples placed at once.
+    verify : bool
+        Check the whole formation at ``t* ± 1e-6 s``.
+
+    Returns
+    -------
+    ScanOutcome
+
+    Examples
+    --------
+    >>> from coilpath.formation import bench_dragon
+    >>> from coilpath.studies.trajectory import default_spiral_path
+    >>> f = bench_dragon()
+    >>> out = contact_scan(default_spiral_path(f, 0.55), f, 1.0, 400.0, 420.0, dt_scan=2.0, rate=0.1)
+    >>> round(out.time_s, 6), out.pair, out.verified
+    (412.473838, (0, 8), True)
+    """
+    v = lead_speed
+    K = rate * v
+    n = max(1, math.ceil((t_end - t_start) / dt_scan - 1e-9))
+    t_grid = np.linspace(t_start, t_end, n + 1)
+    dt0 = (t_end - t_start) / n
+    horizon = max(0.5 * K * dt0, 1e-3)
+    values, pairs = [], []
+    found = None
+    k0 = 0
+    while k0 < t_grid.size - 1 or (k0 == 0 and t_grid.size == 1):
+        k1 = min(t_grid.size, k0 + chunk + 1)
+        tc = t_grid[k0:k1]
+        st = place_chain(path, formation, v * tc, lead_speed=v, t=tc)
+        ps = pair_separations(st.xy, formation, horizon)
+        cl = Clearance.from_pairs(tc.size, ps, horizon)
+        values.append(cl.value if k0 == 0 else cl.value[1:])
+        pairs.append(cl.pair if k0 == 0 else cl.pair[1:])
+        if (k0 == 0 and cl.value[0] <= 0.0) or (levels == 0 and np.any(cl.value <= 0.0)):
+            k = int(np.argmax(cl.value <= 0.0))
+            found = (float(tc[k]), (int(cl.pair[k, 0]), int(cl.pair[k, 1])))
+            break
+        hit = None if levels == 0 else _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels)
+        if hit is not None:
+            found = hit
+            break
+        k0 = k1 - 1
+        if k1 == t_grid.size:
+            break
+    value = np.concatenate(values)
+    pair = np.concatenate(pairs)
+    clr = Clearance(value, pair, horizon)
+    tg = t_grid[: value.size]
+    if found is None:
+        return ScanOutcome(None, None, tg, clr, True, None)
+    t_star, pr = found
+    # Verify on the whole formation and keep the state at the contact time.
+    tv = np.array([t_star, max(t_start, t_star - _VERIFY_DT), min(t_end, t_star + _VERIFY_DT)])
+    st = place_chain(path, formation, v * tv, lead_speed=v, t=tv)
+    ok = True
+    if verify:
+        cv = Clearance.from_pairs(3, pair_separations(st.xy, formation, horizon), horizon)
+        ok = bool((cv.value[1] > 0 or tv[1] == t_start) and cv.value[2] <= 0)
+    return ScanOutcome(float(t_star), pr, tg, clr, ok, st.at(0))
+
+
+def _flag_level0(ps, T, N, horizon, budget):
+    """Level-0 intervals ``[k, k+1]`` (as (i, j, k)) where a pair could touch.
+
+    Flag when ``sep_k + sep_k+1 <= budget = K·dt`` (a pair missing from the broad
+    phase at a sample is at separation >= horizon, and ``horizon >= budget/2``), and
+    every interval that ends in a contact sample.
+    """
+    # A record above the budget cannot be part of a flagged sum; dropping it makes its
+    # neighbours see "missing" (>= horizon), which keeps the test conservative.
+    sm = np.flatnonzero(ps.sep <= budget)
+    pid = ps.i[sm] * N + ps.j[sm]
+    t_sm = ps.t_index[sm]
+    o = np.lexsort((t_sm, pid))
+    tt, pp, ss = t_sm[o], pid[o], ps.sep[sm][o]
+    nxt = np.full(tt.size, horizon)
+    prv_pos = np.ones(tt.size, dtype=bool)
+    if tt.size > 1:
+        same = (pp[1:] == pp[:-1]) & (tt[1:] == tt[:-1] + 1)
+        nxt[:-1] = np.where(same, ss[1:], horizon)
+        prv_pos[1:] = ~same | (ss[:-1] > 0.0)
+    fwd = (ss + nxt <= budget) & (tt + 1 <= T - 1) & (ss > 0.0)
+    back = (ss <= 0.0) & prv_pos & (tt >= 1)
+    k = np.concatenate((tt[fwd], tt[back] - 1))
+    p = np.concatenate((pp[fwd], pp[back]))
+    return p // N, p % N, k
+
+
+def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
+    """Zoom into the flagged pair intervals of one level-0 chunk; ``(t*, (i, j))`` or None."""
+    T, N = tc.size, formation.n_bodies
+    dt = (tc[-1] - tc[0]) / max(1, T - 1)
+    pi, pj, k = _flag_level0(ps, T, N, horizon, K * dt)
+    neg = ps.sep <= 0.0
+    k_neg = int(ps.t_index[neg].min()) if neg.any() else T
+    keep = k < k_neg
+    items = _merge(pi[keep], pj[keep], tc[k[keep]], tc[k[keep] + 1])
+    crossings = None
+    for level in range(levels):
+        pi_, pj_, ta_, tb_ = items
+        if pi_.size == 0:
+            return None
+        dt = dt / zoom
+        last = level == levels - 1
+        # Samples of every item, in time order within the item.
+        n = np.maximum(1, np.ceil((tb_ - ta_) / dt - 1e-9).astype(np.intp))
+        total = float(np.sum(n + 1.0))
+        # Many flagged pairs (a large rate or a dense coil) make many samples: refuse over the budget
+        # (their placement is checked by place_chain, on the distinct times only).
+        require(
+            Cost(bytes=total * 160.0, seconds=total * 1e-6, what=f"a zoom level of {format_count(total)} pair samples"),
+            "rate",
+        )
+        starts = np.concatenate(([0], np.cumsum(n + 1)[:-1]))
+        owner = np.repeat(np.arange(pi_.size), n + 1)
+        kk = np.arange(owner.size) - starts[owner]
+        times = ta_[owner] + (tb_ - ta_)[owner] * (kk / n[owner])
+        tu, inv = np.unique(times, return_inverse=True)
+        f = front(formation, int(pj_.max()) + 1)
+        st = place_chain(path, f, v * tu, lead_speed=v, t=tu)
+        sep = pair_separation(st, f, pi_[owner], pj_[owner], inv)
+        big = owner.size
+        first_neg = np.minimum.reduceat(np.where(sep <= 0.0, np.arange(big), big), starts)
+        has_neg = first_neg < big
+        t_first_neg = float(times[first_neg[has_neg]].min()) if has_neg.any() else np.inf
+        cr = has_neg & (first_neg > starts)
+        crossings = (times[first_neg[cr] - 1], times[first_neg[cr]], pi_[cr], pj_[cr])
+        if last:
+            break
+        g = np.arange(big - 1)
+        same = owner[1:] == owner[:-1]
+        fn = first_neg[owner[:-1]]
+        ok = same & (g + 1 <= fn)
+        flag = ok & ((sep[:-1] + sep[1:] <= K * dt) | (g + 1 == fn)) & (times[:-1] < t_first_neg)
+        gf = g[flag]
+        items = _merge(pi_[owner[gf]], pj_[owner[gf]], times[gf], times[gf + 1])
+    if crossings is None or crossings[0].size == 0:
+        return None
+    best = None
+    for c in np.argsort(crossings[0]):
+        ta, tb, i, j = float(crossings[0][c]), float(crossings[1][c]), int(crossings[2][c]), int(crossings[3][c])
+        if best is not None and ta >= best[0]:
+            break
+        f = front(formation, max(i, j) + 1)
+        ii, jj = np.array([i]), np.array([j])
+
+        def g_(t, f=f, ii=ii, jj=jj):
+            s = place_chain(path, f, np.array([v * t]), lead_speed=v)
+            return float(pair_separation(s, f, ii, jj)[0, 0])
+
+        root = brentq(g_, ta, tb, xtol=1e-10, rtol=4 * np.finfo(float).eps, maxiter=200)
+        if best is None or root < best[0]:
+            best = (root, (i, j))
+    return best
+
+
+def _merge(pi, pj, ta, tb):
+    """Merge overlapping or touching intervals of the same pair; arrays ``(I, J, A, B)``."""
+    pi, pj = np.asarray(pi, dtype=np.intp), np.asarray(pj, dtype=np.intp)
+    ta, tb = np.asarray(ta, dtype=float), np.asarray(tb, dtype=float)
+    if pi.size == 0:
+        return pi, pj, ta, tb
+    o = np.lexsort((ta, pj, pi))
+    pi, pj, ta, tb = pi[o], pj[o], ta[o], tb[o]
+    newpair = np.ones(pi.size, dtype=bool)
+    newpair[1:] = (pi[1:] != pi[:-1]) | (pj[1:] != pj[:-1])
+    gid = np.cumsum(newpair) - 1
+    span = float(tb.max() - ta.min()) + 1.0
+    base = float(ta.min())
+    cmax = np.maximum.accumulate((tb - base) + gid * 2.0 * span)
+    start = newpair.copy()
+    start[1:] |= (ta[1:] - base) + gid[1:] * 2.0 * span > cmax[:-1]
+    idx = np.flatnonzero(start)
+    return pi[idx], pj[idx], ta[idx], np.maximum.reduceat(tb, idx)
+
+
+def check_scan(lead_speed: float, dt_scan: float | None, rate: float | None) -> tuple[float, float, float]:
+    """The scan's lead speed (m/s), level-0 step (s) and rate bound (m per m), checked, defaults filled in.
+
+    Examples
+    --------
+    >>> check_scan(2.0, None, None)
+    (2.0, 1.0, 0.1)
+    """
+    v = check_positive("lead_speed", lead_speed, "m/s")
+    dt = DS_SCAN / v if dt_scan is None else check_positive("dt_scan", dt_scan, "s")
+    if rate is None:
+        r = _RATE
+    else:
+        r = check_range("rate", rate, 0.0, _RATE_MAX, lo_open=True, unit="m per m of lead travel")
+    return v, dt, r

@@ -1,0 +1,366 @@
+"""The minimum-pitch study: the smallest spiral pitch on which the lead reaches the turning circle without contact.
+
+"On the way in" means from the start (the lead at spiral angle ``theta_lead``)
+until the lead's radius equals the turning radius; at each pitch the contact scan
+of :mod:`coilpath.studies.contact_scan` decides whether two non-neighbour bodies
+touch in that window.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from ..budget import Cost, require
+from ..checks import check_finite, check_int, check_positive, check_range
+from ..collision import pair_separation
+from ..errors import CoilpathError, InputError
+from ..formation import Formation
+from ..kinematics import place_chain
+from ..paths import check_length, spiral_arc_length
+from .contact_scan import LEVELS, check_scan, contact_scan, front, scan_cost
+from .costing import arguments, same_parameters
+from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
+
+__all__ = ["WAY_IN_SECONDS_PER_HANDLE_SAMPLE", "MinPitchResult", "min_pitch", "min_pitch_cost", "time_to_radius"]
+
+_PITCH_BISECT = 4e-3  # m: bracket width where min_pitch switches from bisection to root finding
+_MIN_TOL = 1e-12  # m: smallest pitch bracket of min_pitch
+_MAX_SCAN = 100_000  # most scan pitches of min_pitch
+#: Time of the way-in scans of min_pitch per handle and level-0 sample (s; 1 s steps, no
+#: verification): 1.7 µs measured on the default min_pitch (about 14 scans of 300 samples ×
+#: 224 handles), rounded up.
+WAY_IN_SECONDS_PER_HANDLE_SAMPLE = 2.5e-6
+
+
+@dataclass(frozen=True)
+class MinPitchResult:
+    """Result of :func:`min_pitch`.
+
+    Attributes
+    ----------
+    pitch_m : float
+        Smallest pitch (m) for which the lead reaches the turning circle with no
+        contact on the way in (to ``tol``).
+    turn_radius_m : float
+    infeasible_pitch_m : float
+        The largest pitch (m) shown infeasible, ``pitch_m − infeasible_pitch_m <= tol``.
+    scan_pitch_m, scan_margin_m : ndarray
+        Pitch samples of the scan and their clearance margin (m): the minimum level-0
+        clearance on the way in, saturated at the scan horizon; negative (or 0) when
+        infeasible.
+    scan_feasible : ndarray of bool
+    contact_time_s : float or None
+        First contact time just below ``pitch_m`` (at ``infeasible_pitch_m``).
+    contact_bodies : tuple of int or None
+
+    See Also
+    --------
+    min_pitch : computes it.
+    """
+
+    pitch_m: float
+    turn_radius_m: float
+    infeasible_pitch_m: float
+    scan_pitch_m: np.ndarray = field(repr=False)
+    scan_margin_m: np.ndarray = field(repr=False)
+    scan_feasible: np.ndarray = field(repr=False)
+    contact_time_s: float | None = None
+    contact_bodies: tuple[int, int] | None = None
+
+    def summary(self) -> dict:
+        """The ``"min_pitch"`` entry of summary.json."""
+        return {"pitch_m": self.pitch_m, "turn_radius_m": self.turn_radius_m}
+
+
+def time_to_radius(pitch: float, theta_lead: float, radius: float, lead_speed: float = 1.0) -> float:
+    """Time (s) at which the lead, starting at spiral angle ``theta_lead``, reaches ``radius`` (m).
+
+    Parameters
+    ----------
+    pitch : float
+        m, > 0.
+    theta_lead : float
+        Start angle (rad), > 0.
+    radius : float
+        m, in ``[0, start radius]``: the lead coils in, so a radius outside its start is never reached.
+    lead_speed : float, default 1
+        m/s, > 0.
+
+    Returns
+    -------
+    float
+        s, >= 0.
+
+    Examples
+    --------
+    >>> round(time_to_radius(0.55, 32 * math.pi, 4.5), 3)
+    326.698
+    """
+    pitch = check_positive("pitch", pitch, "m")
+    theta_lead = check_theta_lead(theta_lead)
+    v = check_positive("lead_speed", lead_speed, "m/s")
+    b = pitch / (2 * math.pi)
+    r_start = b * theta_lead
+    radius = check_range("radius", radius, 0.0, r_start, unit=f"m (the lead starts at radius {r_start:g} m)")
+    s = float(spiral_arc_length(theta_lead, b)) - float(spiral_arc_length(radius / b, b))
+    return max(s, 0.0) / v
+
+
+def _way_in(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS):
+    """Contact scan of the way in at one pitch: ``(feasible, margin, outcome)``.
+
+    ``levels = 0``: level-0 samples only (the grid always contains the end, where
+    the lead's radius is ``radius``); otherwise the full zoom of the contact scan.
+    ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon.
+    """
+    path = default_spiral_path(formation, pitch, theta_lead)
+    t_r = time_to_radius(pitch, theta_lead, radius, v)
+    out = contact_scan(path, formation, v, 0.0, t_r, dt_scan=dt, rate=r, levels=levels, verify=False)
+    return out.time_s is None, float(out.clearance.value.min()), out
+
+
+@dataclass(frozen=True)
+class _PitchPlan:
+    formation: Formation
+    R: float
+    lo: float
+    hi: float
+    n_scan: int
+    tol: float
+    v: float
+    dt: float
+    rate: float
+    theta_lead: float
+    cost: Cost
+
+
+def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate):
+    formation = check_formation(formation)
+    R = check_length("turn_radius", turn_radius)
+    lo = check_length("pitch_lo", pitch_lo)
+    hi = check_length("pitch_hi", pitch_hi)
+    if lo >= hi:
+        raise InputError("pitch_hi", f"> pitch_lo = {lo:g} m (the pitch range is empty)", hi)
+    theta_lead = check_finite("theta_lead", theta_lead)
+    if theta_lead <= 0:
+        raise InputError("theta_lead", "> 0 rad", theta_lead)
+    r_start_lo = lo * theta_lead / (2 * math.pi)
+    if R >= hi * theta_lead / (2 * math.pi):
+        raise InputError(
+            "turn_radius",
+            f"< {hi * theta_lead / (2 * math.pi):g} m (the lead's start radius at pitch_hi: the circle must lie "
+            "inside the start)",
+            R,
+        )
+    if R >= r_start_lo:
+        raise InputError(
+            "pitch_lo",
+            f"> {2 * math.pi * R / theta_lead:g} m (at smaller pitches the lead starts inside the turning circle)",
+            lo,
+        )
+    # Below ~1e-12 m the bracket is at the float spacing of a pitch: bisection could not shrink it.
+    tol = check_range("tol", tol, _MIN_TOL, hi - lo, unit="m (at most the pitch range)")
+    n_scan = check_int("n_scan", n_scan, 2, _MAX_SCAN)
+    v, dt, r = check_scan(
+        lead_speed, dt_scan if dt_scan is not None else 1.0 / check_positive("lead_speed", lead_speed, "m/s"), rate
+    )
+    # The widest pitch has the longest way in and the largest path: check both ends can be built.
+    default_spiral_path(formation, lo, theta_lead)
+    default_spiral_path(formation, hi, theta_lead)
+    window = time_to_radius(hi, theta_lead, R, v)
+    # Scans: the grid, bisection to _PITCH_BISECT, a few root steps, and the fallback bisection to tol.
+    width = (hi - lo) / (n_scan - 1)
+    bisect = max(0.0, math.ceil(math.log2(width / _PITCH_BISECT))) if width > _PITCH_BISECT else 0.0
+    fallback = max(0.0, math.ceil(math.log2(min(width, _PITCH_BISECT) / tol)))
+    # The fallback runs only when the root finding fails: count half of it.
+    scans = n_scan + bisect + 4.0 + 0.5 * fallback
+    H = formation.n_handles
+    field = blame(
+        formation=H / 224.0,
+        n_scan=n_scan / 6.0,
+        tol=fallback / 12.0,
+        **{"dt_scan" if dt_scan is not None else ("pitch_hi" if hi > 0.55 else "theta_lead"): window / dt / 300.0},
+    )
+    cost = scan_cost(H, window, dt, scans, field, WAY_IN_SECONDS_PER_HANDLE_SAMPLE)
+    return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_lead, cost)
+
+
+def min_pitch(
+    formation: Formation | None = None,
+    *,
+    turn_radius: float = 4.5,
+    pitch_lo: float = 0.35,
+    pitch_hi: float = 0.55,
+    n_scan: int = 6,
+    tol: float = 1e-6,
+    lead_speed: float = 1.0,
+    theta_lead: float = DEFAULT_THETA_LEAD,
+    dt_scan: float | None = None,
+    rate: float | None = None,
+) -> MinPitchResult:
+    """Smallest spiral pitch for which the lead reaches the turning circle without contact.
+
+    "On the way in" means: from the start (the lead at spiral angle ``theta_lead``,
+    16 turns out by default) until the lead's radius equals ``turn_radius``, both
+    ends included; no two non-neighbour bodies may touch at any time in between
+    (the contact scan of :mod:`coilpath.studies.contact_scan` on that window).
+
+    Feasibility is not monotone in pitch in general, so pitches are scanned on a grid
+    first; the transition is refined by bisection only on the bracket just below the
+    smallest feasible scan pitch, where the scan shows the switch, and both ends of the
+    final bracket are checked again.
+
+    Parameters
+    ----------
+    formation : Formation, optional
+    turn_radius : float, default 4.5
+        Radius R of the turning circle (m), > 0 and below the lead's start radius
+        ``pitch_lo·theta_lead/2π``.
+    pitch_lo, pitch_hi : float
+        Search range (m), ``0 < pitch_lo < pitch_hi``.
+    n_scan : int, default 6
+        Scan pitches (>= 2), evenly spaced; each gets the full contact scan.
+    tol : float, default 1e-6
+        Bracket width (m).
+    lead_speed, theta_lead, dt_scan, rate
+        As in :func:`coilpath.studies.first_contact.first_contact`.
+
+    Returns
+    -------
+    MinPitchResult
+
+    Raises
+    ------
+    InputError
+        On a bad radius or an empty range.
+    CoilpathError
+        If no scanned pitch in the range is feasible.
+
+    Examples
+    --------
+    A coarse search (3 scan pitches, to 1 mm) around the default answer, 0.450337 m, with
+    the front of the echelon only (the lead and 40 bodies: the contact just below the
+    minimum pitch is the lead against body 19, so they decide it alone):
+
+    >>> front = Formation.from_runs([(1, 3.41, 0.30, 0.275), (40, 2.20, 0.30, 0.275)])
+    >>> mp = min_pitch(front, pitch_lo=0.44, pitch_hi=0.46, n_scan=3, tol=1e-3)
+    >>> mp.infeasible_pitch_m < 0.450337 <= mp.pitch_m, mp.pitch_m - mp.infeasible_pitch_m <= 1e-3, mp.contact_bodies
+    (True, True, (0, 19))
+    """
+    plan = _min_pitch_plan(
+        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate
+    )
+    require(plan.cost)
+    formation, R, lo, hi, n_scan, tol = plan.formation, plan.R, plan.lo, plan.hi, plan.n_scan, plan.tol
+    v, dt, r, theta_lead = plan.v, plan.dt, plan.rate, plan.theta_lead
+    grid = np.linspace(lo, hi, int(n_scan))
+    feas = np.zeros(grid.size, dtype=bool)
+    margin = np.zeros(grid.size)
+    outs = []
+    for k, p in enumerate(grid):
+        feas[k], margin[k], out = _way_in(formation, float(p), theta_lead, R, v, dt, r)
+        outs.append(out)
+    if not feas.any():
+        raise CoilpathError(
+            f"no pitch in [{lo:g}, {hi:g}] m lets the lead reach the turning circle R = {R:g} m without contact; "
+            "raise pitch_hi"
+        )
+    k = int(np.argmax(feas))
+    if k == 0:
+        raise CoilpathError(
+            f"pitch_lo = {lo:g} m is already feasible: the minimum pitch lies below the range; lower pitch_lo"
+        )
+    a, b = float(grid[k - 1]), float(grid[k])  # the switch: infeasible -> feasible
+    out_a = outs[k - 1]
+    # Bisection with the full test while the bracket is wide (contact windows open and
+    # close as the pitch changes, roughly every few mm of pitch) ...
+    while b - a > _PITCH_BISECT:
+        mid = 0.5 * (a + b)
+        ok, _, out = _way_in(formation, mid, theta_lead, R, v, dt, r)
+        if ok:
+            b = mid
+        else:
+            a, out_a = mid, out
+    # ... then follow the contact found at the infeasible end: its depth is smooth in pitch.
+    for _ in range(20):
+        # Depth of the contact found at a, as a smooth function of pitch: the minimum
+        # over a window around that contact of the contacting pair's separation.
+        d = _dip_depth(formation, theta_lead, R, v, out_a.pair, out_a.time_s)
+        da, db = d(a), d(b)
+        if not (da <= 0.0 < db):
+            break
+        root = brentq(d, a, b, xtol=1e-3 * tol, rtol=4 * np.finfo(float).eps)
+        hi_p = min(b, root + 0.5 * tol)
+        ok_hi, _, out_hi = _way_in(formation, hi_p, theta_lead, R, v, dt, r)
+        if ok_hi:
+            lo_p = max(a, root - 0.5 * tol)
+            if d(lo_p) > 0.0:
+                break
+            return MinPitchResult(float(root), R, float(lo_p), grid, margin, feas, out_a.time_s, out_a.pair)
+        # Another contact just above the root: it becomes the new lower end.
+        a, out_a = hi_p, out_hi
+    # Fallback: plain bisection with the full contact scan on the bracket.
+    while b - a > tol:
+        mid = 0.5 * (a + b)
+        if not a < mid < b:  # the bracket is down to adjacent floats
+            break
+        ok, _, out = _way_in(formation, mid, theta_lead, R, v, dt, r)
+        if ok:
+            b = mid
+        else:
+            a, out_a = mid, out
+    return MinPitchResult(float(b), R, float(a), grid, margin, feas, out_a.time_s, out_a.pair)
+
+
+@same_parameters(min_pitch)
+def min_pitch_cost(*args, **kwargs) -> Cost:
+    """What :func:`min_pitch` with the same arguments would cost, without doing it.
+
+    The same parameters, validation and errors as :func:`min_pitch`. The estimate
+    counts the contact scans of the way in (the ``n_scan`` grid, the bisection down
+    to 4 mm, a few root-finding steps and the fallback bisection down to ``tol``),
+    each over the longest way in (at ``pitch_hi``) at
+    :data:`WAY_IN_SECONDS_PER_HANDLE_SAMPLE`.
+
+    Examples
+    --------
+    >>> c = min_pitch_cost()
+    >>> round(c.seconds, 2), c.field
+    (3.67, 'theta_lead')
+    >>> min_pitch_cost(n_scan=5000).field
+    'n_scan'
+    """
+    return _min_pitch_plan(**arguments(min_pitch, args, kwargs)).cost
+
+
+def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0)):
+    """``d(p)``: minimum of pair ``(i, j)``'s separation over lead travel around ``t_contact`` at pitch p."""
+    i, j = pair
+    f = front(formation, max(i, j) + 1)
+    ii, jj = np.array([i]), np.array([j])
+
+    def d(p: float) -> float:
+        path = default_spiral_path(f, p, theta_lead)
+        t_r = time_to_radius(p, theta_lead, R, v)
+        lo_t = max(0.0, t_contact - window[0] / v)
+        hi_t = min(t_r, t_contact + window[1] / v)
+        if hi_t <= lo_t:
+            return math.inf
+        ts = np.linspace(lo_t, hi_t, 61)
+        st = place_chain(path, f, v * ts, lead_speed=v)
+        sep = pair_separation(st, f, ii, jj)[:, 0]
+        k = int(np.argmin(sep))
+
+        def h(t: float) -> float:
+            s1 = place_chain(path, f, np.array([v * t]), lead_speed=v)
+            return float(pair_separation(s1, f, ii, jj)[0, 0])
+
+        a_t, b_t = ts[max(k - 1, 0)], ts[min(k + 1, ts.size - 1)]
+        res = minimize_scalar(h, bounds=(a_t, b_t), method="bounded", options={"xatol": 1e-9})
+        return float(min(res.fun, sep[k]))
+
+    return d

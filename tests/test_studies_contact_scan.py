@@ -1,0 +1,61 @@
+"""Tests of coilpath.studies.contact_scan: the scan's result does not depend on how it is chunked,
+level 0 alone is coarser, an empty window is a result, and its parameters are checked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coilpath.errors import InputError
+from coilpath.formation import Formation, bench_dragon
+from coilpath.studies.contact_scan import DS_SCAN, check_scan, contact_scan, front
+from coilpath.studies.trajectory import default_spiral_path
+
+F = bench_dragon()
+PATH = default_spiral_path(F, 0.55)
+T_CONTACT = 412.473838  # the reference first contact (docs/validation.md)
+
+
+def test_scan_finds_the_reference_contact_whatever_the_chunking():
+    a = contact_scan(PATH, F, 1.0, 380.0, 420.0, dt_scan=2.0, rate=0.1)
+    b = contact_scan(PATH, F, 1.0, 380.0, 420.0, dt_scan=2.0, rate=0.1, chunk=3)
+    assert a.time_s == pytest.approx(T_CONTACT, abs=1e-6) and a.pair == (0, 8) and a.verified
+    assert b.time_s == a.time_s and b.pair == a.pair
+    # The level-0 grid stops at the end of the chunk holding the contact: the smaller
+    # chunks scanned a prefix of the same grid, with the same clearance.
+    n = b.t_grid.size
+    assert a.t_grid[0] == 380.0 and a.time_s <= b.t_grid[-1] <= a.t_grid[-1]
+    np.testing.assert_array_equal(b.t_grid, a.t_grid[:n])
+    np.testing.assert_array_equal(b.clearance.value, a.clearance.value[:n])
+    assert a.state.xy.shape == (1, F.n_handles, 2) and a.state.t[0] == a.time_s
+
+
+def test_level_zero_only_reports_the_first_sample_in_contact():
+    fine = contact_scan(PATH, F, 1.0, 380.0, 420.0, dt_scan=2.0, rate=0.1)
+    coarse = contact_scan(PATH, F, 1.0, 380.0, 420.0, dt_scan=2.0, rate=0.1, levels=0, verify=False)
+    assert coarse.time_s in coarse.t_grid
+    assert fine.time_s < coarse.time_s <= fine.time_s + 2.0
+
+
+def test_an_empty_window_is_a_result_with_its_clearance():
+    out = contact_scan(PATH, F, 1.0, 0.0, 100.0, dt_scan=2.0, rate=0.1)
+    assert out.time_s is None and out.pair is None and out.state is None and out.verified
+    assert out.t_grid.tolist() == [2.0 * k for k in range(51)]
+    assert out.clearance.value.shape == (51,) and out.clearance.value.min() > 0
+
+
+def test_front_keeps_the_first_bodies():
+    f = Formation.uniform(5, 2.0, 0.3, 0.2)
+    assert front(f, 2) == f.sub(0, 2)
+    assert front(f, 5) is f and front(f, 99) is f and front(f, 0).n_bodies == 1
+
+
+def test_check_scan_defaults_and_errors():
+    assert check_scan(2.0, None, None) == (2.0, DS_SCAN / 2.0, 0.1)
+    assert check_scan(1.0, 0.5, 0.2) == (1.0, 0.5, 0.2)
+    for args, field in (((0.0, None, None), "lead_speed"), ((1.0, -1.0, None), "dt_scan")):
+        with pytest.raises(InputError, match=field):
+            check_scan(*args)
+    for rate in (0.0, 101.0, float("nan")):
+        with pytest.raises(InputError, match="rate"):
+            check_scan(1.0, None, rate)
