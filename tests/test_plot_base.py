@@ -1,4 +1,4 @@
-"""Tests for coilpath.plot.base and the package: saving figures, the shared helpers, no pyplot state."""
+"""Tests for coilpath.plot.base and the package: saving, the shared helpers, no pyplot, figures from results only."""
 
 import subprocess
 import sys
@@ -55,8 +55,13 @@ def test_png_resolution(tmp_path):
     assert (w, h) == (round(fw * plot.FIGURE_DPI), round(fh * plot.FIGURE_DPI))
 
 
-def test_import_leaves_pyplot_alone():
-    code = "import sys, coilpath.plot; assert 'matplotlib.pyplot' not in sys.modules"
+def test_import_leaves_pyplot_alone_and_loads_no_physics():
+    code = (
+        "import sys, coilpath.plot\n"
+        "assert 'matplotlib.pyplot' not in sys.modules\n"
+        "loaded = {m.split('.')[1] for m in sys.modules if m.startswith('coilpath.')}\n"
+        "assert not loaded & {'kinematics', 'paths', 'turn', 'studies', 'collision', 'sweep'}, loaded\n"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -88,3 +93,72 @@ def test_speed_norm_and_bounds():
     assert (x0, x1, y0, y1) == pytest.approx((-4.0, 4.0, -4.0, 4.0))
     assert base.circle_points(None) is None
     assert base.fmt_number(13.6212449) == "13.6212" and base.fmt_number(2.0) == "2"
+
+
+SMALL_RUN = """
+name = "small-figures"
+[formation]
+bodies = [
+    { count = 1, length = 3.41, width = 0.30, hole = 0.275 },
+    { count = 9, length = 2.20, width = 0.30, hole = 0.275 },
+]
+[studies.trajectory]
+t_end = 20.0
+[studies.min_pitch]
+enabled = false
+[outputs]
+workbooks = "never"
+csv = false
+figure_formats = ["png"]
+animation = true
+"""
+
+
+def test_a_run_draws_its_figures_and_animation_from_the_results_only(tmp_path, monkeypatch):
+    """Once the figures step starts nothing is placed, simulated or evaluated on a path: results carry the data."""
+    from coilpath import kinematics, studies, turn
+    from coilpath.paths import CompositePath
+    from coilpath.runner import run_scenario
+    from coilpath.scenario import parse_scenario
+
+    armed, calls = [False], []
+
+    def guard(name, real):
+        def guarded(*args, **kwargs):
+            if armed[0]:
+                calls.append(name)
+            return real(*args, **kwargs)
+
+        return guarded
+
+    for owner, name in (
+        (kinematics, "place_chain"),
+        (kinematics, "simulate"),
+        (studies, "turn_motion"),
+        (turn, "turnaround_path"),
+        (turn, "turn_polylines"),
+        (CompositePath, "point"),
+    ):
+        monkeypatch.setattr(owner, name, guard(name, getattr(owner, name)))
+
+    real_animation, frames = plot.write_animation, []
+
+    def few_frames(stem, frames_xy, *args, **kwargs):  # the drawing is tested in test_plot_animation: keep it short
+        frames.append(np.shape(frames_xy))
+        return real_animation(stem, frames_xy, *args, **{**kwargs, "max_frames": 4})
+
+    monkeypatch.setattr(plot, "write_animation", few_frames)
+
+    def step(stage):
+        if stage == "figures":  # the stages after it only draw (the animation's motion is a study stage before it)
+            armed[0] = True
+
+    report = run_scenario(parse_scenario(SMALL_RUN), tmp_path / "out", step=step)
+    assert armed[0] and calls == []
+    figures = {f for f in report.files if f.startswith("figures/")}
+    assert figures == {
+        f"figures/{n}.png" for n in ("formation", "speed_heatmap", "clearance", "turnaround", "speed_ratio")
+    }
+    assert frames == [(120, 11, 2)]  # the animation stage's turn motion: 120 frames of 11 handles
+    with Image.open(tmp_path / "out" / "animation.gif") as im:
+        assert im.n_frames == 4

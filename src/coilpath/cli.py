@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -675,11 +674,14 @@ def design_cmd(
 
 
 def _design_figures(stage: Path, sc, formation, res) -> None:
-    """GA history, best curves of several generations (the paper's Fig. 8), the design at its tightest moment."""
+    """GA history, best curves of several generations (the paper's Fig. 8), the design at its tightest moment.
+
+    Drawn from the design result only (the verified best carries the formation at its tightest moment).
+    """
     from . import plot
-    from .kinematics import place_chain
 
     fmts = tuple(sc.outputs.figure_formats)
+    radius = res.settings["turn_radius_m"]
     ylabel = (
         "fitness: admissible lead speed (m/s)"
         if res.settings.get("objective") == "speed"
@@ -690,18 +692,14 @@ def _design_figures(stage: Path, sc, formation, res) -> None:
     )
     gens = [g for g, _ in res.snapshots]
     curves = [c for _, c in res.snapshots]
-    plot.save_figure(plot.ga_curves_figure(curves, gens, sc.turn.radius), stage / "ga_curves", fmts)
+    plot.save_figure(plot.ga_curves_figure(curves, gens, radius), stage / "ga_curves", fmts)
     best = res.best
-    path = best.design.path(formation.total_link_length * 1.2 + 10.0, 30.0)
-    s = min(max(best.clearance_lead_s, path.s_min + formation.total_link_length * 1.2), path.s_max)
-    st = place_chain(path, formation, [s])
-    path_xy = path.point(np.linspace(max(path.s_min, s - 80.0), min(path.s_max, s + 20.0), 1500))
     fig = plot.formation_figure(
-        st.xy[0],
-        st.speed[0],
+        best.tightest_xy,
+        best.tightest_speed,
         formation,
-        path_xy=path_xy,
-        turn_radius=sc.turn.radius,
+        path_xy=best.tightest_path_xy,
+        turn_radius=radius,
         title=f"GA design at its tightest moment (clearance {best.min_clearance:.4f} m)",
     )
     plot.save_figure(fig, stage / "design_formation", fmts)

@@ -402,6 +402,11 @@ def _trajectory(r: _Run) -> None:
     r.headline(
         f"speed of handle 1 at {t_end:g} s", f"{traj.state.speed[-1, 1]:.6f} m/s", r.ref("v1_300") * default_window
     )
+    if r.sc.outputs.figures:  # the formation figure's path: 60 m before the lead's start to 5 m past its end
+        path, s_end = traj.path, traj.state.s[-1, 0]
+        r.results["trajectory_path_xy"] = path.point(
+            np.linspace(max(path.s_min, -60.0), min(path.s_max, s_end + 5), 2000)
+        )
 
 
 def _collision_probability(r: _Run) -> None:
@@ -449,6 +454,10 @@ def _turnaround(r: _Run) -> None:
         io.write_table_workbook(r.stage / "result4.xlsx", tm.state, r.names)
     r.headline("turnaround length", f"{geo.length:.6f} m", r.ref("length"))
     r.headline("turnaround arc radii", f"{geo.radii[0]:.6f} / {geo.radii[1]:.6f} m", r.ref("radii"))
+    if r.sc.outputs.figures:
+        from .turn import turn_polylines
+
+        r.results["turnaround_polylines"] = turn_polylines(geo, 30.0, 30.0)
 
 
 def _max_speed(r: _Run) -> None:
@@ -482,6 +491,18 @@ def _entry_radius(r: _Run) -> None:
         )
 
 
+def _animation_motion(r: _Run) -> None:
+    """The turn motion the animation shows (its own window, :func:`_animation_window`) and its path polyline."""
+    from .studies import turn_motion
+
+    try:
+        tm = turn_motion(r.formation, **_animation_window(r.sc))
+    except CoilpathError as e:
+        raise in_scenario_terms(e, "turn_motion") from None
+    r.results["animation"] = tm
+    r.results["animation_path_xy"] = tm.path.point(np.linspace(tm.path.s_min, tm.path.s_max, 3000))
+
+
 #: The study stages of a run, in order: (planned study, progress stage, stage function).
 _STUDY_STAGES = (
     ("trajectory", "trajectory", _trajectory),
@@ -491,6 +512,7 @@ _STUDY_STAGES = (
     ("turnaround", "turnaround", _turnaround),
     ("max_speed", "maximum lead speed", _max_speed),
     ("entry_radius", "entry radii", _entry_radius),
+    ("animation", "animation", _animation_motion),
 )
 
 
@@ -547,9 +569,12 @@ def run_scenario(
 
 
 def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
-    """Every figure the results allow, PNG and/or SVG, into ``stage/figures``."""
+    """Every figure the results allow, PNG and/or SVG, into ``stage/figures``.
+
+    Drawn from what the study stages put in ``results`` only: no placement, no path
+    is built or evaluated here.
+    """
     from . import plot
-    from .collision import body_corners
 
     out = stage / "figures"
     fmts = tuple(sc.outputs.figure_formats)
@@ -561,13 +586,12 @@ def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     if traj is not None:
         st = traj.state
         idx = np.unique(np.linspace(0, st.n_times - 1, min(4, st.n_times)).round().astype(int))
-        path_xy = traj.path.point(np.linspace(max(traj.path.s_min, -60.0), min(traj.path.s_max, st.s[-1, 0] + 5), 2000))
         save(
             plot.formation_figure(
                 [st.xy[i] for i in idx],
                 [st.speed[i] for i in idx],
                 formation,
-                path_xy=path_xy,
+                path_xy=results["trajectory_path_xy"],
                 times=[float(st.t[i]) for i in idx],
                 ncols=2,
                 title="formation on the inward spiral",
@@ -580,7 +604,7 @@ def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         inset = None
         if fc.found:
             i, j = fc.bodies
-            rect = body_corners(fc.state, formation)[0]
+            rect = plot.body_polygons(fc.state.xy[0], formation)
             inset = {"rect_a": rect[i], "rect_b": rect[j], "labels": (f"body {i}", f"body {j}")}
         save(
             plot.clearance_figure(
@@ -591,77 +615,38 @@ def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     mp = results.get("min_pitch")
     if mp is not None:
         save(plot.pitch_margin_figure(mp.scan_pitch_m, mp.scan_margin_m, mp.pitch_m), "pitch_margin")
-    geo = results.get("turnaround")
-    if geo is not None:
-        save(plot.turnaround_figure(_geometry_dict(geo, sc)), "turnaround")
-    tm, ms = results.get("turn_motion"), results.get("max_lead_speed")
-    if tm is not None and ms is not None:
-        from .kinematics import place_chain
-
-        st = tm.state
-        # A fine grid of lead positions around the turn: the peaks are narrow.
-        lo = max(-0.25 * geo.length, float(st.s[0, 0]))
-        hi = min(3.0 * geo.length, float(st.s[-1, 0]))
-        s = np.linspace(lo, hi, 1200)
-        ratio = place_chain(tm.path, formation, s).speed
-        # The x axis is the lead's arc position, i.e. time at 1 m/s (the reference's convention).
-        phases = {"arc 1": 0.0, "arc 2": geo.s_join, "out-spiral": geo.length}
+    if "turnaround_polylines" in results:
+        save(plot.turnaround_figure(results["turnaround_polylines"]), "turnaround")
+    ms = results.get("max_lead_speed")
+    if ms is not None and "turn_motion" in results:  # with the turnaround, as it always was
+        # The study's fine profile of lead positions around the turn (the peaks are narrow); the x axis is the
+        # lead's arc position, i.e. time at 1 m/s (the reference's convention).
+        turn = ms.turn
+        phases = {"arc 1": 0.0, "arc 2": turn.s_join, "out-spiral": turn.length}
         save(
-            plot.speed_ratio_figure(s, ratio, ms.at_time_s, ms.peak_ratio, ms.handle, phases=phases),
+            plot.speed_ratio_figure(
+                ms.profile_s, ms.profile_ratio, ms.at_time_s, ms.peak_ratio, ms.handle, phases=phases
+            ),
             "speed_ratio",
         )
 
 
-def _geometry_dict(geo, sc: Scenario) -> dict:
-    """Plain geometry for :func:`coilpath.plot.turnaround_figure`."""
-    from .turn import turnaround_path
-
-    path = turnaround_path(geo, 30.0, 30.0)
-    j = path.joints  # entry (0), join, exit
-    arc1 = path.point(np.linspace(j[0], j[1], 200))
-    arc2 = path.point(np.linspace(j[1], j[2], 200))
-    return {
-        "turn_radius": sc.turn.radius,
-        "entry": np.asarray(geo.entry),
-        "exit": np.asarray(geo.exit),
-        "centres": np.asarray(geo.centres),
-        "radii": np.asarray(geo.radii),
-        "join": np.asarray(geo.join),
-        "arc1_xy": arc1,
-        "arc2_xy": arc2,
-        "in_spiral_xy": path.point(np.linspace(path.s_min, j[0], 400)),
-        "out_spiral_xy": path.point(np.linspace(j[2], path.s_max, 400)),
-        "length": geo.length,
-    }
-
-
 def _animation(stage: Path, sc: Scenario, formation, results: dict) -> None:
-    """GIF (and MP4 where ffmpeg exists) of the formation coiling in, turning and coiling out."""
-    from . import plot
-    from .studies import turn_motion
+    """GIF (and MP4 where ffmpeg exists) of the formation coiling in, turning and coiling out.
 
-    w = sc.studies.turnaround
-    span = max(abs(w.t_start), abs(w.t_end), 60.0)
-    tm = turn_motion(
-        formation,
-        pitch=sc.turn.pitch,
-        lead_speed=sc.motion.lead_speed,
-        turn_radius=sc.turn.radius,
-        ratio=sc.turn.arc_ratio,
-        entry_radius=sc.turn.entry_radius,
-        t_start=-span,
-        t_end=span,
-        dt=2 * span / 119,
-    )
+    Draws the turn motion the ``"animation"`` stage computed (:func:`_animation_motion`).
+    """
+    from . import plot
+
+    tm = results["animation"]
     st = tm.state
     geo = results.get("turnaround")
-    path_xy = tm.path.point(np.linspace(tm.path.s_min, tm.path.s_max, 3000))
     plot.write_animation(
         stage / "animation",
         st.xy,
         st.speed,
         st.t,
         formation,
-        path_xy=path_xy,
+        path_xy=results["animation_path_xy"],
         turn_radius=sc.turn.radius if geo is None else geo.turn_radius,
     )

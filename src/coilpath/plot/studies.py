@@ -50,6 +50,15 @@ __all__ = [
 ]
 
 
+def _finish(ax: Axes, xlabel: str, ylabel: str, title: str, legend_loc: str = "best") -> None:
+    """The finish of every curve figure: axis labels, a light grid, a small legend and title."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.legend(loc=legend_loc, fontsize=8)
+    ax.set_title(title, fontsize=10)
+
+
 # --------------------------------------------------------------------------- turnaround
 
 
@@ -181,12 +190,8 @@ def clearance_figure(
         tc = float(contact_time)
         ax.axvline(tc, color="tab:red", lw=1.0, ls="--")
         ax.plot([tc], [0.0], "o", color="tab:red", ms=6, zorder=5, label=f"first contact t = {tc:.3f} s")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("clearance (m)")
     ax.set_xlim(float(t[0]), float(t[-1]))
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(loc="lower left", fontsize=8)
-    ax.set_title(title or "Clearance between non-adjacent bodies", fontsize=10)
+    _finish(ax, "time (s)", "clearance (m)", title or "Clearance between non-adjacent bodies", "lower left")
     if inset is not None:
         ra = as_array("inset.rect_a", inset["rect_a"], (4, 2))
         rb = as_array("inset.rect_b", inset["rect_b"], (4, 2))
@@ -343,14 +348,10 @@ def speed_ratio_figure(
                 rotation=90,
                 bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
             )
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("speed ratio v / v₀ (–)")
     ax.set_xlim(float(t[0]), float(t[-1]))
     lo = min(1.0, float(np.nanmin(rmax)))
     ax.set_ylim(lo - 0.05 * (peak_ratio - lo + 1e-9), peak_ratio + 0.12 * (peak_ratio - lo + 1e-9))
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title or "Speed ratio over the turn", fontsize=10)
+    _finish(ax, "time (s)", "speed ratio v / v₀ (–)", title or "Speed ratio over the turn", "upper right")
     return fig
 
 
@@ -397,11 +398,7 @@ def pitch_margin_figure(
     ax.axhline(0.0, color="k", lw=0.8)
     ax.axvline(float(min_pitch), color="tab:purple", lw=1.0, ls="--")
     ax.plot([min_pitch], [0.0], "D", color="tab:purple", ms=6, zorder=4, label=f"minimum pitch {min_pitch:.6f} m")
-    ax.set_xlabel("pitch (m)")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(fontsize=8, loc="best")
-    ax.set_title(title or "Minimum-pitch search", fontsize=10)
+    _finish(ax, "pitch (m)", ylabel, title or "Minimum-pitch search")
     return fig
 
 
@@ -437,12 +434,8 @@ def ga_history_figure(
     fig, ax = single_axes(ax, (7.0, 4.5))
     ax.plot(g, np.where(np.isfinite(m), m, np.nan), color="tab:orange", lw=1.0, label="population mean")
     ax.plot(g, np.where(np.isfinite(b), b, np.nan), color="tab:blue", lw=1.6, label="best")
-    ax.set_xlabel("generation")
-    ax.set_ylabel(ylabel)
     ax.set_xlim(1, max(int(b.size), 2))
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(fontsize=8)
-    ax.set_title(title or "Genetic planner: fitness per generation", fontsize=10)
+    _finish(ax, "generation", ylabel, title or "Genetic planner: fitness per generation")
     return fig
 
 
