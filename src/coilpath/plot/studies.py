@@ -77,8 +77,9 @@ def turnaround_figure(geometry: Mapping[str, object], *, ax: Axes | None = None,
         ``in_spiral_xy``, ``out_spiral_xy`` (M, 2) polylines (m), ``length`` (float,
         m) of the S-curve, shown in the title.
     ax : Axes, optional
-        Draw here instead of a new figure.
+        Draw into this axes (its figure is returned) instead of a new figure.
     title : str, optional
+        The title; default "Turnaround S-curve", its length and radii.
 
     Returns
     -------
@@ -170,9 +171,11 @@ def clearance_figure(
         ``{"rect_a": (4, 2), "rect_b": (4, 2), "labels": (str, str)}``: the two
         touching bodies' rectangles (m), drawn in an inset plan view.
     ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
     inset_bounds : (x0, y0, width, height), default upper right
         Inset position in axes fractions.
     title : str, optional
+        The title; default "Clearance between non-adjacent bodies".
 
     Returns
     -------
@@ -234,10 +237,12 @@ def speed_heatmap(
     speed : array_like, shape (T, H)
         Handle speeds (m/s).
     ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
     vmin, vmax : float, optional
         Colour limits (m/s).
     cmap : str, default "viridis"
     title : str, optional
+        The title; default "Handle speeds (H handles)".
 
     Returns
     -------
@@ -305,7 +310,9 @@ def speed_ratio_figure(
         Phase start times (s), e.g. ``{"arc 1": 0.0, "arc 2": 9.1, "out-spiral": 13.6}``,
         drawn as labelled vertical lines.
     ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
     title : str, optional
+        The title; default "Speed ratio over the turn".
 
     Returns
     -------
@@ -379,8 +386,10 @@ def pitch_margin_figure(
     min_pitch : float
         The minimum admissible pitch (m), marked.
     ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
     ylabel : str, default "clearance margin (m)"
     title : str, optional
+        The title; default "Minimum-pitch search".
 
     Returns
     -------
@@ -421,8 +430,10 @@ def ga_history_figure(
         Best and population-mean fitness of generations 1 .. G (in the unit named by
         ``ylabel``; NaN/inf, e.g. infeasible, are left as gaps).
     ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
     ylabel : str, default "fitness: turnaround length (m)"
     title : str, optional
+        The title; default "Genetic planner: fitness per generation".
 
     Returns
     -------
@@ -464,7 +475,9 @@ def ga_curves_figure(
     in_spiral_xy, out_spiral_xy : array_like, shape (M, 2), optional
         Spiral polylines (m) for context.
     ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
     title : str, optional
+        The title; default "Best turnaround curve by generation".
 
     Returns
     -------
@@ -537,6 +550,7 @@ def sweep_heatmap_figure(
         Values of the other parameters (default: the first value of each).
     cmap : str, default "viridis"
     title : str, optional
+        The title; default "<scenario name>: <value>".
 
     Returns
     -------
