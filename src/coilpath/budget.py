@@ -51,7 +51,13 @@ DEFAULT_MAX_SECONDS = 300.0
 
 
 def default_max_bytes() -> float:
-    """Half of this machine's physical memory (bytes); 4 GiB where the size cannot be read."""
+    """Half of this machine's physical memory (bytes); 4 GiB where the size cannot be read.
+
+    Examples
+    --------
+    >>> current().max_bytes == default_max_bytes() > 0
+    True
+    """
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - platforms without sysconf
@@ -60,7 +66,13 @@ def default_max_bytes() -> float:
 
 
 def format_bytes(n: float) -> str:
-    """``n`` bytes in words: ``"512 B"``, ``"3.1 MiB"``, ``"4.66 GiB"``."""
+    """``n`` bytes in words: ``"512 B"``, ``"3.1 MiB"``, ``"4.66 GiB"``.
+
+    Examples
+    --------
+    >>> format_bytes(512), format_bytes(3.25 * 2**20), format_bytes(float("inf"))
+    ('512 B', '3.25 MiB', 'an unbounded amount')
+    """
     if not math.isfinite(n):
         return "an unbounded amount"
     for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):

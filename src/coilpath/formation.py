@@ -38,6 +38,12 @@ class Body:
         Overall width ``w`` (m), > 0.
     hole : float
         Distance ``e`` from each end to its handle (m), ``0 <= e < l/2``.
+
+    Examples
+    --------
+    >>> body = Body(2.2, 0.3, 0.275)
+    >>> round(body.link, 12), body.validated("body")
+    (1.65, (2.2, 0.3, 0.275))
     """
 
     length: float
@@ -92,6 +98,14 @@ class Formation:
     See Also
     --------
     Formation.from_runs : build from ``(count, length, width, hole)`` runs.
+
+    Examples
+    --------
+    >>> f = Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * 2)
+    >>> f, f.n_handles, f.runs[1]
+    (Formation(3 bodies: 1×(3.41, 0.3, 0.275), 2×(2.2, 0.3, 0.275)), 4, (2, 2.2, 0.3, 0.275))
+    >>> f.links.round(12).tolist(), round(f.total_link_length, 12)
+    ([2.86, 1.65, 1.65], 6.16)
     """
 
     def __init__(self, bodies: Sequence[Body]) -> None:
@@ -187,7 +201,13 @@ class Formation:
 
     @classmethod
     def uniform(cls, n: int, length: float, width: float, hole: float) -> Formation:
-        """``n`` identical bodies."""
+        """``n`` identical bodies.
+
+        Examples
+        --------
+        >>> Formation.uniform(10_000, 2.2, 0.3, 0.275)
+        Formation(10000 bodies: 10000×(2.2, 0.3, 0.275))
+        """
         n = check_int("formation.n_bodies", n, 1, MAX_BODIES)
         return cls.from_runs([(n, length, width, hole)])
 
@@ -276,7 +296,13 @@ class Formation:
         return float(self.links.sum())
 
     def sub(self, start: int = 0, stop: int | None = None) -> Formation:
-        """Bodies ``start`` to ``stop - 1`` as a formation (``formation.bodies[start:stop]``), in O(runs)."""
+        """Bodies ``start`` to ``stop - 1`` as a formation (``formation.bodies[start:stop]``), in O(runs).
+
+        Examples
+        --------
+        >>> bench_dragon().sub(0, 3)
+        Formation(3 bodies: 1×(3.41, 0.3, 0.275), 2×(2.2, 0.3, 0.275))
+        """
         n = self.n_bodies
         start = check_int("start", start, 0, n - 1)
         stop = n if stop is None else check_int("stop", stop, start + 1, n)
@@ -290,7 +316,13 @@ class Formation:
         return _from_canonical_runs(c[keep].astype(np.int64), dims)
 
     def labels(self, lang: str = "zh") -> list[str]:
-        """Handle labels, see :func:`handle_labels`."""
+        """Handle labels, see :func:`handle_labels`.
+
+        Examples
+        --------
+        >>> bench_dragon().labels("en")[-2:]
+        ['tail', 'tail (rear)']
+        """
         return handle_labels(self.n_bodies, lang)
 
     def __eq__(self, other: object) -> bool:
@@ -324,6 +356,13 @@ def handle_labels(n_bodies: int, lang: str = "zh") -> list[str]:
     ``lang="zh"`` gives the contest labels: handle 0 ``龙头``, handle n ``第n节龙身``
     (n = 1 .. N-2), handle N-1 ``龙尾`` and handle N ``龙尾（后）``. ``lang="en"``
     gives ``head``, ``body n``, ``tail``, ``tail (rear)``.
+
+    Examples
+    --------
+    >>> handle_labels(3, "en")
+    ['head', 'body 1', 'tail', 'tail (rear)']
+    >>> handle_labels(3)
+    ['龙头', '第1节龙身', '龙尾', '龙尾（后）']
     """
     n_bodies = check_int("n_bodies", n_bodies, 1)
     if lang not in ("zh", "en"):
@@ -348,5 +387,11 @@ def bench_dragon() -> Formation:
 
     Lead 3.41 m, the other 222 bodies 2.20 m, all 0.30 m wide with holes 0.275 m
     from each end: links of 2.86 m and 1.65 m, 224 handles.
+
+    Examples
+    --------
+    >>> f = bench_dragon()
+    >>> f.n_handles, round(f.longest_link, 12), round(f.shortest_link, 12)
+    (224, 2.86, 1.65)
     """
     return Formation.from_runs([(1, 3.41, 0.30, 0.275), (222, 2.20, 0.30, 0.275)])

@@ -131,7 +131,13 @@ class ChainState:
 
 
 def format_count(n: float) -> str:
-    """A count in words for messages: ``"301"``, ``"1,000,001"``, ``"3e+302"``."""
+    """A count in words for messages: ``"301"``, ``"1,000,001"``, ``"3e+302"``.
+
+    Examples
+    --------
+    >>> format_count(301), format_count(1e6 + 1), format_count(3e302)
+    ('301', '1,000,001', '3e+302')
+    """
     n = float(n)
     return f"{int(n):,}" if math.isfinite(n) and abs(n) < 1e15 and n == int(n) else f"{n:.4g}"
 
@@ -157,6 +163,11 @@ def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, floa
     ------
     InputError
         A time that is not a finite number, ``dt <= 0`` or ``t_end < t_start``.
+
+    Examples
+    --------
+    >>> time_grid_size(0.0, 300.0, 1.0), time_grid_size(0.0, 1e300, 1e-300)
+    ((0.0, 1.0, 301.0), (0.0, 1e-300, inf))
     """
     t0 = check_finite("t_start", t_start)
     t1 = check_finite("t_end", t_end)
@@ -169,7 +180,13 @@ def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, floa
 
 
 def time_grid_cost(t_start: float, t_end: float, dt: float) -> Cost:
-    """The :class:`~coilpath.budget.Cost` of :func:`time_grid` (8 bytes a time); ``field`` is ``dt``."""
+    """The :class:`~coilpath.budget.Cost` of :func:`time_grid` (8 bytes a time); ``field`` is ``dt``.
+
+    Examples
+    --------
+    >>> time_grid_cost(0.0, 300.0, 1e-9).what
+    'a grid of 300,000,000,001 times'
+    """
     _, _, n = time_grid_size(t_start, t_end, dt)
     return Cost(bytes=8.0 * n, seconds=_SECONDS_PER_TIME * n, what=f"a grid of {format_count(n)} times", field="dt")
 
@@ -185,6 +202,11 @@ def time_grid(t_start: float, t_end: float, dt: float) -> FloatArray:
         See :func:`time_grid_size`.
     BudgetError
         A grid over the compute budget (e.g. ``dt = 1e-9`` over minutes), before it is built.
+
+    Examples
+    --------
+    >>> time_grid(0.0, 1.0, 0.25).tolist()
+    [0.0, 0.25, 0.5, 0.75, 1.0]
     """
     t0, step, n = time_grid_size(t_start, t_end, dt)
     require(time_grid_cost(t_start, t_end, dt))
@@ -208,6 +230,14 @@ def placement_cost(n_times: float, n_handles: float, *, field: str = "") -> Cost
     Returns
     -------
     Cost
+
+    Examples
+    --------
+    The default trajectory table, 301 times × 224 handles:
+
+    >>> c = placement_cost(301, 224)
+    >>> round(c.seconds, 4), c.bytes, c.field
+    (0.0405, 11866624.0, 't')
     """
     n_times, n_handles = check_count("n_times", n_times), check_count("n_handles", n_handles)
     hs = n_times * n_handles
@@ -227,6 +257,16 @@ def check_resolution(path: CompositePath, formation: Formation) -> None:
     a link's length is met to 1e-6 of itself or better. (Far out on a spiral — e.g.
     2·10⁸ turns, or a pitch of 10⁶ m — one unit in the last place of the angle is
     metres of arc, and the follower solve could not move by less.)
+
+    Examples
+    --------
+    >>> from coilpath.paths import inward_spiral
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    >>> check_resolution(inward_spiral(0.55, 32 * np.pi, 10.0), f)  # the 16th turn: fine
+    >>> check_resolution(inward_spiral(0.55, 2 * np.pi * 2e8, 10.0), f)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.PlacementError: positions on this path are resolved only to 42.2 m in floating point, ...
     """
     res, L = path.resolution, formation.shortest_link
     if not res <= RESOLUTION_FRACTION * L:
@@ -522,6 +562,19 @@ def place_chain(
         If a lead position lies off the path.
     PlacementError
         If a follower has no point on the path (the path ends behind the lead too soon).
+
+    Examples
+    --------
+    Two bodies (links 1.6 m) behind a lead at 2 m/s, first on a straight line, then
+    half-way round a semicircle of radius 2 m, where the rear handle, still on the
+    line, is slower:
+
+    >>> from coilpath.paths import CircularArc, CompositePath, LineSegment
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    >>> turn = [LineSegment((-10.0, 0.0), (0.0, 0.0)), CircularArc((0.0, 2.0), 2.0, -np.pi / 2, np.pi)]
+    >>> st = place_chain(CompositePath(turn, s_start=-10.0), f, [0.0, np.pi], lead_speed=2.0)
+    >>> st.xy[1].round(4).tolist(), st.speed.round(4).tolist()
+    ([[2.0, 2.0], [1.36, 0.5336], [-0.1484, 0.0]], [[2.0, 2.0, 2.0], [2.0, 2.0, 1.9475]])
     """
     if not isinstance(path, CompositePath):
         raise InputError("path", "a CompositePath", type(path).__name__)
@@ -615,6 +668,18 @@ def simulate(
     -------
     ChainState
         With the lead at ``s0 + lead_speed * t``.
+
+    Examples
+    --------
+    The 223-agent echelon coiling in on a 0.55 m pitch (the paper's lead position
+    and handle-1 speed at 0 s and 300 s):
+
+    >>> from coilpath.formation import bench_dragon
+    >>> from coilpath.studies.trajectory import default_spiral_path
+    >>> f = bench_dragon()
+    >>> st = simulate(default_spiral_path(f, 0.55), f, [0.0, 300.0])
+    >>> st.xy[1, 0].round(6).tolist(), st.speed[:, 1].round(6).tolist()
+    ([4.420274, 2.320429], [0.999971, 0.999709])
     """
     v = check_positive("lead_speed", lead_speed, "m/s")
     t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))

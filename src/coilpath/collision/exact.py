@@ -542,6 +542,20 @@ def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HOR
         m, > 0 or ``inf``.
     field : str, optional
         Default ``"formation"`` when bodies outnumber times, else ``"state"``.
+
+    Returns
+    -------
+    Cost
+
+    Examples
+    --------
+    The default trajectory (301 times × 223 bodies), then all pairs, then a long formation:
+
+    >>> c = clearance_cost(301, 223)
+    >>> round(c.seconds, 3), c.field
+    (0.185, 'state')
+    >>> round(clearance_cost(301, 223, float("inf")).seconds, 3), clearance_cost(10, 10_000).field
+    (0.738, 'formation')
     """
     T, N = check_count("n_times", n_times), check_count("n_bodies", n_bodies)
     horizon = check_horizon(horizon)
@@ -634,10 +648,14 @@ def clearance_all_pairs(state: ChainState | ArrayLike, formation: Formation, *, 
 
     Examples
     --------
-    >>> f = Formation.uniform(4, 2.0, 0.3, 0.2)
-    >>> xy = [[0.0, 0.0], [1.6, 0.0], [1.6, 0.6], [0.0, 0.6], [0.0, -1.0]]
-    >>> clearance_all_pairs(xy, f).value.round(12).tolist() == clearance(xy, f).value.round(12).tolist()
-    True
+    Three bodies in a row: only bodies 0 and 2 are not hinged together, 1.2 m apart.
+
+    >>> line = [[3.2, 0.0], [1.6, 0.0], [0.0, 0.0], [-1.6, 0.0]]
+    >>> cl = clearance_all_pairs(line, Formation.uniform(3, 2.0, 0.3, 0.2))
+    >>> cl.value.round(12).tolist(), cl.pair.tolist()
+    ([1.2], [[0, 2]])
+    >>> clearance_all_pairs(line, Formation.uniform(3, 2.0, 0.3, 0.2), horizon=1.0).pair.tolist()
+    [[-1, -1]]
     """
     horizon = check_horizon(horizon)
     xy = check_state(state, formation)

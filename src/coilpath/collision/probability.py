@@ -113,10 +113,8 @@ def collision_probability_mc(
 
     Parameters
     ----------
-    state : ChainState or array_like of shape (T, H, 2)
-    formation : Formation
-    sigma : float
-        Standard deviation of each position coordinate (m), >= 0.
+    state, formation, sigma
+        As in :func:`collision_probability`.
     n_samples : int, default 2000
     seed : int, default 0
         Seed of ``numpy.random.default_rng``; the same seed gives the same result.
@@ -135,6 +133,18 @@ def collision_probability_mc(
         Estimated probability.
     stderr : ndarray, shape (T,)
         Its binomial standard error ``√(p(1−p)/n)``.
+
+    Examples
+    --------
+    Bodies 0 and 2 of a folded chain, parallel and 5 cm apart, with 2 cm errors:
+
+    >>> f = Formation.uniform(3, 2.0, 0.3, 0.2)
+    >>> folded = [[0.0, 0.0], [1.6, 0.0], [1.9, 0.35], [0.3, 0.35]]
+    >>> p, se = collision_probability_mc(folded, f, 0.02, n_samples=4000)
+    >>> bool(abs(p[0] - collision_probability(folded, f, 0.02)[0][0]) < 4 * se[0])
+    True
+    >>> collision_probability_mc(folded, f, 0.0, n_samples=10)[0].tolist()
+    [0.0]
     """
     sigma = check_sigma(sigma)
     n_samples = check_int("n_samples", n_samples, 1)
@@ -354,6 +364,19 @@ def collision_probability(
     p : ndarray, shape (T,)
     pair : ndarray of int, shape (T, 2)
         The pair with the largest probability (``(-1, -1)`` when none is near).
+
+    Examples
+    --------
+    Bodies 0 and 2 of a folded chain, parallel and 5 cm apart:
+
+    >>> f = Formation.uniform(3, 2.0, 0.3, 0.2)
+    >>> folded = [[0.0, 0.0], [1.6, 0.0], [1.9, 0.35], [0.3, 0.35]]
+    >>> for sigma in (0.01, 0.02, 0.04):
+    ...     p, pair = collision_probability(folded, f, sigma)
+    ...     print(sigma, p.round(4).tolist(), pair.tolist())
+    0.01 [0.0007] [[0, 2]]
+    0.02 [0.0876] [[0, 2]]
+    0.04 [0.3597] [[0, 2]]
     """
     sigma = check_sigma(sigma)
     xy, tt, i, j, sep = _probability_pairs(state, formation, sigma, pairs, z_max)

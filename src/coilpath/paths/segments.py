@@ -43,7 +43,17 @@ LENGTH_RANGE = (1e-9, 1e9)
 
 
 def check_length(field: str, value: float) -> float:
-    """``value`` as a float if it is a length in :data:`LENGTH_RANGE` (m), else an :class:`InputError`."""
+    """``value`` as a float if it is a length in :data:`LENGTH_RANGE` (m), else an :class:`InputError`.
+
+    Examples
+    --------
+    >>> check_length("pitch", 0.55)
+    0.55
+    >>> check_length("pitch", 0.0)
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: pitch = 0.0 is out of range: allowed [1e-09, 1e+09] m
+    """
     lo, hi = LENGTH_RANGE
     x = check_finite(field, value)
     if not lo <= x <= hi:
@@ -189,7 +199,16 @@ class PolarSegment(Segment):
 
 
 def polar_frame(coef, q):
-    """``(x, y, dx/dq, dy/dq)`` of the polar family at ``q``; ``coef`` entries may be arrays."""
+    """``(x, y, dx/dq, dy/dq)`` of the polar family at ``q``; ``coef`` entries may be arrays.
+
+    Examples
+    --------
+    A quarter circle of radius 2 about the origin (native parameter: arc length):
+
+    >>> arc = CircularArc((0.0, 0.0), 2.0, 0.0, np.pi / 2)
+    >>> [float(v) for v in polar_frame(arc.coef, 0.0)]
+    [2.0, 0.0, 0.0, 1.0]
+    """
     cx, cy, rho0, beta, omega, a0 = coef
     a = omega * q + a0
     c, s = np.cos(a), np.sin(a)
@@ -212,6 +231,14 @@ def polar_step_back(coef, q, L):
     diameter, near a spiral's centre) and the estimate means nothing: the step is
     then ``L`` of arc, which never passes the first root (a chord is never longer
     than its arc), and the solver steps on from there.
+
+    Examples
+    --------
+    On a circle of radius 2, a 1 m chord spans ``4 asin(1/4) = 1.0107`` m of arc:
+
+    >>> arc = CircularArc((0.0, 0.0), 2.0, 0.0, np.pi / 2)
+    >>> round(float(polar_step_back(arc.coef, 0.0, 1.0)), 4)
+    1.0104
     """
     _, _, rho0, beta, omega, _ = coef
     if type(rho0) is float and rho0 == 0.0:
@@ -227,14 +254,26 @@ def polar_step_back(coef, q, L):
 
 
 def polar_speed(coef, q):
-    """``|dΓ/dq| = √(β² + ρ²ω²)`` of the polar family."""
+    """``|dΓ/dq| = √(β² + ρ²ω²)`` of the polar family.
+
+    Examples
+    --------
+    >>> float(polar_speed(CircularArc((0.0, 0.0), 2.0, 0.0, np.pi / 2).coef, 0.3))
+    1.0
+    """
     _, _, rho0, beta, omega, _ = coef
     rw = (rho0 + beta * q) * omega
     return np.sqrt(beta * beta + rw * rw)
 
 
 def polar_curvature(coef, q):
-    """Signed curvature ``ω(2β² + ρ²ω²)/(β² + ρ²ω²)^{3/2}`` of the polar family."""
+    """Signed curvature ``ω(2β² + ρ²ω²)/(β² + ρ²ω²)^{3/2}`` of the polar family.
+
+    Examples
+    --------
+    >>> float(polar_curvature(CircularArc((0.0, 0.0), 2.0, 0.0, -np.pi / 2).coef, 0.3))  # clockwise
+    -0.5
+    """
     _, _, rho0, beta, omega, _ = coef
     rw = (rho0 + beta * q) * omega
     b2 = beta * beta
@@ -255,6 +294,12 @@ class CircularArc(PolarSegment):
     through the signed ``sweep`` (rad, positive counter-clockwise).
 
     Native parameter: local arc length.
+
+    Examples
+    --------
+    >>> arc = CircularArc((0.0, 0.0), 2.0, 0.0, np.pi / 2)
+    >>> arc.length == np.pi, arc.point([0.0, np.pi]).round(12).tolist(), arc.curvature([1.0]).tolist()
+    (True, [[2.0, 0.0], [0.0, 2.0]], [0.5])
     """
 
     center: tuple[float, float]
@@ -290,7 +335,14 @@ class CircularArc(PolarSegment):
 
 @dataclass(frozen=True)
 class LineSegment(PolarSegment):
-    """Straight segment from ``start_point`` to ``end_point``. Native parameter: arc length."""
+    """Straight segment from ``start_point`` to ``end_point``. Native parameter: arc length.
+
+    Examples
+    --------
+    >>> line = LineSegment((0.0, 0.0), (3.0, 4.0))
+    >>> line.length, line.point([2.5]).round(12).tolist(), line.tangent([0.0]).round(12).tolist()
+    (5.0, [[1.5, 2.0]], [[0.6, 0.8]])
+    """
 
     start_point: tuple[float, float]
     end_point: tuple[float, float]

@@ -47,6 +47,13 @@ def spiral_arc_length(phi: ArrayLike, b: float) -> FloatArray:
     ------
     InputError
         A negative or non-finite angle, a bad ``b``, or an arc length beyond the float range.
+
+    Examples
+    --------
+    The first turn of a 0.55 m pitch spiral is 1.86 m long:
+
+    >>> spiral_arc_length([0.0, 2 * np.pi], 0.55 / (2 * np.pi)).round(6).tolist()
+    [0.0, 1.860674]
     """
     b = check_positive("b", b, "m/rad")
     phi = check_array("phi", phi)
@@ -77,6 +84,12 @@ def spiral_arc_length_inverse(s: ArrayLike, b: float) -> FloatArray:
     -------
     ndarray
         ``φ`` (rad), same shape as ``s``.
+
+    Examples
+    --------
+    >>> b = 0.55 / (2 * np.pi)
+    >>> float(spiral_arc_length_inverse(spiral_arc_length(32 * np.pi, b), b) / np.pi)
+    32.0
     """
     b = check_positive("b", b, "m/rad")
     s = check_array("s", s)
@@ -119,6 +132,13 @@ def spiral_resolution(pitch: float, theta: float) -> float:
     -------
     float
         m; ``inf`` where the numbers overflow.
+
+    Examples
+    --------
+    On the 16th turn positions are known to 2e-13 m; 2·10⁸ turns out, only to 34 m:
+
+    >>> f"{spiral_resolution(0.55, 32 * np.pi):.1e}", round(spiral_resolution(0.55, 2 * np.pi * 2e8))
+    ('1.8e-13', 34)
     """
     b = check_positive("pitch", pitch, "m") / (2.0 * np.pi)
     th = abs(check_finite("theta", theta))
@@ -156,6 +176,16 @@ class ArchimedeanSpiral(PolarSegment):
     Native parameter: ``q = ±φ`` with the unrolled angle ``φ = θ + r0/b`` (``r = bφ``),
     the sign making ``q`` increase with travel. Arc length uses the closed form
     :func:`spiral_arc_length`.
+
+    Examples
+    --------
+    The 16th turn of a 0.55 m pitch spiral, coiled in clockwise from (8.8, 0):
+
+    >>> turn = ArchimedeanSpiral(0.55, 32 * np.pi, 30 * np.pi)
+    >>> round(turn.length, 6), turn.point([0.0, turn.length]).round(6).tolist()
+    (53.566979, [[8.8, -0.0], [8.25, -0.0]])
+    >>> float(turn.theta_of_q(turn.q_of_theta(31 * np.pi)) / np.pi)
+    31.0
     """
 
     pitch: float
@@ -267,6 +297,12 @@ def inward_spiral(
     -------
     CompositePath
         One :class:`ArchimedeanSpiral` segment; ``s`` increases inward.
+
+    Examples
+    --------
+    >>> path = inward_spiral(0.55, 32 * np.pi, 10.0)
+    >>> round(path.s_min, 6), round(path.s_max, 3), path.point([0.0]).round(6).tolist()
+    (-11.0, 442.59, [[8.8, -0.0]])
     """
     pitch = check_positive("pitch", pitch, "m")
     theta_lead = check_finite("theta_lead", theta_lead)
