@@ -38,7 +38,7 @@ __all__ = [
     "study_arguments",
 ]
 
-# Published reference numbers (DESIGN.md §4) shown beside ours for the contest geometry.
+# Published reference numbers (docs/validation.md#validation) shown beside ours for the contest geometry.
 REFERENCES = {
     "lead300": "(4.420274, 2.320429)",
     "v1_300": "0.999709 m/s",
