@@ -1,4 +1,5 @@
-"""Tests for coilpath.paths: closed forms, G1 joints, domain errors, vectorised evaluation."""
+"""Tests of coilpath.paths.spiral: the closed-form arc length and its inverse, arc-length
+parametrisation of every spiral piece, the inward spiral, bad input."""
 
 import numpy as np
 import pytest
@@ -6,12 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from coilpath.errors import InputError, PathDomainError
+from coilpath.errors import InputError
 from coilpath.paths import (
     ArchimedeanSpiral,
     CircularArc,
     CompositePath,
-    LineSegment,
     inward_spiral,
     spiral_arc_length,
     spiral_arc_length_inverse,
@@ -75,55 +75,6 @@ def test_spiral_is_arc_length_parametrised(pitch, t0, t1, clockwise, rotation, r
     turn = (tm[:, 0] * tp[:, 1] - tm[:, 1] * tp[:, 0]) / (2 * h)
     np.testing.assert_allclose(path.curvature(s_in), turn, rtol=1e-4, atol=1e-6)
     assert tt.shape == (50, 2)
-
-
-def test_arc_and_line_closed_forms():
-    arc = CircularArc((1.0, 2.0), 3.0, 0.0, np.pi / 2)
-    path = CompositePath([arc])
-    np.testing.assert_allclose(path.point([0.0, 1.5 * np.pi]), [[4.0, 2.0], [1.0, 5.0]], atol=1e-14)
-    np.testing.assert_allclose(path.curvature([0.1, 1.0]), 1 / 3)
-    cw = CompositePath([CircularArc((0.0, 0.0), 2.0, 0.0, -np.pi)])
-    np.testing.assert_allclose(cw.tangent(0.0), [0.0, -1.0], atol=1e-15)
-    np.testing.assert_allclose(cw.curvature(1.0), -0.5)
-    line = CompositePath([LineSegment((0.0, 0.0), (3.0, 4.0))])
-    assert line.length == 5.0
-    np.testing.assert_allclose(line.point(2.5), [1.5, 2.0])
-    np.testing.assert_allclose(line.curvature([0.0, 5.0]), 0.0)
-
-
-def test_composite_mixed_segments_in_one_call():
-    line = LineSegment((-2.0, -1.0), (0.0, -1.0))
-    arc = CircularArc((0.0, 0.0), 1.0, -np.pi / 2, np.pi)  # from (0, -1) through (1, 0) to (0, 1)
-    back = LineSegment((0.0, 1.0), (-2.0, 1.0))
-    path = CompositePath([line, arc, back], s_start=-2.0)
-    assert path.s_min == -2.0
-    np.testing.assert_allclose(path.joints, [0.0, np.pi])
-    s = np.array([-1.0, np.pi / 2, np.pi + 1.0, -2.0, np.pi + 2.0])
-    np.testing.assert_allclose(path.point(s), [[-1, -1], [1, 0], [-1, 1], [-2, -1], [-2, 1]], atol=1e-14)
-    np.testing.assert_allclose(path.tangent(s), [[1, 0], [0, 1], [-1, 0], [1, 0], [-1, 0]], atol=1e-14)
-    np.testing.assert_allclose(path.curvature(s), [0, 1, 0, 0, 0], atol=1e-14)
-    # 2-D arrays of s keep their shape.
-    assert path.point(s.reshape(1, 5)).shape == (1, 5, 2)
-
-
-def test_composite_rejects_gaps_and_kinks():
-    a = LineSegment((0.0, 0.0), (1.0, 0.0))
-    with pytest.raises(InputError, match="start where"):
-        CompositePath([a, LineSegment((1.0, 0.1), (2.0, 0.1))])
-    with pytest.raises(InputError, match="tangent"):
-        CompositePath([a, LineSegment((1.0, 0.0), (2.0, 1.0))])
-    with pytest.raises(InputError, match="at least one segment"):
-        CompositePath([])
-
-
-def test_out_of_domain_is_an_error_not_a_clamp():
-    path = CompositePath([LineSegment((0.0, 0.0), (1.0, 0.0))], s_start=5.0)
-    with pytest.raises(PathDomainError, match="off the path"):
-        path.point([5.5, 6.5])
-    with pytest.raises(PathDomainError):
-        path.point(4.9)
-    with pytest.raises(PathDomainError):
-        path.tangent(np.nan)
 
 
 @pytest.mark.parametrize(

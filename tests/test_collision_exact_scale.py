@@ -1,4 +1,4 @@
-"""Large-formation collision: the batched broad phase is exact, and chunking over time changes nothing.
+"""coilpath.collision.exact at scale: the batched broad phase is exact, and chunking over time changes nothing.
 
 The property tests fold random chains in the plane (accordion folds, tight coils and
 random walks) so that many non-neighbour bodies touch, and compare the broad phase

@@ -1,0 +1,72 @@
+"""Tests of coilpath.collision.probability: the closed form against Monte Carlo, sigma = 0, reproducibility."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from coilpath import collision as C
+from coilpath.errors import InputError
+from coilpath.formation import Body, Formation
+
+
+def _u_turn(gap_y, width=0.3, length=2.2, hole=0.275, shift=0.0):
+    """Three bodies: 0 and 2 parallel face to face (centres gap_y apart), 1 joins them."""
+    f = Formation([Body(length, width, hole), Body(length, width, hole), Body(length, width, hole)])
+    L = length - 2 * hole
+    h1 = np.array([0.0, 0.0])
+    h2 = np.array([-math.sqrt(L * L - gap_y * gap_y), gap_y])  # body 1 has chord L
+    xy = np.array([[h1 + np.array([L, 0.0]), h1, h2, h2 + np.array([L + shift, 0.0])]])
+    return f, xy
+
+
+@pytest.mark.parametrize("gap_y", [0.25, 0.30, 0.31, 0.5])
+def test_sigma_zero_recovers_exact_test(gap_y):
+    f, xy = _u_turn(gap_y)
+    sep = C.pair_separation(xy, f, [0], [2])[0, 0]
+    expected = 1.0 if sep <= 0 else 0.0
+    p, _ = C.collision_probability(xy, f, 0.0, pairs=[(0, 2)])
+    assert p[0] == expected
+    pm, se = C.collision_probability_mc(xy, f, 0.0, pairs=[(0, 2)], n_samples=50)
+    assert pm[0] == expected and se[0] == 0.0
+
+
+@pytest.mark.parametrize("gap_y,sigma", [(0.32, 0.01), (0.33, 0.01), (0.35, 0.02), (0.305, 0.005)])
+def test_closed_form_agrees_with_monte_carlo_face_to_face(gap_y, sigma):
+    f, xy = _u_turn(gap_y)
+    p_cf, pair = C.collision_probability(xy, f, sigma)
+    p_mc, se = C.collision_probability_mc(xy, f, sigma, n_samples=20000, seed=1)
+    assert tuple(pair[0]) == (0, 2)
+    assert 0.01 < p_mc[0] < 0.99
+    assert abs(p_cf[0] - p_mc[0]) <= 4 * se[0] + 0.01
+
+
+def test_monte_carlo_is_reproducible_and_seed_dependent():
+    f, xy = _u_turn(0.32)
+    a = C.collision_probability_mc(xy, f, 0.01, n_samples=3000, seed=7)
+    b = C.collision_probability_mc(xy, f, 0.01, n_samples=3000, seed=7)
+    c = C.collision_probability_mc(xy, f, 0.01, n_samples=3000, seed=8)
+    assert a[0][0] == b[0][0]
+    assert a[0][0] != c[0][0]
+    ps = C.collision_probability_mc(xy, f, 0.01, n_samples=300, seed=7, method="pointset", density=40.0)
+    assert abs(ps[0][0] - a[0][0]) < 0.15
+
+
+def test_probability_rejects_negative_sigma():
+    f, xy = _u_turn(0.32)
+    with pytest.raises(InputError, match="sigma"):
+        C.collision_probability(xy, f, -0.01)
+    with pytest.raises(InputError, match="sigma"):
+        C.collision_probability_mc(xy, f, -1e-9)
+    with pytest.raises(InputError, match="n_samples"):
+        C.collision_probability_mc(xy, f, 0.01, n_samples=0)
+
+
+def test_probability_decreases_with_gap():
+    ps = [C.collision_probability(_u_turn(g)[1], _u_turn(g)[0], 0.01)[0][0] for g in (0.30, 0.31, 0.32, 0.34, 0.4)]
+    assert ps[0] >= 0.5
+    assert all(b <= a for a, b in itertools.pairwise(ps))
+    assert ps[-1] < 1e-9
