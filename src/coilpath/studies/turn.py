@@ -110,6 +110,12 @@ def turnaround_geometry(
     Turnaround
         Frozen; ``summary()`` gives ``length_m, radii_m, entry_m, exit_m, join_m,
         centres_m, sweeps_rad`` (and the entry and largest radius).
+
+    Examples
+    --------
+    >>> g = turnaround_geometry(1.7, 4.5, 2.0)
+    >>> round(g.length, 6), [round(r, 6) for r in g.radii]
+    (13.621245, [3.005418, 1.502709])
     """
     return s_curve(pitch, turn_radius, ratio, entry_radius)
 
@@ -135,6 +141,13 @@ class TurnMotionResult:
     path : CompositePath
     lead_speed : float
         m/s.
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> r = turn_motion(Formation(bench_dragon().bodies[:5]), t_start=-2.0, t_end=2.0)
+    >>> r.summary()["handles"], r.t.tolist()
+    (6, [-2.0, -1.0, 0.0, 1.0, 2.0])
     """
 
     state: ChainState
@@ -196,6 +209,13 @@ def turn_motion(
     InputError
         On a parameter out of range, including a turning (entry) radius too small
         for the longest link (:func:`coilpath.turn.geometry.minimum_turn_radius`).
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> r = turn_motion(Formation(bench_dragon().bodies[:5]), t_start=-1.0, t_end=20.0, dt=7.0)
+    >>> r.state.segment[:, 0].tolist()  # the lead on the in-spiral, arc 1, arc 2, the out-spiral
+    [0, 1, 2, 3]
     """
     formation, v, turn, cost = _turn_motion_plan(
         formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt
@@ -245,6 +265,14 @@ def turn_motion_cost(
     handle-steps ``times × handles`` at the measured placement throughput.
     ``field`` is ``"dt"`` (below 1 s) or the window end further from the entry
     (``"t_start"`` / ``"t_end"``) for too many times, ``"formation"`` for too many bodies.
+
+    Examples
+    --------
+    >>> c = turn_motion_cost()
+    >>> c.field, c.what
+    ('formation', 'placing 201 times × 224 handles')
+    >>> turn_motion_cost(dt=0.01).field
+    'dt'
     """
     return _turn_motion_plan(formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt)[-1]
 
@@ -273,6 +301,13 @@ class TurnClearanceResult:
     window_m : tuple of 2 floats
         Lead arc window (m).
     turn : Turnaround
+
+    Examples
+    --------
+    >>> from coilpath.turn.geometry import s_curve
+    >>> c = TurnClearanceResult(0.279, 18.5, (0, 16), 0.88, (-5.0, 340.0), s_curve(1.7))
+    >>> c.collision_free, c.summary()["pair"]
+    (True, [0, 16])
     """
 
     min_clearance_m: float
@@ -335,6 +370,13 @@ def turn_clearance(
     Returns
     -------
     TurnClearanceResult
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> c = turn_clearance(Formation(bench_dragon().bodies[:10]), scan_step=0.5)
+    >>> c.collision_free, c.min_speed_ratio > 0
+    (True, True)
     """
     formation, turn, step, margin, n_refine, xtol, clearance_fn, cost = _clearance_plan(
         formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
@@ -397,6 +439,11 @@ def turn_clearance_cost(
     The same validation (and errors) as :func:`turn_clearance`; placements and exact
     clearances (:func:`coilpath.collision.clearance_cost`) of the whole formation at
     every scan position and about 30 per refined minimum.
+
+    Examples
+    --------
+    >>> turn_clearance_cost().field
+    'formation'
     """
     return _clearance_plan(
         formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
@@ -429,6 +476,12 @@ class EntryRadiusRow:
         Lead arc position of the minimum clearance (m).
     pair : tuple of 2 ints
         Bodies of the minimum clearance.
+
+    Examples
+    --------
+    >>> row = EntryRadiusRow(4.3, 12.99, (2.87, 1.44), 4.3, True, True, 0.5, -0.01, 20.0, (0, 9))
+    >>> row.collision_free, row.feasible  # the bodies overlap: not feasible
+    (False, False)
     """
 
     entry_radius: float
@@ -481,6 +534,13 @@ class EntryRadiusStudy:
     shortest : EntryRadiusRow or None
         Shortest feasible turn of the family (refined between the grid points that
         bracket the feasibility boundary), None if no entry radius is feasible.
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> s = entry_radius_study(Formation(bench_dragon().bodies[:6]), entry_radii=(4.3,), scan_step=1.0)
+    >>> [r.feasible for r in s.rows], round(s.link_bound, 6), s.shortest.entry_radius
+    ([True], 4.281459, 4.3)
     """
 
     rows: tuple[EntryRadiusRow, ...]
@@ -559,6 +619,13 @@ def entry_radius_study(
     ------
     InputError
         An entry radius outside ``(0, R]`` or another parameter out of range.
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> s = entry_radius_study(Formation(bench_dragon().bodies[:6]), entry_radii=(4.5, 4.2), scan_step=1.0, rtol=1e-3)
+    >>> [r.link_fits for r in s.rows], round(s.shortest.entry_radius, 6)  # the link bound decides
+    ([True, False], 4.281459)
     """
     formation, radii, rtol, cost = _entry_plan(
         formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn
@@ -639,5 +706,11 @@ def entry_radius_study_cost(
     The same validation (and errors) as :func:`entry_radius_study`: one
     :func:`turn_clearance` per entry radius, and with ``refine`` the bisection
     steps down to ``rtol`` on the widest gap between radii.
+
+    Examples
+    --------
+    >>> c = entry_radius_study_cost(entry_radii=(4.5, 4.3), refine=False)
+    >>> c.what.startswith("2 clearance scans")
+    True
     """
     return _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn)[-1]

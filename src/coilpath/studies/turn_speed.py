@@ -9,7 +9,9 @@ speed-ratio profile of every handle that the speed-ratio figure draws.
 
 Examples
 --------
->>> r = max_lead_speed(n_profile=0)
+>>> from coilpath.formation import Formation, bench_dragon
+>>> head = Formation(bench_dragon().bodies[:8])  # the echelon's first links hold its peak
+>>> r = max_lead_speed(head, speed_limit=2.0, n_profile=0)
 >>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle
 (1.246266, 1.604793, 3)
 """
@@ -90,6 +92,13 @@ class MaxLeadSpeedResult:
     profile_ratio : ndarray, shape (M, H)
         Speed ratio ``v_k / v_lead`` of every handle at ``profile_s`` (what the
         speed-ratio figure draws).
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> r = max_lead_speed(Formation(bench_dragon().bodies[:8]), n_profile=50)
+    >>> r.summary()["handle"], r.profile_s.shape, r.profile_ratio.shape
+    (3, (50,), (50, 9))
     """
 
     speed_mps: float
@@ -292,6 +301,13 @@ def max_lead_speed(
     ------
     InputError
         ``speed_limit <= 0`` or another parameter out of range.
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> r = max_lead_speed(Formation(bench_dragon().bodies[:8]), n_profile=0)
+    >>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle  # the peak is in the first links
+    (1.246266, 1.604793, 3)
     """
     plan = _max_speed_plan(
         formation,

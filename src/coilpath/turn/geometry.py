@@ -118,6 +118,12 @@ class Turnaround:
     inside : bool
         Whether the S-curve stays inside the turning circle, ``max_radius <= R``
         (to 1e-12 relative).
+
+    Examples
+    --------
+    >>> t = s_curve(1.7)
+    >>> [round(s, 6) for s in t.joints], t.summary()["radii_m"] == list(t.radii)
+    ([0.0, 9.08083, 13.621245], True)
     """
 
     pitch: float

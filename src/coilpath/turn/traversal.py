@@ -26,9 +26,8 @@ Examples
 --------
 >>> from coilpath.formation import Formation
 >>> from coilpath.turn.geometry import s_curve
->>> f = Formation.uniform(4, 2.0, 0.3, 0.275)
->>> paths, s_a, s_b = traversal(s_curve(1.7), f, 5.0)
->>> s_a, round(s_b, 3)
+>>> paths, s_a, s_b = traversal(s_curve(1.7), Formation.uniform(4, 2.0, 0.3, 0.275), 5.0)
+>>> s_a, round(s_b, 3)  # the lead's window: from 5 m before the entry until the tail is 5 m past the exit
 (-5.0, 24.442)
 """
 
@@ -89,7 +88,15 @@ ClearanceFn = Callable[[ChainState, Formation], Any]
 
 
 class TurnCurve(Protocol):
-    """What the engine needs of a turn curve (a Turnaround or a Design)."""
+    """What the engine needs of a turn curve (a Turnaround or a Design).
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> from coilpath.turn.geometry import s_curve
+    >>> [round(c.s_exit, 6) for c in (s_curve(1.7), s_curve_design())]  # both are turn curves
+    [13.621245, 13.621245]
+    """
 
     @property
     def s_exit(self) -> float: ...
@@ -236,6 +243,14 @@ def _check_paths(paths: TurnPaths) -> TurnPaths:
     if not isinstance(paths, TurnPaths):
         raise InputError("paths", "a TurnPaths (see turn_paths)", type(paths).__name__)
     return paths
+
+
+def _check_scan(paths: TurnPaths, formation: Formation | None, s_a: float, s_b: float, step: float):
+    """The arguments every scan of lead positions shares, checked: paths, formation, window, spacing."""
+    s_a, s_b = check_finite("s_a", s_a), check_finite("s_b", s_b)
+    if not s_a < s_b:
+        raise InputError("s_b", f"> s_a = {s_a:g} m", s_b)
+    return _check_paths(paths), _formation(formation), s_a, s_b, check_positive("step", step, "m")
 
 
 def place_on_turn(
@@ -497,12 +512,7 @@ def peak_speed_ratio(
     >>> round(peak, 6), round(at, 6), handle
     (1.074291, 13.936284, 4)
     """
-    paths = _check_paths(paths)
-    formation = _formation(formation)
-    s_a, s_b = check_finite("s_a", s_a), check_finite("s_b", s_b)
-    if not s_a < s_b:
-        raise InputError("s_b", f"> s_a = {s_a:g} m", s_b)
-    step = check_positive("step", step, "m")
+    paths, formation, s_a, s_b, step = _check_scan(paths, formation, s_a, s_b, step)
     n_candidates = check_int("n_candidates", n_candidates, 1, MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
     n = max(3, math.ceil((s_b - s_a) / step) + 1)
@@ -566,6 +576,11 @@ class ClearanceScan:
         Bodies of the minimum.
     min_speed_ratio : float
         Smallest handle speed ratio over the scan (<= 0: the chain cannot follow).
+
+    Examples
+    --------
+    >>> ClearanceScan(0.28, 18.7, (0, 16), 0.9).pair
+    (0, 16)
     """
 
     min_clearance: float
@@ -611,20 +626,15 @@ def clearance_scan(
 
     Examples
     --------
-    >>> from coilpath.formation import Formation
     >>> from coilpath.turn.geometry import s_curve
-    >>> f = Formation.uniform(8, 2.0, 0.3, 0.275)
-    >>> paths, s_a, s_b = traversal(s_curve(1.7), f, 5.0)
-    >>> c = clearance_scan(paths, f, s_a, s_b, step=0.5)
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> head = Formation(bench_dragon().bodies[:8])
+    >>> paths, s_a, s_b = traversal(s_curve(1.7), head, 5.0)
+    >>> c = clearance_scan(paths, head, s_a, s_b, step=0.5)
     >>> c.min_clearance > 0.0, c.min_speed_ratio > 0.0
     (True, True)
     """
-    paths = _check_paths(paths)
-    formation = _formation(formation)
-    s_a, s_b = check_finite("s_a", s_a), check_finite("s_b", s_b)
-    if not s_a < s_b:
-        raise InputError("s_b", f"> s_a = {s_a:g} m", s_b)
-    step = check_positive("step", step, "m")
+    paths, formation, s_a, s_b, step = _check_scan(paths, formation, s_a, s_b, step)
     n_refine = check_int("n_refine", n_refine, 1, MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
     fn = default_clearance() if clearance_fn is None else clearance_fn

@@ -84,6 +84,12 @@ class DesignContext:
     the speed ratio ``v_m / v_lead`` when handle ``m`` is at ``steady_offsets[i]`` past the
     out-spiral's crossing of the region radius and everything ahead is on the out-spiral
     (design-independent), ``lead_offset[m, i]`` the lead's position there.
+
+    Examples
+    --------
+    >>> ctx = make_context()
+    >>> ctx.n_bodies, ctx.region_radius, ctx.n_objectives
+    (223, 5.5, 1)
     """
 
     pitch: float
@@ -182,6 +188,12 @@ def make_context(
     n_steady : int, default 32
         Chain configurations per period of the steady phase (lead-phase resolution
         ``≈ 1.65 m / n_steady`` of lead travel).
+
+    Examples
+    --------
+    >>> ctx = make_context(objective="pareto", lead_speed=1.2)
+    >>> ctx.n_objectives, ctx.prefactor.shape
+    (2, (224, 32))
     """
     formation = bench_dragon() if formation is None else formation
     _uniform_rest(formation)
@@ -274,6 +286,13 @@ class FastEvaluation:
         Smallest link speed ratio ``v_{k+1}/v_k`` on the traversal.
     simulated : bool
         False when the design was screened out (outside the circle) or could not be followed.
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> fe = fast_evaluate(s_curve_design(), make_context())
+    >>> round(fe.admissible_speed(2.0), 4)
+    1.2463
     """
 
     length: float
@@ -325,6 +344,13 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
     products of link ratios times the out-spiral prefactor of ``ctx``; the peak is refined
     locally. Contacts: exact SAT on all non-neighbour pairs in the region (broad phase on
     centre distance).
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> fe = fast_evaluate(s_curve_design(), make_context())
+    >>> fe.simulated, round(fe.peak_ratio, 5), round(fe.min_clearance, 5)  # exact: 1.604793, 0.279043
+    (True, 1.60479, 0.27905)
     """
     R = ctx.turn_radius
     length, rmax = design.length, design.max_radius
@@ -513,6 +539,13 @@ class ChunkResult:
         Constraints, feasible when ``<= 0`` (see the module notes).
     info : ndarray, shape (n, 6)
         ``length, admissible speed, peak ratio, min clearance, min link ratio, max radius``.
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.operators import initial_population
+    >>> r = evaluate_chunk(initial_population(3, seed=0), make_context())
+    >>> r.F.shape, r.G.shape, r.info.shape
+    ((3, 1), (3, 4), (3, 6))
     """
 
     F: FloatArray
@@ -540,6 +573,13 @@ def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
     Returns
     -------
     ChunkResult
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_genes
+    >>> r = evaluate_chunk(s_curve_genes()[None], make_context(objective="speed"))
+    >>> round(-float(r.F[0, 0]), 4)  # the admissible lead speed (m/s), minimised as its negative
+    1.2463
     """
     X = np.atleast_2d(np.asarray(genes, dtype=float))
     n = X.shape[0]

@@ -37,16 +37,8 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 from ...errors import InputError
 from ...formation import Formation, bench_dragon
-from .fast import (
-    N_CONSTRAINTS,
-    OBJECTIVES,
-    ChunkResult,
-    DesignContext,
-    FastEvaluation,
-    evaluate_chunk,
-    fast_evaluate,
-    make_context,
-)
+from . import fast
+from .fast import DesignContext, FastEvaluation, evaluate_chunk, fast_evaluate, make_context
 from .genes import GENE_LOWER, GENE_UPPER, N_GENES, decode, s_curve_design
 from .operators import ElitistReplacement, RouletteWheelSelection, SCurveSampling, feasibility_first_order
 from .verify import DesignEvaluation, verify_design
@@ -69,7 +61,7 @@ FloatArray = NDArray[np.float64]
 ALGORITHMS = ("paper", "default")
 
 #: ``map_fn(func, chunks)``: evaluates ``func`` on every chunk, results in order.
-MapFn = Callable[[Callable[..., ChunkResult], list], Iterable[ChunkResult]]
+MapFn = Callable[[Callable[..., fast.ChunkResult], list], Iterable[fast.ChunkResult]]
 
 
 class DesignProblem(Problem):
@@ -78,11 +70,19 @@ class DesignProblem(Problem):
     ``map_fn(func, chunks)`` (e.g. ``concurrent.futures.Executor.map`` or a Dask client's
     map + gather, order-preserving) evaluates :func:`evaluate_chunk` over population
     chunks; default: in process.
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.fast import make_context
+    >>> from coilpath.turn.design.genes import s_curve_genes
+    >>> F, G = DesignProblem(make_context()).evaluate(s_curve_genes()[None], return_values_of=["F", "G"])
+    >>> round(float(F[0, 0]), 6), bool((G <= 0).all())
+    (13.621245, True)
     """
 
     def __init__(self, ctx: DesignContext, map_fn: MapFn | None = None, chunk_size: int = 64) -> None:
         super().__init__(
-            n_var=N_GENES, n_obj=ctx.n_objectives, n_ieq_constr=N_CONSTRAINTS, xl=GENE_LOWER, xu=GENE_UPPER
+            n_var=N_GENES, n_obj=ctx.n_objectives, n_ieq_constr=fast.N_CONSTRAINTS, xl=GENE_LOWER, xu=GENE_UPPER
         )
         self.ctx = ctx
         self.map_fn = map_fn
@@ -102,7 +102,14 @@ class DesignProblem(Problem):
 
 
 def design_problem(ctx: DesignContext, map_fn: MapFn | None = None) -> DesignProblem:
-    """The pymoo :class:`~pymoo.core.problem.Problem` of a context."""
+    """The pymoo :class:`~pymoo.core.problem.Problem` of a context.
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.fast import make_context
+    >>> design_problem(make_context(objective="pareto")).n_obj
+    2
+    """
     return DesignProblem(ctx, map_fn)
 
 
@@ -133,21 +140,8 @@ def default_algorithm(pop_size: int, n_obj: int, sampling=None) -> GA | NSGA2:
     >>> type(default_algorithm(10, 2)).__name__
     'NSGA2'
     """
-    if n_obj == 2:
-        return NSGA2(
-            pop_size=pop_size,
-            sampling=sampling,
-            crossover=SBX(prob=0.9, eta=15),
-            mutation=PM(eta=20),
-            eliminate_duplicates=True,
-        )
-    return GA(
-        pop_size=pop_size,
-        sampling=sampling,
-        crossover=SBX(prob=0.9, eta=15),
-        mutation=PM(eta=20),
-        eliminate_duplicates=True,
-    )
+    operators = {"crossover": SBX(prob=0.9, eta=15), "mutation": PM(eta=20), "eliminate_duplicates": True}
+    return (NSGA2 if n_obj == 2 else GA)(pop_size=pop_size, sampling=sampling, **operators)
 
 
 @dataclass(frozen=True)
@@ -167,6 +161,15 @@ class Progress:
         Evaluations so far.
     best_genes : tuple of floats
         Genes of the best individual (feasibility first), or () if unknown.
+
+    Examples
+    --------
+    >>> seen = []
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> _ = design_turnaround(Formation(bench_dragon().bodies[:12]), population=4, generations=2, n_verify=1,
+    ...                       scan_step=0.5, callback=seen.append)
+    >>> [(p.generation, p.n_generations, p.n_evaluations) for p in seen]
+    [(1, 2, 4), (2, 2, 8)]
     """
 
     generation: int
@@ -264,6 +267,14 @@ class DesignResult:
     settings : dict
         Inputs of the run.
     n_evaluations : int
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> f = Formation(bench_dragon().bodies[:12])
+    >>> r = design_turnaround(f, population=4, generations=1, n_verify=1, scan_step=0.5)
+    >>> sorted(r.summary())[:4], round(r.baseline.length, 6)
+    (['baseline_s_curve', 'best', 'best_fast', 'dominates_baseline'], 13.621245)
     """
 
     best: DesignEvaluation
@@ -332,15 +343,15 @@ def _check_int(name: str, value: Any, lo: int) -> int:
 def design_turnaround(
     formation: Formation | None = None,
     *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    speed_limit: float = 2.0,
-    lead_speed: float = 1.0,
     objective: str = "length",
     algorithm: str = "paper",
     population: int = 1000,
     generations: int = 50,
     seed: int = 0,
+    pitch: float = 1.7,
+    turn_radius: float = 4.5,
+    speed_limit: float = 2.0,
+    lead_speed: float = 1.0,
     callback: Callable[[Progress], Any] | None = None,
     map_fn: MapFn | None = None,
     n_verify: int = 3,
@@ -358,12 +369,6 @@ def design_turnaround(
     ----------
     formation : Formation, optional
         Default: the 223-agent echelon (bodies 1.. must be identical).
-    pitch, turn_radius : float, default 1.7, 4.5
-        m.
-    speed_limit : float, default 2
-        Largest handle speed (m/s).
-    lead_speed : float, default 1
-        Lead speed at which every handle must stay under the limit (m/s).
     objective : {"length", "speed", "pareto"}
         Minimise the turn length, maximise the admissible lead speed, or both (NSGA-II
         front; with ``algorithm="paper"`` the paper's GA is single-objective, so
@@ -379,6 +384,12 @@ def design_turnaround(
         >= 1 (the initial population is generation 1).
     seed : int, default 0
         Same seed → the same result, bit for bit (the evaluation is deterministic).
+    pitch, turn_radius : float, default 1.7, 4.5
+        m.
+    speed_limit : float, default 2
+        Largest handle speed (m/s).
+    lead_speed : float, default 1
+        Lead speed at which every handle must stay under the limit (m/s).
     callback : callable, optional
         Called with a :class:`Progress` after every generation.
     map_fn : callable, optional
@@ -397,8 +408,8 @@ def design_turnaround(
         result is bit for bit the same as in process).
     seeded_fraction : float, default 0.1
         Fraction of the initial population that are S-curve variants
-        (:func:`~coilpath.turn.design.operators.initial_population`); 0 for a purely random start as in
-        the paper.
+        (:func:`~coilpath.turn.design.operators.initial_population`); 0 for a purely
+        random start as in the paper.
 
     Returns
     -------
@@ -409,12 +420,20 @@ def design_turnaround(
     InputError
         ``population < 2``, ``generations < 1``, an unknown objective or algorithm, or
         another parameter out of range.
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> f = Formation(bench_dragon().bodies[:12])  # a short chain: the example runs in well under a second
+    >>> r = design_turnaround(f, population=4, generations=1, seed=0, n_verify=1, scan_step=0.5, seeded_fraction=0.5)
+    >>> r.best.feasible, r.n_evaluations, round(r.best.length, 6), r.dominates_baseline
+    (True, 4, 12.664365, True)
     """
     pop = _check_int("population", population, 2)
     gens = _check_int("generations", generations, 1)
     n_verify = _check_int("n_verify", n_verify, 1)
     seed = _check_int("seed", seed, 0)
-    if objective not in OBJECTIVES:
+    if objective not in fast.OBJECTIVES:
         raise InputError("objective", "one of 'length', 'speed', 'pareto'", objective)
     if algorithm not in ALGORITHMS:
         raise InputError("algorithm", "one of 'paper', 'default'", algorithm)
@@ -432,31 +451,43 @@ def design_turnaround(
         table_step=table_step,
     )
     workers = _check_int("workers", workers, 1)
+    run = functools.partial(
+        _run,
+        ctx,
+        formation,
+        algorithm=algorithm,
+        population=pop,
+        generations=gens,
+        seed=seed,
+        callback=callback,
+        n_verify=n_verify,
+        scan_step=scan_step,
+        seeded_fraction=seeded_fraction,
+    )
     if workers > 1 and map_fn is None:
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(workers) as pool:
-            return design_turnaround(
-                formation,
-                pitch=pitch,
-                turn_radius=turn_radius,
-                speed_limit=speed_limit,
-                lead_speed=lead_speed,
-                objective=objective,
-                algorithm=algorithm,
-                population=population,
-                generations=generations,
-                seed=seed,
-                callback=callback,
-                map_fn=pool.map,
-                n_verify=n_verify,
-                scan_step=scan_step,
-                clearance_margin=clearance_margin,
-                region_margin=region_margin,
-                n_steady=n_steady,
-                table_step=table_step,
-                seeded_fraction=seeded_fraction,
-            )
+            return run(map_fn=pool.map)
+    return run(map_fn=map_fn)
+
+
+def _run(
+    ctx: DesignContext,
+    formation: Formation,
+    *,
+    algorithm: str,
+    population: int,
+    generations: int,
+    seed: int,
+    callback: Callable[[Progress], Any] | None,
+    map_fn: MapFn | None,
+    n_verify: int,
+    scan_step: float,
+    seeded_fraction: float,
+) -> DesignResult:
+    """The GA on a validated context, then the exact verification (see :func:`design_turnaround`)."""
+    pop, gens, objective = population, generations, ctx.objective
     problem = DesignProblem(ctx, map_fn)
     X0 = SCurveSampling(seed, pitch=ctx.pitch, turn_radius=ctx.turn_radius, seeded_fraction=seeded_fraction)
     if algorithm == "paper" and ctx.n_objectives == 1:

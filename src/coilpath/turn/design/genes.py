@@ -200,6 +200,12 @@ class Design:
         Turn length (m).
     max_radius : float
         Largest distance of the curve from the origin (m).
+
+    Examples
+    --------
+    >>> d = decode([0.87, 0.3, -0.2, 2.9, 0.9, -0.2, -0.8, -1.2, 1.8, 0.5])
+    >>> d.n_via, len(d.segments), d.inside, round(d.length, 6) == round(d.s_exit, 6)
+    (2, 6, True, True)
     """
 
     genes: tuple[float, ...]
@@ -292,6 +298,16 @@ def decode(genes: ArrayLike, *, pitch: float = 1.7, turn_radius: float = 4.5) ->
     InputError
         A gene outside its bounds (the message names the gene and its range), or a
         bad pitch / radius.
+
+    Examples
+    --------
+    >>> d = decode(s_curve_genes())
+    >>> round(d.length, 6), round(d.max_radius, 9)
+    (13.621245, 4.5)
+    >>> decode(GENE_UPPER + 1.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: genes[0] (entry_radius_fraction) = 2.0 is out of range: allowed [0.6, 1]
     """
     g = _check_genes(genes)
     p = check_positive("pitch", pitch, "m")
@@ -359,6 +375,12 @@ def s_curve_genes(pitch: float = 1.7, turn_radius: float = 4.5, ratio: float = 2
     Returns
     -------
     ndarray, shape (10,)
+
+    Examples
+    --------
+    >>> g = s_curve_genes(ratio=2.0)
+    >>> round(float(g[0]), 6), round(float(g[8]), 6)  # R'/R, and ln k on the middle biarc
+    (1.0, 0.693147)
     """
     turn = s_curve(pitch, turn_radius, ratio, entry_radius)
     R = turn.turn_radius
@@ -386,5 +408,11 @@ def s_curve_genes(pitch: float = 1.7, turn_radius: float = 4.5, ratio: float = 2
 
 
 def s_curve_design(pitch: float = 1.7, turn_radius: float = 4.5, ratio: float = 2.0, entry_radius=None) -> Design:
-    """The S-curve as a :class:`Design` (decoded from :func:`s_curve_genes`)."""
+    """The S-curve as a :class:`Design` (decoded from :func:`s_curve_genes`).
+
+    Examples
+    --------
+    >>> sorted({round(s.radius, 6) for s in s_curve_design().segments})  # the six arcs lie on the two circles
+    [1.502709, 3.005418]
+    """
     return decode(s_curve_genes(pitch, turn_radius, ratio, entry_radius), pitch=pitch, turn_radius=turn_radius)

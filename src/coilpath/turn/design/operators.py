@@ -39,7 +39,13 @@ FloatArray = NDArray[np.float64]
 
 
 def feasibility_first_order(F: FloatArray, cv: FloatArray) -> NDArray[np.intp]:
-    """Indices best first: feasible by objective, then infeasible by constraint violation."""
+    """Indices best first: feasible by objective, then infeasible by constraint violation.
+
+    Examples
+    --------
+    >>> feasibility_first_order(np.array([[3.0], [1.0], [0.5]]), np.array([0.0, 0.0, 2.0])).tolist()
+    [1, 0, 2]
+    """
     return np.lexsort((F[:, 0], cv))
 
 
@@ -52,6 +58,14 @@ class RouletteWheelSelection(Selection):
     ``w_floor · cv_min / cv`` with ``w_floor`` below the smallest feasible weight, so
     every feasible individual outweighs every infeasible one. Parents are drawn with
     replacement with probability ``w / Σw``.
+
+    Examples
+    --------
+    >>> from pymoo.core.population import Population
+    >>> pop = Population.new(X=np.zeros((3, 10)), F=np.array([[1.0], [2.0], [3.0]]), CV=np.zeros((3, 1)))
+    >>> idx = RouletteWheelSelection().do(None, pop, 1000, 1, to_pop=False, random_state=np.random.default_rng(0))
+    >>> np.bincount(idx.ravel()).tolist()  # weights 2.1 : 1.1 : 0.1
+    [615, 352, 33]
     """
 
     def _do(self, problem, pop, n_select, n_parents, *args, random_state=None, **kwargs):
@@ -76,7 +90,18 @@ class RouletteWheelSelection(Selection):
 
 class ElitistReplacement(Survival):
     """Generational replacement with elitism (the paper): the offspring replace the
-    parents, except that the ``n_elite`` best parents (feasibility first) survive."""
+    parents, except that the ``n_elite`` best parents (feasibility first) survive.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from pymoo.core.population import Population
+    >>> from pymoo.core.problem import Problem
+    >>> pop = Population.new(X=np.zeros((4, 10)), F=np.array([[2.0], [1.0], [5.0], [3.0]]), CV=np.zeros((4, 1)))
+    >>> out = ElitistReplacement().do(Problem(n_var=10), pop, n_survive=2, algorithm=SimpleNamespace(pop=pop[:2]))
+    >>> out.get("F").ravel().tolist()  # the best parent, then the best offspring
+    [1.0, 3.0]
+    """
 
     def __init__(self, n_elite: int = 1) -> None:
         super().__init__(filter_infeasible=False)
@@ -111,6 +136,12 @@ def initial_population(
     Returns
     -------
     ndarray, shape (n, 10)
+
+    Examples
+    --------
+    >>> X = initial_population(10, seed=0)
+    >>> X.shape, round(float(X[0, 0]), 3)  # one S-curve variant first (10 %), R'/R in [0.9, 1]
+    ((10, 10), 0.923)
     """
     rng = np.random.default_rng(seed)
     X = GENE_LOWER + rng.random((n, N_GENES)) * (GENE_UPPER - GENE_LOWER)

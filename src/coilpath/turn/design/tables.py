@@ -37,7 +37,15 @@ FloatArray = NDArray[np.float64]
 
 
 class CubicHermite:
-    """Piecewise cubic Hermite interpolant, coefficients per interval (values (n,) or (n, c))."""
+    """Piecewise cubic Hermite interpolant, coefficients per interval (values (n,) or (n, c)).
+
+    Examples
+    --------
+    >>> x = np.array([0.0, 1.0, 2.0])
+    >>> c = CubicHermite(x, x**3, 3 * x**2)  # exact on a cubic
+    >>> c(np.array([0.5, 1.5])).tolist()
+    [0.125, 3.375]
+    """
 
     __slots__ = ("c0", "c1", "c2", "c3", "xk")
 
@@ -80,7 +88,16 @@ def _hermite(xk: FloatArray, yk: FloatArray, dk: FloatArray, x: FloatArray, deri
 
 @dataclass
 class CurveTable:
-    """Exact points and unit tangents of a path at knots (uniform spacing ``h`` plus the joints)."""
+    """Exact points and unit tangents of a path at knots (uniform spacing ``h`` plus the joints).
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> path = s_curve_design().path(20.0, 20.0)
+    >>> ct = CurveTable.build(path, -10.0, 20.0, 0.1)
+    >>> bool(np.allclose(ct.point(np.array([3.33])), path.point([3.33]), atol=1e-6))
+    True
+    """
 
     s0: float
     h: float
@@ -114,7 +131,15 @@ class CurveTable:
 
 @dataclass
 class FollowerMap:
-    """Follower map ``s_rear = F(s_front)`` at chord ``L`` and link speed ratio ``ρ = F'``, tabulated."""
+    """Follower map ``s_rear = F(s_front)`` at chord ``L`` and link speed ratio ``ρ = F'``, tabulated.
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> f = follower_map(CurveTable.build(s_curve_design().path(20.0, 20.0), -15.0, 30.0, 0.1), -5.0, 25.0, 1.65)
+    >>> round(float(f(np.array([-2.0]))[0]), 6)  # on the in-spiral: the chord is 1.65 m, the arc a little longer
+    -3.658748
+    """
 
     sf: FloatArray  # front knots
     sr: FloatArray  # rear positions
@@ -177,6 +202,34 @@ def _rear(ct: CurveTable, sf: FloatArray, pf: FloatArray, L: float):
 
 
 def follower_map(ct: CurveTable, lo: float, hi: float, L: float) -> FollowerMap:
+    """Tabulate the follower map of links of chord ``L`` for front positions in ``[lo, hi]``.
+
+    Knots: the table's uniform knots in the range, its joints, and the fronts whose rear
+    hinge is on a joint (where ``F''`` has a kink). The rear hinge of every knot is the
+    first point behind at chord ``L`` on the Hermite curve; the speed ratio
+    ``ρ = (T_f·u)/(T_r·u)`` comes from the tangents. ``ok`` is False when a knot finds
+    no rear within reach, or the first root behind jumps (an increment inconsistent with
+    ``ρ``, or a rear moving backwards): the chain cannot follow the curve there.
+
+    Parameters
+    ----------
+    ct : CurveTable
+    lo, hi : float
+        Range of front positions (m), inside the table.
+    L : float
+        Chord (hinge-to-hinge length) of the links (m), > 0.
+
+    Returns
+    -------
+    FollowerMap
+
+    Examples
+    --------
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> f = follower_map(CurveTable.build(s_curve_design().path(20.0, 20.0), -15.0, 30.0, 0.1), -5.0, 25.0, 1.65)
+    >>> f.ok, bool(np.all(np.diff(f.sr) > 0))
+    (True, True)
+    """
     su = ct.s0 + ct.h * np.arange(ct.n)
     sf = su[(su >= lo) & (su <= hi)]
     j = ct.sk[(ct.sk > sf[0]) & (ct.sk < sf[-1])]

@@ -66,6 +66,14 @@ class DesignEvaluation:
         Handle speed ratios there.
     tightest_path_xy : ndarray, shape (K, 2)
         The path around it, 80 m of arc behind to 20 m ahead of the lead (m).
+
+    Examples
+    --------
+    >>> from coilpath.formation import Formation, bench_dragon
+    >>> from coilpath.turn.design.genes import s_curve_design
+    >>> e = verify_design(s_curve_design(), Formation(bench_dragon().bodies[:12]), scan_step=0.5)
+    >>> e.feasible, round(e.admissible_speed, 6), e.summary()["min_clearance_pair"]
+    (True, 1.246266, [0, 2])
     """
 
     design: Design
