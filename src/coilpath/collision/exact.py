@@ -391,11 +391,8 @@ def pair_separations(
 
     Parameters
     ----------
-    state : ChainState or array_like of shape (T, H, 2)
-        Handle positions (m).
-    formation : Formation
-    horizon : float, default 0.5
-        m, > 0, or ``inf``.
+    state, formation, horizon
+        As in :func:`clearance`.
 
     Returns
     -------
@@ -699,7 +696,7 @@ def clearance_chunked(
     Returns
     -------
     Clearance
-        ``value (T,)`` (m) and ``pair (T, 2)``.
+        The same as :func:`clearance` of the simulated states, bit for bit.
 
     Examples
     --------

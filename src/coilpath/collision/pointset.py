@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..formation import Formation
 from ..geometry import body_frames
 from ..kinematics import ChainState, format_count
-from .exact import candidate_pairs, check_state
+from .exact import FloatArray, IntArray, candidate_pairs, check_state
 
 __all__ = [
     "PointsetContact",
@@ -33,9 +33,6 @@ __all__ = [
     "pointset_overlap",
     "quaternion_z_rotation",
 ]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.intp]
 
 
 def quaternion_z_rotation(phi: ArrayLike) -> FloatArray:

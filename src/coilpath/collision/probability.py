@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.special import ndtr, owens_t
 
 from ..budget import Cost, require
@@ -20,13 +20,11 @@ from ..errors import InputError
 from ..formation import Formation
 from ..geometry import body_frames, rectangle_frames, sat_separation
 from ..kinematics import ChainState
-from .exact import PairSeparations, candidate_pairs, check_state, pair_separation
+from .exact import FloatArray, IntArray, PairSeparations, candidate_pairs, check_state, pair_separation
 from .pointset import body_points, pointset_grid, pointset_overlap
 
 __all__ = ["PROBABILITY_BATCH", "check_sigma", "collision_probability", "collision_probability_mc"]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.intp]
 
 _SQRT2 = math.sqrt(2.0)
 #: Pairs per batch of the closed-form collision probability (its gradients are 2 KiB a pair).
