@@ -53,7 +53,8 @@ from ..turn.traversal import (
     traversal_estimate,
     turn_paths,
 )
-from .trajectory import check_formation, window_field
+from .costing import arguments, same_parameters
+from .trajectory import blame, check_formation, window_field
 
 __all__ = [
     "DEFAULT_ENTRY_RADII",
@@ -74,11 +75,6 @@ __all__ = [
 DEFAULT_ENTRY_RADII = (4.5, 4.45, 4.4, 4.35, 4.3, 4.2815, 4.25, 4.2, 4.0)
 
 _MAX_ENTRY_RADII = 10_000  # most entry radii of one study
-
-
-def _blame(**factors: float) -> str:
-    """The parameter whose factor (its size over the default's) is largest: the one a user would change."""
-    return max(factors.items(), key=lambda kv: kv[1])[0]
 
 
 # ---------------------------------------------------------------------------
@@ -247,18 +243,8 @@ def _turn_motion_plan(formation, pitch, lead_speed, turn_radius, ratio, entry_ra
     return formation, v, turn, cost
 
 
-def turn_motion_cost(
-    formation: Formation | None = None,
-    *,
-    pitch: float = 1.7,
-    lead_speed: float = 1.0,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
-    entry_radius: float | None = None,
-    t_start: float = -100.0,
-    t_end: float = 100.0,
-    dt: float = 1.0,
-) -> Cost:
+@same_parameters(turn_motion)
+def turn_motion_cost(*args, **kwargs) -> Cost:
     """What :func:`turn_motion` with the same arguments would cost, without doing it.
 
     The same validation (and errors) as :func:`turn_motion`; the estimate is the
@@ -274,7 +260,7 @@ def turn_motion_cost(
     >>> turn_motion_cost(dt=0.01).field
     'dt'
     """
-    return _turn_motion_plan(formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt)[-1]
+    return _turn_motion_plan(**arguments(turn_motion, args, kwargs))[-1]
 
 
 # ---------------------------------------------------------------------------
@@ -387,8 +373,11 @@ def turn_clearance(
     return TurnClearanceResult(c.min_clearance, c.at_lead_s, c.pair, c.min_speed_ratio, (s_a, s_b), turn)
 
 
-def _clearance_plan(formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, fn):
+def _clearance_plan(
+    formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
+):
     formation = check_formation(formation)
+    fn = clearance_fn
     if fn is not None and not callable(fn):
         raise InputError("clearance_fn", "a function (state, formation) -> clearance", type(fn).__name__)
     fn = default_clearance() if fn is None else fn
@@ -412,7 +401,7 @@ def _turn_clearance_cost(formation: Formation, turn: Turnaround, margin: float, 
     H = formation.n_handles
     place = placement_cost(min(n, 501.0), H)
     cl = clearance_cost(min(n, 501.0), formation.n_bodies, CLEARANCE_HORIZON)
-    field = _blame(formation=H / 224.0, scan_step=0.1 / step, margin=margin / 5.0, n_refine=n_refine / 3.0)
+    field = blame(formation=H / 224.0, scan_step=0.1 / step, margin=margin / 5.0, n_refine=n_refine / 3.0)
     return Cost(
         bytes=place.bytes + cl.bytes,
         seconds=(place.seconds + cl.seconds) * (n / min(n, 501.0)),
@@ -421,19 +410,8 @@ def _turn_clearance_cost(formation: Formation, turn: Turnaround, margin: float, 
     )
 
 
-def turn_clearance_cost(
-    formation: Formation | None = None,
-    *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
-    entry_radius: float | None = None,
-    margin: float = 5.0,
-    scan_step: float = 0.1,
-    n_refine: int = 3,
-    xtol: float = 1e-6,
-    clearance_fn: ClearanceFn | None = None,
-) -> Cost:
+@same_parameters(turn_clearance)
+def turn_clearance_cost(*args, **kwargs) -> Cost:
     """What :func:`turn_clearance` with the same arguments would cost, without doing it.
 
     The same validation (and errors) as :func:`turn_clearance`; placements and exact
@@ -445,9 +423,7 @@ def turn_clearance_cost(
     >>> turn_clearance_cost().field
     'formation'
     """
-    return _clearance_plan(
-        formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
-    )[-1]
+    return _clearance_plan(**arguments(turn_clearance, args, kwargs))[-1]
 
 
 @dataclass(frozen=True)
@@ -689,18 +665,8 @@ def _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol,
     return formation, radii, rtol, cost
 
 
-def entry_radius_study_cost(
-    formation: Formation | None = None,
-    *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
-    entry_radii: Sequence[float] = DEFAULT_ENTRY_RADII,
-    refine: bool = True,
-    rtol: float = 1e-6,
-    scan_step: float = 0.1,
-    clearance_fn: ClearanceFn | None = None,
-) -> Cost:
+@same_parameters(entry_radius_study)
+def entry_radius_study_cost(*args, **kwargs) -> Cost:
     """What :func:`entry_radius_study` with the same arguments would cost, without doing it.
 
     The same validation (and errors) as :func:`entry_radius_study`: one
@@ -713,4 +679,4 @@ def entry_radius_study_cost(
     >>> c.what.startswith("2 clearance scans")
     True
     """
-    return _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn)[-1]
+    return _entry_plan(**arguments(entry_radius_study, args, kwargs))[-1]

@@ -45,7 +45,8 @@ from ..turn.traversal import (
     traversal,
     traversal_estimate,
 )
-from .trajectory import check_formation
+from .costing import arguments, same_parameters
+from .trajectory import blame, check_formation
 
 __all__ = ["MaxLeadSpeedResult", "max_lead_speed", "max_lead_speed_cost"]
 
@@ -57,11 +58,6 @@ _PROFILE_CHUNK = 100  # lead positions per placement call of the profile
 #: 0.6–0.8 of the estimate with factor 1 on the default run and on 1,002 handles; 1.2 keeps
 #: the estimate above the measured time.
 _SPEED_SCAN_FACTOR = 1.2
-
-
-def _blame(**factors: float) -> str:
-    """The parameter whose factor (its size over the default's) is largest: the one a user would change."""
-    return max(factors.items(), key=lambda kv: kv[1])[0]
 
 
 @dataclass(frozen=True)
@@ -146,7 +142,7 @@ def _speed_scan_cost(formation, turn, margin, step, n_candidates, xtol, field_st
     steps = n_grid * float(front.mean()) + refine + 20.0 * formation.n_handles
     per_chunk = min(n_grid, ENVELOPE_CHUNK / step + 1.0) * float(front.max())
     H = formation.n_handles
-    field = _blame(
+    field = blame(
         formation=H / 224.0,
         **{field_step: 0.25 / step},
         margin=margin / 5.0,
@@ -175,13 +171,13 @@ def _profile_cost(scan: Cost, n_profile: int, n_handles: int) -> Cost:
 
 
 def _max_speed_plan(
-    formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_cand, xtol, n_profile
+    formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_candidates, xtol, n_profile
 ):
     formation = check_formation(formation)
     limit = check_positive("speed_limit", speed_limit, "m/s")
     margin = check_positive("margin", margin, "m")
     step = check_positive("scan_step", scan_step, "m")
-    n_cand = check_int("n_candidates", n_cand, 1, MAX_CANDIDATES)
+    n_cand = check_int("n_candidates", n_candidates, 1, MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
     n_profile = check_int("n_profile", n_profile, 0, _MAX_PROFILE)
     turn = s_curve(pitch, turn_radius, ratio, entry_radius, link=formation.longest_link)
@@ -199,49 +195,6 @@ def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaroun
     # Chunks of lead positions keep the placement's working memory small; the table is (n, H).
     ratio = np.vstack([speed_profile(paths, formation, c) for c in np.array_split(s, math.ceil(n / _PROFILE_CHUNK))])
     return s, ratio
-
-
-def max_lead_speed_cost(
-    formation: Formation | None = None,
-    *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
-    speed_limit: float = 2.0,
-    entry_radius: float | None = None,
-    margin: float = 5.0,
-    scan_step: float = 0.25,
-    n_candidates: int = 4,
-    xtol: float = 1e-9,
-    n_profile: int = 1200,
-) -> Cost:
-    """What :func:`max_lead_speed` with the same arguments would cost, without doing it.
-
-    The same validation (and errors) as :func:`max_lead_speed`. The estimate counts
-    the handle placements of the coarse scan (only the handles that may be past the
-    entry, per 80 m chunk of lead positions) and of the refinement (33 points per
-    bracket shrink of 16×, ``n_candidates`` brackets) and of the ``n_profile`` lead
-    positions of the profile at the measured placement throughput.
-
-    Examples
-    --------
-    >>> c = max_lead_speed_cost()
-    >>> c.field, c.seconds < 5.0
-    ('formation', True)
-    """
-    return _max_speed_plan(
-        formation,
-        pitch,
-        turn_radius,
-        ratio,
-        speed_limit,
-        entry_radius,
-        margin,
-        scan_step,
-        n_candidates,
-        xtol,
-        n_profile,
-    ).cost
 
 
 def max_lead_speed(
@@ -339,3 +292,22 @@ def max_lead_speed(
         profile_s=profile_s,
         profile_ratio=profile_ratio,
     )
+
+
+@same_parameters(max_lead_speed)
+def max_lead_speed_cost(*args, **kwargs) -> Cost:
+    """What :func:`max_lead_speed` with the same arguments would cost, without doing it.
+
+    The same validation (and errors) as :func:`max_lead_speed`. The estimate counts
+    the handle placements of the coarse scan (only the handles that may be past the
+    entry, per 80 m chunk of lead positions) and of the refinement (33 points per
+    bracket shrink of 16×, ``n_candidates`` brackets) and of the ``n_profile`` lead
+    positions of the profile at the measured placement throughput.
+
+    Examples
+    --------
+    >>> c = max_lead_speed_cost()
+    >>> c.field, c.seconds < 5.0
+    ('formation', True)
+    """
+    return _max_speed_plan(**arguments(max_lead_speed, args, kwargs)).cost
