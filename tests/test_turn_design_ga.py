@@ -42,6 +42,7 @@ def test_tiny_run_end_to_end_and_reproducible(algorithm):
 
 
 def test_pareto_run_returns_its_non_dominated_front():
+    """A run that has a front must return it (the old test passed with ``front is None``)."""
     # population 16 × 3 generations, seed 0: a front of two feasible designs (fast evaluation).
     r = design_turnaround(population=16, generations=3, seed=0, objective="pareto", n_verify=2, scan_step=0.5)
     assert r.settings["objective"] == "pareto"

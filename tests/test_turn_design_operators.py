@@ -23,6 +23,7 @@ def _population(F, G):
 
 
 def test_roulette_selection_draws_in_proportion_to_the_weights():
+    """Each count within 5 σ of its binomial expectation (the old test ended with ``counts[3] >= 0``)."""
     # Feasible f = 1, 2, 3: weights (3 − f) + 0.05·2 = 2.1, 1.1, 0.1; the infeasible one gets
     # half the smallest feasible weight, 0.05 (its cv is the smallest cv).
     pop = _population([[1.0], [2.0], [3.0], [10.0]], [[-1.0], [-1.0], [-1.0], [5.0]])

@@ -45,6 +45,7 @@ def test_verification_is_what_the_studies_find():
 
 
 def test_infeasible_designs_judged():
+    """Each verdict for its own reason (the old test joined three conditions with "or")."""
     g = s_curve_genes().copy()
     g[1], g[3] = 1.0, 0.0  # leaves the circle
     ex = verify_design(decode(g), scan_step=0.5)
