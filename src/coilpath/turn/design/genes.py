@@ -366,7 +366,7 @@ def decode(genes: ArrayLike, *, pitch: float = 1.7, turn_radius: float = 4.5) ->
 
 
 def s_curve_genes(pitch: float = 1.7, turn_radius: float = 4.5, ratio: float = 2.0, entry_radius=None) -> FloatArray:
-    """Genes whose decoded curve is the two-arc S-curve of :func:`coilpath.turnaround.s_curve`.
+    """Genes whose decoded curve is the two-arc S-curve of :func:`coilpath.turn.geometry.s_curve`.
 
     Via point 1 lies on arc 1 and via point 2 on arc 2, each a quarter of the common
     sweep from the join; the middle biarc then has ``d1/d2 = r1/r2 = k`` and the outer
