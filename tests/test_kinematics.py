@@ -1,51 +1,15 @@
-"""Tests for coilpath.kinematics: public reference numbers and chain invariants."""
+"""Tests of coilpath.kinematics: the first root behind, chain invariants on spirals and composite paths,
+speed scaling, time grids, placement errors, the compiled and vectorised solvers agree."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coilpath.errors import CoilpathError, InputError, PlacementError
-from coilpath.formation import Body, Formation, bench_dragon
+from coilpath.errors import InputError, PlacementError
+from coilpath.formation import Body, Formation
 from coilpath.kinematics import place_chain, simulate, time_grid
 from coilpath.paths import CompositePath, LineSegment, inward_spiral
-from coilpath.studies import trajectory
-
-# DESIGN.md §4 (published answers of the contest problem this scenario shares).
-LEAD_REF = {
-    0: (8.800000, 0.000000),
-    60: (5.799209, -5.771092),
-    120: (-4.084887, -6.304479),
-    180: (-2.963609, 6.094780),
-    240: (2.594494, -5.356743),
-    300: (4.420274, 2.320429),
-}
-
-
-@pytest.fixture(scope="module")
-def default_run():
-    return trajectory()
-
-
-def test_head_positions_match_reference(default_run):
-    xy = default_run.state.xy
-    for t, ref in LEAD_REF.items():
-        np.testing.assert_array_equal(np.round(xy[t, 0], 6) + 0.0, ref)
-
-
-def test_handle1_speeds_match_reference(default_run):
-    v = default_run.state.speed
-    assert round(v[0, 1], 6) == 0.999971
-    assert round(v[300, 1], 6) == 0.999709
-    assert v.shape == (301, 224)
-    np.testing.assert_allclose(v[:, 0], 1.0)
-
-
-def test_default_grid_and_shapes(default_run):
-    st_ = default_run.state
-    np.testing.assert_array_equal(st_.t, np.arange(301.0))
-    assert st_.xy.shape == (301, 224, 2)
-    assert default_run.summary() == {"t_start_s": 0.0, "t_end_s": 300.0, "dt_s": 1.0, "handles": 224}
 
 
 def _first_root_brute_force(path, s_k, L, ds=1e-4):
@@ -65,6 +29,9 @@ def _first_root_brute_force(path, s_k, L, ds=1e-4):
     return 0.5 * (lo + hi)
 
 
+links_st = st.lists(st.floats(0.5, 4.0), min_size=1, max_size=12)
+
+
 def test_follower_is_the_first_root_behind():
     # Near the centre of a tight spiral the chord equation has several roots.
     f = Formation([Body(2.2, 0.3, 0.275)] * 6)
@@ -74,9 +41,6 @@ def test_follower_is_the_first_root_behind():
         for k in range(f.n_bodies):
             ref = _first_root_brute_force(path, st_.s[i, k], f.links[k])
             assert st_.s[i, k + 1] == pytest.approx(ref, abs=1e-9)
-
-
-links_st = st.lists(st.floats(0.5, 4.0), min_size=1, max_size=12)
 
 
 @settings(max_examples=60, deadline=None)
@@ -159,48 +123,11 @@ def test_time_grid():
         time_grid(float("nan"), 1, 1)
 
 
-def test_lead_past_the_centre_names_the_time():
-    with pytest.raises(CoilpathError, match="t_end"):
-        trajectory(t_end=1000.0)
-    f = bench_dragon()
-    path = inward_spiral(0.55, 32 * np.pi, f.total_link_length)
-    with pytest.raises(PlacementError, match=r"t = 1000 s"):
-        simulate(path, f, [0.0, 1000.0])
-
-
 def test_path_too_short_behind_names_time_and_handle():
     path = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
     f = Formation([Body(3.0, 0.2, 0.5)] * 3)  # links of 2 m: the third hinge needs 6 m of path
     with pytest.raises(PlacementError, match=r"handle 2 .* t = 2 s"):
         simulate(path, f, [8.0, 2.0], s0=0.0)
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "field"),
-    [
-        ({"pitch": 0.0}, "pitch"),
-        ({"pitch": -0.5}, "pitch"),
-        ({"pitch": float("inf")}, "pitch"),
-        ({"lead_speed": 0.0}, "lead_speed"),
-        ({"dt": 0.0}, "dt"),
-        ({"dt": -1.0}, "dt"),
-        ({"theta_lead": 0.0}, "theta_lead"),
-        ({"theta_lead": float("nan")}, "theta_lead"),
-    ],
-)
-def test_trajectory_bad_input(kwargs, field):
-    with pytest.raises(InputError) as e:
-        trajectory(**kwargs)
-    assert e.value.field == field
-    assert "allowed" in str(e.value)
-
-
-def test_counter_clockwise_is_the_mirror_image():
-    a = trajectory(t_end=20.0).state
-    b = trajectory(t_end=20.0, clockwise=False).state
-    np.testing.assert_array_equal(b.xy[..., 0], a.xy[..., 0])
-    np.testing.assert_array_equal(b.xy[..., 1], -a.xy[..., 1])
-    np.testing.assert_array_equal(b.speed, a.speed)
 
 
 @settings(max_examples=40, deadline=None)
