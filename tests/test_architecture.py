@@ -179,10 +179,12 @@ def _public(path: Path) -> bool:
 
 
 def _bound_names(tree: ast.Module) -> set[str] | None:
-    """Top-level names of a module; ``None`` when a module ``__getattr__`` provides more (lazy names)."""
+    """Top-level names of a module; ``None`` when a module ``__getattr__`` or a ``*`` import provides more."""
     names: set[str] = set()
     for node in tree.body:
         if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            return None
+        if isinstance(node, ast.ImportFrom) and any(a.name == "*" for a in node.names):
             return None
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
             names.add(node.name)
@@ -209,7 +211,7 @@ def test_every_public_module_declares_all_and_defines_its_names():
             missing.append(_rel(path))
             continue
         bound = _bound_names(tree)
-        if bound is None:  # lazy names: ask the module itself (its __all__ may be computed)
+        if bound is None:  # lazy or re-exported names: ask the module itself (its __all__ may be computed)
             module = importlib.import_module(_module_name(path))
             absent = [n for n in module.__all__ if not hasattr(module, n)]
         else:

@@ -233,18 +233,19 @@ def write_snapshot_workbook(path: Path, state: ChainState, names: Sequence[str],
 
     Examples
     --------
-    >>> import pathlib, shutil, tempfile
+    The paper's echelon at 0 s and 300 s, written at 300 s (its lead at the published
+    (4.420274, 2.320429)):
+
+    >>> import math, pathlib, shutil, tempfile
     >>> import openpyxl
-    >>> from coilpath.formation import Formation
-    >>> from coilpath.kinematics import simulate
-    >>> from coilpath.paths import CompositePath, LineSegment
-    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
-    >>> state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0)
+    >>> from coilpath.formation import bench_dragon
+    >>> from coilpath.studies import trajectory
+    >>> run = trajectory(bench_dragon(), pitch=0.55, theta_lead=32 * math.pi, t_end=300.0, dt=300.0)
     >>> tmp = pathlib.Path(tempfile.mkdtemp())
-    >>> write_snapshot_workbook(tmp / "result2.xlsx", state, f.labels(), index=1)  # the instant t = 1 s
+    >>> write_snapshot_workbook(tmp / "result2.xlsx", run.state, bench_dragon().labels(), index=1)
     >>> wb = openpyxl.load_workbook(tmp / "result2.xlsx", read_only=True)
     >>> list(wb["Sheet1"].iter_rows(max_row=2, values_only=True))
-    [(None, '横坐标x (m)', '纵坐标y (m)', '速度 (m/s)'), ('龙头', 4.5, 0, 0.5)]
+    [(None, '横坐标x (m)', '纵坐标y (m)', '速度 (m/s)'), ('龙头', 4.420274, 2.320429, 1)]
     >>> wb.close(); shutil.rmtree(tmp)
     """
     wb = xlsxwriter.Workbook(str(path))

@@ -25,69 +25,9 @@ Examples
 5.0
 """
 
+from . import model
 from .messages import MAX_PROBLEMS, ScenarioError
-from .model import (
-    MAX_BODIES,
-    MAX_BUDGET_GIB,
-    MAX_DEPTH,
-    MAX_SWEEP_POINTS,
-    RENAMED_FIELDS,
-    SWEEP_STUDIES,
-    BodyRun,
-    BudgetSpec,
-    EntryRadiusStudy,
-    FirstContactStudy,
-    FormationSpec,
-    GridRange,
-    HeatmapSpec,
-    LimitsSpec,
-    MinPitchStudy,
-    MotionSpec,
-    OutputsSpec,
-    PathSpec,
-    Scenario,
-    StudiesSpec,
-    SweepSpec,
-    Toggle,
-    TrajectoryStudy,
-    TurnMotionStudy,
-    TurnSpec,
-    UncertaintySpec,
-    validation_problems,
-)
+from .model import *  # noqa: F403 - the sections, their defaults and limits: everything in model.__all__
 from .reading import MAX_FILE_BYTES, load_scenario, parse_scenario
 
-__all__ = [
-    "MAX_BODIES",
-    "MAX_BUDGET_GIB",
-    "MAX_DEPTH",
-    "MAX_FILE_BYTES",
-    "MAX_PROBLEMS",
-    "MAX_SWEEP_POINTS",
-    "RENAMED_FIELDS",
-    "SWEEP_STUDIES",
-    "BodyRun",
-    "BudgetSpec",
-    "EntryRadiusStudy",
-    "FirstContactStudy",
-    "FormationSpec",
-    "GridRange",
-    "HeatmapSpec",
-    "LimitsSpec",
-    "MinPitchStudy",
-    "MotionSpec",
-    "OutputsSpec",
-    "PathSpec",
-    "Scenario",
-    "ScenarioError",
-    "StudiesSpec",
-    "SweepSpec",
-    "Toggle",
-    "TrajectoryStudy",
-    "TurnMotionStudy",
-    "TurnSpec",
-    "UncertaintySpec",
-    "load_scenario",
-    "parse_scenario",
-    "validation_problems",
-]
+__all__ = [*model.__all__, "MAX_FILE_BYTES", "MAX_PROBLEMS", "ScenarioError", "load_scenario", "parse_scenario"]
