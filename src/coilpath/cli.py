@@ -26,6 +26,8 @@ except ImportError:  # pragma: no cover - older typer on the real click
     from click.exceptions import ClickException
 from typer import Abort, Exit
 
+__all__ = ["app", "main"]
+
 app = typer.Typer(
     name="coilpath",
     help="Plan and simulate echelons of rigid agents hinged end to end (spiral coiling, collisions, turnarounds).",
@@ -219,7 +221,7 @@ def _run_command(
     flags = {**flags, **_BUDGET_FLAGS}
     sc, given = _command_scenario(file, flags, values, only)
     target = io.check_output(out_dir)  # refuse a folder that is not coilpath's before any work
-    stages = (*STAGES, "animation") if animate or sc.outputs.animation else STAGES
+    stages = STAGES if animate or sc.outputs.animation else tuple(s for s in STAGES if s != "animation")
     try:
         with _Stages(stages, not quiet and not as_json) as bar:
             report = run_scenario(sc, target, step=bar.step, animate=animate or None, command=command)

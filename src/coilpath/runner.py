@@ -60,6 +60,7 @@ STAGES = (
     "turnaround",
     "maximum lead speed",
     "entry radii",
+    "animation",
     "figures",
 )
 
@@ -171,7 +172,10 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "uncertainty.samples": sc.uncertainty.samples,
         "uncertainty.seed": sc.uncertainty.seed,
     }
-    return {param: values[field] for param, field in STUDY_FIELDS[name].items()}
+    kwargs = {param: values[field] for param, field in STUDY_FIELDS[name].items()}
+    if name == "max_speed" and not sc.outputs.figures:
+        kwargs["n_profile"] = 0  # the speed-ratio profile is only drawn, never printed
+    return kwargs
 
 
 def scenario_field(name: str, param: str) -> str:

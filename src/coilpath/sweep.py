@@ -300,7 +300,8 @@ def _summary_of(name: str) -> Callable[[Scenario, Any], dict]:
     def run(sc: Scenario, formation) -> dict:
         from .runner import run_study
 
-        return run_study(sc, formation, name).summary()
+        # A sweep draws no study figures: the studies skip what only figures need.
+        return run_study(sc.with_overrides({"outputs.figures": False}), formation, name).summary()
 
     return run
 
