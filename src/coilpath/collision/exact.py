@@ -367,8 +367,9 @@ def _separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSe
 def _columns(x: FloatArray, y: FloatArray, idx: IntArray) -> FloatArray:
     """Points ``(x[idx], y[idx])`` as an (M, 2) view whose two columns are contiguous (what the SAT reads)."""
     out = np.empty((2, idx.size))
-    np.take(x, idx, out=out[0])
-    np.take(y, idx, out=out[1])
+    # The indices are in range; mode="raise" would buffer every take into ``out`` (measured 3-5 % of the scan).
+    np.take(x, idx, out=out[0], mode="clip")
+    np.take(y, idx, out=out[1], mode="clip")
     return out.T
 
 
