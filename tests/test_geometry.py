@@ -46,7 +46,9 @@ def test_sat_equals_scalar_and_bounds_the_shapely_distance(ca, cb):
         assert sep <= dist + 1e-9
         assert sep >= dist / math.sqrt(2) - 1e-9
     elif sep < -1e-9:
-        assert pa.intersects(pb) and dist == 0.0
+        # Overlapping: a common area; shapely's distance is zero to rounding (nested
+        # rectangles give ~1e-17).
+        assert pa.intersection(pb).area > 0 and dist < 1e-12
 
 
 def test_corner_order_is_counter_clockwise_from_front_left():

@@ -36,6 +36,7 @@ from .errors import CoilpathError
 
 __all__ = [
     "DEFAULT_MAX_SECONDS",
+    "LONG_MAX_SECONDS",
     "Budget",
     "BudgetError",
     "Cost",
@@ -48,6 +49,9 @@ __all__ = [
 
 #: Default bound on the estimated run time of one piece of work (s).
 DEFAULT_MAX_SECONDS = 300.0
+#: The default for work that is long by nature, the genetic designer (s): its documented
+#: 1000 × 50 run takes about 8 minutes on two cores.
+LONG_MAX_SECONDS = 3600.0
 
 
 def default_max_bytes() -> float:

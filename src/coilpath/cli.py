@@ -581,28 +581,46 @@ def design_cmd(
         int | None, typer.Option(help="Local Dask workers (default: one per core; 1 = in this process, no Dask).")
     ] = None,
     out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("design"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: Annotated[
+        float | None,
+        _opt("Budget of estimated run time (s); default 3600 for a design (a GA is long by nature).", "--max-seconds"),
+    ] = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Design a turnaround curve with the genetic algorithm and verify it exactly against the S-curve."""
     import contextlib
+    import os
 
+    from .budget import LONG_MAX_SECONDS, BudgetError, limit, require
     from .errors import InputError
-    from .scenario import load_scenario
-    from .turn.design import design_turnaround
+    from .turn.design import design_cost, design_turnaround
 
-    sc = load_scenario(scenario)
+    sc, given = _command_scenario(
+        scenario, _BUDGET_FLAGS, {"--max-memory": max_memory, "--max-seconds": max_seconds}, None
+    )
     formation = sc.build_formation()
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
-    target = io.check_output(out_dir)
+    budget = sc.budget_limits()
+    budget["max_seconds"] = budget["max_seconds"] or LONG_MAX_SECONDS
     import importlib.util
+
+    dask = scheduler is not None or (workers != 1 and importlib.util.find_spec("distributed") is not None)
+    try:  # the cost before a cluster starts or anything is written
+        with limit(**budget):
+            n_par = (workers or os.cpu_count() or 1) if dask and scheduler is None else 1
+            require(design_cost(formation, population=population, generations=generations, workers=n_par))
+    except BudgetError as e:
+        raise _in_flag_terms(e, _BUDGET_FLAGS, given).with_field(f"--{e.field}") from None
+    target = io.check_output(out_dir)
 
     from .parallel import WorkersLost, dask_pool
 
     pool = contextlib.nullcontext(None)
     # Without Dask installed and no scheduler asked for, the population is evaluated in this process.
-    if scheduler is not None or (workers != 1 and importlib.util.find_spec("distributed") is not None):
+    if dask:
         pool = dask_pool(scheduler=scheduler, n_workers=workers)
     show = not quiet and not as_json
     bar = None
@@ -630,7 +648,7 @@ def design_cmd(
         )
 
     try:
-        with pool as dpool:
+        with pool as dpool, limit(**budget):
             res = design_turnaround(
                 formation,
                 pitch=sc.turn.pitch,

@@ -35,6 +35,7 @@ from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
+from ...budget import Cost, require
 from ...errors import InputError
 from ...formation import Formation, bench_dragon
 from . import fast
@@ -50,6 +51,7 @@ __all__ = [
     "MapFn",
     "Progress",
     "default_algorithm",
+    "design_cost",
     "design_problem",
     "design_turnaround",
     "paper_algorithm",
@@ -334,6 +336,66 @@ def _verified_baseline(pitch, turn_radius, formation, speed_limit, lead_speed, s
     )
 
 
+# Measured on the 2-core machine of docs/performance.md (2026-12-15, the 223-body echelon,
+# `design_turnaround(population=50 | 200, generations=1 | 2 | 5)` in one process, other work
+# running): 0.014–0.023 s per fast evaluation and about 6 s for the tables, the verified
+# baseline and the exact verification of the winners; the docs' 1000 × 50 run on two
+# workers (489 s) gives 0.02 s per evaluation and core. Both grow with the formation.
+_SECONDS_PER_EVALUATION = 0.02
+_SECONDS_FIXED = 6.0
+_REFERENCE_HANDLES = 224
+# Genes, objectives, constraints and the copies pymoo keeps of them, per individual.
+_BYTES_PER_INDIVIDUAL = 4096.0
+
+
+def design_cost(
+    formation: Formation | None = None,
+    *,
+    population: int = 1000,
+    generations: int = 50,
+    workers: int = 1,
+    n_verify: int = 3,
+) -> Cost:
+    """What :func:`design_turnaround` would cost, without running it.
+
+    Parameters
+    ----------
+    formation : Formation, optional
+        Default: the 223-agent echelon.
+    population, generations, n_verify : int
+        As in :func:`design_turnaround` (validated the same way).
+    workers : int, default 1
+        Processes evaluating the population in parallel.
+
+    Returns
+    -------
+    Cost
+        ``population × generations`` fast evaluations shared by the workers, plus the
+        tables and the exact verification; ``field`` is whichever of ``population`` and
+        ``generations`` is the larger factor.
+
+    Examples
+    --------
+    >>> c = design_cost(population=1000, generations=50, workers=2)
+    >>> round(c.seconds), c.field
+    (506, 'population')
+    """
+    pop = _check_int("population", population, 2)
+    gens = _check_int("generations", generations, 1)
+    workers = _check_int("workers", workers, 1)
+    n_verify = _check_int("n_verify", n_verify, 1)
+    n_handles = (bench_dragon() if formation is None else formation).n_handles
+    scale = n_handles / _REFERENCE_HANDLES
+    n_eval = float(pop) * float(gens)
+    seconds = scale * (_SECONDS_FIXED * (1.0 + n_verify) / 4.0 + n_eval * _SECONDS_PER_EVALUATION / workers)
+    return Cost(
+        bytes=float(pop) * _BYTES_PER_INDIVIDUAL,
+        seconds=seconds,
+        what=f"a GA of {pop:,} designs × {gens:,} generations",
+        field="population" if pop >= gens else "generations",
+    )
+
+
 def _check_int(name: str, value: Any, lo: int) -> int:
     if isinstance(value, bool) or int(value) != value or value < lo:
         raise InputError(name, f"an integer >= {lo}", value)
@@ -420,6 +482,8 @@ def design_turnaround(
     InputError
         ``population < 2``, ``generations < 1``, an unknown objective or algorithm, or
         another parameter out of range.
+    BudgetError
+        If :func:`design_cost` does not fit the budget in force (:mod:`coilpath.budget`).
 
     Examples
     --------
@@ -438,6 +502,8 @@ def design_turnaround(
     if algorithm not in ALGORITHMS:
         raise InputError("algorithm", "one of 'paper', 'default'", algorithm)
     formation = bench_dragon() if formation is None else formation
+    workers = _check_int("workers", workers, 1)
+    require(design_cost(formation, population=pop, generations=gens, workers=workers, n_verify=n_verify))
     ctx = make_context(
         formation,
         pitch=pitch,
@@ -450,7 +516,6 @@ def design_turnaround(
         n_steady=n_steady,
         table_step=table_step,
     )
-    workers = _check_int("workers", workers, 1)
     run = functools.partial(
         _run,
         ctx,
