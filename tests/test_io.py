@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from coilpath import io
+from coilpath import io, output
 from coilpath.formation import bench_dragon
 from coilpath.studies import trajectory
 from conftest import read_sheets
@@ -76,18 +76,18 @@ def test_tidy_csv(tmp_path, short_run):
 
 def test_staged_output_replaces_only_on_success(tmp_path):
     out = tmp_path / "res"
-    with io.staged_output(out) as st:
+    with output.staged_output(out) as st:
         (st / "a.txt").write_text("1")
     assert (out / "a.txt").read_text() == "1"
-    with pytest.raises(RuntimeError), io.staged_output(out) as st:
+    with pytest.raises(RuntimeError), output.staged_output(out) as st:
         (st / "b.txt").write_text("half")
         raise RuntimeError("boom")
-    assert sorted(os.listdir(out)) == [io.MANIFEST, "a.txt"]
+    assert sorted(os.listdir(out)) == [output.MANIFEST, "a.txt"]
     assert sorted(os.listdir(tmp_path)) == ["res"]  # no staging folder left behind
     # Every command replaces its folder as a whole: c.txt replaces a.txt, nothing is merged.
-    with io.staged_output(out) as st:
+    with output.staged_output(out) as st:
         (st / "c.txt").write_text("2")
-    assert sorted(os.listdir(out)) == [io.MANIFEST, "c.txt"]
+    assert sorted(os.listdir(out)) == [output.MANIFEST, "c.txt"]
     umask = os.umask(0)
     os.umask(umask)
     assert out.stat().st_mode & 0o777 == 0o777 & ~umask  # not mkdtemp's private 0700
@@ -96,10 +96,10 @@ def test_staged_output_replaces_only_on_success(tmp_path):
 def test_output_folder_that_cannot_be_written(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
-    with pytest.raises(io.OutputError, match="not a folder"):
-        with io.staged_output(f):
+    with pytest.raises(output.OutputError, match="not a folder"):
+        with output.staged_output(f):
             pass
-    with pytest.raises(io.OutputError, match="cannot be written"):
-        with io.staged_output(f / "sub"):
+    with pytest.raises(output.OutputError, match="cannot be written"):
+        with output.staged_output(f / "sub"):
             pass
     assert f.read_text() == "x"

@@ -17,7 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from . import __version__, io
+from . import __version__, output
 from .errors import CoilpathError
 
 try:  # recent typer ships its own copy of click
@@ -220,7 +220,7 @@ def _run_command(
 
     flags = {**flags, **_BUDGET_FLAGS}
     sc, given = _command_scenario(file, flags, values, only)
-    target = io.check_output(out_dir)  # refuse a folder that is not coilpath's before any work
+    target = output.check_output(out_dir)  # refuse a folder that is not coilpath's before any work
     stages = STAGES if animate or sc.outputs.animation else tuple(s for s in STAGES if s != "animation")
     try:
         with _Stages(stages, not quiet and not as_json) as bar:
@@ -323,6 +323,58 @@ StudyScenarioArg = Annotated[
 ]
 
 
+# Each study command's flags and the scenario field each one overrides.
+_TRAJECTORY_FLAGS = {
+    "--start": "studies.trajectory.t_start",
+    "--end": "studies.trajectory.t_end",
+    "--step": "studies.trajectory.dt",
+    "--pitch": "path.pitch",
+    "--speed": "motion.lead_speed",
+    "--theta": "path.start_turns",
+}
+_CONTACT_FLAGS = {
+    "--pitch": "path.pitch",
+    "--speed": "motion.lead_speed",
+    "--theta": "path.start_turns",
+    "--t-max": "studies.first_contact.t_max",
+}
+_MIN_PITCH_FLAGS = {
+    "--radius": "turn.radius",
+    "--pitch-lo": "studies.min_pitch.pitch_lo",
+    "--pitch-hi": "studies.min_pitch.pitch_hi",
+    "--theta": "path.start_turns",
+}
+_TURN_FLAGS = {"--pitch": "turn.pitch", "--radius": "turn.radius", "--ratio": "turn.arc_ratio"}
+_TURNAROUND_FLAGS = {
+    **_TURN_FLAGS,
+    "--speed": "motion.lead_speed",
+    "--start": "studies.turnaround.t_start",
+    "--end": "studies.turnaround.t_end",
+    "--step": "studies.turnaround.dt",
+    "--entry-radius": "studies.entry_radius.radii",
+}
+_MAX_SPEED_FLAGS = {**_TURN_FLAGS, "--limit": "limits.speed_limit"}
+
+
+def _study_command(command: str, only: tuple[str, ...], flags: dict[str, str], params: dict) -> None:
+    """A study command: ``run`` with the studies ``only``; ``params`` are the command's arguments by name.
+
+    A flag ``--t-max`` is the argument ``t_max``; an empty repeated option counts as not given.
+    """
+    values = {flag: params[flag[2:].replace("-", "_")] for flag in {**flags, **_BUDGET_FLAGS}}
+    values = {flag: (None if v == [] else v) for flag, v in values.items()}
+    _run_command(
+        params["scenario"],
+        flags,
+        values,
+        only=only,
+        out_dir=params["out_dir"],
+        quiet=params["quiet"],
+        as_json=params["as_json"],
+        command=command,
+    )
+
+
 @app.command("trajectory")
 def trajectory_cmd(
     scenario: StudyScenarioArg = None,
@@ -339,26 +391,7 @@ def trajectory_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Positions and exact speeds of every handle on the inward spiral: trajectory.csv, result1.xlsx."""
-    flags = {
-        "--start": "studies.trajectory.t_start",
-        "--end": "studies.trajectory.t_end",
-        "--step": "studies.trajectory.dt",
-        "--pitch": "path.pitch",
-        "--speed": "motion.lead_speed",
-        "--theta": "path.start_turns",
-    }
-    values = {"--start": start, "--end": end, "--step": step, "--pitch": pitch, "--speed": speed, "--theta": theta}
-    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
-    _run_command(
-        scenario,
-        flags,
-        values,
-        only=("trajectory",),
-        out_dir=out_dir,
-        quiet=quiet,
-        as_json=as_json,
-        command="trajectory",
-    )
+    _study_command("trajectory", ("trajectory",), _TRAJECTORY_FLAGS, locals())
 
 
 @app.command("contact")
@@ -375,24 +408,7 @@ def contact_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """First contact between non-neighbour bodies on the inward spiral: result2.xlsx at that instant."""
-    flags = {
-        "--pitch": "path.pitch",
-        "--speed": "motion.lead_speed",
-        "--theta": "path.start_turns",
-        "--t-max": "studies.first_contact.t_max",
-    }
-    values = {"--pitch": pitch, "--speed": speed, "--theta": theta, "--t-max": t_max}
-    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
-    _run_command(
-        scenario,
-        flags,
-        values,
-        only=("first_contact",),
-        out_dir=out_dir,
-        quiet=quiet,
-        as_json=as_json,
-        command="contact",
-    )
+    _study_command("contact", ("first_contact",), _CONTACT_FLAGS, locals())
 
 
 @app.command("min-pitch")
@@ -409,20 +425,7 @@ def min_pitch_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Smallest spiral pitch that lets the lead reach the turning circle with no contact on the way in."""
-    flags = {
-        "--radius": "turn.radius",
-        "--pitch-lo": "studies.min_pitch.pitch_lo",
-        "--pitch-hi": "studies.min_pitch.pitch_hi",
-        "--theta": "path.start_turns",
-    }
-    values = {"--radius": radius, "--pitch-lo": pitch_lo, "--pitch-hi": pitch_hi, "--theta": theta}
-    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
-    _run_command(
-        scenario, flags, values, only=("min_pitch",), out_dir=out_dir, quiet=quiet, as_json=as_json, command="min-pitch"
-    )
-
-
-_TURN_FLAGS = {"--pitch": "turn.pitch", "--radius": "turn.radius", "--ratio": "turn.arc_ratio"}
+    _study_command("min-pitch", ("min_pitch",), _MIN_PITCH_FLAGS, locals())
 
 
 @app.command("turnaround")
@@ -448,21 +451,8 @@ def turnaround_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """The S-curve turnaround and the motion through it (result4.xlsx); with --entry-radius, shorter turns."""
-    flags = {
-        **_TURN_FLAGS,
-        "--speed": "motion.lead_speed",
-        "--start": "studies.turnaround.t_start",
-        "--end": "studies.turnaround.t_end",
-        "--step": "studies.turnaround.dt",
-        "--entry-radius": "studies.entry_radius.radii",
-    }
-    values = {"--pitch": pitch, "--radius": radius, "--ratio": ratio, "--speed": speed}
-    values |= {"--start": start, "--end": end, "--step": step, "--entry-radius": entry_radius or None}
-    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
     only = ("entry_radius",) if entry_radius else ("turnaround",)
-    _run_command(
-        scenario, flags, values, only=only, out_dir=out_dir, quiet=quiet, as_json=as_json, command="turnaround"
-    )
+    _study_command("turnaround", only, _TURNAROUND_FLAGS, locals())
 
 
 @app.command("max-speed")
@@ -479,12 +469,7 @@ def max_speed_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Largest constant lead speed that keeps every handle under the speed limit through the whole turn."""
-    flags = {**_TURN_FLAGS, "--limit": "limits.speed_limit"}
-    values = {"--pitch": pitch, "--radius": radius, "--ratio": ratio, "--limit": limit}
-    values |= {"--max-memory": max_memory, "--max-seconds": max_seconds}
-    _run_command(
-        scenario, flags, values, only=("max_speed",), out_dir=out_dir, quiet=quiet, as_json=as_json, command="max-speed"
-    )
+    _study_command("max-speed", ("max_speed",), _MAX_SPEED_FLAGS, locals())
 
 
 @app.command("sweep")
@@ -513,7 +498,7 @@ def sweep_cmd(
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     dest = out_dir if out_dir is not None else Path(f"sweep-{sc.name}")
-    target = io.check_output(dest)
+    target = output.check_output(dest)
     show = not quiet and not as_json
     bar = None
 
@@ -539,7 +524,7 @@ def sweep_cmd(
     finally:
         if bar is not None:
             bar.stop()
-    with io.staged_output(target, command="sweep") as stage:
+    with output.staged_output(target, command="sweep") as stage:
         res.to_csv(stage / "sweep.csv")
         try:
             import pyarrow  # noqa: F401
@@ -595,6 +580,7 @@ def design_cmd(
 
     from .budget import LONG_MAX_SECONDS, BudgetError, limit, require
     from .errors import InputError
+    from .runner import write_design
     from .turn.design import design_cost, design_turnaround
 
     sc, given = _command_scenario(
@@ -614,7 +600,7 @@ def design_cmd(
             require(design_cost(formation, population=population, generations=generations, workers=n_par))
     except BudgetError as e:
         raise _in_flag_terms(e, _BUDGET_FLAGS, given).with_field(f"--{e.field}") from None
-    target = io.check_output(out_dir)
+    target = output.check_output(out_dir)
 
     from .parallel import WorkersLost, dask_pool
 
@@ -673,9 +659,7 @@ def design_cmd(
         if bar is not None:
             bar.stop()
     summary = res.summary()
-    with io.staged_output(target, command="design") as stage:
-        io.write_summary(stage / "design.json", {"design": summary})
-        _design_figures(stage, sc, formation, res)
+    write_design(target, sc, formation, res)
     if as_json:
         print(json.dumps({"design": summary}, ensure_ascii=False))
         return
@@ -691,38 +675,6 @@ def design_cmd(
         out.print(table)
         verdict = "dominates" if res.dominates_baseline else "does not dominate"
         out.print(f"the design {verdict} the S-curve; wrote design.json and figures to {out_dir}/")
-
-
-def _design_figures(stage: Path, sc, formation, res) -> None:
-    """GA history, best curves of several generations (the paper's Fig. 8), the design at its tightest moment.
-
-    Drawn from the design result only (the verified best carries the formation at its tightest moment).
-    """
-    from . import plot
-
-    fmts = tuple(sc.outputs.figure_formats)
-    radius = res.settings["turn_radius_m"]
-    ylabel = (
-        "fitness: admissible lead speed (m/s)"
-        if res.settings.get("objective") == "speed"
-        else "fitness: turnaround length (m)"
-    )
-    plot.save_figure(
-        plot.ga_history_figure(res.history_best, res.history_mean, ylabel=ylabel), stage / "ga_history", fmts
-    )
-    gens = [g for g, _ in res.snapshots]
-    curves = [c for _, c in res.snapshots]
-    plot.save_figure(plot.ga_curves_figure(curves, gens, radius), stage / "ga_curves", fmts)
-    best = res.best
-    fig = plot.formation_figure(
-        best.tightest_xy,
-        best.tightest_speed,
-        formation,
-        path_xy=best.tightest_path_xy,
-        turn_radius=radius,
-        title=f"GA design at its tightest moment (clearance {best.min_clearance:.4f} m)",
-    )
-    plot.save_figure(fig, stage / "design_formation", fmts)
 
 
 def main(argv: list[str] | None = None) -> int:

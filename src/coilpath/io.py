@@ -1,8 +1,8 @@
 """Writers: tidy CSV tables, the contest workbooks and summary.json.
 
-The writers write into the staging folder of :func:`coilpath.output.staged_output`
-(re-exported here with :func:`~coilpath.output.check_output`): only a complete set of
-files replaces the output folder, and only a folder coilpath wrote is ever replaced.
+The writers write into the staging folder of :func:`coilpath.output.staged_output`:
+only a complete set of files replaces the output folder, and only a folder coilpath
+wrote is ever replaced (:func:`coilpath.output.check_output`).
 
 Examples
 --------
@@ -14,6 +14,7 @@ Two handles' worth of a chain on a straight line, written as coilpath writes a r
 >>> from coilpath.paths import CompositePath, LineSegment
 >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
 >>> state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], lead_speed=0.5, s0=4.0)
+>>> from coilpath.output import staged_output
 >>> tmp = pathlib.Path(tempfile.mkdtemp())
 >>> with staged_output(tmp / "results", command="example") as stage:
 ...     write_state_csv(stage / "trajectory.csv", state, f.labels())
@@ -35,16 +36,10 @@ import numpy as np
 import xlsxwriter
 
 from .kinematics import ChainState
-from .output import MANIFEST, OutputError, OutputTarget, check_output, staged_output
 
 __all__ = [
-    "MANIFEST",
-    "OutputError",
-    "OutputTarget",
-    "check_output",
     "position_labels",
     "speed_labels",
-    "staged_output",
     "time_labels",
     "write_rows_csv",
     "write_snapshot_workbook",

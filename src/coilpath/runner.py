@@ -5,7 +5,7 @@ preconditions and checks its cost against the budget without computing anything
 big (``coilpath validate`` stops there); :func:`run_scenario` then runs the studies
 through :func:`run_study` and writes their files with the writers of
 :mod:`coilpath.io` and the figures of :mod:`coilpath.plot` into a staging folder
-that :func:`coilpath.io.staged_output` publishes only when everything succeeded.
+that :func:`coilpath.output.staged_output` publishes only when everything succeeded.
 The study commands (``coilpath trajectory``, ``contact``, …) are ``run`` with one
 study enabled.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io
+from . import io, output
 from .budget import BudgetError, Cost, require
 from .errors import CoilpathError, InputError
 from .scenario import Scenario
@@ -36,6 +36,7 @@ __all__ = [
     "run_study",
     "scenario_field",
     "study_arguments",
+    "write_design",
 ]
 
 # Published reference numbers (docs/validation.md#validation) shown beside ours for the contest geometry.
@@ -555,7 +556,7 @@ def run_scenario(
         formation = sc.build_formation()
         planned = {name for name, _ in preflight(sc, formation, animate=animate)}
         report = RunReport()
-        with io.staged_output(out_dir, command=command) as stage:
+        with output.staged_output(out_dir, command=command) as stage:
             r = _Run(sc, formation, stage, report)
             for name, label, stage_fn in _STUDY_STAGES:
                 if name in planned:
@@ -570,6 +571,56 @@ def run_scenario(
             io.write_summary(stage / "summary.json", report.summary)
             report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     return report
+
+
+def write_design(out_dir: Path | str, sc: Scenario, formation, res) -> None:
+    """Publish a design result: ``design.json`` and its figures, through the same writer as a run.
+
+    Parameters
+    ----------
+    out_dir : path or OutputTarget
+        Replaced as a whole once every file has been written; untouched on failure.
+    sc : Scenario
+        For the figure formats.
+    formation : Formation
+    res : DesignResult
+        Of :func:`coilpath.turn.design.design_turnaround`.
+    """
+    with output.staged_output(out_dir, command="design") as stage:
+        io.write_summary(stage / "design.json", {"design": res.summary()})
+        _design_figures(stage, sc, formation, res)
+
+
+def _design_figures(stage: Path, sc: Scenario, formation, res) -> None:
+    """GA history, best curves of several generations (the paper's Fig. 8), the design at its tightest moment.
+
+    Drawn from the design result only (the verified best carries the formation at its tightest moment).
+    """
+    from . import plot
+
+    fmts = tuple(sc.outputs.figure_formats)
+    radius = res.settings["turn_radius_m"]
+    ylabel = (
+        "fitness: admissible lead speed (m/s)"
+        if res.settings.get("objective") == "speed"
+        else "fitness: turnaround length (m)"
+    )
+    plot.save_figure(
+        plot.ga_history_figure(res.history_best, res.history_mean, ylabel=ylabel), stage / "ga_history", fmts
+    )
+    gens = [g for g, _ in res.snapshots]
+    curves = [c for _, c in res.snapshots]
+    plot.save_figure(plot.ga_curves_figure(curves, gens, radius), stage / "ga_curves", fmts)
+    best = res.best
+    fig = plot.formation_figure(
+        best.tightest_xy,
+        best.tightest_speed,
+        formation,
+        path_xy=best.tightest_path_xy,
+        turn_radius=radius,
+        title=f"GA design at its tightest moment (clearance {best.min_clearance:.4f} m)",
+    )
+    plot.save_figure(fig, stage / "design_formation", fmts)
 
 
 def _figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
