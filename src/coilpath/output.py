@@ -297,16 +297,8 @@ def read_manifest(folder: Path | str) -> dict | None:
     True
     >>> shutil.rmtree(tmp)
     """
-    p = Path(folder) / MANIFEST
-    try:
-        st = os.lstat(p)
-        if not stat.S_ISREG(st.st_mode) or st.st_size > _MANIFEST_MAX_BYTES:
-            return None
-        with open(p, encoding="utf-8") as fh:
-            doc = json.load(fh)
-    except (OSError, ValueError, RecursionError):
-        return None
-    if not isinstance(doc, dict) or doc.get("tool") != "coilpath":
+    doc = _read_coilpath_json(Path(folder) / MANIFEST, _MANIFEST_MAX_BYTES)
+    if doc is None:
         return None
     files, dirs = doc.get("files"), doc.get("dirs", [])
     if not isinstance(files, list) or not isinstance(dirs, list):
@@ -439,16 +431,24 @@ def _alive(info: dict) -> bool:
     return info.get("start") is None or info["start"] == start  # a different start: the pid was reused
 
 
-def _read_lock(path: Path) -> dict | None:
+def _read_coilpath_json(path: Path, max_bytes: int) -> dict | None:
+    """A small JSON object that coilpath wrote (``"tool": "coilpath"``) at ``path``, else ``None``.
+
+    A link, a non-file, a file over ``max_bytes`` or anything unreadable is not ours.
+    """
     try:
         st = os.lstat(path)
-        if not stat.S_ISREG(st.st_mode) or st.st_size > _LOCK_MAX_BYTES:
+        if not stat.S_ISREG(st.st_mode) or st.st_size > max_bytes:
             return None
         with open(path, encoding="utf-8") as fh:
             doc = json.load(fh)
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
     return doc if isinstance(doc, dict) and doc.get("tool") == "coilpath" else None
+
+
+def _read_lock(path: Path) -> dict | None:
+    return _read_coilpath_json(path, _LOCK_MAX_BYTES)
 
 
 def _remove_tree(p: Path) -> None:
