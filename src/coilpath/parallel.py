@@ -712,9 +712,11 @@ def dask_pool(
 
     Examples
     --------
-    >>> with dask_pool(n_workers=2) as pool:  # doctest: +SKIP
-    ...     [pool.map(abs, [-1, 2, -3]) for generation in range(2)]
-    [[1, 2, 3], [1, 2, 3]]
+    A local cluster takes seconds to start, so this one is shown, not run as a doctest
+    (tests/test_parallel.py runs it)::
+
+        with dask_pool(n_workers=2) as pool:
+            [pool.map(abs, [-1, 2, -3]) for generation in range(2)]  # [[1, 2, 3], [1, 2, 3]]
     """
     cap = _default_workers() if max_workers is None else max(1, int(max_workers))
     with _client(scheduler, n_workers, cap) as client:
