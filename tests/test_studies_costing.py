@@ -1,4 +1,4 @@
-"""Tests of coilpath.studies.costing: every cost function takes exactly its study's parameters."""
+"""Tests of the cost twins (coilpath.budget.same_parameters): every cost takes exactly its study's parameters."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import inspect
 import pytest
 
 from coilpath import studies as S
-from coilpath.studies.costing import arguments, same_parameters
+from coilpath.budget import arguments, same_parameters
 
 PAIRS = [(getattr(S, n[: -len("_cost")]), getattr(S, n)) for n in S.__all__ if n.endswith("_cost")]
 

@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import inspect
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 from .errors import CoilpathError
 
@@ -40,11 +42,13 @@ __all__ = [
     "Budget",
     "BudgetError",
     "Cost",
+    "arguments",
     "current",
     "default_max_bytes",
     "format_bytes",
     "limit",
     "require",
+    "same_parameters",
 ]
 
 #: Default bound on the estimated run time of one piece of work (s).
@@ -243,3 +247,61 @@ def require(cost: Cost, field: str | None = None) -> None:
     b = current()
     if not (cost.bytes <= b.max_bytes and cost.seconds <= b.max_seconds):
         raise BudgetError(field or cost.field or "budget", cost, b)
+
+
+# --- cost functions with their work's signature -----------------------------------------------
+# Every study ``name`` (and the designer) has a ``name_cost`` with the same parameters. They are
+# written once, on the work itself: :func:`same_parameters` gives the cost function that
+# signature (what ``help`` and :func:`inspect.signature` show) and :func:`arguments` binds a call
+# to it, defaults filled in, so the two cannot drift apart.
+
+F = TypeVar("F", bound=Callable[..., Any])
+_SIGNATURES: dict[Callable[..., Any], inspect.Signature] = {}
+
+
+def _signature(study: Callable[..., Any]) -> inspect.Signature:
+    sig = _SIGNATURES.get(study)
+    if sig is None:
+        sig = _SIGNATURES[study] = inspect.signature(study)
+    return sig
+
+
+def same_parameters(study: Callable[..., Any]) -> Callable[[F], F]:
+    """Decorator: the decorated cost function shows the signature of ``study``, returning a ``Cost``.
+
+    The function itself is returned (its module, name and docstring stay its own);
+    it should take ``*args, **kwargs`` and pass them through :func:`arguments`.
+
+    Examples
+    --------
+    >>> def study(formation=None, *, pitch=0.55):
+    ...     '''A study.'''
+    >>> @same_parameters(study)
+    ... def study_cost(*args, **kwargs):
+    ...     return arguments(study, args, kwargs)
+    >>> study_cost(pitch=0.5)
+    {'formation': None, 'pitch': 0.5}
+    >>> import inspect
+    >>> str(inspect.signature(study_cost))
+    "(formation=None, *, pitch=0.55) -> 'Cost'"
+    """
+
+    def decorate(fn: F) -> F:
+        fn.__signature__ = _signature(study).replace(return_annotation="Cost")  # type: ignore[attr-defined]
+        return fn
+
+    return decorate
+
+
+def arguments(study: Callable[..., Any], args: tuple, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """A call of ``study`` as keyword arguments in its parameter order, defaults filled in.
+
+    Raises
+    ------
+    TypeError
+        For a call ``study`` itself would refuse (a missing, unknown or repeated
+        argument), with Python's own message.
+    """
+    bound = _signature(study).bind(*args, **kwargs)
+    bound.apply_defaults()
+    return dict(bound.arguments)

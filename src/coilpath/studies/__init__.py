@@ -8,7 +8,7 @@ them as the study does (the same errors), checks the cheap preconditions and
 returns a :class:`coilpath.budget.Cost` (estimated peak memory and time, and the
 parameter to change) without allocating anything proportional to the work. Each
 study calls :func:`coilpath.budget.require` on it before it allocates (the
-parameters are written once, on the study: see :mod:`coilpath.studies.costing`).
+parameters are written once, on the study: see :func:`coilpath.budget.same_parameters`).
 
 Modules: :mod:`~coilpath.studies.trajectory` (and the helpers every spiral study
 shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pitch`

@@ -12,13 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_bool, check_positive
 from ..formation import Formation
 from ..kinematics import ChainState
 from ..paths import CompositePath, check_length
 from .contact_scan import DS_SCAN, check_scan, contact_scan, scan_cost
-from .costing import arguments, same_parameters
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
 __all__ = ["FirstContactResult", "first_contact", "first_contact_cost"]

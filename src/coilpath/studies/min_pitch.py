@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_finite, check_int, check_positive, check_range
 from ..collision import pair_separation
 from ..errors import CoilpathError, InputError
@@ -22,7 +22,6 @@ from ..formation import Formation
 from ..kinematics import place_chain
 from ..paths import check_length, spiral_arc_length
 from .contact_scan import LEVELS, check_scan, contact_scan, front, scan_cost
-from .costing import arguments, same_parameters
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
 __all__ = ["WAY_IN_SECONDS_PER_HANDLE_SAMPLE", "MinPitchResult", "min_pitch", "min_pitch_cost", "time_to_radius"]

@@ -13,13 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_int
 from ..collision import PROBABILITY_BATCH, check_sigma, collision_probability, collision_probability_mc
 from ..errors import InputError
 from ..formation import Formation
 from ..kinematics import ChainState
-from .costing import arguments, same_parameters
 from .trajectory import check_formation
 
 __all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"]

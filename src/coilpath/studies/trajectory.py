@@ -12,13 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_bool, check_finite, check_positive
 from ..errors import InputError
 from ..formation import Formation, bench_dragon
 from ..kinematics import RESOLUTION_FRACTION, ChainState, placement_cost, simulate, time_grid, time_grid_size
 from ..paths import CompositePath, check_length, inward_spiral, spiral_resolution
-from .costing import arguments, same_parameters
 
 __all__ = [
     "DEFAULT_THETA_LEAD",

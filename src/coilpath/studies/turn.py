@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_bool, check_finite, check_int, check_positive, check_range
 from ..errors import InputError
 from ..formation import Formation
@@ -53,7 +53,6 @@ from ..turn.traversal import (
     traversal_estimate,
     turn_paths,
 )
-from .costing import arguments, same_parameters
 from .trajectory import blame, check_formation, window_field
 
 __all__ = [

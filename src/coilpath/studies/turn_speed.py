@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_int, check_positive
 from ..formation import Formation
 from ..kinematics import (
@@ -45,7 +45,6 @@ from ..turn.traversal import (
     traversal,
     traversal_estimate,
 )
-from .costing import arguments, same_parameters
 from .trajectory import blame, check_formation
 
 __all__ = ["MaxLeadSpeedResult", "max_lead_speed", "max_lead_speed_cost"]

@@ -35,7 +35,7 @@ from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-from ...budget import Cost, require
+from ...budget import Cost, arguments, require, same_parameters
 from ...errors import InputError
 from ...formation import Formation, bench_dragon
 from . import fast
@@ -348,54 +348,6 @@ _REFERENCE_HANDLES = 224
 _BYTES_PER_INDIVIDUAL = 4096.0
 
 
-def design_cost(
-    formation: Formation | None = None,
-    *,
-    population: int = 1000,
-    generations: int = 50,
-    workers: int = 1,
-    n_verify: int = 3,
-) -> Cost:
-    """What :func:`design_turnaround` would cost, without running it.
-
-    Parameters
-    ----------
-    formation : Formation, optional
-        Default: the 223-agent echelon.
-    population, generations, n_verify : int
-        As in :func:`design_turnaround` (validated the same way).
-    workers : int, default 1
-        Processes evaluating the population in parallel.
-
-    Returns
-    -------
-    Cost
-        ``population × generations`` fast evaluations shared by the workers, plus the
-        tables and the exact verification; ``field`` is whichever of ``population`` and
-        ``generations`` is the larger factor.
-
-    Examples
-    --------
-    >>> c = design_cost(population=1000, generations=50, workers=2)
-    >>> round(c.seconds), c.field
-    (506, 'population')
-    """
-    pop = _check_int("population", population, 2)
-    gens = _check_int("generations", generations, 1)
-    workers = _check_int("workers", workers, 1)
-    n_verify = _check_int("n_verify", n_verify, 1)
-    n_handles = (bench_dragon() if formation is None else formation).n_handles
-    scale = n_handles / _REFERENCE_HANDLES
-    n_eval = float(pop) * float(gens)
-    seconds = scale * (_SECONDS_FIXED * (1.0 + n_verify) / 4.0 + n_eval * _SECONDS_PER_EVALUATION / workers)
-    return Cost(
-        bytes=float(pop) * _BYTES_PER_INDIVIDUAL,
-        seconds=seconds,
-        what=f"a GA of {pop:,} designs × {gens:,} generations",
-        field="population" if pop >= gens else "generations",
-    )
-
-
 def _check_int(name: str, value: Any, lo: int) -> int:
     if isinstance(value, bool) or int(value) != value or value < lo:
         raise InputError(name, f"an integer >= {lo}", value)
@@ -535,6 +487,41 @@ def design_turnaround(
         with ProcessPoolExecutor(workers) as pool:
             return run(map_fn=pool.map)
     return run(map_fn=map_fn)
+
+
+@same_parameters(design_turnaround)
+def design_cost(*args, **kwargs) -> Cost:
+    """What :func:`design_turnaround` would cost, without running it; it takes the same parameters.
+
+    Returns
+    -------
+    Cost
+        ``population × generations`` fast evaluations shared by the ``workers``, plus
+        the tables and the exact verification of ``n_verify`` winners; ``field`` is
+        whichever of ``population`` and ``generations`` is the larger factor.
+
+    Examples
+    --------
+    >>> c = design_cost(population=1000, generations=50, workers=2)
+    >>> round(c.seconds), c.field
+    (506, 'population')
+    """
+    kw = arguments(design_turnaround, args, kwargs)
+    pop = _check_int("population", kw["population"], 2)
+    gens = _check_int("generations", kw["generations"], 1)
+    workers = _check_int("workers", kw["workers"], 1)
+    n_verify = _check_int("n_verify", kw["n_verify"], 1)
+    formation = kw["formation"]
+    n_handles = (bench_dragon() if formation is None else formation).n_handles
+    scale = n_handles / _REFERENCE_HANDLES
+    n_eval = float(pop) * float(gens)
+    seconds = scale * (_SECONDS_FIXED * (1.0 + n_verify) / 4.0 + n_eval * _SECONDS_PER_EVALUATION / workers)
+    return Cost(
+        bytes=float(pop) * _BYTES_PER_INDIVIDUAL,
+        seconds=seconds,
+        what=f"a GA of {pop:,} designs × {gens:,} generations",
+        field="population" if pop >= gens else "generations",
+    )
 
 
 def _run(
