@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -366,11 +367,12 @@ class _Run:
     report: RunReport
     results: dict = field(default_factory=dict)
 
-    @property
+    # Computed once per run: every stage asks, and the labels of a large formation are many.
+    @cached_property
     def names(self) -> list[str]:
         return self.formation.labels()
 
-    @property
+    @cached_property
     def contest(self) -> bool:
         return self.sc.is_contest_geometry()
 
