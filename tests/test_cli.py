@@ -78,7 +78,7 @@ def test_small_scenario_summary_matches_the_studies(small_run):
     geo = turnaround_geometry(pitch=1.0, turn_radius=2.5, ratio=2.0)
     assert s["turnaround"]["length_m"] == geo.length
     assert set(s["turnaround"]) >= {"length_m", "radii_m", "entry_m", "exit_m", "join_m", "centres_m"}
-    ms = max_lead_speed(f, pitch=1.0, turn_radius=2.5, ratio=2.0, speed_limit=1.5)
+    ms = max_lead_speed(f, turn=turnaround_geometry(1.0, 2.5, 2.0), speed_limit=1.5)
     assert s["max_lead_speed"] == ms.summary()
     assert set(s["min_pitch"]) == {"pitch_m", "turn_radius_m"}
 

@@ -329,7 +329,8 @@ def _cases():
         n = fn.__name__
         add(f"{n}-dt-nan", lambda fn=fn: fn(dt=NAN), "dt")
         add(f"{n}-lead_speed-negative", lambda fn=fn: fn(lead_speed=-1.0), "lead_speed")
-        add(f"{n}-turn_radius-too-small", lambda fn=fn: fn(turn_radius=1.0), "turn_radius")
+        add(f"{n}-turn_radius-too-small", lambda fn=fn: fn(turn=S.turnaround_geometry(turn_radius=1.0)), "turn_radius")
+        add(f"{n}-turn-tuple", lambda fn=fn: fn(turn=(1.7, 4.5)), "turn")
         add(f"{n}-t_end-before-start", lambda fn=fn: fn(t_start=10.0, t_end=0.0), "t_end")
     for fn in (S.max_lead_speed, S.max_lead_speed_cost):
         n = fn.__name__

@@ -22,11 +22,35 @@ STUDY_FUNCTIONS = {
 }
 
 
+TURN_PARAMS = set(inspect.signature(studies.turnaround_geometry).parameters)
+
+
 @pytest.mark.parametrize("name", sorted(STUDY_FIELDS))
 def test_every_mapped_parameter_is_a_parameter_of_the_study(name):
-    params = inspect.signature(STUDY_FUNCTIONS[name]).parameters
-    assert set(STUDY_FIELDS[name]) <= set(params)
-    assert set(study_arguments(Scenario(), name)) == set(STUDY_FIELDS[name])
+    params = set(inspect.signature(STUDY_FUNCTIONS[name]).parameters)
+    mapped = set(STUDY_FIELDS[name])
+    if "turn" in params:  # the turn's fields build the one ``turn`` argument
+        assert mapped & TURN_PARAMS and mapped - TURN_PARAMS <= params
+        assert set(study_arguments(Scenario(), name)) == (mapped - TURN_PARAMS) | {"turn"}
+    else:
+        assert mapped <= params
+        assert set(study_arguments(Scenario(), name)) == mapped
+
+
+def test_the_turn_studies_get_the_scenarios_s_curve():
+    sc = Scenario().with_values({"turn.pitch": 1.5, "turn.radius": 4.2, "turn.arc_ratio": 1.5})
+    for name in ("turn_motion", "max_speed", "entry_radius"):
+        turn = study_arguments(sc, name)["turn"]
+        assert (turn.pitch, turn.turn_radius, turn.ratio) == (1.5, 4.2, 1.5)
+        assert turn.length == pytest.approx(studies.turnaround_geometry(1.5, 4.2, 1.5).length, rel=1e-15)
+
+
+def test_a_turn_the_formation_cannot_follow_names_the_turn_field():
+    sc = Scenario().with_values({"turn.radius": 2.0})
+    with pytest.raises(InputError) as e:
+        run_study(sc, sc.build_formation(), "max_speed")
+    assert e.value.field == "turn.radius"
+    assert "must hold the longest link" in str(e.value)
 
 
 def test_arguments_come_from_the_scenario():
@@ -34,7 +58,7 @@ def test_arguments_come_from_the_scenario():
     kw = study_arguments(sc, "trajectory")
     assert kw["dt"] == 0.5
     assert kw["theta_lead"] == pytest.approx(20 * 3.141592653589793, rel=1e-15)
-    assert study_arguments(sc, "max_speed")["turn_radius"] == 4.0
+    assert study_arguments(sc, "max_speed")["turn"].turn_radius == 4.0
 
 
 def test_a_study_error_names_the_scenario_field():

@@ -117,11 +117,13 @@ def test_entry_radius_study_logic():
 @pytest.mark.parametrize(
     ("fn", "kwargs", "field"),
     [
-        (turn_motion, {"turn_radius": 3.0}, "turn_radius"),
-        (turn_motion, {"entry_radius": 4.6}, "entry_radius"),
-        (turn_motion, {"entry_radius": 0.0}, "entry_radius"),
-        (turn_motion, {"ratio": -1.0}, "ratio"),
+        (turn_motion, {"turn": turnaround_geometry(turn_radius=3.0)}, "turn_radius"),  # the link does not fit
+        (turn_motion, {"turn": turnaround_geometry(entry_radius=3.0)}, "entry_radius"),
+        (turn_motion, {"turn": (1.7, 4.5, 2.0)}, "turn"),
         (turn_motion, {"lead_speed": 0.0}, "lead_speed"),
+        (turnaround_geometry, {"entry_radius": 4.6}, "entry_radius"),
+        (turnaround_geometry, {"entry_radius": 0.0}, "entry_radius"),
+        (turnaround_geometry, {"ratio": -1.0}, "ratio"),
         (turnaround_geometry, {"pitch": 0.0}, "pitch"),
         (entry_radius_study, {"entry_radii": (4.6,), "clearance_fn": _stub_clearance}, "entry_radius"),
     ],

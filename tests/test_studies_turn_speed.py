@@ -6,6 +6,7 @@ import pytest
 from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import place_chain
+from coilpath.studies.turn import turnaround_geometry
 from coilpath.studies.turn_speed import max_lead_speed, max_lead_speed_cost
 from coilpath.turn.traversal import speed_profile, traversal, turn_paths
 
@@ -82,8 +83,8 @@ def test_profile_is_in_the_cost():
     [
         ({"speed_limit": 0.0}, "speed_limit"),
         ({"speed_limit": -2.0}, "speed_limit"),
-        ({"turn_radius": 4.0}, "turn_radius"),
-        ({"ratio": 0.0}, "ratio"),
+        ({"turn": turnaround_geometry(turn_radius=4.0)}, "turn_radius"),  # the link does not fit
+        ({"turn": "S-curve"}, "turn"),
         ({"n_profile": -1}, "n_profile"),
         ({"n_profile": 1.5}, "n_profile"),
     ],

@@ -106,7 +106,7 @@ def test_row_schema_matches_the_study_summaries():
     """STUDY_COLUMNS are exactly the flattened summary() keys of each study."""
     f = _formation()
     assert list(flat_summary(turnaround_geometry(1.7, 4.5, 2.0).summary())) == list(STUDY_COLUMNS["turnaround"])
-    ms = max_lead_speed(f, pitch=1.7, turn_radius=4.5, ratio=2.0, speed_limit=2.0)
+    ms = max_lead_speed(f, turn=turnaround_geometry(1.7, 4.5, 2.0), speed_limit=2.0)
     assert list(flat_summary(ms.summary())) == list(STUDY_COLUMNS["max_speed"])
     assert set(STUDY_COLUMNS) == set(SWEEP_STUDIES)
     cols = result_columns(["turn.pitch"], ["max_speed", "turnaround", "max_speed"])
@@ -129,7 +129,7 @@ def test_failing_points_become_error_rows():
     # Infeasible geometry: the turnaround exists, the formation cannot traverse it.
     row = evaluate_point(sc, {"turn.pitch": 1.7, "turn.radius": 4.0}, STUDIES)
     with pytest.raises(InputError) as exc:
-        max_lead_speed(_formation(), pitch=1.7, turn_radius=4.0, ratio=2.0, speed_limit=2.0)
+        max_lead_speed(_formation(), turn=turnaround_geometry(1.7, 4.0, 2.0), speed_limit=2.0)
     # The row names the scenario field behind the study's parameter.
     assert row["error"] == f"max_speed: {in_scenario_terms(exc.value, 'max_speed')}"
     assert "\n" not in row["error"]
@@ -255,7 +255,7 @@ def test_local_cluster_sweep_matches_single_point_studies(scenario, expected, ca
         for key, value in flat_summary(turn.summary()).items():
             assert row[f"turnaround.{key}"] == value, (p, r, key)  # exactly equal floats
         try:
-            ms = max_lead_speed(formation, pitch=p, turn_radius=r, ratio=2.0, speed_limit=2.0)
+            ms = max_lead_speed(formation, turn=turnaround_geometry(p, r, 2.0), speed_limit=2.0)
         except CoilpathError as e:
             n_bad += 1
             assert r == 4.0

@@ -142,10 +142,17 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
 }
 
 
+#: The studies that take the S-curve as one ``turn`` argument, built from these parameters.
+_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius")
+_TURN_FIELDS = ("pitch", "turn_radius", "ratio", "entry_radius")
+
+
 def study_arguments(sc: Scenario, name: str) -> dict:
     """The keyword arguments of study ``name`` (besides the formation), read from the scenario.
 
-    Every key is a parameter listed in :data:`STUDY_FIELDS` for that study.
+    Every key is a parameter listed in :data:`STUDY_FIELDS` for that study, except that
+    the studies of the turn get their S-curve as one ``turn`` argument, built here from
+    the turn's fields (its errors name those fields, :func:`in_scenario_terms`).
     """
     if name not in STUDY_FIELDS:
         raise ValueError(f"unknown study {name!r}")
@@ -175,6 +182,10 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "uncertainty.seed": sc.uncertainty.seed,
     }
     kwargs = {param: values[field] for param, field in STUDY_FIELDS[name].items()}
+    if name in _TURN_STUDIES:
+        from .studies import turnaround_geometry
+
+        kwargs["turn"] = turnaround_geometry(**{p: kwargs.pop(p) for p in _TURN_FIELDS if p in kwargs})
     if name == "max_speed" and not sc.outputs.figures:
         kwargs["n_profile"] = 0  # the speed-ratio profile is only drawn, never printed
     return kwargs
@@ -233,9 +244,8 @@ def run_study(sc: Scenario, formation, name: str, state=None):
     }
     if name not in study:
         raise ValueError(f"unknown study {name!r}")
-    kwargs = study_arguments(sc, name)
     try:
-        return study[name](formation, **kwargs)
+        return study[name](formation, **study_arguments(sc, name))
     except CoilpathError as e:
         raise in_scenario_terms(e, name) from None
 

@@ -37,7 +37,7 @@ from ..errors import InputError
 from ..formation import Formation
 from ..kinematics import ChainState, format_count, placement_cost, time_grid, time_grid_size
 from ..paths import CompositePath
-from ..turn.geometry import Turnaround, minimum_turn_radius, s_curve
+from ..turn.geometry import Turnaround, check_turn, minimum_turn_radius, s_curve
 from ..turn.traversal import (
     CLEARANCE_HORIZON,
     MAX_CANDIDATES,
@@ -171,11 +171,8 @@ class TurnMotionResult:
 def turn_motion(
     formation: Formation | None = None,
     *,
-    pitch: float = 1.7,
+    turn: Turnaround | None = None,
     lead_speed: float = 1.0,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
-    entry_radius: float | None = None,
     t_start: float = -100.0,
     t_end: float = 100.0,
     dt: float = 1.0,
@@ -186,12 +183,11 @@ def turn_motion(
     ----------
     formation : Formation, optional
         Default: the 223-agent echelon.
-    pitch : float, default 1.7
-        m, > 0.
+    turn : Turnaround, optional
+        The turn (:func:`turnaround_geometry`); default the contest's S-curve
+        (pitch 1.7 m, R = 4.5 m, k = 2). Its tighter arc must hold the longest link.
     lead_speed : float, default 1
         Constant lead speed (m/s), > 0.
-    turn_radius, ratio, entry_radius : float
-        The S-curve (see :func:`turnaround_geometry`).
     t_start, t_end, dt : float
         Time grid (s), ``t = 0`` when the lead reaches the entry point.
 
@@ -212,9 +208,7 @@ def turn_motion(
     >>> r.state.segment[:, 0].tolist()  # the lead on the in-spiral, arc 1, arc 2, the out-spiral
     [0, 1, 2, 3]
     """
-    formation, v, turn, cost = _turn_motion_plan(
-        formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt
-    )
+    formation, v, turn, cost = _turn_motion_plan(formation, turn, lead_speed, t_start, t_end, dt)
     require(cost)
     t = time_grid(t_start, t_end, dt)
     before = max(0.0, -float(t[0]) * v) + chain_extent(formation)
@@ -224,10 +218,10 @@ def turn_motion(
     return TurnMotionResult(state, formation, turn, paths.path, v)
 
 
-def _turn_motion_plan(formation, pitch, lead_speed, turn_radius, ratio, entry_radius, t_start, t_end, dt):
+def _turn_motion_plan(formation, turn, lead_speed, t_start, t_end, dt):
     formation = check_formation(formation)
     v = check_positive("lead_speed", lead_speed, "m/s")
-    turn = s_curve(pitch, turn_radius, ratio, entry_radius, link=formation.longest_link)
+    turn = check_turn(turn, link=formation.longest_link)
     t0, step, n = time_grid_size(t_start, t_end, dt)
     t_last = t0 + step * (n - 1.0)
     H = formation.n_handles
@@ -318,10 +312,7 @@ class TurnClearanceResult:
 def turn_clearance(
     formation: Formation | None = None,
     *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
-    entry_radius: float | None = None,
+    turn: Turnaround | None = None,
     margin: float = 5.0,
     scan_step: float = 0.1,
     n_refine: int = 3,
@@ -337,9 +328,10 @@ def turn_clearance(
     ----------
     formation : Formation, optional
         Default: the 223-agent echelon.
-    pitch, turn_radius, ratio, entry_radius : float
-        The turnaround. The entry radius is *not* checked against the link bound, so
-        that the study can report infeasible turns.
+    turn : Turnaround, optional
+        The turn (:func:`turnaround_geometry`); default the contest's S-curve
+        (pitch 1.7 m, R = 4.5 m, k = 2). Its entry radius is *not* checked
+        against the link bound, so that the study can report infeasible turns.
     margin : float, default 5
         Window margin (m).
     scan_step : float, default 0.1
@@ -364,7 +356,7 @@ def turn_clearance(
     (True, True)
     """
     formation, turn, step, margin, n_refine, xtol, clearance_fn, cost = _clearance_plan(
-        formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
+        formation, turn, margin, scan_step, n_refine, xtol, clearance_fn
     )
     require(cost)
     paths, s_a, s_b = traversal(turn, formation, margin)
@@ -372,9 +364,7 @@ def turn_clearance(
     return TurnClearanceResult(c.min_clearance, c.at_lead_s, c.pair, c.min_speed_ratio, (s_a, s_b), turn)
 
 
-def _clearance_plan(
-    formation, pitch, turn_radius, ratio, entry_radius, margin, scan_step, n_refine, xtol, clearance_fn
-):
+def _clearance_plan(formation, turn, margin, scan_step, n_refine, xtol, clearance_fn):
     formation = check_formation(formation)
     fn = clearance_fn
     if fn is not None and not callable(fn):
@@ -384,7 +374,7 @@ def _clearance_plan(
     margin = check_positive("margin", margin, "m")
     n_refine = check_int("n_refine", n_refine, 1, MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
-    turn = s_curve(pitch, turn_radius, ratio, entry_radius)
+    turn = check_turn(turn)
     check_traversal_resolution(formation, turn, margin)
     cost = _turn_clearance_cost(formation, turn, margin, step, n_refine)
     return formation, turn, step, margin, n_refine, xtol, fn, cost
@@ -530,8 +520,13 @@ class EntryRadiusStudy:
         }
 
 
-def _row(formation, pitch, turn_radius, ratio, Re, bound, opts) -> EntryRadiusRow:
-    c = turn_clearance(formation, pitch=pitch, turn_radius=turn_radius, ratio=ratio, entry_radius=Re, **opts)
+def _with_entry(turn: Turnaround, entry_radius: float) -> Turnaround:
+    """``turn``'s S-curve (pitch, turning radius, arc ratio) with another entry radius."""
+    return s_curve(turn.pitch, turn.turn_radius, turn.ratio, entry_radius)
+
+
+def _row(formation, turn, Re, bound, opts) -> EntryRadiusRow:
+    c = turn_clearance(formation, turn=_with_entry(turn, Re), **opts)
     t = c.turn
     return EntryRadiusRow(
         entry_radius=t.entry_radius,
@@ -550,9 +545,7 @@ def _row(formation, pitch, turn_radius, ratio, Re, bound, opts) -> EntryRadiusRo
 def entry_radius_study(
     formation: Formation | None = None,
     *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
+    turn: Turnaround | None = None,
     entry_radii: Sequence[float] = DEFAULT_ENTRY_RADII,
     refine: bool = True,
     rtol: float = 1e-6,
@@ -573,10 +566,12 @@ def entry_radius_study(
     ----------
     formation : Formation, optional
         Default: the 223-agent echelon.
-    pitch, turn_radius, ratio : float
-        m, m, -.
+    turn : Turnaround, optional
+        The turn (:func:`turnaround_geometry`); default the contest's S-curve
+        (pitch 1.7 m, R = 4.5 m, k = 2). Its pitch, turning radius and
+        arc ratio are kept; its entry radius is replaced by each of ``entry_radii``.
     entry_radii : sequence of float
-        Entry radii (m), each in ``(0, turn_radius]``.
+        Entry radii (m), each in ``(0, turn.turn_radius]``.
     refine : bool, default True
         Refine the shortest feasible turn between grid points.
     rtol : float, default 1e-6
@@ -602,13 +597,13 @@ def entry_radius_study(
     >>> [r.link_fits for r in s.rows], round(s.shortest.entry_radius, 6)  # the link bound decides
     ([True, False], 4.281459)
     """
-    formation, radii, rtol, cost = _entry_plan(
-        formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn
+    formation, turn, radii, rtol, cost = _entry_plan(
+        formation, turn, entry_radii, refine, rtol, scan_step, clearance_fn
     )
     require(cost)
-    bound = minimum_turn_radius(pitch, ratio, formation.longest_link)
+    bound = minimum_turn_radius(turn.pitch, turn.ratio, formation.longest_link)
     opts = {"scan_step": scan_step, "clearance_fn": clearance_fn}
-    rows = tuple(_row(formation, pitch, turn_radius, ratio, Re, bound, opts) for Re in radii)
+    rows = tuple(_row(formation, turn, Re, bound, opts) for Re in radii)
     feas = sorted((r for r in rows if r.feasible), key=lambda r: r.entry_radius)
     shortest = feas[0] if feas else None
     if refine and shortest is not None:
@@ -619,14 +614,14 @@ def entry_radius_study(
             best = shortest
             if lo < bound <= hi:  # the link bound cuts the bracket: nothing below it is feasible
                 lo = bound
-                row = _row(formation, pitch, turn_radius, ratio, bound, bound, opts)
+                row = _row(formation, turn, bound, bound, opts)
                 if row.feasible:
                     best, hi = row, bound
             while hi - lo > rtol * hi:
                 mid = 0.5 * (lo + hi)
                 if not lo < mid < hi:  # the bracket is down to adjacent floats
                     break
-                row = _row(formation, pitch, turn_radius, ratio, mid, bound, opts)
+                row = _row(formation, turn, mid, bound, opts)
                 if row.feasible:
                     best, hi = row, mid
                 else:
@@ -635,9 +630,10 @@ def entry_radius_study(
     return EntryRadiusStudy(rows, bound, shortest)
 
 
-def _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol, scan_step, clearance_fn):
+def _entry_plan(formation, turn, entry_radii, refine, rtol, scan_step, clearance_fn):
     formation = check_formation(formation)
-    R = check_positive("turn_radius", turn_radius, "m")
+    turn = check_turn(turn)
+    R = turn.turn_radius
     if isinstance(entry_radii, str | bytes) or not hasattr(entry_radii, "__len__"):
         raise InputError("entry_radii", "a sequence of entry radii in (0, turn_radius] m", entry_radii)
     if not 1 <= len(entry_radii) <= _MAX_ENTRY_RADII:
@@ -651,7 +647,7 @@ def _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol,
     # Each row is one turn_clearance: validate it (and its turn) as that would, and size it; the
     # smallest and the largest entry radius bound the others (the turn's length grows with it).
     rows = [
-        _clearance_plan(formation, pitch, R, ratio, Re, 5.0, scan_step, 3, 1e-6, clearance_fn)
+        _clearance_plan(formation, _with_entry(turn, Re), 5.0, scan_step, 3, 1e-6, clearance_fn)
         for Re in sorted({min(radii), max(radii)})
     ]
     n_rows = len(radii)
@@ -661,7 +657,7 @@ def _entry_plan(formation, pitch, turn_radius, ratio, entry_radii, refine, rtol,
     each = max((r[-1] for r in rows), key=lambda c: c.seconds)
     field = "entry_radii" if len(radii) > 2 * len(DEFAULT_ENTRY_RADII) else ("rtol" if rtol < 1e-9 else each.field)
     cost = Cost(each.bytes, each.seconds * n_rows, f"{n_rows} clearance scans ({each.what})", field)
-    return formation, radii, rtol, cost
+    return formation, turn, radii, rtol, cost
 
 
 @same_parameters(entry_radius_study)

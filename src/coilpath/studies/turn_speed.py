@@ -33,7 +33,7 @@ from ..kinematics import (
     format_count,
     placement_cost,
 )
-from ..turn.geometry import Turnaround, s_curve
+from ..turn.geometry import Turnaround, check_turn
 from ..turn.traversal import (
     ENVELOPE_CHUNK,
     MAX_CANDIDATES,
@@ -169,9 +169,7 @@ def _profile_cost(scan: Cost, n_profile: int, n_handles: int) -> Cost:
     )
 
 
-def _max_speed_plan(
-    formation, pitch, turn_radius, ratio, speed_limit, entry_radius, margin, scan_step, n_candidates, xtol, n_profile
-):
+def _max_speed_plan(formation, turn, speed_limit, margin, scan_step, n_candidates, xtol, n_profile):
     formation = check_formation(formation)
     limit = check_positive("speed_limit", speed_limit, "m/s")
     margin = check_positive("margin", margin, "m")
@@ -179,7 +177,7 @@ def _max_speed_plan(
     n_cand = check_int("n_candidates", n_candidates, 1, MAX_CANDIDATES)
     xtol = check_positive("xtol", xtol, "m")
     n_profile = check_int("n_profile", n_profile, 0, _MAX_PROFILE)
-    turn = s_curve(pitch, turn_radius, ratio, entry_radius, link=formation.longest_link)
+    turn = check_turn(turn, link=formation.longest_link)
     check_traversal_resolution(formation, turn, margin)
     cost = _speed_scan_cost(formation, turn, margin, step, n_cand, xtol, "scan_step")
     cost = _profile_cost(cost, n_profile, formation.n_handles)
@@ -199,11 +197,8 @@ def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaroun
 def max_lead_speed(
     formation: Formation | None = None,
     *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    ratio: float = 2.0,
+    turn: Turnaround | None = None,
     speed_limit: float = 2.0,
-    entry_radius: float | None = None,
     margin: float = 5.0,
     scan_step: float = 0.25,
     n_candidates: int = 4,
@@ -229,8 +224,10 @@ def max_lead_speed(
     ----------
     formation : Formation, optional
         Default: the 223-agent echelon.
-    pitch, turn_radius, ratio, entry_radius : float
-        The turnaround (m, m, -, m).
+    turn : Turnaround, optional
+        The turn (:func:`coilpath.turn.geometry.s_curve`); default the contest's
+        S-curve (pitch 1.7 m, R = 4.5 m, k = 2). Its tighter arc must hold the
+        formation's longest link.
     speed_limit : float, default 2
         Largest admissible handle speed (m/s), > 0.
     margin : float, default 5
@@ -261,19 +258,7 @@ def max_lead_speed(
     >>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle  # the peak is in the first links
     (1.246266, 1.604793, 3)
     """
-    plan = _max_speed_plan(
-        formation,
-        pitch,
-        turn_radius,
-        ratio,
-        speed_limit,
-        entry_radius,
-        margin,
-        scan_step,
-        n_candidates,
-        xtol,
-        n_profile,
-    )
+    plan = _max_speed_plan(formation, turn, speed_limit, margin, scan_step, n_candidates, xtol, n_profile)
     require(plan.cost)
     formation, turn, limit, margin, step = plan.formation, plan.turn, plan.limit, plan.margin, plan.step
     paths, s_a, s_b = traversal(turn, formation, margin)

@@ -68,6 +68,7 @@ from ..paths import (
 __all__ = [
     "Turnaround",
     "arc_max_radius",
+    "check_turn",
     "entry_frame",
     "minimum_turn_radius",
     "s_curve",
@@ -263,6 +264,60 @@ def entry_frame(pitch: float, entry_radius: float) -> tuple[np.ndarray, np.ndarr
     return P, T, th
 
 
+def _check_link_fits(pitch: float, ratio: float, entry_radius: float, name: str, link: float) -> None:
+    bound = minimum_turn_radius(pitch, ratio, link)
+    if entry_radius < bound:
+        raise InputError(
+            name,
+            f">= {bound:.6f} m for pitch {pitch:g} m and ratio {ratio:g}: the tighter arc, radius "
+            f"min(k, 1)·√(R² + b²)/(k + 1), must hold the longest link ({link:g} m) as a chord",
+            entry_radius,
+        )
+
+
+def check_turn(turn: Turnaround | None, link: float | None = None) -> Turnaround:
+    """``turn`` if it is a :class:`Turnaround` (default: the paper's contest S-curve) whose arcs hold ``link``.
+
+    The studies of a turn take the turn as one argument; this is their check of it.
+
+    Parameters
+    ----------
+    turn : Turnaround or None
+        ``None`` gives ``s_curve(1.7, 4.5, 2.0)``, the contest's turn.
+    link : float, optional
+        Longest link of the formation that will traverse the turn (m): the entry radius
+        must be at least :func:`minimum_turn_radius` for it, as in :func:`s_curve`.
+
+    Returns
+    -------
+    Turnaround
+        ``turn`` itself (or the contest's), checked.
+
+    Raises
+    ------
+    InputError
+        ``turn`` is not a Turnaround (field ``turn``), or its tighter arc cannot hold the
+        link (field ``turn_radius``, or ``entry_radius`` when the entry radius is not R).
+
+    Examples
+    --------
+    >>> round(check_turn(None).length, 6)
+    13.621245
+    >>> check_turn(s_curve(1.7, 4.5, 2.0, 1.0), link=1.65)
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: entry_radius = 1.0 is out of range: allowed >= 2.460167 m ...as a chord
+    """
+    if turn is None:
+        turn = s_curve(1.7, 4.5, 2.0)
+    elif not isinstance(turn, Turnaround):
+        raise InputError("turn", "a Turnaround (coilpath.turn.geometry.s_curve)", type(turn).__name__)
+    if link is not None:
+        name = "turn_radius" if turn.entry_radius == turn.turn_radius else "entry_radius"
+        _check_link_fits(turn.pitch, turn.ratio, turn.entry_radius, name, link)
+    return turn
+
+
 def _check_ratio(ratio: float) -> float:
     # k = r1/r2 within 1e-9 … 1e9: beyond, one arc is below the float resolution of the other.
     k = check_positive("ratio", ratio)
@@ -366,15 +421,7 @@ def s_curve(
     if Re < 1e-9:
         raise InputError("entry_radius", "[1e-09, turn_radius] m", entry_radius)
     if link is not None:
-        bound = minimum_turn_radius(p, k, link)
-        if Re < bound:
-            name = "turn_radius" if entry_radius is None else "entry_radius"
-            raise InputError(
-                name,
-                f">= {bound:.6f} m for pitch {p:g} m and ratio {k:g}: the tighter arc, radius "
-                f"min(k, 1)·√(R² + b²)/(k + 1), must hold the longest link ({link:g} m) as a chord",
-                Re,
-            )
+        _check_link_fits(p, k, Re, "turn_radius" if entry_radius is None else "entry_radius", link)
     P, T, th = entry_frame(p, Re)
     N = np.array([T[1], -T[0]])  # right-hand normal: the centre side of a clockwise spiral
     pn = float(P @ N)
