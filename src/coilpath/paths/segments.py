@@ -169,16 +169,27 @@ class Segment(ABC):
         return d / np.linalg.norm(d)
 
 
+@dataclass(frozen=True)
 class PolarSegment(Segment):
     """A segment of the family ``Γ(q) = C + (ρ0 + βq)(cos(ωq + a0), sin(ωq + a0))``.
 
     Spirals (``C = 0, ρ0 = 0``), circular arcs (``β = 0``) and lines (``ω = 0``) all
     belong to it, so a composite path of them is evaluated at mixed segments in one
     vectorised expression with per-point coefficients (no grouping by segment).
-    Subclasses set :attr:`coef` ``= (Cx, Cy, ρ0, β, ω, a0)``.
+    Subclasses are frozen dataclasses of their own defining parameters; their
+    ``__post_init__`` derives the parameter range, the length and :attr:`coef`
+    ``= (Cx, Cy, ρ0, β, ω, a0)`` and sets them with :meth:`_derive`.
     """
 
-    coef: tuple[float, float, float, float, float, float]
+    q_start: float = field(init=False, repr=False)
+    q_end: float = field(init=False, repr=False)
+    length: float = field(init=False, repr=False)
+    coef: tuple[float, float, float, float, float, float] = field(init=False, repr=False)
+
+    def _derive(self, q_start: float, q_end: float, length: float, coef: tuple) -> None:
+        """Set the derived fields of a frozen segment (from its ``__post_init__``)."""
+        for name, value in (("q_start", q_start), ("q_end", q_end), ("length", length), ("coef", coef)):
+            object.__setattr__(self, name, value)
 
     def frame_q(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         return polar_frame(self.coef, np.asarray(q, dtype=float))
@@ -306,10 +317,6 @@ class CircularArc(PolarSegment):
     radius: float
     start_angle: float
     sweep: float
-    q_start: float = field(init=False, repr=False, default=0.0)
-    q_end: float = field(init=False, repr=False)
-    length: float = field(init=False, repr=False)
-    coef: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         check_positive("radius", self.radius, "m")
@@ -322,9 +329,7 @@ class CircularArc(PolarSegment):
         if not np.isfinite(length):
             raise InputError("sweep", f"an arc of finite length at radius {self.radius:g} m", self.sweep)
         sigma = 1.0 if self.sweep > 0 else -1.0
-        object.__setattr__(self, "q_end", length)
-        object.__setattr__(self, "length", length)
-        object.__setattr__(self, "coef", (c[0], c[1], float(self.radius), 0.0, sigma / self.radius, a0))
+        self._derive(0.0, length, length, (c[0], c[1], float(self.radius), 0.0, sigma / self.radius, a0))
 
     def u_of_q(self, q: FloatArray) -> FloatArray:
         return np.asarray(q, dtype=float)
@@ -346,10 +351,6 @@ class LineSegment(PolarSegment):
 
     start_point: tuple[float, float]
     end_point: tuple[float, float]
-    q_start: float = field(init=False, repr=False, default=0.0)
-    q_end: float = field(init=False, repr=False)
-    length: float = field(init=False, repr=False)
-    coef: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         p0 = _pair("start_point", self.start_point)
@@ -363,9 +364,9 @@ class LineSegment(PolarSegment):
         set_ = object.__setattr__
         set_(self, "start_point", p0)
         set_(self, "end_point", p1)
-        set_(self, "q_end", length)
-        set_(self, "length", length)
-        set_(self, "coef", (p0[0], p0[1], 0.0, 1.0, 0.0, float(np.arctan2(p1[1] - p0[1], p1[0] - p0[0]))))
+        self._derive(
+            0.0, length, length, (p0[0], p0[1], 0.0, 1.0, 0.0, float(np.arctan2(p1[1] - p0[1], p1[0] - p0[0])))
+        )
 
     def u_of_q(self, q: FloatArray) -> FloatArray:
         return np.asarray(q, dtype=float)

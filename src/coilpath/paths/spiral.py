@@ -196,10 +196,6 @@ class ArchimedeanSpiral(PolarSegment):
     rotation: float = 0.0
     b: float = field(init=False, repr=False)
     _d: float = field(init=False, repr=False)  # +1 outward, -1 inward
-    q_start: float = field(init=False, repr=False)
-    q_end: float = field(init=False, repr=False)
-    length: float = field(init=False, repr=False)
-    coef: tuple = field(init=False, repr=False)
     _S_start: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -221,10 +217,6 @@ class ArchimedeanSpiral(PolarSegment):
         set_ = object.__setattr__
         set_(self, "b", b)
         set_(self, "_d", d)
-        set_(self, "q_start", d * (ts + phi0))
-        set_(self, "q_end", d * (te + phi0))
-        # r = bφ = (b d) q and α = (d m) q + rotation − m φ0.
-        set_(self, "coef", (0.0, 0.0, 0.0, b * d, d * m, self.rotation - m * phi0))
         with np.errstate(over="ignore", invalid="ignore"):
             S_start = float(_arc_S(np.asarray(ts + phi0, dtype=float), b))
             S_end = float(_arc_S(np.asarray(te + phi0, dtype=float), b))
@@ -234,7 +226,9 @@ class ArchimedeanSpiral(PolarSegment):
                     name, f"an angle whose arc length from the centre is finite at pitch {self.pitch:g} m", th
                 )
         set_(self, "_S_start", S_start)
-        set_(self, "length", abs(S_end - S_start))
+        # r = bφ = (b d) q and α = (d m) q + rotation − m φ0.
+        coef = (0.0, 0.0, 0.0, b * d, d * m, self.rotation - m * phi0)
+        self._derive(d * (ts + phi0), d * (te + phi0), abs(S_end - S_start), coef)
 
     def speed_q(self, q: FloatArray) -> FloatArray:
         q = np.asarray(q, dtype=float)
