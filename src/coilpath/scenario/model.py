@@ -315,6 +315,7 @@ class OutputsSpec(_Model):
     figures: bool = True
     figure_formats: list[Literal["png", "svg", "pdf"]] = Field(default_factory=lambda: ["png", "svg"], min_length=1)
     animation: bool = False
+    viewer: bool = Field(True, description="viewer.html, the interactive page (written with the figures)")
 
 
 class GridRange(_Model):

@@ -143,7 +143,9 @@ def sample_frames(n: int, most: int, keep: tuple[int, ...] = ()) -> NDArray[np.i
     return np.union1d(idx, np.asarray([k for k in keep if 0 <= k < n], dtype=np.intp))
 
 
-def nearest_bodies(ps, n_times: int, n_bodies: int) -> tuple[NDArray[np.int32], NDArray[np.float64]]:
+def nearest_bodies(
+    ps, n_times: int, n_bodies: int, horizon: float = math.inf
+) -> tuple[NDArray[np.int32], NDArray[np.float64]]:
     """Each body's nearest non-adjacent body and their separation, from candidate pair separations.
 
     Parameters
@@ -151,11 +153,13 @@ def nearest_bodies(ps, n_times: int, n_bodies: int) -> tuple[NDArray[np.int32], 
     ps : PairSeparations
         At least every pair below the horizon (:func:`coilpath.collision.pair_separations`).
     n_times, n_bodies : int
+    horizon : float, default inf
+        Pairs at or beyond it are left out (m).
 
     Returns
     -------
     nearest : ndarray of int32, shape (T, N)
-        -1 where no candidate pair holds the body; ties go to the smaller index.
+        -1 where no pair below the horizon holds the body; ties go to the smaller index.
     separation : ndarray, shape (T, N)
         m; ``inf`` where ``nearest`` is -1.
 
@@ -166,20 +170,22 @@ def nearest_bodies(ps, n_times: int, n_bodies: int) -> tuple[NDArray[np.int32], 
     >>> n, s = nearest_bodies(ps, 1, 4)
     >>> n.tolist(), s.tolist()
     ([[2, 3, 0, 1]], [[0.3, 0.1, 0.3, 0.1]])
+    >>> nearest_bodies(ps, 1, 4, horizon=0.2)[0].tolist()
+    [[-1, 3, -1, 1]]
     """
     T, N = n_times, n_bodies
+    below = ps.sep < horizon
+    base = ps.t_index[below].astype(np.int64) * N
+    # Both ends of every pair: the smallest separation per body-time, then the smallest other body attaining it.
+    key = np.concatenate((base + ps.i[below], base + ps.j[below]))
+    other = np.concatenate((ps.j[below], ps.i[below])).astype(np.int64)
+    s = np.concatenate((ps.sep[below], ps.sep[below]))
     sep = np.full(T * N, np.inf)
-    who = np.full(T * N, -1, dtype=np.int64)
-    base = ps.t_index.astype(np.int64) * N
-    # Both ends of every pair, sorted by (body-time, separation, other body): the first of each group is nearest.
-    key = np.concatenate((base + ps.i, base + ps.j))
-    other = np.concatenate((ps.j, ps.i)).astype(np.int64)
-    s = np.concatenate((ps.sep, ps.sep))
-    if key.size:
-        order = np.lexsort((other, s, key))
-        key, other, s = key[order], other[order], s[order]
-        first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        sep[key[first]], who[key[first]] = s[first], other[first]
+    np.minimum.at(sep, key, s)
+    hit = s == sep[key]
+    who = np.full(T * N, np.iinfo(np.int64).max)
+    np.minimum.at(who, key[hit], other[hit])
+    who[np.isinf(sep)] = -1
     return who.reshape(T, N).astype(np.int32), sep.reshape(T, N)
 
 
@@ -232,7 +238,7 @@ def scene_from_state(
     """
     T, N = state.n_times, formation.n_bodies
     ps = pair_separations(state.xy, formation, horizon)
-    near, near_sep = nearest_bodies(ps, T, N)
+    near, near_sep = nearest_bodies(ps, T, N, horizon)
     k = np.argmax(state.speed, axis=1)
     if contact is not None:
         frame = int(np.argmin(np.abs(state.t - contact["time_s"])))
