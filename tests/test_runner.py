@@ -9,6 +9,7 @@ from coilpath.budget import BudgetError, Cost, limit
 from coilpath.errors import InputError, PlacementError
 from coilpath.runner import STUDY_FIELDS, in_scenario_terms, run_study, scenario_field, study_arguments
 from coilpath.scenario import Scenario
+from coilpath.turn.design import DesignConstraints, design_turnaround
 
 STUDY_FUNCTIONS = {
     "trajectory": studies.trajectory,
@@ -19,17 +20,22 @@ STUDY_FUNCTIONS = {
     "max_speed": studies.max_lead_speed,
     "entry_radius": studies.entry_radius_study,
     "collision_probability": studies.collision_probability_peak,
+    "design": design_turnaround,
 }
 
 
 TURN_PARAMS = set(inspect.signature(studies.turnaround_geometry).parameters)
+CONSTRAINT_PARAMS = set(inspect.signature(DesignConstraints).parameters)
 
 
 @pytest.mark.parametrize("name", sorted(STUDY_FIELDS))
 def test_every_mapped_parameter_is_a_parameter_of_the_study(name):
     params = set(inspect.signature(STUDY_FUNCTIONS[name]).parameters)
     mapped = set(STUDY_FIELDS[name])
-    if "turn" in params:  # the turn's fields build the one ``turn`` argument
+    if "constraints" in params:  # the designer: its constraints are one argument too
+        assert mapped - TURN_PARAMS == CONSTRAINT_PARAMS & mapped
+        assert set(study_arguments(Scenario(), name)) == {"turn", "constraints"}
+    elif "turn" in params:  # the turn's fields build the one ``turn`` argument
         assert mapped & TURN_PARAMS and mapped - TURN_PARAMS <= params
         assert set(study_arguments(Scenario(), name)) == (mapped - TURN_PARAMS) | {"turn"}
     else:
@@ -39,7 +45,7 @@ def test_every_mapped_parameter_is_a_parameter_of_the_study(name):
 
 def test_the_turn_studies_get_the_scenarios_s_curve():
     sc = Scenario().with_values({"turn.pitch": 1.5, "turn.radius": 4.2, "turn.arc_ratio": 1.5})
-    for name in ("turn_motion", "max_speed", "entry_radius"):
+    for name in ("turn_motion", "max_speed", "entry_radius", "design"):
         turn = study_arguments(sc, name)["turn"]
         assert (turn.pitch, turn.turn_radius, turn.ratio) == (1.5, 4.2, 1.5)
         assert turn.length == pytest.approx(studies.turnaround_geometry(1.5, 4.2, 1.5).length, rel=1e-15)
@@ -86,3 +92,11 @@ def test_translation_of_each_error_kind():
     assert isinstance(other, PlacementError) and str(other) == "studies.first_contact: no room behind the lead"
     assert scenario_field("trajectory", "formation") == "formation.bodies"
     assert scenario_field("trajectory", "unknown_param") == "unknown_param"
+
+
+def test_the_designer_gets_the_scenarios_constraints_and_names_their_fields():
+    sc = Scenario().with_values({"limits.speed_limit": 1.5, "motion.lead_speed": 0.8})
+    c = study_arguments(sc, "design")["constraints"]
+    assert (c.speed_limit, c.lead_speed, c.clearance_margin) == (1.5, 0.8, 0.0)
+    err = in_scenario_terms(InputError("speed_limit", "> 0 m/s", -1.0), "design")
+    assert err.field == "limits.speed_limit"

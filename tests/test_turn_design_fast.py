@@ -8,10 +8,12 @@ import pytest
 
 from coilpath.errors import InputError
 from coilpath.formation import bench_dragon
-from coilpath.turn.design.fast import N_CONSTRAINTS, evaluate_chunk, fast_evaluate, make_context
+from coilpath.turn.design.constraints import DesignConstraints
+from coilpath.turn.design.fast import N_CONSTRAINTS, FastModel, evaluate_chunk, fast_evaluate, make_context
 from coilpath.turn.design.genes import decode, s_curve_design, s_curve_genes
 from coilpath.turn.design.operators import initial_population
 from coilpath.turn.design.verify import verify_design
+from coilpath.turn.geometry import s_curve
 
 R = 4.5
 # The exact evaluation of the S-curve (tests/test_turn_design_verify.py checks verify_design gives these).
@@ -91,9 +93,44 @@ def test_formation_must_have_identical_followers():
 
 @pytest.mark.parametrize(
     ("kwargs", "field"),
-    [({"objective": "beauty"}, "objective"), ({"pitch": 0.0}, "pitch"), ({"n_steady": 3}, "n_steady")],
+    [
+        ({"objective": "beauty"}, "objective"),
+        ({"turn": 1.7}, "turn"),
+        ({"constraints": (2.0, 1.0)}, "constraints"),
+        ({"model": {"n_steady": 3}}, "model"),
+    ],
 )
 def test_bad_context(kwargs, field):
     with pytest.raises(InputError) as err:
         make_context(**kwargs)
     assert err.value.field == field
+
+
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [
+        (lambda: FastModel(n_steady=3), "n_steady"),
+        (lambda: FastModel(n_steady=True), "n_steady"),
+        (lambda: FastModel(table_step=0.0), "table_step"),
+        (lambda: DesignConstraints(speed_limit=-1.0), "speed_limit"),
+        (lambda: DesignConstraints(clearance_margin=float("nan")), "clearance_margin"),
+    ],
+)
+def test_bad_settings_name_their_field(make, field):
+    with pytest.raises(InputError) as err:
+        make()
+    assert err.value.field == field
+
+
+def test_the_context_takes_the_space_and_constraints_of_its_arguments():
+    ctx = make_context(
+        turn=s_curve(1.5, 4.2, 2.0), constraints=DesignConstraints(1.8, 1.1, 0.05), model=FastModel(n_steady=8)
+    )
+    assert (ctx.pitch, ctx.turn_radius, ctx.speed_limit, ctx.lead_speed, ctx.clearance_margin) == (
+        1.5,
+        4.2,
+        1.8,
+        1.1,
+        0.05,
+    )
+    assert ctx.prefactor.shape == (224, 8) and ctx.region_radius == 5.2

@@ -7,6 +7,7 @@ from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import place_chain
 from coilpath.studies import max_lead_speed, turn_clearance
+from coilpath.turn.design.constraints import DesignConstraints
 from coilpath.turn.design.genes import decode, s_curve_design, s_curve_genes
 from coilpath.turn.design.verify import verify_design
 
@@ -76,7 +77,21 @@ def test_bad_inputs():
     with pytest.raises(InputError) as err:
         verify_design(s_curve_genes())
     assert err.value.field == "design"
-    for kwargs, field in (({"scan_step": 0.0}, "scan_step"), ({"speed_limit": -1.0}, "speed_limit")):
+    for kwargs, field in (({"scan_step": 0.0}, "scan_step"), ({"constraints": {"speed_limit": 1.0}}, "constraints")):
         with pytest.raises(InputError) as err:
             verify_design(s_curve_design(), **kwargs)
         assert err.value.field == field
+
+
+def test_the_constraints_decide_feasibility(s_exact):
+    # The same exact evaluation judged against other constraints: the clearance margin and the speed limit.
+    d = s_curve_design()
+    f = Formation(bench_dragon().bodies[:40])
+    base = verify_design(d, f, scan_step=0.5)
+    tight = verify_design(d, f, DesignConstraints(clearance_margin=base.min_clearance + 1e-3), scan_step=0.5)
+    loose = verify_design(d, f, DesignConstraints(clearance_margin=base.min_clearance - 1e-3), scan_step=0.5)
+    assert base.feasible and loose.feasible and not tight.feasible
+    assert tight.min_clearance == base.min_clearance  # the geometry is the same; only the verdict changed
+    slow = verify_design(d, f, DesignConstraints(speed_limit=1.0, lead_speed=1.0), scan_step=0.5)
+    assert not slow.feasible  # the peak ratio 1.6 puts handle 3 over 1 m/s
+    assert slow.admissible_speed == pytest.approx(1.0 / base.peak_ratio, rel=1e-12)

@@ -580,13 +580,17 @@ def design_cmd(
 
     from .budget import LONG_MAX_SECONDS, BudgetError, limit, require
     from .errors import InputError
-    from .runner import write_design
+    from .runner import in_scenario_terms, study_arguments, write_design
     from .turn.design import design_cost, design_turnaround
 
     sc, given = _command_scenario(
         scenario, _BUDGET_FLAGS, {"--max-memory": max_memory, "--max-seconds": max_seconds}, None
     )
     formation = sc.build_formation()
+    try:
+        design_args = study_arguments(sc, "design")  # the space's S-curve and the constraints
+    except CoilpathError as e:
+        raise in_scenario_terms(e, "design") from None
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     budget = sc.budget_limits()
@@ -637,10 +641,7 @@ def design_cmd(
         with pool as dpool, limit(**budget):
             res = design_turnaround(
                 formation,
-                pitch=sc.turn.pitch,
-                turn_radius=sc.turn.radius,
-                speed_limit=sc.limits.speed_limit,
-                lead_speed=sc.motion.lead_speed,
+                **design_args,
                 objective=objective,
                 algorithm=algorithm,
                 population=population,

@@ -133,6 +133,15 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "ratio": "turn.arc_ratio",
         "entry_radii": "studies.entry_radius.radii",
     },
+    # The genetic designer (`coilpath design`): the space's S-curve and the constraints.
+    "design": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radius": "turn.entry_radius",
+        "speed_limit": "limits.speed_limit",
+        "lead_speed": "motion.lead_speed",
+    },
     # Over the trajectory's states (the study's first argument).
     "collision_probability": {
         "sigma": "uncertainty.sigma",
@@ -143,8 +152,10 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
 
 
 #: The studies that take the S-curve as one ``turn`` argument, built from these parameters.
-_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius")
+_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius", "design")
 _TURN_FIELDS = ("pitch", "turn_radius", "ratio", "entry_radius")
+#: The designer's constraints, one ``constraints`` argument (DesignConstraints) built from these.
+_CONSTRAINT_FIELDS = ("speed_limit", "lead_speed")
 
 
 def study_arguments(sc: Scenario, name: str) -> dict:
@@ -152,7 +163,9 @@ def study_arguments(sc: Scenario, name: str) -> dict:
 
     Every key is a parameter listed in :data:`STUDY_FIELDS` for that study, except that
     the studies of the turn get their S-curve as one ``turn`` argument, built here from
-    the turn's fields (its errors name those fields, :func:`in_scenario_terms`).
+    the turn's fields, and the designer its ``constraints`` (a
+    :class:`~coilpath.turn.design.DesignConstraints`); their errors name those fields
+    (:func:`in_scenario_terms`).
     """
     if name not in STUDY_FIELDS:
         raise ValueError(f"unknown study {name!r}")
@@ -186,6 +199,10 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         from .studies import turnaround_geometry
 
         kwargs["turn"] = turnaround_geometry(**{p: kwargs.pop(p) for p in _TURN_FIELDS if p in kwargs})
+    if name == "design":
+        from .turn.design import DesignConstraints
+
+        kwargs["constraints"] = DesignConstraints(**{p: kwargs.pop(p) for p in _CONSTRAINT_FIELDS})
     if name == "max_speed" and not sc.outputs.figures:
         kwargs["n_profile"] = 0  # the speed-ratio profile is only drawn, never printed
     return kwargs

@@ -4,6 +4,8 @@ One abstraction per module:
 
 * :mod:`~coilpath.turn.design.genes` — the 10-gene space of G1 arc chains from the
   entry to the exit, :func:`decode`, :class:`Design`, the S-curve as genes;
+* :mod:`~coilpath.turn.design.constraints` — what a feasible design must satisfy
+  (:class:`DesignConstraints`);
 * :mod:`~coilpath.turn.design.tables` — curve tables and follower maps;
 * :mod:`~coilpath.turn.design.fast` — the fast (tabulated) evaluation of designs and
   of population chunks (pure and picklable, for Dask);
@@ -20,12 +22,14 @@ Examples
 13.621245
 """
 
+from .constraints import DesignConstraints, check_constraints
 from .fast import (
     N_CONSTRAINTS,
     OBJECTIVES,
     ChunkResult,
     DesignContext,
     FastEvaluation,
+    FastModel,
     evaluate_chunk,
     fast_evaluate,
     make_context,
@@ -62,16 +66,19 @@ __all__ = [
     "OBJECTIVES",
     "ChunkResult",
     "Design",
+    "DesignConstraints",
     "DesignContext",
     "DesignEvaluation",
     "DesignProblem",
     "DesignResult",
     "ElitistReplacement",
     "FastEvaluation",
+    "FastModel",
     "MapFn",
     "Progress",
     "RouletteWheelSelection",
     "SCurveSampling",
+    "check_constraints",
     "decode",
     "default_algorithm",
     "design_cost",

@@ -47,6 +47,8 @@ from ...formation import Formation, bench_dragon
 from ...geometry import rectangle_frames, sat_separation
 from ...kinematics import place_chain
 from ...paths import ArchimedeanSpiral, CompositePath, spiral_arc_length, spiral_arc_length_inverse
+from ..geometry import Turnaround, check_turn
+from .constraints import DesignConstraints, check_constraints
 from .genes import Design, decode
 from .tables import CurveTable, follower_map
 
@@ -56,6 +58,7 @@ __all__ = [
     "ChunkResult",
     "DesignContext",
     "FastEvaluation",
+    "FastModel",
     "evaluate_chunk",
     "fast_evaluate",
     "make_context",
@@ -83,7 +86,8 @@ class DesignContext:
     Build it with :func:`make_context`. Attributes are SI (m, m/s); ``prefactor[m, i]`` is
     the speed ratio ``v_m / v_lead`` when handle ``m`` is at ``steady_offsets[i]`` past the
     out-spiral's crossing of the region radius and everything ahead is on the out-spiral
-    (design-independent), ``lead_offset[m, i]`` the lead's position there.
+    (design-independent), ``lead_offset[m, i]`` the lead's position there; ``turn`` is
+    the S-curve of the space, the baseline the designs are compared with.
 
     Examples
     --------
@@ -115,6 +119,7 @@ class DesignContext:
     delta: float = 0.0
     prefactor: FloatArray = field(repr=False, default=None)
     lead_offset: FloatArray = field(repr=False, default=None)
+    turn: Turnaround | None = field(repr=False, default=None)
 
     @property
     def region_radius(self) -> float:
@@ -137,36 +142,12 @@ def _uniform_rest(formation: Formation) -> None:
         )
 
 
-def make_context(
-    formation: Formation | None = None,
-    *,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    speed_limit: float = 2.0,
-    lead_speed: float = 1.0,
-    objective: str = "length",
-    margin: float = 5.0,
-    region_margin: float = 1.0,
-    horizon: float = 0.5,
-    clearance_margin: float = 0.0,
-    ratio_floor: float = 0.0,
-    screen: bool = True,
-    table_step: float = 0.1,
-    n_steady: int = 32,
-) -> DesignContext:
-    """Build the :class:`DesignContext` of a scenario (≈ 0.1 s: the out-spiral prefactor table).
+@dataclass(frozen=True)
+class FastModel:
+    """Scope and resolution of the fast (tabulated) evaluation.
 
     Parameters
     ----------
-    formation : Formation, optional
-        Default :func:`~coilpath.formation.bench_dragon`; bodies 1.. must be identical.
-    pitch, turn_radius : float
-        m.
-    speed_limit : float, default 2
-        Largest handle speed (m/s).
-    lead_speed : float, default 1
-        Lead speed at which the speed constraint is checked (m/s).
-    objective : {"length", "speed", "pareto"}
     margin : float, default 5
         Traversal window margin before the entry / past the exit (m), as in
         :mod:`coilpath.turn.traversal`.
@@ -177,21 +158,67 @@ def make_context(
         never missed; clearances above ~0.2 m may be overestimated by the fast model.
     horizon : float, default 0.5
         Clearances are saturated at this value (m).
-    clearance_margin : float, default 0
-        Required clearance (m).
-    ratio_floor : float, default 0
-        Smallest admissible link speed ratio.
     screen : bool, default True
         Do not simulate designs that leave the turning circle.
     table_step : float, default 0.1
         Knot spacing of the curve and follower tables (m).
     n_steady : int, default 32
         Chain configurations per period of the steady phase (lead-phase resolution
-        ``≈ 1.65 m / n_steady`` of lead travel).
+        ``≈ 1.65 m / n_steady`` of lead travel), >= 4.
 
     Examples
     --------
-    >>> ctx = make_context(objective="pareto", lead_speed=1.2)
+    >>> FastModel(n_steady=3)
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: n_steady = 3 is out of range: allowed an integer >= 4
+    """
+
+    margin: float = 5.0
+    region_margin: float = 1.0
+    horizon: float = 0.5
+    screen: bool = True
+    table_step: float = 0.1
+    n_steady: int = 32
+
+    def __post_init__(self) -> None:
+        for name, unit in (("margin", "m"), ("region_margin", "m"), ("horizon", "m"), ("table_step", "m")):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name), unit))
+        if isinstance(self.n_steady, bool) or int(self.n_steady) != self.n_steady or self.n_steady < 4:
+            raise InputError("n_steady", "an integer >= 4", self.n_steady)
+        object.__setattr__(self, "n_steady", int(self.n_steady))
+        object.__setattr__(self, "screen", bool(self.screen))
+
+
+def make_context(
+    formation: Formation | None = None,
+    turn: Turnaround | None = None,
+    constraints: DesignConstraints | None = None,
+    *,
+    objective: str = "length",
+    model: FastModel | None = None,
+    ratio_floor: float = 0.0,
+) -> DesignContext:
+    """Build the :class:`DesignContext` of a scenario (≈ 0.1 s: the out-spiral prefactor table).
+
+    Parameters
+    ----------
+    formation : Formation, optional
+        Default :func:`~coilpath.formation.bench_dragon`; bodies 1.. must be identical.
+    turn : Turnaround, optional
+        The S-curve of the space (:func:`coilpath.turn.geometry.s_curve`): designs fit its
+        pitch and turning radius and are compared with it. Default: the contest's.
+    constraints : DesignConstraints, optional
+        Speed limit, lead speed and clearance margin; default :class:`DesignConstraints`.
+    objective : {"length", "speed", "pareto"}
+    model : FastModel, optional
+        Scope and resolution of the fast evaluation; default :class:`FastModel`.
+    ratio_floor : float, default 0
+        Smallest admissible link speed ratio.
+
+    Examples
+    --------
+    >>> ctx = make_context(constraints=DesignConstraints(lead_speed=1.2), objective="pareto")
     >>> ctx.n_objectives, ctx.prefactor.shape
     (2, (224, 32))
     """
@@ -199,16 +226,13 @@ def make_context(
     _uniform_rest(formation)
     if objective not in OBJECTIVES:
         raise InputError("objective", "one of 'length', 'speed', 'pareto'", objective)
-    p = check_positive("pitch", pitch, "m")
-    R = check_positive("turn_radius", turn_radius, "m")
-    limit = check_positive("speed_limit", speed_limit, "m/s")
-    v = check_positive("lead_speed", lead_speed, "m/s")
-    margin = check_positive("margin", margin, "m")
-    rm = check_positive("region_margin", region_margin, "m")
-    hz = check_positive("horizon", horizon, "m")
-    h = check_positive("table_step", table_step, "m")
-    if int(n_steady) != n_steady or n_steady < 4:
-        raise InputError("n_steady", "an integer >= 4", n_steady)
+    turn = check_turn(turn)
+    c = check_constraints(constraints)
+    if model is None:
+        model = FastModel()
+    elif not isinstance(model, FastModel):
+        raise InputError("model", "a FastModel", type(model).__name__)
+    p, R, rm, n_steady = turn.pitch, turn.turn_radius, model.region_margin, model.n_steady
     b0, b1 = formation.bodies[0], formation.bodies[1]
     N = formation.n_bodies
     # Universal out-spiral: s = 0 where it crosses the region radius.
@@ -241,16 +265,16 @@ def make_context(
     return DesignContext(
         pitch=p,
         turn_radius=R,
-        speed_limit=limit,
-        lead_speed=v,
+        speed_limit=c.speed_limit,
+        lead_speed=c.lead_speed,
         objective=objective,
-        margin=margin,
+        margin=model.margin,
         region_margin=rm,
-        horizon=hz,
-        clearance_margin=float(check_finite("clearance_margin", clearance_margin)),
+        horizon=model.horizon,
+        clearance_margin=c.clearance_margin,
         ratio_floor=float(check_finite("ratio_floor", ratio_floor)),
-        screen=bool(screen),
-        h=h,
+        screen=model.screen,
+        h=model.table_step,
         n_bodies=N,
         link0=b0.link,
         link1=b1.link,
@@ -262,6 +286,7 @@ def make_context(
         delta=delta,
         prefactor=P,
         lead_offset=Y,
+        turn=turn,
     )
 
 

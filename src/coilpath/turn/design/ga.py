@@ -38,9 +38,11 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from ...budget import Cost, arguments, require, same_parameters
 from ...errors import InputError
 from ...formation import Formation, bench_dragon
+from ..geometry import Turnaround
 from . import fast
-from .fast import DesignContext, FastEvaluation, evaluate_chunk, fast_evaluate, make_context
-from .genes import GENE_LOWER, GENE_UPPER, N_GENES, decode, s_curve_design
+from .constraints import DesignConstraints
+from .fast import DesignContext, FastEvaluation, FastModel, evaluate_chunk, fast_evaluate, make_context
+from .genes import GENE_LOWER, GENE_UPPER, N_GENES, Design, decode, s_curve_design
 from .operators import ElitistReplacement, RouletteWheelSelection, SCurveSampling, feasibility_first_order
 from .verify import DesignEvaluation, verify_design
 
@@ -324,16 +326,15 @@ class DesignResult:
         }
 
 
+def _baseline_design(turn: Turnaround) -> Design:
+    """The S-curve ``turn`` as a design (the GA's baseline)."""
+    return s_curve_design(turn.pitch, turn.turn_radius, turn.ratio, turn.entry_radius)
+
+
 @functools.lru_cache(maxsize=8)
-def _verified_baseline(pitch, turn_radius, formation, speed_limit, lead_speed, scan_step) -> DesignEvaluation:
+def _verified_baseline(turn, formation, constraints, scan_step) -> DesignEvaluation:
     """Exact evaluation of the S-curve baseline (memoised: a pure function of its arguments)."""
-    return verify_design(
-        s_curve_design(pitch, turn_radius),
-        formation,
-        speed_limit=speed_limit,
-        lead_speed=lead_speed,
-        scan_step=scan_step,
-    )
+    return verify_design(_baseline_design(turn), formation, constraints, scan_step=scan_step)
 
 
 # Measured on the 2-core machine of docs/performance.md (2026-12-15, the 223-body echelon,
@@ -356,24 +357,19 @@ def _check_int(name: str, value: Any, lo: int) -> int:
 
 def design_turnaround(
     formation: Formation | None = None,
+    turn: Turnaround | None = None,
+    constraints: DesignConstraints | None = None,
     *,
     objective: str = "length",
     algorithm: str = "paper",
     population: int = 1000,
     generations: int = 50,
     seed: int = 0,
-    pitch: float = 1.7,
-    turn_radius: float = 4.5,
-    speed_limit: float = 2.0,
-    lead_speed: float = 1.0,
+    model: FastModel | None = None,
     callback: Callable[[Progress], Any] | None = None,
     map_fn: MapFn | None = None,
     n_verify: int = 3,
     scan_step: float = 0.1,
-    clearance_margin: float = 0.0,
-    region_margin: float = 1.0,
-    n_steady: int = 32,
-    table_step: float = 0.1,
     seeded_fraction: float = 0.1,
     workers: int = 1,
 ) -> DesignResult:
@@ -383,6 +379,14 @@ def design_turnaround(
     ----------
     formation : Formation, optional
         Default: the 223-agent echelon (bodies 1.. must be identical).
+    turn : Turnaround, optional
+        The S-curve of the space (:func:`coilpath.turn.geometry.s_curve`): the designs
+        fit its pitch and turning radius, the initial population holds variants of it,
+        and the result compares the best design with it. Default: the contest's.
+    constraints : DesignConstraints, optional
+        Speed limit, lead speed and clearance margin of a feasible design, used by the
+        fast evaluation and again by the exact verification of the winners; default
+        :class:`~coilpath.turn.design.constraints.DesignConstraints`.
     objective : {"length", "speed", "pareto"}
         Minimise the turn length, maximise the admissible lead speed, or both (NSGA-II
         front; with ``algorithm="paper"`` the paper's GA is single-objective, so
@@ -398,12 +402,6 @@ def design_turnaround(
         >= 1 (the initial population is generation 1).
     seed : int, default 0
         Same seed → the same result, bit for bit (the evaluation is deterministic).
-    pitch, turn_radius : float, default 1.7, 4.5
-        m.
-    speed_limit : float, default 2
-        Largest handle speed (m/s).
-    lead_speed : float, default 1
-        Lead speed at which every handle must stay under the limit (m/s).
     callback : callable, optional
         Called with a :class:`Progress` after every generation.
     map_fn : callable, optional
@@ -414,8 +412,8 @@ def design_turnaround(
         exactly feasible one is returned.
     scan_step : float, default 0.1
         Lead-travel step of the exact clearance scan (m).
-    clearance_margin, region_margin, n_steady, table_step
-        See :func:`make_context`.
+    model : FastModel, optional
+        Scope and resolution of the fast evaluation (:class:`~coilpath.turn.design.fast.FastModel`).
     workers : int, default 1
         With ``workers > 1`` and no ``map_fn``, chunks are evaluated in a
         :class:`concurrent.futures.ProcessPoolExecutor` of that many processes (the
@@ -456,18 +454,7 @@ def design_turnaround(
     formation = bench_dragon() if formation is None else formation
     workers = _check_int("workers", workers, 1)
     require(design_cost(formation, population=pop, generations=gens, workers=workers, n_verify=n_verify))
-    ctx = make_context(
-        formation,
-        pitch=pitch,
-        turn_radius=turn_radius,
-        speed_limit=speed_limit,
-        lead_speed=lead_speed,
-        objective=objective,
-        clearance_margin=clearance_margin,
-        region_margin=region_margin,
-        n_steady=n_steady,
-        table_step=table_step,
-    )
+    ctx = make_context(formation, turn, constraints, objective=objective, model=model)
     run = functools.partial(
         _run,
         ctx,
@@ -569,9 +556,10 @@ def _run(
             cands.append(X[i])
         if len(cands) >= n_verify:
             break
-    vopts = {"speed_limit": ctx.speed_limit, "lead_speed": ctx.lead_speed, "scan_step": scan_step}
+    limits = DesignConstraints(ctx.speed_limit, ctx.lead_speed, ctx.clearance_margin)
     verified = [
-        verify_design(decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius), formation, **vopts) for c in cands
+        verify_design(decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius), formation, limits, scan_step=scan_step)
+        for c in cands
     ]
     feasible = [v for v in verified if v.feasible]
     if feasible:
@@ -581,8 +569,7 @@ def _run(
             best = min(feasible, key=lambda v: v.length)
     else:
         best = verified[0]
-    base_design = s_curve_design(ctx.pitch, ctx.turn_radius)
-    baseline = _verified_baseline(ctx.pitch, ctx.turn_radius, formation, ctx.speed_limit, ctx.lead_speed, scan_step)
+    baseline = _verified_baseline(ctx.turn, formation, limits, scan_step)
     if objective == "pareto":
         dom = [v for v in feasible if _dominates(v, baseline)]
         if dom:
@@ -606,7 +593,7 @@ def _run(
         best=best,
         best_fast=fast_evaluate(best.design, ctx),
         baseline=baseline,
-        baseline_fast=fast_evaluate(base_design, ctx),
+        baseline_fast=fast_evaluate(baseline.design, ctx),
         verified=tuple([best] + [v for v in verified if v is not best]),
         history_best=tuple(rec.best),
         history_mean=tuple(rec.mean),

@@ -21,6 +21,7 @@ from ...errors import InputError
 from ...formation import Formation, bench_dragon
 from ...kinematics import place_chain
 from ..traversal import clearance_scan, peak_speed_ratio, traversal
+from .constraints import DesignConstraints, check_constraints
 from .genes import Design
 
 __all__ = ["DesignEvaluation", "verify_design"]
@@ -57,6 +58,8 @@ class DesignEvaluation:
         Smallest handle speed ratio (<= 0: the chain cannot follow).
     speed_limit, lead_speed : float
         m/s.
+    clearance_margin : float
+        The smallest admissible clearance it was verified against (m).
     window_m : tuple of 2 floats
         Lead window of the traversal (m).
     tightest_xy : ndarray, shape (H, 2)
@@ -91,6 +94,7 @@ class DesignEvaluation:
     speed_limit: float
     lead_speed: float
     window_m: tuple[float, float]
+    clearance_margin: float = 0.0
     tightest_xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False, compare=False)
     tightest_speed: FloatArray = field(default_factory=lambda: np.empty(0), repr=False, compare=False)
     tightest_path_xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False, compare=False)
@@ -100,7 +104,7 @@ class DesignEvaluation:
         """Inside, collision-free, chain can follow, all handles under the limit at the lead speed."""
         return (
             self.inside
-            and self.min_clearance > 0.0
+            and self.min_clearance > self.clearance_margin
             and self.min_speed_ratio > 0.0
             and self.peak_ratio * self.lead_speed <= self.speed_limit
         )
@@ -125,9 +129,8 @@ class DesignEvaluation:
 def verify_design(
     design: Design,
     formation: Formation | None = None,
+    constraints: DesignConstraints | None = None,
     *,
-    speed_limit: float = 2.0,
-    lead_speed: float = 1.0,
     margin: float = 5.0,
     scan_step: float = 0.1,
     speed_scan_step: float = 0.25,
@@ -150,8 +153,9 @@ def verify_design(
     design : Design
     formation : Formation, optional
         Default: the 223-agent echelon.
-    speed_limit, lead_speed : float, default 2, 1
-        m/s, > 0.
+    constraints : DesignConstraints, optional
+        Speed limit, lead speed and clearance margin the design is verified against;
+        default :class:`~coilpath.turn.design.constraints.DesignConstraints`.
     margin : float, default 5
         Window margin (m), > 0.
     scan_step : float, default 0.1
@@ -176,8 +180,7 @@ def verify_design(
     if not isinstance(design, Design):
         raise InputError("design", "a Design (see decode)", type(design).__name__)
     formation = bench_dragon() if formation is None else formation
-    limit = check_positive("speed_limit", speed_limit, "m/s")
-    v = check_positive("lead_speed", lead_speed, "m/s")
+    limits = check_constraints(constraints)
     margin = check_positive("margin", margin, "m")
     scan_step = check_positive("scan_step", scan_step, "m")
     paths, s_a, s_b = traversal(design, formation, margin)
@@ -195,14 +198,15 @@ def verify_design(
         peak_ratio=peak,
         peak_lead_s=float(best_x),
         peak_handle=handle,
-        admissible_speed=limit / peak if peak > 0 else 0.0,
+        admissible_speed=limits.speed_limit / peak if peak > 0 else 0.0,
         min_clearance=float(c.min_clearance),
         clearance_lead_s=float(c.at_lead_s),
         clearance_pair=c.pair,
         min_speed_ratio=float(c.min_speed_ratio),
-        speed_limit=limit,
-        lead_speed=v,
+        speed_limit=limits.speed_limit,
+        lead_speed=limits.lead_speed,
         window_m=(float(s_a), float(s_b)),
+        clearance_margin=limits.clearance_margin,
         tightest_xy=xy,
         tightest_speed=speed,
         tightest_path_xy=path_xy,
