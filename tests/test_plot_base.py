@@ -100,12 +100,13 @@ name = "small-figures"
 [formation]
 bodies = [
     { count = 1, length = 3.41, width = 0.30, hole = 0.275 },
-    { count = 9, length = 2.20, width = 0.30, hole = 0.275 },
+    { count = 40, length = 2.20, width = 0.30, hole = 0.275 },
 ]
 [studies.trajectory]
 t_end = 20.0
 [studies.min_pitch]
-enabled = false
+pitch_lo = 0.44
+pitch_hi = 0.46
 [outputs]
 workbooks = "never"
 csv = false
@@ -113,10 +114,28 @@ figure_formats = ["png"]
 animation = true
 """
 
+def read_mp4(path):
+    """Every frame of an MP4, ``(F, height, width, 3)`` uint8, as imageio reads it (its ffmpeg plugin)."""
+    import gc
 
-def test_a_run_draws_its_figures_and_animation_from_the_results_only(tmp_path, monkeypatch):
-    """Once the figures step starts nothing is placed, simulated or evaluated on a path: results carry the data."""
-    from coilpath import kinematics, studies, turn
+    import imageio.v3 as iio
+
+    frames = iio.imread(path, plugin="FFMPEG", index=None)
+    gc.collect()  # imageio's reader leaves a pipe to ffmpeg to the collector: close it inside this test
+    return frames
+
+
+VIDEOS = ("coil_in", "approach", "min_pitch_coil_in", "turn", "speeds")
+
+
+# imageio's ffmpeg reader (imageio 2.38) leaves its pipes to an exited ffmpeg unclosed: not ours to fix.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_run_draws_its_figures_and_videos_from_the_results_only(tmp_path, monkeypatch):
+    """Once the figures step starts nothing is placed, simulated or evaluated on a path: results carry the data.
+
+    The five videos are MP4s (imageio-ffmpeg's own ffmpeg) that imageio reads back with the frames chosen.
+    """
+    from coilpath import figures, kinematics, studies, turn
     from coilpath.paths import CompositePath
     from coilpath.runner import run_scenario
     from coilpath.scenario import parse_scenario
@@ -140,25 +159,20 @@ def test_a_run_draws_its_figures_and_animation_from_the_results_only(tmp_path, m
         (CompositePath, "point"),
     ):
         monkeypatch.setattr(owner, name, guard(name, getattr(owner, name)))
-
-    real_animation, frames = plot.write_animation, []
-
-    def few_frames(stem, frames_xy, *args, **kwargs):  # the drawing is tested in test_plot_animation: keep it short
-        frames.append(np.shape(frames_xy))
-        return real_animation(stem, frames_xy, *args, **{**kwargs, "max_frames": 4})
-
-    monkeypatch.setattr(plot, "write_animation", few_frames)
+    monkeypatch.setattr(figures, "VIDEO_FRAMES", 7)  # the drawing is tested in test_plot_video: keep it short
 
     def step(stage):
-        if stage == "figures":  # the stages after it only draw (the animation's motion is a study stage before it)
+        if stage == "figures":  # the stages after it only draw (the videos' motions are a study stage before it)
             armed[0] = True
 
     report = run_scenario(parse_scenario(SMALL_RUN), tmp_path / "out", step=step)
     assert armed[0] and calls == []
-    figures = {f for f in report.files if f.startswith("figures/")}
-    assert figures == {
-        f"figures/{n}.png" for n in ("formation", "speed_heatmap", "clearance", "turnaround", "speed_ratio")
-    }
-    assert frames == [(120, 11, 2)]  # the animation stage's turn motion: 120 frames of 11 handles
-    with Image.open(tmp_path / "out" / "animation.gif") as im:
-        assert im.n_frames == 4
+    assert {f for f in report.files if f.startswith("videos/")} == {f"videos/{v}.mp4" for v in VIDEOS}
+    for v in VIDEOS:
+        frames = read_mp4(tmp_path / "out" / "videos" / f"{v}.mp4")
+        assert frames.shape[0] == 7 and frames.shape[-1] == 3, v
+        assert not np.array_equal(frames[0], frames[-1]), v  # the formation moved
+    figures_written = {f for f in report.files if f.startswith("figures/")}
+    assert {f"figures/{n}.png" for n in ("formation", "speed_heatmap", "clearance", "turnaround", "speed_ratio")} <= (
+        figures_written
+    )

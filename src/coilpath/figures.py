@@ -12,9 +12,16 @@ from pathlib import Path
 import numpy as np
 
 from . import plot
+from .budget import Cost
+from .plot.base import fmt_number as fmt
 from .scenario import Scenario
 
-__all__ = ["design_figures", "run_animation", "run_figures"]
+__all__ = ["APPROACH_S", "VIDEO_FRAMES", "design_figures", "run_animation", "run_figures", "video_cost"]
+
+#: Frames of every video of ``--animate`` (at 25 frames per second: 6 s each).
+VIDEO_FRAMES = 150
+#: The approach video shows the last this many seconds before first contact.
+APPROACH_S = 90.0
 
 
 def design_figures(stage: Path, sc: Scenario, formation, res) -> None:
@@ -108,20 +115,86 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         )
 
 
-def run_animation(stage: Path, sc: Scenario, formation, results: dict) -> None:
-    """GIF (and MP4 where ffmpeg exists) of the formation coiling in, turning and coiling out.
+def video_cost(formation) -> Cost:
+    """What drawing and encoding the five videos of :func:`run_animation` costs (measured, not computed).
 
-    Draws the turn motion the ``"animation"`` stage computed (:func:`_animation_motion`).
+    :data:`VIDEO_FRAMES` frames a video at about ``0.02 + 5e-5 N`` s a frame for ``N`` bodies
+    (15 ms of figure and encoder, the rest the PolyCollection; 31 ms for the 223-agent
+    echelon measured on the machine of docs/performance.md); the polygons of one video
+    in memory. ``field`` is ``"formation"``.
+
+    Examples
+    --------
+    >>> from coilpath.formation import bench_dragon
+    >>> c = video_cost(bench_dragon())
+    >>> round(c.seconds, 1), c.field
+    (23.4, 'formation')
     """
-    tm = results["animation"]
-    st = tm.state
-    geo = results.get("turnaround")
-    plot.write_animation(
-        stage / "animation",
-        st.xy,
-        st.speed,
-        st.t,
-        formation,
-        path_xy=results["animation_path_xy"],
-        turn_radius=sc.turn.radius if geo is None else geo.turn_radius,
+    n = formation.n_bodies
+    return Cost(
+        bytes=VIDEO_FRAMES * n * 4 * 2 * 8 * 3 + 50e6,
+        seconds=5 * VIDEO_FRAMES * (0.02 + 5e-5 * n),
+        what=f"5 videos of {VIDEO_FRAMES} frames × {n:,} bodies",
+        field="formation",
     )
+
+
+def run_animation(stage: Path, sc: Scenario, formation, results: dict) -> list[Path]:
+    """The videos of a run, into ``stage/videos``: MP4 (GIF only when imageio-ffmpeg cannot run).
+
+    ``coil_in`` (the trajectory study's window, 0–300 s by default), ``approach`` (the last
+    :data:`APPROACH_S` s before first contact with the live clearance), ``min_pitch_coil_in``
+    (the way in to the turning circle at the minimum pitch), ``turn`` (the turn over the
+    turnaround study's window, −100–100 s by default) and ``speeds`` (the turn's speed
+    distribution along the formation with the live maximum speed), each of what the study
+    stages put in ``results`` (the animation stage of :mod:`coilpath.runner`) and only where
+    its study ran. Returns the files written.
+    """
+    out = stage / "videos"
+    geo = results.get("turnaround")
+    radius = sc.turn.radius if geo is None else geo.turn_radius
+    written = []
+
+    def video(name, st, title, **kw):
+        written.append(
+            plot.write_video(out / name, st.xy, st.speed, st.t, formation, title=title, n_frames=VIDEO_FRAMES, **kw)
+        )
+
+    traj = results.get("trajectory")
+    if traj is not None:
+        t0, t1 = traj.t[0], traj.t[-1]
+        video(
+            "coil_in",
+            traj.state,
+            f"coil-in, {t0:g}–{t1:g} s (pitch {traj.pitch:g} m)",
+            path_xy=results["trajectory_path_xy"],
+        )
+    ap, fc = results.get("approach"), results.get("first_contact")
+    if ap is not None:
+        i, j = fc.bodies
+        capped = bool(np.any(ap.clearance_m >= ap.horizon_m))
+        curve = plot.LiveCurve(
+            ap.clearance_m,
+            "clearance (m)",
+            level=0.0,
+            level_label="contact",
+            note=f"capped at {ap.horizon_m:g} m" if capped else f"true clearance (below the {ap.horizon_m:g} m cap)",
+        )
+        title = f"approach to first contact: t = {fc.time_s:.3f} s, bodies {i}–{j}"
+        video("approach", ap.state, title, path_xy=results["approach_path_xy"], panels=[curve])
+    mp = results.get("min_pitch_coil_in")
+    if mp is not None:
+        title = f"coil-in at the minimum pitch {mp.pitch:.6f} m, to the turning circle R = {fmt(radius)} m"
+        video("min_pitch_coil_in", mp.state, title, path_xy=results["min_pitch_coil_in_path_xy"], turn_radius=radius)
+    tm = results["animation"]
+    t0, t1 = tm.t[0], tm.t[-1]
+    turn_kw = {"path_xy": results["animation_path_xy"], "turn_radius": radius}
+    video("turn", tm.state, f"the turnaround, {t0:g}–{t1:g} s (entry at 0 s)", **turn_kw)
+    limit = sc.limits.speed_limit
+    panels = [
+        plot.SpeedProfile(tm.state.speed, level=limit, level_label=f"limit {limit:g} m/s"),
+        plot.LiveCurve(np.nanmax(tm.state.speed, axis=1), "maximum speed (m/s)", level=limit, level_label="limit"),
+    ]
+    title = f"speeds through the turn at lead speed {tm.lead_speed:g} m/s"
+    video("speeds", tm.state, title, panels=panels, **turn_kw)
+    return written

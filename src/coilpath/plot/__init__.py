@@ -6,18 +6,18 @@ One topic per module, every public name re-exported here:
 - :mod:`coilpath.plot.formation` — body rectangles and the formation coloured by speed;
 - :mod:`coilpath.plot.studies` — the turnaround, clearance, speeds, speed ratio,
   minimum pitch, genetic planner and sweep heat-map figures;
-- :mod:`coilpath.plot.animation` — the GIF / MP4 of a formation moving.
+- :mod:`coilpath.plot.video` — the videos of a formation moving (MP4 through imageio-ffmpeg);
+- :mod:`coilpath.plot.paper` — the paper's figures: velocity vectors, the point sets at contact.
 
 Figures never compute kinematics or build paths: the caller (``coilpath.runner``,
 the ``design`` command) passes arrays read from result objects. Importing this
 package never changes a user's matplotlib state. Nothing touches the file system
-except :func:`save_figure` and :func:`write_animation`.
+except :func:`save_figure` and :func:`write_video`.
 """
 
 from __future__ import annotations
 
-from .animation import write_animation
-from .base import FIGURE_DPI, SPEED_CMAP, save_figure
+from .base import FIGURE_DPI, SPEED_CMAP, ColourScale, save_figure
 from .formation import body_polygons, body_speeds, formation_figure
 from .studies import (
     clearance_figure,
@@ -29,10 +29,14 @@ from .studies import (
     sweep_heatmap_figure,
     turnaround_figure,
 )
+from .video import LiveCurve, SpeedProfile, write_video
 
 __all__ = [
     "FIGURE_DPI",
     "SPEED_CMAP",
+    "ColourScale",
+    "LiveCurve",
+    "SpeedProfile",
     "body_polygons",
     "body_speeds",
     "clearance_figure",
@@ -45,5 +49,5 @@ __all__ = [
     "speed_ratio_figure",
     "sweep_heatmap_figure",
     "turnaround_figure",
-    "write_animation",
+    "write_video",
 ]

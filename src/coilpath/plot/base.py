@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -34,6 +35,7 @@ __all__ = [
     "FIGURE_FORMATS",
     "PATH_STYLE",
     "SPEED_CMAP",
+    "ColourScale",
     "FloatArray",
     "as_array",
     "bounds",
@@ -137,6 +139,32 @@ def speed_norm(values: FloatArray, vmin: float | None, vmax: float | None) -> No
     if hi <= lo:
         lo, hi = lo - 0.005 * max(abs(lo), 1.0), hi + 0.005 * max(abs(hi), 1.0)
     return Normalize(lo, hi)
+
+
+@dataclass(frozen=True)
+class ColourScale:
+    """The colour scale of a speed-coloured figure or video: its limits (m/s) and colour map.
+
+    Attributes
+    ----------
+    vmin, vmax : float, optional
+        Limits (m/s); a missing one is the extreme of the finite values drawn.
+    cmap : str, default "viridis"
+
+    Examples
+    --------
+    >>> n = ColourScale(vmax=3.0).norm(np.array([1.0, 2.0]))
+    >>> float(n.vmin), float(n.vmax)
+    (1.0, 3.0)
+    """
+
+    vmin: float | None = None
+    vmax: float | None = None
+    cmap: str = SPEED_CMAP
+
+    def norm(self, values: FloatArray) -> Normalize:
+        """The normalisation of ``values`` (m/s) on this scale (:func:`speed_norm`)."""
+        return speed_norm(np.asarray(values, dtype=float), self.vmin, self.vmax)
 
 
 def bounds(*arrays: FloatArray | None, pad: float = 0.04) -> tuple[float, float, float, float]:

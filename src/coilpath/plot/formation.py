@@ -27,15 +27,15 @@ from ..geometry import body_corners
 from .base import (
     CIRCLE_STYLE,
     PATH_STYLE,
-    SPEED_CMAP,
+    ColourScale,
     FloatArray,
+    as_array,
     bounds,
     circle_points,
     fmt_number,
     new_figure,
     plan_axes,
     polyline,
-    speed_norm,
 )
 
 __all__ = ["body_polygons", "body_speeds", "draw_bodies", "formation_figure"]
@@ -123,9 +123,8 @@ def formation_figure(
     *,
     turn_radius: float | None = None,
     ncols: int | None = None,
-    vmin: float | None = None,
-    vmax: float | None = None,
-    cmap: str = SPEED_CMAP,
+    velocity: ArrayLike | None = None,
+    scale: ColourScale | None = None,
     title: str | None = None,
 ) -> Figure:
     """The formation drawn as rectangles coloured by speed, at one or several times.
@@ -145,9 +144,11 @@ def formation_figure(
         Radius (m) of a turning circle about the origin to draw, dashed.
     ncols : int, optional
         Subplot columns (default: up to 3).
-    vmin, vmax : float, optional
-        Colour scale limits (m/s); default the range over all instants.
-    cmap : str, default "viridis"
+    velocity : array_like, shape (H, 2) or (K, H, 2), optional
+        Velocity of every handle (m/s), drawn as arrows from the handles (the paper's Fig. 2),
+        one arrow length per m/s in all panels.
+    scale : ColourScale, optional
+        The speed colours; default the range over all instants.
     title : str, optional
         Figure title.
 
@@ -175,8 +176,13 @@ def formation_figure(
     path = polyline("path_xy", path_xy)
 
     polys = body_polygons(p, formation)
-    norm = speed_norm(vb, vmin, vmax)
+    scale = scale or ColourScale()
+    norm = scale.norm(vb)
+    vel = None
+    if velocity is not None:
+        vel = as_array("velocity", np.asarray(velocity, dtype=float).reshape(-1, H, 2), (K, H, 2))
     x0, x1, y0, y1 = bounds(polys, path, circle_points(turn_radius))
+    arrow_scale = 12.0 / max(x1 - x0, y1 - y0)  # 1 m/s is a twelfth of the panel (quiver: data units per arrow unit)
 
     ncols = min(K, 3) if ncols is None else max(1, min(int(ncols), K))
     nrows = math.ceil(K / ncols)
@@ -193,8 +199,12 @@ def formation_figure(
             ax.plot(path[:, 0], path[:, 1], **PATH_STYLE)
         if turn_radius is not None:
             ax.add_patch(Circle((0.0, 0.0), turn_radius, **CIRCLE_STYLE))
-        pc = draw_bodies(ax, polys[i], vb[i], norm, cmap, lw=0.25 if formation.n_bodies > 50 else 0.5)
+        pc = draw_bodies(ax, polys[i], vb[i], norm, scale.cmap, lw=0.25 if formation.n_bodies > 50 else 0.5)
         ax.plot(p[i, 0, 0], p[i, 0, 1], "o", ms=3.5, color="tab:red", zorder=4)
+        if vel is not None:
+            q = ax.quiver(*p[i].T, *vel[i].T, angles="xy", scale_units="xy", scale=arrow_scale, width=0.004, zorder=5)
+            if i == 0:
+                ax.quiverkey(q, 0.86, 1.02, 1.0, "1 m/s", labelpos="E", fontproperties={"size": 8})
         if times is not None:
             lab = times[i]
             ax.set_title(lab if isinstance(lab, str) else f"t = {fmt_number(float(lab), 3)} s", fontsize=10)
