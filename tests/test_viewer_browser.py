@@ -197,7 +197,7 @@ def test_hover_and_click_name_the_body_its_speed_and_nearest_body(browser, small
     seps = separation(corners[b][None], corners[others])
     j = others[int(np.argmin(seps))]
     assert seps.min() < VIEWER_HORIZON
-    labels = f.labels()
+    labels = f.labels("en")  # the page names bodies in English
     speed = 0.5 * (traj.state.speed[k, b] + traj.state.speed[k, b + 1])
     head = f"#{b} {labels[b]} · speed "
     text = tip.text_content()
