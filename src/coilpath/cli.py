@@ -547,6 +547,27 @@ def sweep_cmd(
     _emit(summary, as_json, quiet, f"{res.n_points} points ({res.n_errors} with errors): wrote sweep.csv to {dest}/")
 
 
+@app.command("view")
+def view_cmd(
+    results: Annotated[Path, typer.Argument(help="A results folder of `coilpath run`.")],
+    scenario: Annotated[Path | None, typer.Argument(help="Re-run what the page shows from this scenario.")] = None,
+    open_page: Annotated[bool, typer.Option("--open", help="Open viewer.html in the default browser.")] = False,
+) -> None:
+    """Rebuild RESULTS/viewer.html from the data inside it (or re-run its studies from SCENARIO); --open opens it."""
+    from .runner import run_scenario
+    from .scenario import load_scenario
+    from .viewer import rebuild_viewer
+
+    target = output.check_output(results)  # refuse a folder that is not coilpath's before any work
+    sc = None if scenario is None else load_scenario(scenario)
+    page = rebuild_viewer(target, scenario=sc, run=run_scenario)
+    print(f"wrote {page}")
+    if open_page:
+        import webbrowser
+
+        webbrowser.open(page.resolve().as_uri())
+
+
 @app.command("design")
 def design_cmd(
     scenario: ScenarioArg = None,
