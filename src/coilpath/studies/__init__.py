@@ -20,17 +20,14 @@ from .first_contact import FirstContactResult, first_contact, first_contact_cost
 from .min_pitch import MinPitchResult, min_pitch, min_pitch_cost, time_to_radius
 from .probability import ProbabilityPeakResult, collision_probability_peak, collision_probability_peak_cost
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
-from .turn import (
+from .turn import TurnMotionResult, turn_motion, turn_motion_cost, turnaround_geometry
+from .turn_clearance import (
     EntryRadiusStudy,
     TurnClearanceResult,
-    TurnMotionResult,
     entry_radius_study,
     entry_radius_study_cost,
     turn_clearance,
     turn_clearance_cost,
-    turn_motion,
-    turn_motion_cost,
-    turnaround_geometry,
 )
 from .turn_speed import MaxLeadSpeedResult, max_lead_speed, max_lead_speed_cost
 
