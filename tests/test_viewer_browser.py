@@ -223,3 +223,20 @@ def test_play_advances_the_time_and_pause_stops_it(browser, small):
     page.page.wait_for_timeout(300)
     assert page.state()["frame"] == frame and page.page.text_content("#play") == "▶ play"
     page.close()
+
+
+def test_a_page_with_one_frame_or_nothing_to_show_loads_without_errors(browser, tmp_path):
+    from coilpath.formation import bench_dragon
+    from coilpath.studies import first_contact
+    from coilpath.viewer import ViewerData, viewer_data, write_viewer
+
+    f = bench_dragon()
+    only_contact = viewer_data(f, f.labels("en"), first_contact=first_contact(f), turn_radius=4.5)
+    for name, data in (("one", only_contact), ("none", ViewerData("nothing", tuple(f.labels("en")), ()))):
+        write_viewer(tmp_path / f"{name}.html", data)
+        page = Page(browser, tmp_path / f"{name}.html")
+        s = page.page.evaluate("window.coilpathViewer.scenes")
+        assert [x["nFrames"] for x in s] == ([1] if name == "one" else [])
+        if name == "one":
+            assert page.state()["pair"] == [0, 8] and page.drawn() == 223
+        page.close()
