@@ -1,6 +1,8 @@
 """Tests of coilpath.kinematics: the first root behind, chain invariants on spirals and composite paths,
 speed scaling, time grids, placement errors, the compiled and vectorised solvers agree."""
 
+import functools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -170,3 +172,170 @@ def test_compiled_and_vectorised_solvers_agree_on_the_turnaround(monkeypatch):
     np.testing.assert_allclose(a.xy, v.xy, rtol=0, atol=1e-11)
     np.testing.assert_allclose(a.speed, v.speed, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(a.segment, v.segment)
+
+
+# ---------------------------------------------------------------------------
+# Exact accelerations (coilpath.motion) and lead schedules
+# ---------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=1)
+def _turn_path():
+    from coilpath.turn.geometry import s_curve
+    from coilpath.turn.traversal import turn_paths
+
+    return turn_paths(s_curve(1.7), 40.0, 20.0).path
+
+
+def _away_from_joints(path, f, s_lead, gap):
+    """Lead positions at which no handle is within ``gap`` of a joint (where r' jumps)."""
+    st_ = place_chain(path, f, s_lead)
+    d = np.abs(st_.s[:, :, None] - path.joints[None, None, :]).min(axis=(1, 2)) if path.joints.size else np.inf
+    return np.asarray(s_lead)[d > gap]
+
+
+def _fd_check(path, f, s_lead, h):
+    """Exact dr/ds and dφ/ds against central differences of the exact ratios and of the bodies' headings."""
+    from coilpath.kinematics import speed_ratios
+
+    r = speed_ratios(path, place_chain(path, f, s_lead))
+    rp = speed_ratios(path, place_chain(path, f, s_lead + h))
+    rm = speed_ratios(path, place_chain(path, f, s_lead - h))
+    fd = (rp.ratio - rm.ratio) / (2 * h)
+    scale = np.abs(r.slope).max(axis=1, keepdims=True) + 1e-3
+    assert np.all(np.abs(r.slope - fd) < 1e-5 * scale)
+
+    def heading(s):
+        xy = place_chain(path, f, s).xy
+        d = xy[:, :-1] - xy[:, 1:]
+        return np.arctan2(d[..., 1], d[..., 0])
+
+    dphi = np.angle(np.exp(1j * (heading(s_lead + h) - heading(s_lead - h)))) / (2 * h)
+    scale = np.abs(r.turn).max(axis=1, keepdims=True) + 1e-3
+    assert np.all(np.abs(r.turn - dphi) < 1e-5 * scale)
+    return r
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    pitch=st.floats(0.3, 2.0),
+    links=st.lists(st.floats(0.5, 3.0), min_size=1, max_size=8),
+    r_head=st.floats(0.0, 1.0),
+    s=st.lists(st.floats(0.0, 0.9), min_size=1, max_size=5),
+)
+def test_ratio_slopes_and_turn_rates_equal_finite_differences_on_spirals(pitch, links, r_head, s):
+    f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
+    b = pitch / (2 * np.pi)
+    path = inward_spiral(pitch, (2 * max(links) + r_head * 10 * max(links) + 3.0) / b, f.total_link_length * 2)
+    _fd_check(path, f, np.asarray(s) * path.s_max, 1e-4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    links=st.lists(st.floats(0.6, 1.6), min_size=1, max_size=8),
+    s=st.lists(st.floats(-5.0, 30.0), min_size=1, max_size=6),
+)
+def test_ratio_slopes_equal_finite_differences_through_the_s_curve(links, s):
+    # The S-curve's joints: curvature (so r') jumps there; compare away from them.
+    path = _turn_path()
+    f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
+    s = _away_from_joints(path, f, np.asarray(s), 1e-2)
+    if s.size:
+        r = _fd_check(path, f, s, 1e-5)
+        assert np.all(np.isfinite(r.curvature))
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    links=st.lists(st.floats(0.6, 1.6), min_size=1, max_size=6),
+    v0=st.floats(0.2, 2.0),
+    v1=st.floats(0.2, 2.0),
+    frac=st.lists(st.floats(0.05, 0.95), min_size=1, max_size=4),
+)
+def test_accelerations_under_a_schedule_equal_finite_differences(links, v0, v1, frac):
+    """Tangential acceleration = d(speed)/dt and lateral = speed × d(heading of travel)/dt, from the exact
+    speeds and tangents at nearby times; speeds = d(arc position)/dt."""
+    from coilpath.kinematics import LeadSchedule
+
+    path = _turn_path()
+    f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
+    sch = LeadSchedule.from_speeds([-2.0, 12.0], [v0, v1])  # one interval: smooth in time
+    t = np.asarray(frac) * sch.duration
+    t = t[np.isin(sch.at(t)[0], _away_from_joints(path, f, sch.at(t)[0], 5e-2))]
+    if not t.size:
+        return
+    h = 1e-4
+    st0, stp, stm = (simulate(path, f, t + d, schedule=sch) for d in (0.0, h, -h))
+    np.testing.assert_allclose(st0.speed, (stp.s - stm.s) / (2 * h), rtol=0, atol=1e-6)
+    fd_tan = (stp.speed - stm.speed) / (2 * h)
+    scale = np.abs(st0.accel_tangential).max() + 1e-3
+    assert np.all(np.abs(st0.accel_tangential - fd_tan) < 1e-5 * scale)
+    turn = np.angle((stp.tangent[..., 0] + 1j * stp.tangent[..., 1]) / (stm.tangent[..., 0] + 1j * stm.tangent[..., 1]))
+    fd_lat = st0.speed * turn / (2 * h)
+    scale = np.abs(st0.accel_lateral).max() + 1e-3
+    assert np.all(np.abs(st0.accel_lateral - fd_lat) < 1e-5 * scale)
+
+
+def test_a_constant_schedule_is_the_constant_speed_motion():
+    from coilpath.kinematics import LeadSchedule
+
+    path = _turn_path()
+    f = Formation.uniform(5, 2.0, 0.3, 0.275)
+    sch = LeadSchedule.from_speeds(np.linspace(-5.0, 20.0, 11), np.full(11, 1.3))
+    t = np.linspace(0.0, sch.duration, 7)
+    a = simulate(path, f, t, schedule=sch)
+    b = simulate(path, f, t, lead_speed=1.3, s0=-5.0)
+    np.testing.assert_allclose(a.xy, b.xy, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(a.speed, b.speed, rtol=1e-12)
+    # At constant lead speed the tangential acceleration is r' v² alone.
+    from coilpath.kinematics import speed_ratios
+
+    r = speed_ratios(path, b)
+    np.testing.assert_allclose(a.accel_tangential, r.slope * 1.3**2, rtol=1e-12, atol=1e-14)
+    assert a.at(2).accel_lateral.shape == (1, f.n_handles)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    ds=st.lists(st.floats(0.01, 5.0), min_size=1, max_size=10),
+    v=st.lists(st.one_of(st.just(0.0), st.floats(0.01, 3.0)), min_size=11, max_size=11),
+    v0=st.floats(0.05, 3.0),
+)
+def test_lead_schedule_is_continuous_and_round_trips(ds, v, v0):
+    from coilpath.kinematics import LeadSchedule
+
+    s = np.concatenate(([0.0], np.cumsum(ds)))
+    v = np.asarray([v0, *v[: len(ds)]])
+    if np.any(v[:-1] + v[1:] <= 0):
+        return
+    sch = LeadSchedule.from_speeds(s, v)
+    pos, vel, _ = sch.at(sch.t)
+    np.testing.assert_allclose(pos, s, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(vel, v, rtol=1e-12, atol=1e-12)
+    # Speeds are the time derivative of positions inside every interval (positions are quadratic
+    # in time there, so the central difference within the interval is exact to rounding).
+    mid = 0.5 * (sch.t[:-1] + sch.t[1:])
+    h = 0.25 * np.diff(sch.t)
+    fd = (sch.at(mid + h)[0] - sch.at(mid - h)[0]) / (2 * h)
+    np.testing.assert_allclose(sch.at(mid)[1], fd, rtol=1e-9, atol=1e-9)
+    back = LeadSchedule.from_positions(sch.t, sch.s, v0)
+    np.testing.assert_allclose(back.v, v, rtol=1e-9, atol=1e-9)
+
+
+def test_lead_schedule_bad_input():
+    from coilpath.kinematics import LeadSchedule
+
+    with pytest.raises(InputError, match="s = "):
+        LeadSchedule.from_speeds([0.0, 0.0], [1.0, 1.0])
+    with pytest.raises(InputError, match="v = "):
+        LeadSchedule.from_speeds([0.0, 1.0], [-1.0, 1.0])
+    with pytest.raises(InputError, match="never get on"):
+        LeadSchedule.from_speeds([0.0, 1.0, 2.0], [1.0, 0.0, 0.0])
+    sch = LeadSchedule.from_speeds([0.0, 1.0], [1.0, 1.0])
+    with pytest.raises(InputError, match="within the schedule"):
+        sch.at([2.0])
+    with pytest.raises(InputError, match="reversing"):
+        LeadSchedule.from_positions([0.0, 1.0, 2.0], [0.0, 2.0, 2.1], 0.0)
+    path = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
+    with pytest.raises(InputError, match="schedule"):
+        simulate(path, Formation.uniform(1, 2.0, 0.3, 0.2), [0.0], schedule="fast")

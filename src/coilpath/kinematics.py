@@ -9,13 +9,19 @@ never takes a later root.
 
 Speeds are exact: a rigid link keeps its length, so the velocity components along
 the link agree at both ends, ``v_{k+1} = v_k (T_k·u)/(T_{k+1}·u)`` with
-``u = (Γ_k − Γ_{k+1}) / L_k`` and unit tangents ``T``.
+``u = (Γ_k − Γ_{k+1}) / L_k`` and unit tangents ``T``. The speed ratio
+``r_k = v_k / v_lead`` depends only on the lead's arc position ``s``; its derivative
+``r_k' = dr_k/ds`` follows by differentiating that relation exactly
+(:func:`speed_ratios`), so a handle's tangential acceleration is ``r_k' v² + r_k a``
+and its lateral one ``κ(s_k) (r_k v)²`` for a lead moving at ``v`` with
+acceleration ``a`` (:class:`LeadSchedule`, ``simulate(..., schedule=...)``).
 
 Everything is vectorised over time; the only Python loop is over handles.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -27,6 +33,7 @@ from .budget import Cost, require
 from .checks import check_array, check_finite, check_positive
 from .errors import InputError, PlacementError
 from .formation import Formation
+from .motion import LeadSchedule, SpeedRatios, ratio_derivatives
 from .paths import CompositePath, polar_frame, polar_step_back
 
 __all__ = [
@@ -34,12 +41,15 @@ __all__ = [
     "PLACEMENT_SECONDS_PER_HANDLE_STEP",
     "RESOLUTION_FRACTION",
     "ChainState",
+    "LeadSchedule",
+    "SpeedRatios",
     "check_count",
     "check_resolution",
     "format_count",
     "place_chain",
     "placement_cost",
     "simulate",
+    "speed_ratios",
     "time_grid",
     "time_grid_cost",
     "time_grid_size",
@@ -90,6 +100,10 @@ class ChainState:
         Speeds (m/s) for the lead speed used; ``speed / speed[:, :1]`` is the speed ratio.
     segment : ndarray of int, shape (T, H)
         Index of the path segment each handle is on.
+    accel_tangential, accel_lateral : ndarray, shape (T, H), optional
+        Exact tangential and lateral (normal, positive to the left) accelerations (m/s²)
+        when the lead followed a :class:`LeadSchedule` (``simulate(..., schedule=...)``);
+        None otherwise.
     """
 
     t: FloatArray
@@ -98,6 +112,8 @@ class ChainState:
     tangent: FloatArray
     speed: FloatArray
     segment: NDArray[np.intp]
+    accel_tangential: FloatArray | None = None
+    accel_lateral: FloatArray | None = None
 
     @property
     def n_times(self) -> int:
@@ -127,6 +143,8 @@ class ChainState:
             tangent=self.tangent[sl],
             speed=self.speed[sl],
             segment=self.segment[sl],
+            accel_tangential=None if self.accel_tangential is None else self.accel_tangential[sl],
+            accel_lateral=None if self.accel_lateral is None else self.accel_lateral[sl],
         )
 
 
@@ -644,14 +662,49 @@ def place_chain(
     return ChainState(t=times, s=s, xy=xy, tangent=tan, speed=speed, segment=seg)
 
 
+def speed_ratios(path: CompositePath, state: ChainState) -> SpeedRatios:
+    """Speed ratios of a placed chain and their exact derivatives along the lead's path.
+
+    Parameters
+    ----------
+    path : CompositePath
+        The path ``state`` was placed on.
+    state : ChainState
+
+    Returns
+    -------
+    SpeedRatios
+        ``ratio``, ``slope = dr/ds`` (1/m), ``curvature`` at the handles (1/m) and the
+        bodies' turn per metre of lead travel (rad/m), from :func:`coilpath.motion.ratio_derivatives`.
+
+    Examples
+    --------
+    Half-way round a semicircle of radius 2 m, the rear handle, still on the line, slower
+    than the lead but catching up (``r' > 0``):
+
+    >>> from coilpath.paths import CircularArc, LineSegment
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    >>> turn = [LineSegment((-10.0, 0.0), (0.0, 0.0)), CircularArc((0.0, 2.0), 2.0, -np.pi / 2, np.pi)]
+    >>> path = CompositePath(turn, s_start=-10.0)
+    >>> r = speed_ratios(path, place_chain(path, f, [np.pi]))
+    >>> r.slope.round(4).tolist(), r.lateral(2.0).round(4).tolist()
+    ([[0.0, 0.0, 0.1346]], [[2.0, 2.0, 0.0]])
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = state.speed / state.speed[:, :1]
+    return ratio_derivatives(path, state.xy, state.tangent, state.s, ratio, state.segment)
+
+
 def simulate(
     path: CompositePath,
     formation: Formation,
     t: ArrayLike,
     lead_speed: float = 1.0,
     s0: float = 0.0,
+    *,
+    schedule: LeadSchedule | None = None,
 ) -> ChainState:
-    """The formation at times ``t`` with the lead at constant speed.
+    """The formation at times ``t`` with the lead at constant speed, or following a schedule.
 
     Parameters
     ----------
@@ -663,11 +716,15 @@ def simulate(
         Lead speed (m/s), > 0.
     s0 : float, default 0
         Lead arc-length coordinate at ``t = 0`` (m).
+    schedule : LeadSchedule, optional
+        The lead's motion instead (``lead_speed`` and ``s0`` are then not used): ``t``
+        counts from its first knot and lies within its duration. The state then also
+        carries the exact accelerations (``accel_tangential``, ``accel_lateral``).
 
     Returns
     -------
     ChainState
-        With the lead at ``s0 + lead_speed * t``.
+        With the lead at ``s0 + lead_speed * t`` (or where the schedule puts it).
 
     Examples
     --------
@@ -680,7 +737,18 @@ def simulate(
     >>> st = simulate(default_spiral_path(f, 0.55), f, [0.0, 300.0])
     >>> st.xy[1, 0].round(6).tolist(), st.speed[:, 1].round(6).tolist()
     ([4.420274, 2.320429], [0.999971, 0.999709])
+
+    A lead speeding up from 1 to 2 m/s over the first 3 m of a straight line:
+
+    >>> from coilpath.paths import LineSegment
+    >>> line = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
+    >>> sch = LeadSchedule.from_speeds([4.0, 7.0], [1.0, 2.0])
+    >>> st = simulate(line, Formation.uniform(2, 2.0, 0.3, 0.2), [0.0, 2.0], schedule=sch)
+    >>> st.speed.tolist(), st.accel_tangential.tolist()
+    ([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]], [[0.5, 0.5, 0.5], [0.5, 0.5, 0.5]])
     """
+    if schedule is not None:
+        return _follow_schedule(path, formation, t, schedule)
     v = check_positive("lead_speed", lead_speed, "m/s")
     t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
     s0 = check_finite("s0", s0)
@@ -689,3 +757,19 @@ def simulate(
     if s.size and not np.isfinite(s).all():
         raise InputError("t", f"times at which the lead's arc position s0 + {v:g}·t is a finite number", t)
     return place_chain(path, formation, s, lead_speed=v, t=t)
+
+
+def _follow_schedule(path: CompositePath, formation: Formation, t: ArrayLike, schedule: LeadSchedule) -> ChainState:
+    """:func:`simulate` along a :class:`LeadSchedule`: the chain at its positions, with speeds and accelerations."""
+    if not isinstance(schedule, LeadSchedule):
+        raise InputError("schedule", "a LeadSchedule", type(schedule).__name__)
+    s, v, a = schedule.at(t)
+    # Placed at unit lead speed (the speeds are then the ratios), so a lead at rest is allowed.
+    state = place_chain(path, formation, s, t=np.atleast_1d(np.asarray(t, dtype=float)))
+    r = speed_ratios(path, state)
+    return dataclasses.replace(
+        state,
+        speed=r.ratio * v[:, None],
+        accel_tangential=r.tangential(v, a),
+        accel_lateral=r.lateral(v),
+    )
