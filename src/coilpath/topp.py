@@ -21,7 +21,11 @@ Two solvers of the same discrete problem:
   piecewise-linear function, found exactly by Newton's method (monotone, a handful of
   steps); forward, ``x_{j+1} = min(x̄'_{j+1}, x_j + 2 Δ_j u_max(x_j))``.
 
-Both are checked against each other in the tests (the same ``x`` to 1e-7 relative).
+Both are checked against each other in the tests. The greedy forward pass gives the
+largest feasible ``x`` at every knot (so the least time) when a larger ``x_j`` never lowers
+the speeds reachable at ``j + 1``: ``x + 2Δ u_max(x)`` nondecreasing, i.e.
+``2 Δ_j |b/a| < 1`` on every row (knots close enough where ``x`` weighs in the limits);
+the tests check that maximum against an independent LP per knot.
 
 Examples
 --------

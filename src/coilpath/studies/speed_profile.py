@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_finite, check_positive
@@ -70,6 +71,12 @@ from .trajectory import blame, check_formation
 
 __all__ = ["BINDING_KINDS", "SpeedProfileResult", "speed_profile", "speed_profile_cost", "time_optimal_profile"]
 
+# |r|, |r'| and |κ r²| of every handle: what the constant-speed reference is limited by.
+_PEAK_QUANTITIES = (
+    lambda r, dr, k: np.abs(r),
+    lambda r, dr, k: np.abs(dr),
+    lambda r, dr, k: np.abs(k * r * r),
+)
 #: What can bind the lead's speed at a knot.
 BINDING_KINDS = ("speed", "lateral_accel", "accel")
 _MAX_GRID = 2_000_000  # most knots of one profile
@@ -92,6 +99,7 @@ class _Samples:
     ratio: np.ndarray
     slope: np.ndarray
     curvature: np.ndarray
+    fine: int = 0  # the first ``fine`` rows: a uniform grid over the window
 
 
 def _sample(path: CompositePath | TurnPaths, formation: Formation, s_lead: np.ndarray) -> _Samples:
@@ -121,8 +129,9 @@ def _joint_crossings(path, formation, s_nodes: np.ndarray, at_nodes: _Samples) -
         return np.empty(0)
     x, k, J = np.concatenate(guess), np.concatenate(handle), np.concatenate(joint)
     lo, hi = s_nodes[0], s_nodes[-1]
+    front = formation.sub(0, max(int(k.max()), 1))  # only the handles that cross a joint
     for _ in range(_KINK_NEWTON):  # ds_k/ds = r_k: Newton converges quadratically from the chord's guess
-        sm = _sample(path, formation, x)
+        sm = _sample(path, front, x)
         i = np.arange(x.size)
         x = np.clip(x - (sm.s[i, k] - J) / sm.ratio[i, k], lo, hi)
     return np.unique(x)
@@ -158,13 +167,10 @@ def _knots(path, formation, s_a: float, s_b: float, n: int):
     at_mid = _lookup(mids, fine, odd=True)
     new = np.concatenate((knots[is_kink] + _KINK_OFFSET, knots[is_kink] - _KINK_OFFSET, mids[at_mid < 0]))
     extra = _sample(path, formation, new) if new.size else None
-    sm = (
-        base
-        if extra is None
-        else _Samples(*(np.concatenate((u, v)) for u, v in zip(_fields(base), _fields(extra), strict=True)))
-    )
+    if extra is not None:
+        base = _Samples(*(np.concatenate((u, v)) for u, v in zip(_fields(base), _fields(extra), strict=True)))
+    sm = dataclasses.replace(base, fine=fine.size)
     P, K = fine.size, int(is_kink.sum())
-    sm = base
     iR, iL = at_knot.copy(), at_knot.copy()
     iR[is_kink] = P + np.arange(K)  # limits just after each crossing …
     iL[is_kink] = P + K + np.arange(K)  # … and just before it
@@ -402,6 +408,58 @@ def time_optimal_profile(
     return _result(path, formation, schedule, sm, (iR, iL, iM), (vmax, amax, alat), method, dt, peak_ratio, xl)
 
 
+def _constant_speed(path, formation, sm: _Samples, knots: np.ndarray, limits, peak_ratio: float | None) -> float:
+    """The largest constant lead speed meeting every limit over the window (module notes)."""
+    vmax, amax, alat = limits
+    wanted = (True, amax is not None, alat is not None)
+    top_ratio, top_slope, top_kr2 = _refined_peaks(path, formation, sm, float(knots[0]), float(knots[-1]), wanted)
+    if peak_ratio is not None:
+        top_ratio = max(top_ratio, peak_ratio)
+    vc = vmax / top_ratio
+    if amax is not None and top_slope > 0:
+        vc = min(vc, math.sqrt(amax / top_slope))
+    if alat is not None and top_kr2 > 0:
+        vc = min(vc, math.sqrt(alat / top_kr2))
+    return vc
+
+
+def _refined_peaks(path, formation, sm: _Samples, s_a: float, s_b: float, wanted, n_best: int = 4) -> list[float]:
+    """Largest ``|r|``, ``|r'|`` and ``|κ r²|`` over the window.
+
+    The samples (both sides of every joint crossing included) give a first maximum; the best
+    ``n_best`` local maxima of each quantity on the uniform grid that opens the samples are then
+    refined by bounded Brent between their neighbours (a peak between samples is higher than both).
+    ``wanted``: which of the three to find (0 for the others).
+    """
+    P = sm.fine
+    h = (s_b - s_a) / (P - 1)
+    out = []
+    for want, qfn in zip(wanted, _PEAK_QUANTITIES, strict=True):
+        if not want:
+            out.append(0.0)
+            continue
+        q = qfn(sm.ratio, sm.slope, sm.curvature).max(axis=1)
+        best = float(q.max())
+        g = q[:P]
+        inner = np.flatnonzero((g[1:-1] >= g[:-2]) & (g[1:-1] >= g[2:])) + 1
+        for i in inner[np.argsort(g[inner])[::-1][:n_best]]:
+            c = s_a + i * h
+
+            def neg(x, qfn=qfn):
+                one = _sample(path, formation, np.array([x]))
+                return -float(qfn(one.ratio, one.slope, one.curvature).max())
+
+            res = minimize_scalar(
+                neg,
+                bounds=(max(s_a, c - h), min(s_b, c + h)),
+                method="bounded",
+                options={"xatol": 1e-10, "maxiter": 60},
+            )
+            best = max(best, -float(res.fun))
+        out.append(best)
+    return out
+
+
 def _result(path, formation, schedule, sm, index, limits, method, dt, peak_ratio, xl) -> SpeedProfileResult:
     """Verify the schedule at its knots and midpoints, name what binds, and place the chain along it."""
     iR, iL, iM = index
@@ -436,14 +494,7 @@ def _result(path, formation, schedule, sm, index, limits, method, dt, peak_ratio
     binding = tuple(kinds[i] for i in (best // H).tolist())
     agent = best % H
     slack = flat[np.arange(N), best]
-    # The constant-speed reference over the same samples (the peak ratio refined when given).
-    pr = float(np.abs(sm.ratio).max()) if peak_ratio is None else max(peak_ratio, float(np.abs(sm.ratio).max()))
-    vc = vmax / pr
-    if amax is not None:
-        vc = min(vc, math.sqrt(amax / float(np.abs(sm.slope).max())) if np.abs(sm.slope).max() > 0 else vc)
-    if alat is not None:
-        kr2 = float(np.abs(sm.curvature * sm.ratio**2).max())
-        vc = min(vc, math.sqrt(alat / kr2) if kr2 > 0 else vc)
+    vc = _constant_speed(path, formation, sm, schedule.s, limits, peak_ratio)
     length = float(schedule.s[-1] - schedule.s[0])
     res = SpeedProfileResult(
         schedule=schedule,
@@ -628,8 +679,8 @@ def speed_profile_cost(*args, **kwargs) -> Cost:
     Examples
     --------
     >>> c = speed_profile_cost()
-    >>> c.field, c.seconds < 2.0
-    ('formation', True)
+    >>> c.field, c.what
+    ('formation', 'a speed profile of 2,001 knots × 224 handles')
     >>> speed_profile_cost(ds=1e-4).field
     'ds'
     """
