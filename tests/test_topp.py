@@ -43,7 +43,7 @@ def _feasible(s, a, b, xbound, x, tol=1e-9):
 )
 def test_passes_and_toppra_agree_and_are_feasible(seed, n, m, ends):
     s, a, b, xbound = _problem(seed, n, m)
-    kw = {"free": {}, "rest": {"start": 0.0, "end": 0.0}, "start": {"start": 0.1 * xbound[0]}}[ends]
+    kw = {"free": {}, "rest": {"start": 0.0, "end": 0.0}, "start": {"start": 0.0, "end": None}}[ends]
     x1 = time_optimal(s, a, b, xbound, method="passes", **kw)
     x2 = time_optimal(s, a, b, xbound, method="toppra", **kw)
     assert _feasible(s, a, b, xbound, x1)

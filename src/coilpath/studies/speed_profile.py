@@ -681,7 +681,7 @@ def speed_profile_cost(*args, **kwargs) -> Cost:
     >>> c = speed_profile_cost()
     >>> c.field, c.what
     ('formation', 'a speed profile of 2,001 knots × 224 handles')
-    >>> speed_profile_cost(ds=1e-4).field
+    >>> speed_profile_cost(ds=1e-3).field
     'ds'
     """
     return _plan(**arguments(speed_profile, args, kwargs)).cost
