@@ -57,6 +57,7 @@ __all__ = [
     "OutputsSpec",
     "PathSpec",
     "Scenario",
+    "SpeedProfileStudy",
     "StudiesSpec",
     "SweepSpec",
     "Toggle",
@@ -213,6 +214,8 @@ class TurnSpec(_Model):
 
 class LimitsSpec(_Model):
     speed_limit: PosFloat = Field(2.0, description="no handle may exceed this speed (m/s)")
+    max_accel: PosFloat | None = Field(None, description="longitudinal acceleration limit of every agent (m/s²)")
+    max_lateral_accel: PosFloat | None = Field(None, description="lateral acceleration limit of every agent (m/s²)")
 
 
 #: Largest ``budget.max_memory_gib`` (1 PiB): keeps the byte count a finite float.
@@ -297,6 +300,25 @@ class EntryRadiusStudy(_Model):
         return self
 
 
+class SpeedProfileStudy(_Model):
+    """The time-optimal lead speed through a window of the turn, under every agent's limits."""
+
+    enabled: bool = False
+    s_start: Finite = Field(-100.0, description="window start: lead arc position (m), 0 at the turn's entry")
+    s_end: Finite = Field(100.0, description="window end: lead arc position (m)")
+    start_speed: NonNegFloat | None = Field(None, description="lead speed at the window's start (m/s); default free")
+    end_speed: NonNegFloat | None = Field(None, description="lead speed at the window's end (m/s); default free")
+    ds: PosFloat = Field(0.1, description="knot spacing of the profile (m)")
+    dt: PosFloat = Field(1.0, description="time step of the agents' motion table (s)")
+    method: Literal["passes", "toppra"] = Field("passes", description="the solver (coilpath.topp)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> SpeedProfileStudy:
+        if not self.s_start < self.s_end:
+            raise ValueError(f"s_end must be > s_start = {self.s_start:g} m, got {self.s_end:g} m")
+        return self
+
+
 class StudiesSpec(_Model):
     trajectory: TrajectoryStudy = TrajectoryStudy()
     first_contact: FirstContactStudy = FirstContactStudy()
@@ -305,6 +327,7 @@ class StudiesSpec(_Model):
     max_speed: Toggle = Toggle()
     collision_probability: Toggle = Toggle(enabled=False)
     entry_radius: EntryRadiusStudy = EntryRadiusStudy()
+    speed_profile: SpeedProfileStudy = SpeedProfileStudy()
 
 
 class OutputsSpec(_Model):

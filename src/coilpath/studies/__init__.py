@@ -13,12 +13,14 @@ parameters are written once, on the study: see :func:`coilpath.budget.same_param
 Modules: :mod:`~coilpath.studies.trajectory` (and the helpers every spiral study
 shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pitch`
 (both on the contact scan of :mod:`~coilpath.studies.contact_scan`),
-:mod:`~coilpath.studies.probability`, and the turn studies.
+:mod:`~coilpath.studies.probability`, the turn studies and the time-optimal lead speed
+(:mod:`~coilpath.studies.speed_profile`).
 """
 
 from .first_contact import FirstContactResult, first_contact, first_contact_cost
 from .min_pitch import MinPitchResult, min_pitch, min_pitch_cost, time_to_radius
 from .probability import ProbabilityPeakResult, collision_probability_peak, collision_probability_peak_cost
+from .speed_profile import SpeedProfileResult, speed_profile, speed_profile_cost, time_optimal_profile
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
 from .turn import TurnMotionResult, turn_motion, turn_motion_cost, turnaround_geometry
 from .turn_clearance import (
@@ -37,6 +39,7 @@ __all__ = [
     "MaxLeadSpeedResult",
     "MinPitchResult",
     "ProbabilityPeakResult",
+    "SpeedProfileResult",
     "TrajectoryResult",
     "TurnClearanceResult",
     "TurnMotionResult",
@@ -51,6 +54,9 @@ __all__ = [
     "max_lead_speed_cost",
     "min_pitch",
     "min_pitch_cost",
+    "speed_profile",
+    "speed_profile_cost",
+    "time_optimal_profile",
     "time_to_radius",
     "trajectory",
     "trajectory_cost",
