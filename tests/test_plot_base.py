@@ -114,6 +114,7 @@ figure_formats = ["png"]
 animation = true
 """
 
+
 def read_mp4(path):
     """Every frame of an MP4, ``(F, height, width, 3)`` uint8, as imageio reads it (its ffmpeg plugin)."""
     import gc

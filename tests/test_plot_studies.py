@@ -104,6 +104,17 @@ def test_clearance_figure_with_inset(tmp_path):
     assert not fig.axes[0].child_axes
 
 
+def test_clearance_figure_says_where_the_curve_is_capped():
+    t = np.linspace(0.0, 20.0, 81)
+    c = np.minimum(0.1, 0.3 - 0.35 * (t / 20.0) ** 2)  # flat at the horizon until t = 15.1 s
+    legend = [s.get_text() for s in plot.clearance_figure(t, c, horizon=0.1).axes[0].get_legend().get_texts()]
+    n_capped = int(np.sum(c >= 0.1))
+    assert f"clearance capped at 0.1 m ({n_capped} samples): at least this" in legend and n_capped == 61
+    # Nothing reaches the horizon: nothing is said.
+    legend = [s.get_text() for s in plot.clearance_figure(t, c - 0.2, horizon=0.1).axes[0].get_legend().get_texts()]
+    assert not any("capped" in s for s in legend)
+
+
 def test_speed_heatmap_extent_and_units(tmp_path):
     fig = plot.speed_heatmap(T, SPEED)
     ax = fig.axes[0]
@@ -126,9 +137,17 @@ def test_speed_ratio_figure(tmp_path):
     fig = plot.speed_ratio_figure(T, ratio, T[i], ratio[i, k], int(k), phases={"arc 1": 5.0, "arc 2": 9.0})
     ax = fig.axes[0]
     assert ax.get_xlabel() == "time (s)" and "(–)" in ax.get_ylabel()
-    texts = " ".join(t.get_text() for t in ax.texts)
-    assert f"handle {k}" in texts and "arc 2" in texts
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert f"peak {ratio[i, k]:.6f} at t = {T[i]:.2f} s, handle {k}" in legend and f"handle {k}" in legend
+    # Phase names above the axes, the legend beside them: no label on the data.
+    assert [t.get_text() for t in ax.texts] == ["arc 1", "arc 2"] and all(t.get_position()[1] > 1 for t in ax.texts)
     _renders(fig, tmp_path / "ratio")
+    assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
+    # No curve clipped: the handle curve dips below the maximum's range, and stays inside the axes.
+    dip = ratio.copy()
+    dip[3, k] = 0.8
+    lo, hi = plot.speed_ratio_figure(T, dip, T[i], ratio[i, k], int(k)).axes[0].get_ylim()
+    assert lo < 0.8 and hi > ratio[i, k]
     # The maximum over handles may be given directly.
     fig = plot.speed_ratio_figure(T, ratio.max(axis=1), T[i], ratio[i, k], int(k))
     assert len(fig.axes[0].lines) >= 2
@@ -142,6 +161,12 @@ def test_pitch_margin_figure(tmp_path):
     assert ax.get_xlabel() == "pitch (m)" and ax.get_ylabel() == "clearance margin (m)"
     assert any("0.450337 m" in s.get_text() for s in ax.get_legend().get_texts())
     _renders(fig, tmp_path / "pitch")
+    # Capped margins and the search's steps are said.
+    capped = np.minimum(margin, 0.05)
+    fig = plot.pitch_margin_figure(pitch, capped, 0.450337, horizon=0.05, probes=([0.45, 0.4503], [-1e-4, 1e-5]))
+    legend = [s.get_text() for s in fig.axes[0].get_legend().get_texts()]
+    assert "margin capped at 0.05 m (9 samples): at least this" in legend and "search steps (2)" in legend  # 0.47–0.55
+    assert fig.axes[0].get_title() == "Minimum-pitch search: 16 scan pitches"
 
 
 def test_ga_figures(tmp_path):
@@ -150,6 +175,9 @@ def test_ga_figures(tmp_path):
     ax = fig.axes[0]
     assert ax.get_xlabel() == "generation" and "(m)" in ax.get_ylabel()
     _renders(fig, tmp_path / "ga_history")
+    for n in (3, 7, 30):  # whole generations only, however few
+        ticks = plot.ga_history_figure(np.ones(n), np.ones(n)).axes[0].get_xticks()
+        assert len(ticks) >= 2 and np.array_equal(ticks, np.round(ticks)), n
 
     geo = _s_curve_geometry()
     base = np.concatenate([geo["arc1_xy"], geo["arc2_xy"]])
@@ -195,9 +223,9 @@ def test_sweep_heatmap_figure(tmp_path):
     table = _table()
     fig = plot.sweep_heatmap_figure(table)
     ax, cax = fig.axes
-    assert ax.get_xlabel() == "turn.pitch (m)" and ax.get_ylabel() == "turn.radius (m)"
-    assert cax.get_ylabel() == "max_speed.speed_mps (m/s)"
-    title = ["t: max_speed.speed_mps", "limits.speed_limit = 2", "grey: no value (1 point)"]
+    assert ax.get_xlabel() == "pitch of the turnaround spirals (m)" and ax.get_ylabel() == "turning radius R (m)"
+    assert cax.get_ylabel() == "maximum lead speed (m/s)"
+    title = ["t: maximum lead speed", "speed limit (m/s) = 2", "grey: no value (1 point)"]
     assert ax.get_title().splitlines() == title
     (mesh,) = ax.collections
     z = mesh.get_array()
@@ -210,7 +238,7 @@ def test_sweep_heatmap_figure(tmp_path):
     _renders(fig, tmp_path / "sweep_heatmap")
 
     other = plot.sweep_heatmap_figure(table, at={"limits.speed_limit": 3.0}, title="limit 3")
-    assert other.axes[0].get_title().splitlines()[:2] == ["limit 3", "limits.speed_limit = 3"]
+    assert other.axes[0].get_title().splitlines()[:2] == ["limit 3", "speed limit (m/s) = 3"]
     np.testing.assert_allclose(other.axes[0].collections[0].get_array()[1, 2], 3.0 * (1.9 + 5.0) / 10.0)
     with pytest.raises(InputError, match="heatmap x"):
         plot.sweep_heatmap_figure(table, x="turn.arc_ratio")
@@ -233,8 +261,14 @@ def test_sweep_heatmap_figure_of_one_value_and_no_values():
     assert "grey: no value (1 point)" in fig.axes[0].get_title()
 
 
-def test_axis_labels_carry_units():
-    assert axis_label("path.start_turns") == "path.start_turns (turns)"
-    assert axis_label("first_contact.time_s") == "first_contact.time_s (s)"
-    assert axis_label("turnaround.sweeps_rad.1") == "turnaround.sweeps_rad.1 (rad)"
-    assert axis_label("max_speed.peak_ratio") == "max_speed.peak_ratio"
+def test_axis_labels_are_names_with_units():
+    assert axis_label("path.start_turns") == "start of the lead (turns)"
+    assert axis_label("first_contact.time_s") == "first-contact time (s)"
+    assert axis_label("turnaround.sweeps_rad.1") == "turnaround: sweeps 2 (rad)"
+    assert axis_label("max_speed.peak_ratio") == "peak speed ratio (–)"
+    assert axis_label("first_contact.bodies.0") == "first contact: bodies 1"
+    assert axis_label("r.v_m") == "r: v (m)"
+    # Every scenario field a sweep can vary has a name and a unit (no raw field path on an axis).
+    from coilpath.plot.studies import _FIELD_NAMES, _FIELD_UNITS
+
+    assert set(_FIELD_UNITS) <= set(_FIELD_NAMES)

@@ -58,7 +58,9 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     """Every figure the results allow, PNG and/or SVG, into ``stage/figures``.
 
     Drawn from what the study stages put in ``results`` only: no placement, no path
-    is built or evaluated here.
+    is built or evaluated here. Besides the study figures, the paper's (docs/model.md,
+    "The paper's figures"): ``paper_fig2_velocities``, ``paper_fig4_pointsets``,
+    ``paper_fig5_turning_space``, ``paper_fig7_turn_situations``, ``paper_fig9_first_contact``.
     """
     out = stage / "figures"
     fmts = tuple(sc.outputs.figure_formats)
@@ -70,19 +72,25 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     if traj is not None:
         st = traj.state
         idx = np.unique(np.linspace(0, st.n_times - 1, min(4, st.n_times)).round().astype(int))
+        path_xy = results["trajectory_path_xy"]
+        times = [float(st.t[i]) for i in idx]
         save(
             plot.formation_figure(
-                [st.xy[i] for i in idx],
-                [st.speed[i] for i in idx],
-                formation,
-                path_xy=results["trajectory_path_xy"],
-                times=[float(st.t[i]) for i in idx],
-                ncols=2,
+                st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
                 title="formation on the inward spiral",
             ),
             "formation",
-        )
+        )  # fmt: skip
         save(plot.speed_heatmap(st.t, st.speed, title="speed of every handle"), "speed_heatmap")
+        # Fig. 2: each handle's velocity, its speed along the path's tangent, at the same instants.
+        save(
+            plot.formation_figure(
+                st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
+                velocity=st.tangent[idx] * st.speed[idx, :, None], focus=12,
+                title="velocity of every handle along the front of the formation (paper Fig. 2)",
+            ),
+            "paper_fig2_velocities",
+        )  # fmt: skip
     fc = results.get("first_contact")
     if fc is not None:
         inset = None
@@ -92,17 +100,54 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             inset = {"rect_a": rect[i], "rect_b": rect[j], "labels": (f"body {i}", f"body {j}")}
         save(
             plot.clearance_figure(
-                fc.scan_t, fc.scan_clearance, fc.time_s if fc.found else None, inset, inset_bounds=(0.3, 0.1, 0.4, 0.42)
+                fc.scan_t, fc.scan_clearance, fc.time_s if fc.found else None, inset,
+                horizon=fc.scan_horizon_m, inset_bounds=(0.3, 0.4, 0.38, 0.42),
             ),
             "clearance",
-        )
+        )  # fmt: skip
+        if fc.found:
+            labels = (f"body {i}", f"body {j}")
+            save(
+                plot.pointset_contact_figure(
+                    fc.contact_corners, fc.contact_points, fc.contact_points_inside, labels, fc.time_s,
+                    fc.pointset_density,
+                ),
+                "paper_fig4_pointsets",
+            )  # fmt: skip
+            title = f"the full formation at first contact, t = {fc.time_s:.3f} s:\n"
+            title += f"bodies {i} and {j} touch (paper Fig. 9)"
+            save(
+                plot.formation_figure(
+                    fc.state.xy[0], fc.state.speed[0], formation, path_xy=results.get("first_contact_path_xy"),
+                    highlight=(i, j), title=title,
+                ),
+                "paper_fig9_first_contact",
+            )  # fmt: skip
     mp = results.get("min_pitch")
     if mp is not None:
-        save(plot.pitch_margin_figure(mp.scan_pitch_m, mp.scan_margin_m, mp.pitch_m), "pitch_margin")
+        n = mp.scan_pitch_m.size
+        probes = (mp.probe_pitch_m[n:], mp.probe_margin_m[n:]) if mp.probe_pitch_m.size > n else None
+        save(
+            plot.pitch_margin_figure(
+                mp.scan_pitch_m, mp.scan_margin_m, mp.pitch_m, horizon=mp.scan_horizon_m, probes=probes
+            ),
+            "pitch_margin",
+        )
     if "turnaround_polylines" in results:
         save(plot.turnaround_figure(results["turnaround_polylines"]), "turnaround")
+    tm = results.get("turn_motion")
+    if tm is not None:
+        fig = _turn_situations(tm, results.get("turn_motion_path_xy"), sc.turn.radius, formation)
+        save(fig, "paper_fig7_turn_situations")
+    sp = results.get("speed_profile")
+    if sp is not None:  # the schedule, the binding agents' limit curves, the constant-speed answer
+        sch = sp.schedule
+        fig = plot.speed_profile_figure(
+            sch.s, sch.v, sp.constant_speed_mps, limit_speed=sp.limit_speed, limit_agents=sp.limit_agents
+        )
+        save(fig, "speed_profile")
     ms = results.get("max_lead_speed")
-    if ms is not None and "turn_motion" in results:  # with the turnaround, as it always was
+    if ms is not None and tm is not None:  # with the turnaround, as it always was
         # The study's fine profile of lead positions around the turn (the peaks are narrow); the x axis is the
         # lead's arc position, i.e. time at 1 m/s (the reference's convention).
         turn = ms.turn
@@ -113,6 +158,57 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             ),
             "speed_ratio",
         )
+        peak = results.get("turn_peak")
+        if peak is not None:
+            st = peak.state
+            title = (
+                f"the formation in the turning space at its peak speed ratio {ms.peak_ratio:.4f}\n"
+                f"(handle {ms.handle}, t = {float(st.t[0]):.2f} s; paper Fig. 5)"
+            )
+            save(
+                plot.formation_figure(
+                    st.xy[0], st.speed[0], formation, path_xy=results.get("turn_motion_path_xy"),
+                    turn_radius=sc.turn.radius, focus=_inside(st.xy[0], sc.turn.radius), title=title,
+                ),
+                "paper_fig5_turning_space",
+            )  # fmt: skip
+
+
+#: The paper's four motion situations of the turn (its Fig. 7): the lead on each segment of the turn's path.
+_SITUATIONS = ("lead on the in-spiral", "lead on arc 1", "lead on arc 2", "lead on the out-spiral")
+
+
+def _turn_situations(tm, path_xy, radius: float, formation):
+    """Fig. 7: one panel per situation, at the sample nearest the middle of the lead's time on that segment.
+
+    On the spirals, which the window may show for long, the middle of the last (in-spiral) or first
+    (out-spiral) stretch as long as the two arcs together.
+    """
+    t, seg = tm.t, tm.state.segment[:, 0]
+    arcs = t[(seg == 1) | (seg == 2)]
+    span = float(arcs[-1] - arcs[0]) if arcs.size > 1 else 10.0
+    picks, labels = [], []
+    for k, name in enumerate(_SITUATIONS):
+        on = np.flatnonzero(seg == k)
+        if on.size == 0:
+            continue
+        lo, hi = float(t[on[0]]), float(t[on[-1]])
+        mid = {0: max(lo, hi - span / 2), 3: min(hi, lo + span / 2)}.get(k, 0.5 * (lo + hi))
+        i = int(on[np.argmin(np.abs(t[on] - mid))])
+        picks.append(i)
+        labels.append(f"{name}, t = {float(t[i]):g} s")
+    st = tm.state
+    view = 1.8 * radius
+    return plot.formation_figure(
+        st.xy[picks], st.speed[picks], formation, path_xy=path_xy, times=labels, ncols=2, turn_radius=radius,
+        window=(-view, view, -view, view), title="the four motion situations through the turn (paper Fig. 7)",
+    )  # fmt: skip
+
+
+def _inside(xy: np.ndarray, radius: float) -> int:
+    """How many bodies from the lead have both handles within 1.5 × ``radius`` of the origin (at least 1)."""
+    far = np.flatnonzero(np.hypot(*xy.T) > 1.5 * radius)
+    return max(1, int(far[0]) - 1 if far.size else xy.shape[0] - 1)
 
 
 def video_cost(formation) -> Cost:
@@ -156,9 +252,7 @@ def run_animation(stage: Path, sc: Scenario, formation, results: dict) -> list[P
     written = []
 
     def video(name, st, title, **kw):
-        written.append(
-            plot.write_video(out / name, st.xy, st.speed, st.t, formation, title=title, n_frames=VIDEO_FRAMES, **kw)
-        )
+        written.append(plot.write_video(out / name, st, formation, title, n_frames=VIDEO_FRAMES, **kw))
 
     traj = results.get("trajectory")
     if traj is not None:

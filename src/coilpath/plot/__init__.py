@@ -8,6 +8,7 @@ One topic per module, every public name re-exported here:
   minimum pitch, genetic planner and sweep heat-map figures;
 - :mod:`coilpath.plot.video` — the videos of a formation moving (MP4 through imageio-ffmpeg);
 - :mod:`coilpath.plot.paper` — the paper's figures: velocity vectors, the point sets at contact.
+- :mod:`coilpath.plot.speed_profile` — the time-optimal lead speed with its limit curves.
 
 Figures never compute kinematics or build paths: the caller (``coilpath.runner``,
 the ``design`` command) passes arrays read from result objects. Importing this
@@ -19,6 +20,8 @@ from __future__ import annotations
 
 from .base import FIGURE_DPI, SPEED_CMAP, ColourScale, save_figure
 from .formation import body_polygons, body_speeds, formation_figure
+from .paper import pointset_contact_figure
+from .speed_profile import speed_profile_figure
 from .studies import (
     clearance_figure,
     ga_curves_figure,
@@ -44,8 +47,10 @@ __all__ = [
     "ga_curves_figure",
     "ga_history_figure",
     "pitch_margin_figure",
+    "pointset_contact_figure",
     "save_figure",
     "speed_heatmap",
+    "speed_profile_figure",
     "speed_ratio_figure",
     "sweep_heatmap_figure",
     "turnaround_figure",

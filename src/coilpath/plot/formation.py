@@ -18,7 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.collections import PolyCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Polygon
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
@@ -124,6 +124,9 @@ def formation_figure(
     turn_radius: float | None = None,
     ncols: int | None = None,
     velocity: ArrayLike | None = None,
+    focus: int | None = None,
+    window: tuple[float, float, float, float] | None = None,
+    highlight: Sequence[int] = (),
     scale: ColourScale | None = None,
     title: str | None = None,
 ) -> Figure:
@@ -147,6 +150,13 @@ def formation_figure(
     velocity : array_like, shape (H, 2) or (K, H, 2), optional
         Velocity of every handle (m/s), drawn as arrows from the handles (the paper's Fig. 2),
         one arrow length per m/s in all panels.
+    focus : int, optional
+        Frame each panel on the first ``focus`` bodies (from the lead) instead of the whole
+        formation; arrows are drawn at their handles only.
+    window : (x0, x1, y0, y1), optional
+        The view (m) of every panel, e.g. the turning space; default the whole formation.
+    highlight : sequence of int, optional
+        Bodies outlined in red (e.g. the two that touch).
     scale : ColourScale, optional
         The speed colours; default the range over all instants.
     title : str, optional
@@ -155,8 +165,16 @@ def formation_figure(
     Returns
     -------
     Figure
-        All subplots share the same limits and one colour bar "speed (m/s)". The lead
-        handle is marked with a red dot.
+        All subplots share the same limits (each its own with ``focus``) and one colour bar
+        "speed (m/s)". The lead handle is marked with a red dot.
+
+    Examples
+    --------
+    >>> f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    >>> fig = formation_figure([[3.2, 0.0], [1.6, 0.0], [0.0, 0.0]], [1.0, 1.0, 1.0], f,
+    ...                        velocity=[[1.0, 0.0]] * 3, highlight=(1,), title="two bodies")
+    >>> fig.axes[0].collections[0].get_paths().__len__(), fig.get_suptitle()
+    (2, 'two bodies')
     """
     p = np.asarray(xy, dtype=float)
     if p.ndim == 2:
@@ -181,14 +199,22 @@ def formation_figure(
     vel = None
     if velocity is not None:
         vel = as_array("velocity", np.asarray(velocity, dtype=float).reshape(-1, H, 2), (K, H, 2))
-    x0, x1, y0, y1 = bounds(polys, path, circle_points(turn_radius))
+    n_arrows = H if focus is None else max(1, min(int(focus), formation.n_bodies)) + 1
+    if window is not None:
+        limits = [tuple(float(v) for v in window)] * K
+    elif focus is None:
+        limits = [bounds(polys, path, circle_points(turn_radius))] * K
+    else:
+        limits = [bounds(polys[i, : n_arrows - 1], pad=0.12) for i in range(K)]
+    x0, x1, y0, y1 = limits[0]
     arrow_scale = 12.0 / max(x1 - x0, y1 - y0)  # 1 m/s is a twelfth of the panel (quiver: data units per arrow unit)
 
     ncols = min(K, 3) if ncols is None else max(1, min(int(ncols), K))
     nrows = math.ceil(K / ncols)
     panel = 4.2 if K > 1 else 6.0
     fig = new_figure((panel * ncols + 1.0, panel * nrows + (0.4 if title else 0.0)))
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True)
+    share = focus is None
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=share, sharey=share)
     used = []
     for i, ax in enumerate(axes.flat):
         if i >= K:
@@ -199,19 +225,23 @@ def formation_figure(
             ax.plot(path[:, 0], path[:, 1], **PATH_STYLE)
         if turn_radius is not None:
             ax.add_patch(Circle((0.0, 0.0), turn_radius, **CIRCLE_STYLE))
-        pc = draw_bodies(ax, polys[i], vb[i], norm, scale.cmap, lw=0.25 if formation.n_bodies > 50 else 0.5)
+        pc = draw_bodies(ax, polys[i], vb[i], norm, scale.cmap, lw=0.25 if formation.n_bodies > 50 and share else 0.5)
+        for k in highlight:
+            ax.add_patch(Polygon(polys[i, int(k)], closed=True, fill=False, ec="tab:red", lw=1.6, zorder=4))
         ax.plot(p[i, 0, 0], p[i, 0, 1], "o", ms=3.5, color="tab:red", zorder=4)
         if vel is not None:
-            q = ax.quiver(*p[i].T, *vel[i].T, angles="xy", scale_units="xy", scale=arrow_scale, width=0.004, zorder=5)
+            a, w = p[i, :n_arrows], vel[i, :n_arrows]
+            q = ax.quiver(*a.T, *w.T, angles="xy", scale_units="xy", scale=arrow_scale, width=0.004, zorder=5)
             if i == 0:
                 ax.quiverkey(q, 0.86, 1.02, 1.0, "1 m/s", labelpos="E", fontproperties={"size": 8})
         if times is not None:
             lab = times[i]
             ax.set_title(lab if isinstance(lab, str) else f"t = {fmt_number(float(lab), 3)} s", fontsize=10)
         plan_axes(ax)
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(y0, y1)
-        ax.label_outer()
+        ax.set_xlim(*limits[i][:2])
+        ax.set_ylim(*limits[i][2:])
+        if share:
+            ax.label_outer()
     cb = fig.colorbar(pc, ax=used, shrink=0.85 if nrows == 1 else 0.6, pad=0.02)
     cb.set_label("speed (m/s)")
     cb.formatter.set_useOffset(False)

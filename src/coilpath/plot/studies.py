@@ -14,7 +14,9 @@ generations.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import functools
+import inspect
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import matplotlib
@@ -22,12 +24,13 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
+from matplotlib.ticker import MaxNLocator
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from .base import (
     CIRCLE_STYLE,
-    SPEED_CMAP,
+    ColourScale,
     as_array,
     bounds,
     fmt_number,
@@ -50,13 +53,65 @@ __all__ = [
 ]
 
 
-def _finish(ax: Axes, xlabel: str, ylabel: str, title: str, legend_loc: str = "best") -> None:
-    """The finish of every curve figure: axis labels, a light grid, a small legend and title."""
+#: The parameters every single-panel figure takes from :func:`_frame`, put into their docstrings
+#: at ``%(frame)s`` (the way matplotlib's ``_docstring.interpd`` does): written once, not once a figure.
+_FRAME_DOC = """ax : Axes, optional
+        Draw into this axes (its figure is returned) instead of a new figure.
+    title : str, optional
+        The title; default the one said above."""
+
+
+def _frame(figsize: tuple[float, float]):
+    """Decorator: the frame of a single-panel figure around ``draw(ax, ...) -> default title``.
+
+    The figure function takes ``draw``'s arguments after ``ax`` plus the keywords ``ax`` (an
+    axes to draw into, else a new figure of ``figsize`` inches) and ``title`` (else the one
+    ``draw`` returns, or ``(title, pad)``), and returns the figure.
+    """
+
+    def decorate(draw: Callable[..., str | tuple[str, float]]) -> Callable[..., Figure]:
+        sig = inspect.signature(draw)
+        kw = inspect.Parameter.KEYWORD_ONLY
+        params = [*list(sig.parameters.values())[1:]]
+        params += [inspect.Parameter("ax", kw, default=None, annotation="Axes | None")]
+        params += [inspect.Parameter("title", kw, default=None, annotation="str | None")]
+
+        @functools.wraps(draw)
+        def figure(*args: Any, ax: Axes | None = None, title: str | None = None, **kwargs: Any) -> Figure:
+            fig, axes = single_axes(ax, figsize)
+            default = draw(axes, *args, **kwargs)
+            text, pad = default if isinstance(default, tuple) else (default, None)
+            axes.set_title(title or text, fontsize=10, pad=pad)
+            return fig
+
+        figure.__signature__ = sig.replace(parameters=params, return_annotation="Figure")  # type: ignore[attr-defined]
+        figure.__doc__ = (draw.__doc__ or "") % {"frame": _FRAME_DOC}
+        del figure.__wrapped__  # the signature above is the figure's, not draw's
+        return figure
+
+    return decorate
+
+
+def _cap(ax: Axes, values: np.ndarray, horizon: ArrayLike | None, what: str) -> None:
+    """Mark the level ``horizon`` (m; one, or one per value) at which ``values`` are capped, when any reaches it."""
+    if horizon is None:
+        return
+    h = as_array("horizon", np.broadcast_to(np.asarray(horizon, dtype=float), values.shape), values.shape)
+    at_cap = values >= h * (1.0 - 1e-12)
+    if at_cap.any():
+        level = float(h[at_cap].max())
+        ax.axhline(
+            level, color="tab:gray", lw=0.9, ls=":", zorder=1,
+            label=f"{what} capped at {fmt_number(level)} m ({int(at_cap.sum())} samples): at least this",
+        )  # fmt: skip
+
+
+def _finish(ax: Axes, xlabel: str, ylabel: str, legend_loc: str = "best") -> None:
+    """The finish of every curve figure: axis labels, a light grid, a small legend."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.3, alpha=0.5)
     ax.legend(loc=legend_loc, fontsize=8)
-    ax.set_title(title, fontsize=10)
 
 
 # --------------------------------------------------------------------------- turnaround
@@ -65,8 +120,9 @@ def _finish(ax: Axes, xlabel: str, ylabel: str, title: str, legend_loc: str = "b
 _TURN_KEYS = ("turn_radius", "entry", "exit", "centres", "radii", "join", "arc1_xy", "arc2_xy")
 
 
-def turnaround_figure(geometry: Mapping[str, object], *, ax: Axes | None = None, title: str | None = None) -> Figure:
-    """The turnaround S-curve inside the turning circle.
+@_frame((6.4, 6.0))
+def turnaround_figure(ax: Axes, geometry: Mapping[str, object]) -> str:
+    """The turnaround S-curve inside the turning circle; titled with its length and radii.
 
     Parameters
     ----------
@@ -76,10 +132,7 @@ def turnaround_figure(geometry: Mapping[str, object], *, ax: Axes | None = None,
         ``arc1_xy``, ``arc2_xy`` (M, 2) arc polylines (m). Optional:
         ``in_spiral_xy``, ``out_spiral_xy`` (M, 2) polylines (m), ``length`` (float,
         m) of the S-curve, shown in the title.
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
-    title : str, optional
-        The title; default "Turnaround S-curve", its length and radii.
+    %(frame)s
 
     Returns
     -------
@@ -97,7 +150,6 @@ def turnaround_figure(geometry: Mapping[str, object], *, ax: Axes | None = None,
     arcs = [polyline(f"geometry.arc{i}_xy", geometry[f"arc{i}_xy"]) for i in (1, 2)]
     spirals = [polyline(f"geometry.{k}", geometry.get(k)) for k in ("in_spiral_xy", "out_spiral_xy")]
 
-    fig, ax = single_axes(ax, (6.4, 6.0))
     for xy_, lab, style in zip(spirals, ("in-spiral", "out-spiral"), ("-", "--"), strict=True):
         if xy_ is not None:
             ax.plot(xy_[:, 0], xy_[:, 1], style, color="0.6", lw=0.8, label=lab, zorder=1)
@@ -135,29 +187,27 @@ def turnaround_figure(geometry: Mapping[str, object], *, ax: Axes | None = None,
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.legend(loc="upper left", fontsize=7.5, framealpha=0.9)
-    if title is None:
-        title = "Turnaround S-curve"
-        if "length" in geometry:
-            title += f", length {fmt_number(float(geometry['length']))} m"
-        title += f"\nr1 = {fmt_number(radii[0])} m, r2 = {fmt_number(radii[1])} m, R = {fmt_number(R)} m"
-    ax.set_title(title, fontsize=10)
-    return fig
+    title = "Turnaround S-curve"
+    if "length" in geometry:
+        title += f", length {fmt_number(float(geometry['length']))} m"
+    return title + f"\nr1 = {fmt_number(radii[0])} m, r2 = {fmt_number(radii[1])} m, R = {fmt_number(R)} m"
 
 
 # --------------------------------------------------------------------------- clearance
 
 
+@_frame((7.5, 4.5))
 def clearance_figure(
+    ax: Axes,
     t: ArrayLike,
     clearance: ArrayLike,
     contact_time: float | None = None,
     inset: Mapping[str, object] | None = None,
     *,
-    ax: Axes | None = None,
+    horizon: float | None = None,
     inset_bounds: tuple[float, float, float, float] = (0.56, 0.5, 0.42, 0.46),
-    title: str | None = None,
-) -> Figure:
-    """Minimum clearance between non-adjacent bodies over time, with the first contact.
+) -> str:
+    """Minimum clearance between non-adjacent bodies over time, with the first contact ("Clearance between …").
 
     Parameters
     ----------
@@ -170,12 +220,12 @@ def clearance_figure(
     inset : mapping or None
         ``{"rect_a": (4, 2), "rect_b": (4, 2), "labels": (str, str)}``: the two
         touching bodies' rectangles (m), drawn in an inset plan view.
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
+    horizon : float, optional
+        The level (m) at which ``clearance`` is capped (a search's horizon): drawn and said
+        in the legend, so a flat stretch there reads "at least this", not "this".
     inset_bounds : (x0, y0, width, height), default upper right
         Inset position in axes fractions.
-    title : str, optional
-        The title; default "Clearance between non-adjacent bodies".
+    %(frame)s
 
     Returns
     -------
@@ -183,8 +233,8 @@ def clearance_figure(
     """
     t = as_array("t", t, (None,))
     c = as_array("clearance", clearance, (t.size,))
-    fig, ax = single_axes(ax, (7.5, 4.5))
     ax.plot(t, c, color="tab:blue", lw=1.2, label="minimum clearance")
+    _cap(ax, c, horizon, "clearance")
     ax.axhline(0.0, color="k", lw=0.8)
     neg = c < 0
     if neg.any():
@@ -194,7 +244,7 @@ def clearance_figure(
         ax.axvline(tc, color="tab:red", lw=1.0, ls="--")
         ax.plot([tc], [0.0], "o", color="tab:red", ms=6, zorder=5, label=f"first contact t = {tc:.3f} s")
     ax.set_xlim(float(t[0]), float(t[-1]))
-    _finish(ax, "time (s)", "clearance (m)", title or "Clearance between non-adjacent bodies", "lower left")
+    _finish(ax, "time (s)", "clearance (m)", "lower left")
     if inset is not None:
         ra = as_array("inset.rect_a", inset["rect_a"], (4, 2))
         rb = as_array("inset.rect_b", inset["rect_b"], (4, 2))
@@ -211,23 +261,21 @@ def clearance_figure(
         ia.set_ylabel("y (m)", fontsize=7, labelpad=1)
         ia.legend(fontsize=6, loc="best", framealpha=0.8)
         ia.set_title("at first contact" if contact_time is not None else "closest pair", fontsize=7)
-    return fig
+    return "Clearance between non-adjacent bodies"
 
 
 # --------------------------------------------------------------------------- speeds
 
 
+@_frame((7.5, 4.8))
 def speed_heatmap(
+    ax: Axes,
     t: ArrayLike,
     speed: ArrayLike,
     *,
-    ax: Axes | None = None,
-    vmin: float | None = None,
-    vmax: float | None = None,
-    cmap: str = SPEED_CMAP,
-    title: str | None = None,
-) -> Figure:
-    """Speed of every handle over time as a heat map (time on x, handle on y).
+    scale: ColourScale | None = None,
+) -> str:
+    """Speed of every handle over time as a heat map (time on x, handle on y), "Handle speeds (H handles)".
 
     Parameters
     ----------
@@ -236,13 +284,9 @@ def speed_heatmap(
         times), a non-uniform one with a rasterised ``pcolormesh``.
     speed : array_like, shape (T, H)
         Handle speeds (m/s).
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
-    vmin, vmax : float, optional
-        Colour limits (m/s).
-    cmap : str, default "viridis"
-    title : str, optional
-        The title; default "Handle speeds (H handles)".
+    scale : ColourScale, optional
+        Colour limits (m/s) and map; default the range of ``speed``.
+    %(frame)s
 
     Returns
     -------
@@ -251,10 +295,12 @@ def speed_heatmap(
     t = as_array("t", t, (None,))
     v = as_array("speed", speed, (t.size, None))
     T, H = v.shape
-    fig, ax = single_axes(ax, (7.5, 4.8))
+    fig = ax.get_figure()
     dt = np.diff(t)
     uniform = T < 2 or (dt.min() > 0 and np.allclose(dt, dt.mean(), rtol=1e-6, atol=0))
     half = 0.5 * (float(dt.mean()) if T > 1 else 1.0)
+    scale = scale or ColourScale()
+    norm = scale.norm(v)
     if uniform:
         im = ax.imshow(
             v.T,
@@ -262,24 +308,24 @@ def speed_heatmap(
             aspect="auto",
             interpolation="nearest",
             extent=(float(t[0]) - half, float(t[-1]) + half, -0.5, H - 0.5),
-            cmap=cmap,
-            vmin=vmin,
-            vmax=vmax,
+            cmap=scale.cmap,
+            norm=norm,
         )
     else:
         edges = np.concatenate([[t[0] - 0.5 * dt[0]], 0.5 * (t[1:] + t[:-1]), [t[-1] + 0.5 * dt[-1]]])
-        im = ax.pcolormesh(edges, np.arange(H + 1) - 0.5, v.T, cmap=cmap, vmin=vmin, vmax=vmax, rasterized=True)
+        im = ax.pcolormesh(edges, np.arange(H + 1) - 0.5, v.T, cmap=scale.cmap, norm=norm, rasterized=True)
     cb = fig.colorbar(im, ax=ax, pad=0.02)
     cb.set_label("speed (m/s)")
     cb.formatter.set_useOffset(False)
     cb.update_ticks()
     ax.set_xlabel("time (s)")
     ax.set_ylabel("handle index (0 = lead)")
-    ax.set_title(title or f"Handle speeds ({H} handles)", fontsize=10)
-    return fig
+    return f"Handle speeds ({H} handles)"
 
 
+@_frame((9.6, 4.5))  # the legend beside the axes
 def speed_ratio_figure(
+    ax: Axes,
     t: ArrayLike,
     ratio: ArrayLike,
     peak_time: float,
@@ -287,10 +333,8 @@ def speed_ratio_figure(
     peak_handle: int,
     *,
     phases: Mapping[str, float] | None = None,
-    ax: Axes | None = None,
-    title: str | None = None,
-) -> Figure:
-    """Speed ratio ``v_k / v_0`` over the turn, with the peak marked.
+) -> tuple[str, float]:
+    """Speed ratio ``v_k / v_0`` over the turn, with the peak marked ("Speed ratio over the turn").
 
     Parameters
     ----------
@@ -309,10 +353,7 @@ def speed_ratio_figure(
     phases : mapping of str to float, optional
         Phase start times (s), e.g. ``{"arc 1": 0.0, "arc 2": 9.1, "out-spiral": 13.6}``,
         drawn as labelled vertical lines.
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
-    title : str, optional
-        The title; default "Speed ratio over the turn".
+    %(frame)s
 
     Returns
     -------
@@ -326,55 +367,44 @@ def speed_ratio_figure(
     else:
         r = as_array("ratio", r, (t.size,))
         rmax = r
-    fig, ax = single_axes(ax, (7.5, 4.5))
     ax.plot(t, rmax, color="tab:blue", lw=1.6, label="maximum over handles")
     k = int(peak_handle)
+    drawn = [rmax]
     if r.ndim == 2 and 0 <= k < r.shape[1]:
         ax.plot(t, r[:, k], color="tab:orange", lw=0.9, ls="--", label=f"handle {k}")
+        drawn.append(r[:, k])
     ax.axhline(1.0, color="0.5", lw=0.7, ls=":")
-    ax.plot([peak_time], [peak_ratio], "v", color="tab:red", ms=8, zorder=5)
-    ax.annotate(
-        f"peak {peak_ratio:.6f}\nt = {peak_time:.2f} s, handle {k}",
-        (peak_time, peak_ratio),
-        xytext=(10, -4),
-        textcoords="offset points",
-        fontsize=8,
-        va="top",
-        bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7"},
-    )
-    if phases:
+    label = f"peak {peak_ratio:.6f} at t = {peak_time:.2f} s, handle {k}"
+    ax.plot([peak_time], [peak_ratio], "v", color="tab:red", ms=8, zorder=5, label=label)
+    if phases:  # named above the axes, off the curves
         for name, ts in phases.items():
             ax.axvline(float(ts), color="0.35", lw=0.7, ls="--")
-            ax.text(
-                float(ts),
-                0.02,
-                f" {name} ",
-                transform=ax.get_xaxis_transform(),
-                fontsize=7,
-                va="bottom",
-                rotation=90,
-                bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
-            )
+            ax.text(float(ts), 1.01, name, transform=ax.get_xaxis_transform(), fontsize=7, ha="center", va="bottom")
     ax.set_xlim(float(t[0]), float(t[-1]))
-    lo = min(1.0, float(np.nanmin(rmax)))
-    ax.set_ylim(lo - 0.05 * (peak_ratio - lo + 1e-9), peak_ratio + 0.12 * (peak_ratio - lo + 1e-9))
-    _finish(ax, "time (s)", "speed ratio v / v₀ (–)", title or "Speed ratio over the turn", "upper right")
-    return fig
+    # Every drawn curve inside the axes: the range of all of them (and the peak), not of the maximum only.
+    vals = np.concatenate([d[np.isfinite(d)] for d in drawn] + [np.array([1.0, float(peak_ratio)])])
+    lo, hi = float(vals.min()), float(vals.max())
+    pad = 0.05 * (hi - lo + 1e-9)
+    ax.set_ylim(lo - pad, hi + pad)
+    _finish(ax, "time (s)", "speed ratio v / v₀ (–)", "upper left")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)  # beside the data
+    return "Speed ratio over the turn", 14.0  # room for the phase names under the title
 
 
 # --------------------------------------------------------------------------- pitch
 
 
+@_frame((7.0, 4.5))
 def pitch_margin_figure(
+    ax: Axes,
     pitch: ArrayLike,
     margin: ArrayLike,
     min_pitch: float,
     *,
-    ax: Axes | None = None,
-    ylabel: str = "clearance margin (m)",
-    title: str | None = None,
-) -> Figure:
-    """Clearance margin against pitch from the minimum-pitch search.
+    horizon: ArrayLike | None = None,
+    probes: tuple[ArrayLike, ArrayLike] | None = None,
+) -> str:
+    """Clearance margin against pitch from the minimum-pitch search ("Minimum-pitch search: P scan pitches").
 
     Parameters
     ----------
@@ -385,11 +415,13 @@ def pitch_margin_figure(
         circle without contact.
     min_pitch : float
         The minimum admissible pitch (m), marked.
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
-    ylabel : str, default "clearance margin (m)"
-    title : str, optional
-        The title; default "Minimum-pitch search".
+    horizon : float or array_like of shape (P,), optional
+        The level (m) at which the margins are capped (the scan's horizon, one or one per
+        pitch), drawn and said.
+    probes : (array_like, array_like), optional
+        Every pitch (m) the search tested after the scan and its margin (m), drawn as small
+        markers (the bisection closing in on the minimum).
+    %(frame)s
 
     Returns
     -------
@@ -399,41 +431,44 @@ def pitch_margin_figure(
     m = as_array("margin", margin, (p.size,))
     order = np.argsort(p)
     p, m = p[order], m[order]
-    fig, ax = single_axes(ax, (7.0, 4.5))
+    if horizon is not None and np.ndim(horizon) == 1:
+        horizon = as_array("horizon", horizon, (p.size,))[order]
     ok = m >= 0
     ax.plot(p, m, color="tab:blue", lw=1.0, zorder=2)
     ax.plot(p[ok], m[ok], "o", color="tab:green", ms=3.5, label="admissible", zorder=3)
     ax.plot(p[~ok], m[~ok], "x", color="tab:red", ms=4.5, label="contact before the circle", zorder=3)
+    if probes is not None:
+        pp = as_array("probes[0]", probes[0], (None,))
+        pm = as_array("probes[1]", probes[1], (pp.size,))
+        ax.plot(pp, pm, ".", color="0.3", ms=3, zorder=3, label=f"search steps ({pp.size})")
+    _cap(ax, m, horizon, "margin")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.axvline(float(min_pitch), color="tab:purple", lw=1.0, ls="--")
     ax.plot([min_pitch], [0.0], "D", color="tab:purple", ms=6, zorder=4, label=f"minimum pitch {min_pitch:.6f} m")
-    _finish(ax, "pitch (m)", ylabel, title or "Minimum-pitch search")
-    return fig
+    _finish(ax, "pitch (m)", "clearance margin (m)")
+    return f"Minimum-pitch search: {p.size} scan pitches"
 
 
 # --------------------------------------------------------------------------- GA
 
 
+@_frame((7.0, 4.5))
 def ga_history_figure(
+    ax: Axes,
     best: ArrayLike,
     mean: ArrayLike,
     *,
-    ax: Axes | None = None,
     ylabel: str = "fitness: turnaround length (m)",
-    title: str | None = None,
-) -> Figure:
-    """Best and mean fitness per generation of the genetic planner.
+) -> str:
+    """Best and mean fitness per generation of the genetic planner ("Genetic planner: fitness per generation").
 
     Parameters
     ----------
     best, mean : array_like, shape (G,)
         Best and population-mean fitness of generations 1 .. G (in the unit named by
         ``ylabel``; NaN/inf, e.g. infeasible, are left as gaps).
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
     ylabel : str, default "fitness: turnaround length (m)"
-    title : str, optional
-        The title; default "Genetic planner: fitness per generation".
+    %(frame)s
 
     Returns
     -------
@@ -442,25 +477,25 @@ def ga_history_figure(
     b = as_array("best", best, (None,))
     m = as_array("mean", mean, (b.size,))
     g = np.arange(1, b.size + 1)
-    fig, ax = single_axes(ax, (7.0, 4.5))
     ax.plot(g, np.where(np.isfinite(m), m, np.nan), color="tab:orange", lw=1.0, label="population mean")
     ax.plot(g, np.where(np.isfinite(b), b, np.nan), color="tab:blue", lw=1.6, label="best")
     ax.set_xlim(1, max(int(b.size), 2))
-    _finish(ax, "generation", ylabel, title or "Genetic planner: fitness per generation")
-    return fig
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are whole numbers
+    _finish(ax, "generation", ylabel)
+    return "Genetic planner: fitness per generation"
 
 
+@_frame((6.4, 6.0))
 def ga_curves_figure(
+    ax: Axes,
     curves: Sequence[ArrayLike],
     generations: Sequence[int],
     turn_radius: float,
     *,
     in_spiral_xy: ArrayLike | None = None,
     out_spiral_xy: ArrayLike | None = None,
-    ax: Axes | None = None,
-    title: str | None = None,
-) -> Figure:
-    """Best turnaround curve of several generations, overlaid in the turning circle.
+) -> str:
+    """Best turnaround curve of several generations, overlaid in the turning circle ("… by generation").
 
     The paper's Fig. 8: later generations are drawn darker.
 
@@ -474,10 +509,7 @@ def ga_curves_figure(
         Turning circle radius (m), centred at the origin.
     in_spiral_xy, out_spiral_xy : array_like, shape (M, 2), optional
         Spiral polylines (m) for context.
-    ax : Axes, optional
-        Draw into this axes (its figure is returned) instead of a new figure.
-    title : str, optional
-        The title; default "Best turnaround curve by generation".
+    %(frame)s
 
     Returns
     -------
@@ -487,7 +519,6 @@ def ga_curves_figure(
         raise InputError("generations", f"{len(curves)} generation numbers, one per curve", len(generations))
     cs = [polyline(f"curves[{i}]", c) for i, c in enumerate(curves)]
     R = float(turn_radius)
-    fig, ax = single_axes(ax, (6.4, 6.0))
     for xy_, style in (
         (polyline("in_spiral_xy", in_spiral_xy), "-"),
         (polyline("out_spiral_xy", out_spiral_xy), "--"),
@@ -506,8 +537,7 @@ def ga_curves_figure(
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.legend(fontsize=7.5, loc="upper left", framealpha=0.9)
-    ax.set_title(title or "Best turnaround curve by generation", fontsize=10)
-    return fig
+    return "Best turnaround curve by generation"
 
 
 # --------------------------------------------------------------------------- sweep
@@ -519,10 +549,30 @@ _FIELD_UNITS = {
     "motion.lead_speed": "m/s",
     "turn.pitch": "m",
     "turn.radius": "m",
-    "turn.arc_ratio": "",
+    "turn.arc_ratio": "–",
     "turn.entry_radius": "m",
     "limits.speed_limit": "m/s",
     "uncertainty.sigma": "m",
+    "max_speed.peak_ratio": "–",
+}
+#: The names of the scenario fields a sweep varies and of its main results, for axis labels.
+_FIELD_NAMES = {
+    "path.pitch": "spiral pitch",
+    "path.start_turns": "start of the lead",
+    "motion.lead_speed": "lead speed",
+    "turn.pitch": "pitch of the turnaround spirals",
+    "turn.radius": "turning radius R",
+    "turn.arc_ratio": "arc ratio r1/r2",
+    "turn.entry_radius": "entry radius R'",
+    "limits.speed_limit": "speed limit",
+    "uncertainty.sigma": "position error σ",
+    "first_contact.time_s": "first-contact time",
+    "min_pitch.pitch_m": "minimum pitch",
+    "turnaround.length_m": "turnaround length",
+    "turnaround.radii_m.0": "turnaround: arc radius r1",
+    "turnaround.radii_m.1": "turnaround: arc radius r2",
+    "max_speed.speed_mps": "maximum lead speed",
+    "max_speed.peak_ratio": "peak speed ratio",
 }
 _SUFFIX_UNITS = (("_mps", "m/s"), ("_rad", "rad"), ("_m", "m"), ("_s", "s"))
 
@@ -584,9 +634,9 @@ def sweep_heatmap_figure(
     if len(ys) <= 12:
         ax.set_yticks(ys)
     n_bad = int((~finite).sum())
-    parts = [title or f"{g.name}: {g.value}"]
+    parts = [title or f"{g.name}: {_FIELD_NAMES.get(g.value) or _spelled_out(g.value)}"]
     if g.fixed:
-        parts.append(", ".join(f"{p} = {v:g}" for p, v in g.fixed.items()))
+        parts.append(", ".join(f"{axis_label(p)} = {v:g}" for p, v in g.fixed.items()))
     if n_bad:
         parts.append(f"grey: no value ({n_bad} point{'s' * (n_bad != 1)})")
     ax.set_title("\n".join(parts), fontsize=10)
@@ -603,17 +653,36 @@ def _edges(v: Sequence[float]) -> np.ndarray:
 
 
 def axis_label(name: str) -> str:
-    """A sweep column's name with its unit, for an axis: a known field's unit, else one read from its suffix.
+    """A sweep column as a person would name it, with its unit: ``"turning radius R (m)"`` for ``turn.radius``.
+
+    Known fields and results have their names; any other column is spelled out from its
+    parts (underscores as spaces, the unit read from its suffix, list items numbered from 1).
 
     Examples
     --------
-    >>> axis_label("turn.radius"), axis_label("max_speed.speed_mps"), axis_label("turnaround.radii_m.0")
-    ('turn.radius (m)', 'max_speed.speed_mps (m/s)', 'turnaround.radii_m.0 (m)')
-    >>> axis_label("turn.arc_ratio"), axis_label("max_speed.handle")
-    ('turn.arc_ratio', 'max_speed.handle')
+    >>> axis_label("turn.radius"), axis_label("max_speed.speed_mps"), axis_label("path.start_turns")
+    ('turning radius R (m)', 'maximum lead speed (m/s)', 'start of the lead (turns)')
+    >>> axis_label("turnaround.radii_m.0"), axis_label("turn.arc_ratio"), axis_label("max_speed.handle")
+    ('turnaround: arc radius r1 (m)', 'arc ratio r1/r2 (–)', 'max speed: handle')
     """
     unit = _unit(name)
-    return f"{name} ({unit})" if unit else name
+    human = _FIELD_NAMES.get(name) or _spelled_out(name)
+    return f"{human} ({unit})" if unit else human
+
+
+def _spelled_out(name: str) -> str:
+    """``"max_speed.at_time_s"`` → ``"max speed: at time"``; list items ``.0``, ``.1`` → ``1``, ``2``."""
+    parts = name.split(".")
+    items = []
+    while len(parts) > 1 and parts[-1].isdigit():
+        items.insert(0, str(int(parts.pop()) + 1))
+    leaf = parts[-1]
+    for suffix, _ in _SUFFIX_UNITS:
+        if leaf.endswith(suffix):
+            leaf = leaf[: -len(suffix)]
+            break
+    text = " ".join([leaf.replace("_", " "), *items])
+    return f"{parts[0].replace('_', ' ')}: {text}" if len(parts) > 1 else text
 
 
 def _unit(name: str) -> str:

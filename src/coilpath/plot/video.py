@@ -22,6 +22,7 @@ import subprocess
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -185,15 +186,13 @@ class _Frames:
 
 def write_video(
     stem: Path | str,
-    frames_xy: ArrayLike,
-    frames_speed: ArrayLike,
-    times: ArrayLike,
+    frames: Any,
     formation: Formation,
+    title: str,
     *,
     path_xy: ArrayLike | None = None,
     turn_radius: float | None = None,
     panels: Sequence[LiveCurve | SpeedProfile] = (),
-    title: str,
     n_frames: int = 150,
     fps: float = 25.0,
     scale: ColourScale | None = None,
@@ -205,20 +204,19 @@ def write_video(
     stem : Path or str
         Output path without extension (``.mp4``; ``.gif`` when imageio-ffmpeg cannot run);
         its folder is created if missing.
-    frames_xy : array_like, shape (F, H, 2)
-        Handle positions (m) per sample.
-    frames_speed : array_like, shape (F, H)
-        Handle speeds (m/s); a body gets the mean of its two handles.
-    times : array_like, shape (F,)
-        Time of each sample (s), the time stamp.
+    frames : ChainState, or any object with ``xy``, ``speed`` and ``t``
+        The ``F`` samples a study computed: handle positions ``xy`` (F, H, 2) (m), speeds
+        ``speed`` (F, H) (m/s; a body gets the mean of its two handles) and times ``t`` (F,)
+        (s, the time stamp).
     formation : Formation
+    title : str
+        What the video shows, above every frame.
     path_xy : array_like, shape (M, 2), optional
         Path polyline (m), drawn thin.
     turn_radius : float, optional
         Turning circle (m) about the origin, drawn dashed.
     panels : sequence of LiveCurve or SpeedProfile
         Drawn right of the plan view, top to bottom, each with the samples' ``F`` rows.
-    title : str
     n_frames : int, default 150
         Frames written: ``min(F, n_frames)`` samples evenly spread, first and last kept.
     fps : float, default 25
@@ -233,20 +231,25 @@ def write_video(
     Examples
     --------
     >>> import tempfile
+    >>> from types import SimpleNamespace
     >>> f = Formation.uniform(3, 2.0, 0.3, 0.2)
     >>> xy = [[[x - 1.6 * k, 0.0] for k in range(4)] for x in (0.0, 1.0, 2.0)]
+    >>> frames = SimpleNamespace(xy=xy, speed=np.ones((3, 4)), t=[0.0, 1.0, 2.0])
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     out = write_video(Path(d) / "v", xy, np.ones((3, 4)), [0.0, 1.0, 2.0], f, title="slide")
+    ...     out = write_video(Path(d) / "v", frames, f, "slide")
     ...     out.suffix in (".mp4", ".gif"), out.stat().st_size > 0
     (True, True)
     """
     H = formation.n_handles
-    xy = as_array("frames_xy", frames_xy, (None, H, 2))
+    for name in ("xy", "speed", "t"):
+        if not hasattr(frames, name):
+            raise InputError("frames", "a ChainState (or an object with xy, speed and t)", type(frames).__name__)
+    xy = as_array("frames.xy", frames.xy, (None, H, 2))
     F = xy.shape[0]
     if F < 1:
-        raise InputError("frames_xy", "at least 1 frame", F)
-    sp = as_array("frames_speed", frames_speed, (F, H))
-    ts = as_array("times", times, (F,))
+        raise InputError("frames.xy", "at least 1 frame", F)
+    sp = as_array("frames.speed", frames.speed, (F, H))
+    ts = as_array("frames.t", frames.t, (F,))
     if not (fps > 0 and math.isfinite(fps)):
         raise InputError("fps", "> 0 frames per second", fps)
     if int(n_frames) < 1:

@@ -14,13 +14,17 @@ import numpy as np
 
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_bool, check_positive
+from ..collision import body_corners, body_frames, body_points, pointset_grid
 from ..formation import Formation
 from ..kinematics import ChainState
 from ..paths import CompositePath, check_length
 from .contact_scan import DS_SCAN, check_scan, contact_scan, scan_cost
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
-__all__ = ["FirstContactResult", "first_contact", "first_contact_cost"]
+__all__ = ["POINTSET_DENSITY", "FirstContactResult", "first_contact", "first_contact_cost"]
+
+#: Points per metre of the paper's point sets drawn at first contact (its Fig. 4).
+POINTSET_DENSITY = 20.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,17 @@ class FirstContactResult:
     pitch, lead_speed, theta_lead : float
     scan_t, scan_clearance : ndarray
         Level-0 scan times (s) and clearance (m, saturated at the scan horizon).
+    scan_horizon_m : float
+        That horizon (m): a clearance equal to it means "at least this much".
+    contact_corners : ndarray, shape (2, 4, 2), or None
+        The two touching bodies' rectangles at the contact (m, :func:`coilpath.geometry.body_corners`).
+    contact_points : ndarray, shape (2, P, 2), or None
+        Their point sets in the paper's model (:func:`coilpath.collision.pointset_grid` at
+        ``pointset_density``), placed on the bodies (m); a body with fewer points repeats its first.
+    contact_points_inside : ndarray of bool, shape (2, P), or None
+        Which points of each body lie in the other's rectangle (the paper's point-in-rectangle test).
+    pointset_density : float
+        Points per metre of those point sets.
 
     See Also
     --------
@@ -71,6 +86,11 @@ class FirstContactResult:
     theta_lead: float
     scan_t: np.ndarray = field(repr=False)
     scan_clearance: np.ndarray = field(repr=False)
+    scan_horizon_m: float = math.nan
+    contact_corners: np.ndarray | None = field(default=None, repr=False)
+    contact_points: np.ndarray | None = field(default=None, repr=False)
+    contact_points_inside: np.ndarray | None = field(default=None, repr=False)
+    pointset_density: float = POINTSET_DENSITY
 
     def summary(self) -> dict:
         """The ``"first_contact"`` entry of summary.json."""
@@ -161,7 +181,7 @@ def first_contact(
     path, v, t_end = plan.path, plan.v, plan.t_end
     out = contact_scan(path, plan.formation, v, 0.0, t_end, dt_scan=plan.dt, rate=plan.rate)
     run = {"t_window_s": (0.0, t_end), "pitch": plan.pitch, "lead_speed": v, "theta_lead": plan.theta_lead}
-    scan = {"scan_t": out.t_grid, "scan_clearance": out.clearance.value}
+    scan = {"scan_t": out.t_grid, "scan_clearance": out.clearance.value, "scan_horizon_m": out.clearance.horizon}
     if out.time_s is None:
         return FirstContactResult(False, None, None, None, None, None, None, verified=True, **run, **scan)
     st = out.state
@@ -169,9 +189,31 @@ def first_contact(
     theta = float(path.segments[0].theta_of_q(q)[0])
     x, y = (float(c) for c in st.xy[0, 0])
     wrapped = float(math.atan2(y, x) % (2 * math.pi))
+    sets = _contact_pointsets(st.xy[0], plan.formation, out.pair)
     return FirstContactResult(
-        True, out.time_s, out.pair, theta, wrapped, (x, y), st, verified=out.verified, **run, **scan
+        True, out.time_s, out.pair, theta, wrapped, (x, y), st, verified=out.verified, **run, **scan, **sets
     )
+
+
+def _contact_pointsets(xy: np.ndarray, formation: Formation, pair: tuple[int, int]) -> dict:
+    """The paper's point sets of the two bodies of ``pair`` at handle positions ``xy`` (H, 2), for its Fig. 4.
+
+    Each body's grid (:func:`coilpath.collision.pointset_grid`, stretched to its rectangle
+    by :func:`coilpath.collision.body_points`) placed in the plane, and which of its points
+    lie in the other rectangle: ``|x| <= a``, ``|y| <= h`` in that body's frame.
+    """
+    bodies = np.array(pair)
+    c, u, a, h = body_frames(xy, formation)
+    c, u, a, h = c[bodies], u[bodies], a[bodies], h[bodies]
+    local = body_points(pointset_grid(formation, POINTSET_DENSITY), formation, bodies, a)  # (2, P, 2)
+    n = np.stack((-u[:, 1], u[:, 0]), axis=-1)  # left normals
+    world = c[:, None, :] + local[..., :1] * u[:, None, :] + local[..., 1:] * n[:, None, :]
+    inside = np.zeros(world.shape[:2], dtype=bool)
+    for k, other in ((0, 1), (1, 0)):
+        d = world[k] - c[other]
+        inside[k] = (np.abs(d @ u[other]) <= a[other]) & (np.abs(d @ n[other]) <= h[other])
+    corners = body_corners(xy, formation)[bodies]
+    return {"contact_corners": corners, "contact_points": world, "contact_points_inside": inside}
 
 
 @same_parameters(first_contact)

@@ -55,6 +55,12 @@ class MinPitchResult:
     contact_time_s : float or None
         First contact time just below ``pitch_m`` (at ``infeasible_pitch_m``).
     contact_bodies : tuple of int or None
+    scan_horizon_m : ndarray
+        The horizon of each scan pitch's margin (m, about 0.05 by default): a margin equal to
+        it means "at least this much".
+    probe_pitch_m, probe_margin_m : ndarray
+        Every pitch the search tested (the grid, then the bisection and root steps), in
+        order, and its margin (m, as ``scan_margin_m``).
 
     See Also
     --------
@@ -69,6 +75,9 @@ class MinPitchResult:
     scan_feasible: np.ndarray = field(repr=False)
     contact_time_s: float | None = None
     contact_bodies: tuple[int, int] | None = None
+    scan_horizon_m: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    probe_pitch_m: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    probe_margin_m: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
 
     def summary(self) -> dict:
         """The ``"min_pitch"`` entry of summary.json."""
@@ -256,12 +265,26 @@ def min_pitch(
     require(plan.cost)
     formation, R, lo, hi, n_scan, tol = plan.formation, plan.R, plan.lo, plan.hi, plan.n_scan, plan.tol
     v, dt, r, theta_lead = plan.v, plan.dt, plan.rate, plan.theta_lead
+    probes: list[tuple[float, float, float]] = []  # (pitch, margin, horizon) of every scan, for the figure
+
+    def way_in(p: float):
+        ok, m, out = _way_in(formation, p, theta_lead, R, v, dt, r)
+        probes.append((p, m, out.clearance.horizon))
+        return ok, m, out
+
+    def result(pitch: float, infeasible: float, out_a) -> MinPitchResult:
+        pr = np.array(probes)
+        return MinPitchResult(
+            pitch, R, infeasible, grid, margin, feas, out_a.time_s, out_a.pair,
+            scan_horizon_m=pr[: grid.size, 2], probe_pitch_m=pr[:, 0], probe_margin_m=pr[:, 1],
+        )  # fmt: skip
+
     grid = np.linspace(lo, hi, int(n_scan))
     feas = np.zeros(grid.size, dtype=bool)
     margin = np.zeros(grid.size)
     outs = []
     for k, p in enumerate(grid):
-        feas[k], margin[k], out = _way_in(formation, float(p), theta_lead, R, v, dt, r)
+        feas[k], margin[k], out = way_in(float(p))
         outs.append(out)
     if not feas.any():
         raise CoilpathError(
@@ -279,7 +302,7 @@ def min_pitch(
     # close as the pitch changes, roughly every few mm of pitch) ...
     while b - a > _PITCH_BISECT:
         mid = 0.5 * (a + b)
-        ok, _, out = _way_in(formation, mid, theta_lead, R, v, dt, r)
+        ok, _, out = way_in(mid)
         if ok:
             b = mid
         else:
@@ -294,12 +317,12 @@ def min_pitch(
             break
         root = brentq(d, a, b, xtol=1e-3 * tol, rtol=4 * np.finfo(float).eps)
         hi_p = min(b, root + 0.5 * tol)
-        ok_hi, _, out_hi = _way_in(formation, hi_p, theta_lead, R, v, dt, r)
+        ok_hi, _, out_hi = way_in(hi_p)
         if ok_hi:
             lo_p = max(a, root - 0.5 * tol)
             if d(lo_p) > 0.0:
                 break
-            return MinPitchResult(float(root), R, float(lo_p), grid, margin, feas, out_a.time_s, out_a.pair)
+            return result(float(root), float(lo_p), out_a)
         # Another contact just above the root: it becomes the new lower end.
         a, out_a = hi_p, out_hi
     # Fallback: plain bisection with the full contact scan on the bracket.
@@ -307,12 +330,12 @@ def min_pitch(
         mid = 0.5 * (a + b)
         if not a < mid < b:  # the bracket is down to adjacent floats
             break
-        ok, _, out = _way_in(formation, mid, theta_lead, R, v, dt, r)
+        ok, _, out = way_in(mid)
         if ok:
             b = mid
         else:
             a, out_a = mid, out
-    return MinPitchResult(float(b), R, float(a), grid, margin, feas, out_a.time_s, out_a.pair)
+    return result(float(b), float(a), out_a)
 
 
 @same_parameters(min_pitch)
