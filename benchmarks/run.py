@@ -54,6 +54,7 @@ def _entries() -> list[Entry]:
         ("minimum pitch to reach R = 4.5 m", "min_pitch", 3.0, 5),
         ("turn table −100…100 s × 224 handles", "turn_motion", 0.060, None),
         ("maximum lead speed through the turn", "max_lead_speed", 1.0, None),
+        ("time-optimal lead speed, contest window −100…100 m × 224 handles", "speed_profile", 2.0, 5),
     ):
         fn = getattr(studies, attr, None)
         if fn is not None:
