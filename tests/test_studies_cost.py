@@ -12,8 +12,8 @@ from coilpath import studies as S
 from coilpath.budget import DEFAULT_MAX_SECONDS, BudgetError, Cost, limit
 from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
-from coilpath.studies import turn
 from coilpath.studies.min_pitch import time_to_radius
+from coilpath.studies.turn_clearance import DEFAULT_ENTRY_RADII
 
 # (study, its cost function, extra arguments a study needs beyond its defaults)
 STATE = S.trajectory(t_end=10.0).state
@@ -147,4 +147,4 @@ def test_cost_of_a_huge_formation_is_cheap():
         assert field == "formation", fn.__name__
         assert elapsed < 1.0 and peak < 2**20, (fn.__name__, elapsed, peak)
     assert time_to_radius(0.55, 100.0, 4.5) > 0
-    assert turn.DEFAULT_ENTRY_RADII[0] == 4.5
+    assert DEFAULT_ENTRY_RADII[0] == 4.5
