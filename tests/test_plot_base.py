@@ -174,6 +174,6 @@ def test_a_run_draws_its_figures_and_videos_from_the_results_only(tmp_path, monk
         assert frames.shape[0] == 7 and frames.shape[-1] == 3, v
         assert not np.array_equal(frames[0], frames[-1]), v  # the formation moved
     figures_written = {f for f in report.files if f.startswith("figures/")}
-    assert {f"figures/{n}.png" for n in ("formation", "speed_heatmap", "clearance", "turnaround", "speed_ratio")} <= (
-        figures_written
-    )
+    studies_ = ("formation", "speed_heatmap", "clearance", "pitch_margin", "turnaround", "speed_ratio")
+    paper = ("fig2_velocities", "fig4_pointsets", "fig5_turning_space", "fig7_turn_situations", "fig9_first_contact")
+    assert {f"figures/{n}.png" for n in studies_} | {f"figures/paper_{n}.png" for n in paper} <= figures_written

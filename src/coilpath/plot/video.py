@@ -136,7 +136,7 @@ class SpeedProfile:
 
 
 class _Frames:
-    """The video's sink: RGB frames piped to imageio-ffmpeg's ffmpeg (h264 MP4), or kept (few, small) for a GIF.
+    """The video's sink: RGBA frames piped to imageio-ffmpeg's ffmpeg (h264 MP4), or kept (few, small) for a GIF.
 
     ffmpeg is driven through its own pipe, closed in every case: imageio-ffmpeg's
     ``write_frames`` leaves its stdin pipe open when ffmpeg has already exited.
@@ -153,18 +153,19 @@ class _Frames:
             import imageio_ffmpeg
 
             w, h = size
-            cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24"]
-            cmd += ["-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-an", "-c:v", "libx264", "-preset", "veryfast"]
+            cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba"]
+            cmd += ["-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-an", "-c:v", "libx264", "-preset", "faster"]
             cmd += ["-crf", "23", "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(self.path)]
             self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
-    def add(self, rgb: np.ndarray) -> None:
+    def add(self, rgba: memoryview) -> None:
+        """One frame: the canvas's RGBA buffer, piped as it is (no copy)."""
         if self.mp4:
-            self.proc.stdin.write(np.ascontiguousarray(rgb).tobytes())
+            self.proc.stdin.write(rgba)
         elif self.k in self.keep:
             from PIL import Image
 
-            self.gif.append(Image.fromarray(np.ascontiguousarray(rgb)).reduce(2))
+            self.gif.append(Image.fromarray(np.asarray(rgba)[:, :, :3]).reduce(2))
         self.k += 1
 
     def close(self) -> Path:
@@ -279,6 +280,7 @@ def write_video(
     _plan_view(ax, path, turn_radius, (x0, x1, y0, y1))
     pc = draw_bodies(ax, polys[0], vb[0], norm, scale.cmap, lw=0.2 if formation.n_bodies > 50 else 0.5)
     pc.set_animated(True)
+    pc.set_antialiased(False)  # a quarter of the frame's drawing time; at video sizes the edges still read
     cb = fig.colorbar(pc, ax=ax, shrink=0.8, pad=0.01)
     cb.set_label("speed (m/s)", fontsize=8)
     cb.ax.tick_params(labelsize=7)
@@ -306,7 +308,7 @@ def write_video(
                 artists += update(n)
             for a in artists:
                 fig.draw_artist(a)
-            sink.add(np.asarray(canvas.buffer_rgba())[:, :, :3])
+            sink.add(canvas.buffer_rgba())
     except BaseException:
         sink.abort()
         raise

@@ -1,0 +1,79 @@
+"""Tests for coilpath.figures and the result data its figures and videos draw: the paper's point sets at first
+contact, the approach's clearance, the minimum-pitch search's steps, each against an independent computation."""
+
+import numpy as np
+import pytest
+import shapely
+
+from coilpath import plot
+from coilpath.collision import clearance_all_pairs, pointset_grid
+from coilpath.errors import InputError
+from coilpath.formation import Formation
+from coilpath.studies import first_contact, min_pitch
+from coilpath.studies.approach import approach, approach_cost
+
+# The front of the paper's echelon: its first contact (412.473838 s, the lead against body 8) and its minimum pitch
+# (0.450337 m, the lead against body 19) are the full echelon's (docs/validation.md).
+FRONT = Formation.from_runs([(1, 3.41, 0.30, 0.275), (40, 2.20, 0.30, 0.275)])
+
+
+@pytest.fixture(scope="module")
+def contact():
+    return first_contact(FRONT)
+
+
+def test_the_point_sets_at_first_contact_are_the_papers_grids_on_the_two_rectangles(contact):
+    fc = contact
+    assert fc.found and fc.bodies == (0, 8) and round(fc.time_s, 6) == 412.473838
+    corners, points, inside = fc.contact_corners, fc.contact_points, fc.contact_points_inside
+    counts = pointset_grid(FRONT, fc.pointset_density).counts[list(fc.bodies)]
+    assert points.shape == (2, counts.max(), 2) and inside.shape == points.shape[:2]
+    rects = [shapely.Polygon(c) for c in corners]
+    np.testing.assert_allclose(corners, plot.body_polygons(fc.state.xy[0], FRONT)[list(fc.bodies)])
+    for k in range(2):
+        pts = shapely.points(points[k, : counts[k]])
+        # Every point on its own body, none on its edge (cell centres: half a cell inside), the grid's spacing.
+        assert np.all(shapely.contains(rects[k], pts))
+        assert np.min(shapely.distance(rects[k].exterior, pts)) == pytest.approx(0.5 / fc.pointset_density, rel=0.2)
+        # "Inside the other" is shapely's covers, point by point.
+        np.testing.assert_array_equal(inside[k, : counts[k]], shapely.covers(rects[1 - k], pts))
+    # At the contact instant the rectangles touch (distance 0 to the root's 1e-10 s) but the point sets, half a
+    # cell inside each edge, do not reach each other: the paper's model sees no contact yet.
+    assert rects[0].distance(rects[1]) < 1e-9 and not inside.any()
+
+
+def test_the_pointset_figure_draws_the_results_arrays(contact):
+    fc = contact
+    fig = plot.pointset_contact_figure(
+        fc.contact_corners, fc.contact_points, fc.contact_points_inside, ("body 0", "body 8"), fc.time_s, 20.0
+    )
+    ax = fig.axes[0]
+    drawn = np.concatenate([ln.get_xydata() for ln in ax.lines if ln.get_marker() == "."])
+    np.testing.assert_array_equal(np.unique(drawn, axis=0), np.unique(fc.contact_points.reshape(-1, 2), axis=0))
+    np.testing.assert_allclose(ax.patches[0].get_xy()[:4], fc.contact_corners[0])
+    assert "0 points inside the other" in ax.get_title()
+
+
+def test_the_approach_is_the_exact_clearance_of_the_last_stretch(contact):
+    fc = contact
+    a = approach(FRONT, t_end=fc.time_s, window=30.0, samples=16)
+    assert a.t.size == 16 and a.t[-1] == pytest.approx(fc.time_s, abs=1e-9) and a.t[0] == pytest.approx(fc.time_s - 30)
+    brute = clearance_all_pairs(a.state, FRONT)  # every pair, no broad phase
+    np.testing.assert_allclose(a.clearance_m, np.minimum(brute.value, a.horizon_m), rtol=0, atol=1e-12)
+    assert abs(a.clearance_m[-1]) < 1e-9 and tuple(a.pair[-1]) == fc.bodies  # it ends touching, the same pair
+    assert np.all(a.clearance_m[:-1] > 0)  # clear before it
+    cost = approach_cost(FRONT, t_end=fc.time_s, window=30.0, samples=16)
+    assert cost.field == "samples" and 0 < cost.seconds < 1.0
+    with pytest.raises(InputError, match="samples"):
+        approach_cost(FRONT, t_end=fc.time_s, samples=1)
+
+
+def test_the_min_pitch_search_records_its_steps_and_horizons():
+    mp = min_pitch(FRONT, pitch_lo=0.44, pitch_hi=0.46, n_scan=3, tol=1e-3)
+    n = mp.scan_pitch_m.size
+    np.testing.assert_array_equal(mp.probe_pitch_m[:n], mp.scan_pitch_m)  # the grid first, then the search
+    np.testing.assert_array_equal(mp.probe_margin_m[:n], mp.scan_margin_m)
+    assert mp.probe_pitch_m.size > n and np.all((mp.probe_pitch_m >= 0.44) & (mp.probe_pitch_m <= 0.46))
+    assert mp.scan_horizon_m.shape == (n,) and np.all(mp.scan_margin_m <= mp.scan_horizon_m)
+    # The last feasible step is the answer's bracket end: within tol of the minimum pitch.
+    assert np.min(np.abs(mp.probe_pitch_m - mp.pitch_m)) <= 1e-3
