@@ -176,3 +176,38 @@ def test_bad_input_names_the_field():
         speed_profile_cost(ds=1e-6)  # ~2e8 knots
     with pytest.raises(BudgetError, match="ds"):
         speed_profile(ds=2e-4)  # a million knots × 224 handles: over the budget, refused first
+
+
+def test_the_command_writes_the_schedule_the_motion_and_the_summary(tmp_path, capsys):
+    import csv
+    import json
+
+    from coilpath.cli import main
+    from coilpath.kinematics import LeadSchedule
+
+    sc = tmp_path / "head.toml"
+    sc.write_text('[formation]\nbodies = [{ count = 1, length = 3.41, width = 0.3, hole = 0.275 },'
+                  ' { count = 11, length = 2.2, width = 0.3, hole = 0.275 }]\n', encoding="utf-8")  # fmt: skip
+    out = tmp_path / "out"
+    args = ["speed-profile", str(sc), "--max-accel", "0.5", "--start", "-5", "--end", "40", "--out", str(out)]
+    assert main([*args, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["speed_profile"]
+    r = _head_profile(max_accel=0.5)  # the same study through the library
+    assert summary["time_s"] == pytest.approx(r.time_s, rel=1e-12)
+    assert summary["constant_speed_time_s"] == pytest.approx(r.constant_speed_time_s, rel=1e-12)
+    assert summary["max_agent_accel_mps2"] <= 0.5 + 1e-9
+    with open(out / "speed_profile.csv", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["t_s", "s_m", "lead_speed_mps", "lead_accel_mps2", "binding", "agent", "slack"]
+    # The CSV (6 decimals) is the schedule: rebuilt from its speeds, it has the summary's time.
+    sch = LeadSchedule.from_speeds([float(x["s_m"]) for x in rows], [float(x["lead_speed_mps"]) for x in rows])
+    assert sch.duration == pytest.approx(summary["time_s"], rel=1e-5)
+    assert float(rows[-1]["t_s"]) == pytest.approx(summary["time_s"], abs=1e-6)
+    with open(out / "speed_profile_motion.csv", encoding="utf-8") as fh:
+        motion = list(csv.DictReader(fh))
+    assert len(motion) == r.state.n_times * HEAD.n_handles
+    assert max(float(m["speed_mps"]) for m in motion) <= 2.0 + 1e-6
+    # Bad input: one line, exit 2, naming the flag.
+    assert main([*args[:2], "--max-lateral-accel", "0", "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("coilpath: error: --max-lateral-accel")
