@@ -14,6 +14,7 @@ import numpy as np
 from . import plot
 from .budget import Cost
 from .plot.base import fmt_number as fmt
+from .plot.probability import probability_figure
 from .scenario import Scenario
 
 __all__ = ["APPROACH_S", "VIDEO_FRAMES", "design_figures", "run_animation", "run_figures", "video_cost"]
@@ -146,6 +147,12 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             sch.s, sch.v, sp.constant_speed_mps, limit_speed=sp.limit_speed, limit_agents=sp.limit_agents
         )
         save(fig, "speed_profile")
+    cp = results.get("collision_probability")
+    if cp is not None:  # the bound over its window (log scale), the limit, the Monte Carlo at the peak
+        fig = probability_figure(
+            cp.t, cp.bound, cp.at_time_s, cp.mc_probability, cp.mc_ci95, p_max=cp.p_max, sigma_m=cp.sigma_m
+        )
+        save(fig, "collision_probability")
     ms = results.get("max_lead_speed")
     if ms is not None and tm is not None:  # with the turnaround, as it always was
         # The study's fine profile of lead positions around the turn (the peaks are narrow); the x axis is the

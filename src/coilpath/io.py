@@ -41,6 +41,7 @@ __all__ = [
     "position_labels",
     "speed_labels",
     "time_labels",
+    "write_probability_csv",
     "write_rows_csv",
     "write_snapshot_workbook",
     "write_state_csv",
@@ -182,6 +183,27 @@ def write_rows_csv(path: Path, rows: Sequence[dict]) -> None:
         w = csv.writer(fh)
         w.writerow(columns)
         w.writerows([_cell(r.get(c)) for c in columns] for r in flat)
+
+
+def write_probability_csv(path: Path, rows: Sequence[dict]) -> None:
+    """The collision-probability study's tidy CSV: ``t_s`` to 6 decimals, ``bound`` to 6 significant digits.
+
+    Probabilities span many decades (1e-12 … 1), so they are written in exponent form.
+
+    Examples
+    --------
+    >>> import pathlib, shutil, tempfile
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> write_probability_csv(tmp / "p.csv", [{"t_s": 0.1, "bound": 1.25e-9, "pair_i": 3, "pair_j": 40}])
+    >>> print((tmp / "p.csv").read_text(encoding="utf-8").strip())
+    t_s,bound,pair_i,pair_j
+    0.100000,1.25000e-09,3,40
+    >>> shutil.rmtree(tmp)
+    """
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "bound", "pair_i", "pair_j"])
+        w.writerows([_cell(float(r["t_s"])), f"{r['bound']:.5e}", r["pair_i"], r["pair_j"]] for r in rows)
 
 
 def write_table_workbook(path: Path, state: ChainState, names: Sequence[str]) -> None:

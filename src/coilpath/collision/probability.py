@@ -1,9 +1,13 @@
 """Collision probability under handle position errors.
 
 Independent isotropic Gaussian errors ``N(0, σ² I)`` on every handle.
-:func:`collision_probability_mc` samples them (seeded, reproducible) and tests
-overlap exactly (or with point sets); :func:`collision_probability` is the closed
-form from linearised vertex–face gaps (see its docstring).
+:func:`coilpath.collision.bound.collision_probability_bound` is a proven upper bound
+on the probability that any two non-neighbour bodies come within a margin of each other
+(docs/model.md, "Collision probability: the upper bound"); :func:`collision_probability_mc` samples
+the errors (seeded, reproducible) and tests the bodies exactly (or with point sets),
+with a Clopper–Pearson interval (:func:`mc_interval`); :func:`collision_probability`
+is an older closed-form *estimate* (linearised vertex–face gaps, no bound: it is
+known to overestimate where a corner lies on the line of a face just past its end).
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import ndtr, owens_t
+from scipy.stats import beta as beta_dist
 
 from ..budget import Cost, require
 from ..checks import check_finite, check_int, check_positive
@@ -23,7 +28,14 @@ from ..kinematics import ChainState
 from .exact import FloatArray, IntArray, PairSeparations, candidate_pairs, check_state, pair_separation
 from .pointset import body_points, pointset_grid, pointset_overlap
 
-__all__ = ["PROBABILITY_BATCH", "check_sigma", "collision_probability", "collision_probability_mc"]
+__all__ = [
+    "PROBABILITY_BATCH",
+    "check_margin",
+    "check_sigma",
+    "collision_probability",
+    "collision_probability_mc",
+    "mc_interval",
+]
 
 
 _SQRT2 = math.sqrt(2.0)
@@ -49,6 +61,55 @@ def check_sigma(sigma: float) -> float:
     return s
 
 
+def check_margin(margin: float) -> float:
+    """A safety margin (m): a finite number >= 0, else an InputError naming ``margin``.
+
+    Examples
+    --------
+    >>> check_margin(0.05)
+    0.05
+    """
+    m = check_finite("margin", margin)
+    if m < 0:
+        raise InputError("margin", ">= 0 m (the smallest clearance that counts as safe)", margin)
+    return m
+
+
+def mc_interval(p: ArrayLike, n_samples: int, level: float = 0.95) -> tuple[FloatArray, FloatArray]:
+    """Clopper–Pearson (exact binomial) confidence interval of Monte Carlo frequencies.
+
+    Parameters
+    ----------
+    p : array_like
+        Observed frequencies ``hits / n_samples``.
+    n_samples : int
+        Samples behind each frequency, >= 1.
+    level : float, default 0.95
+        Coverage, in (0, 1).
+
+    Returns
+    -------
+    lo, hi : ndarray
+        Bounds of the interval (0 and 1 at the ends).
+
+    Examples
+    --------
+    >>> lo, hi = mc_interval([0.0, 0.5], 100)
+    >>> lo.round(4).tolist(), hi.round(4).tolist()
+    ([0.0, 0.3983], [0.0362, 0.6017])
+    """
+    n = check_int("n_samples", n_samples, 1)
+    level = check_finite("level", level)
+    if not 0.0 < level < 1.0:
+        raise InputError("level", "in (0, 1)", level)
+    k = np.rint(np.asarray(p, dtype=float) * n)
+    a = 0.5 * (1.0 - level)
+    with np.errstate(invalid="ignore"):
+        lo = np.where(k > 0, beta_dist.ppf(a, k, n - k + 1), 0.0)
+        hi = np.where(k < n, beta_dist.ppf(1.0 - a, k + 1, n - k), 1.0)
+    return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+
+
 def _pair_sep_from_handles(hd: FloatArray, e: FloatArray, h: FloatArray) -> FloatArray:
     """Separation of pairs from their 4 handles ``hd (..., 4, 2)`` (F_A, R_A, F_B, R_B); ``e, h`` of shape (..., 2)."""
     A = (*rectangle_frames(hd[..., 0, :], hd[..., 1, :], e[..., 0]), h[..., 0])
@@ -64,10 +125,10 @@ def _near_pairs(xy: FloatArray, formation: Formation, reach: float) -> PairSepar
     return PairSeparations(tt[keep], i[keep], j[keep], sep[keep])
 
 
-def _probability_pairs(state, formation, sigma, pairs, z_max):
+def _probability_pairs(state, formation, sigma, pairs, z_max, margin=0.0):
     """Handles ``(T, H, 2)`` and the (time, i, j) pairs a collision probability looks at.
 
-    Either the pairs within ``z_max·3σ`` of touching (with their separations), or the
+    Either the pairs within ``z_max·3σ`` of the margin (with their separations), or the
     given body pairs at every time (separation ``None``: not computed here).
     """
     xy = check_state(state, formation)
@@ -75,7 +136,7 @@ def _probability_pairs(state, formation, sigma, pairs, z_max):
     T = xy.shape[0]
     if pairs is None:
         require(Cost(seconds=5e-6 * T * formation.n_bodies, what=f"the near pairs of {T:,} times"), "state")
-        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma, 1e-12))
+        ps = _near_pairs(xy, formation, max(z_max * 3.0 * sigma + margin, 1e-12))
         return xy, ps.t_index, ps.i, ps.j, ps.sep
     allowed = f"body pairs (i, j) with |i − j| >= 2 in [0, {formation.n_bodies - 1}], shape (M, 2)"
     raw = np.asarray(pairs) if not isinstance(pairs, np.ndarray) else pairs
@@ -101,13 +162,14 @@ def collision_probability_mc(
     density: float = 20.0,
     pairs: ArrayLike | None = None,
     z_max: float = 8.0,
+    margin: float = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
-    """Monte Carlo probability that some non-neighbour bodies overlap.
+    """Monte Carlo probability that some non-neighbour bodies overlap (or come within ``margin``).
 
     Every handle gets an independent ``N(0, σ² I₂)`` error; the perturbed bodies are
     rebuilt from their perturbed handles (axis through them, reaching ``e`` beyond
-    each, so hinged neighbours stay hinged) and tested exactly (SAT ``sep <= 0``) or
-    with the paper's point sets.
+    each, so hinged neighbours stay hinged) and tested exactly (SAT ``sep <= margin``)
+    or with the paper's point sets (overlap only).
 
     Parameters
     ----------
@@ -124,13 +186,16 @@ def collision_probability_mc(
         ``z_max·3σ`` (a pair further away overlaps with probability far below 1e-12;
         ``3σ`` bounds the gap's standard deviation, see :func:`collision_probability`).
     z_max : float, default 8
+    margin : float, default 0
+        Count a pair whose SAT separation is ``<= margin`` (m); 0 = overlap or touching.
 
     Returns
     -------
     p : ndarray, shape (T,)
         Estimated probability.
     stderr : ndarray, shape (T,)
-        Its binomial standard error ``√(p(1−p)/n)``.
+        Its binomial standard error ``√(p(1−p)/n)`` (:func:`mc_interval` gives the
+        exact 95 % interval).
 
     Examples
     --------
@@ -149,9 +214,12 @@ def collision_probability_mc(
     seed = check_int("seed", seed, 0)
     if method not in ("exact", "pointset"):
         raise InputError("method", "'exact' or 'pointset'", method)
+    margin = check_margin(margin)
     if method == "pointset":
         density = check_positive("density", density, "points per metre")
-    xy, tt, i, j, _ = _probability_pairs(state, formation, sigma, pairs, z_max)
+        if margin > 0:
+            raise InputError("margin", "0 with method='pointset' (point sets test overlap only)", margin)
+    xy, tt, i, j, _ = _probability_pairs(state, formation, sigma, pairs, z_max, margin)
     T = xy.shape[0]
     p = np.zeros(T)
     if i.size == 0:
@@ -180,12 +248,12 @@ def collision_probability_mc(
         P = xy[:, handles, :][None] + noise  # (nb, T, K, 2)
         hd = P[:, tt[:, None], pos, :]  # (nb, M, 4, 2)
         if method == "exact":
-            over = _pair_sep_from_handles(hd, e, h) <= 0.0
+            over = _pair_sep_from_handles(hd, e, h) <= margin
         else:
             over = _pointset_from_handles(hd, formation, grid, i, j)
         any_t = np.zeros((nb, T), dtype=bool)
-        for b in range(nb):
-            any_t[b, tt[over[b]]] = True
+        hit_b, hit_m = np.nonzero(over)
+        any_t[hit_b, tt[hit_m]] = True
         hits += any_t.sum(axis=0)
         done += nb
     p = hits / n_samples

@@ -56,6 +56,8 @@ __all__ = [
     "MotionSpec",
     "OutputsSpec",
     "PathSpec",
+    "ProbabilityStudy",
+    "SafetySpec",
     "Scenario",
     "SpeedProfileStudy",
     "StudiesSpec",
@@ -233,9 +235,15 @@ class BudgetSpec(_Model):
 
 class UncertaintySpec(_Model):
     sigma: NonNegFloat = Field(0.0, description="std of the Gaussian position error of every handle (m)")
-    probability_bound: Annotated[float, Field(gt=0, lt=1)] = 0.01
+    probability_bound: Annotated[float, Field(gt=0, lt=1)] = Field(
+        0.01, description="p_max: the limit the collision-probability study compares its peak bound with"
+    )
     samples: Annotated[int, Field(ge=100, le=10_000_000)] = 20_000
     seed: Annotated[int, Field(ge=0)] = 0
+
+
+class SafetySpec(_Model):
+    margin: NonNegFloat = Field(0.0, description="smallest clearance between bodies that counts as safe (m)")
 
 
 class _Window(_Model):
@@ -285,6 +293,18 @@ class Toggle(_Model):
     enabled: bool = True
 
 
+class ProbabilityStudy(_Window):
+    """The collision-probability bound over a window of the turn's motion or of the spiral trajectory."""
+
+    enabled: bool = False
+    window: Literal["turnaround", "trajectory"] = Field(
+        "turnaround", description="the motion: coil-in, turn and coil-out (t = 0 at the entry), or the spiral"
+    )
+    t_start: Finite = -100.0
+    t_end: Finite = 100.0
+    dt: PosFloat = 0.1
+
+
 class EntryRadiusStudy(_Model):
     """Shorter turns: the S-curve started at entry radii ``R' <= turn.radius``, with their clearance."""
 
@@ -325,7 +345,7 @@ class StudiesSpec(_Model):
     min_pitch: MinPitchStudy = MinPitchStudy()
     turnaround: TurnMotionStudy = TurnMotionStudy()
     max_speed: Toggle = Toggle()
-    collision_probability: Toggle = Toggle(enabled=False)
+    collision_probability: ProbabilityStudy = ProbabilityStudy()
     entry_radius: EntryRadiusStudy = EntryRadiusStudy()
     speed_profile: SpeedProfileStudy = SpeedProfileStudy()
 
@@ -477,6 +497,7 @@ class Scenario(_Model):
     turn: TurnSpec = TurnSpec()
     limits: LimitsSpec = LimitsSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
+    safety: SafetySpec = SafetySpec()
     studies: StudiesSpec = StudiesSpec()
     outputs: OutputsSpec = OutputsSpec()
     budget: BudgetSpec = BudgetSpec()

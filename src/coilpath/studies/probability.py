@@ -1,9 +1,13 @@
-"""The collision-probability study: the peak probability of contact along a trajectory, and when.
+"""The collision-probability study: a proven upper bound on P(contact) at every instant of a window, and its peak.
 
 Handle positions carry independent Gaussian errors of standard deviation
-``sigma``; the closed form of :func:`coilpath.collision.collision_probability`
-at every time finds the peak, and a seeded Monte Carlo
-(:func:`coilpath.collision.collision_probability_mc`) checks it.
+``sigma``. Over the instants of any motion (the coil-in of the trajectory study,
+or coil-in, turn and coil-out of :func:`coilpath.studies.turn_motion`), the study
+evaluates :func:`coilpath.collision.bound.collision_probability_bound` (an
+upper bound on the probability that two non-neighbour bodies come within
+``margin``), finds its peak, and checks the peak instant by a seeded Monte Carlo
+(:func:`coilpath.collision.probability.collision_probability_mc`) with its exact
+95 % interval.
 """
 
 from __future__ import annotations
@@ -14,8 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..budget import Cost, arguments, require, same_parameters
-from ..checks import check_int
-from ..collision import PROBABILITY_BATCH, check_sigma, collision_probability, collision_probability_mc
+from ..checks import check_finite, check_int
+from ..collision.bound import collision_probability_bound
+from ..collision.probability import check_margin, check_sigma, collision_probability_mc, mc_interval
 from ..errors import InputError
 from ..formation import Formation
 from ..kinematics import ChainState
@@ -24,15 +29,14 @@ from .trajectory import check_formation
 __all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"]
 
 _MAX_SAMPLES = 10**9  # most Monte Carlo samples
-_Z_MAX = 8.0  # collision_probability's default reach, in units of 3σ
-# Collision probability, measured on the default trajectory (301 × 223) with sigma 0.01–0.05
-# m (tracemalloc and wall time on the 2-core Xeon of docs/performance.md), rounded up:
-_PROB_SECONDS_PER_BODY_TIME = 5e-6  # broad phase of the near pairs (3.7 µs)
-_PROB_BYTES_PER_BODY_TIME = 400.0  # body frames and candidates over all times at once
-_PROB_SECONDS_PER_PAIR = 8e-5  # closed form per near pair (46–75 µs)
-_PROB_BYTES_PER_PAIR = 10_000.0  # its (32 features × 8 coordinates) gradients, a batch at a time
-_MC_SECONDS_PER_PAIR_SAMPLE = 5e-7  # Monte Carlo per near pair and sample at the peak (0.24–0.4 µs)
-_MC_BATCH_BYTES = 2_000_000 * 16 * 3.0  # its noise batches (2·10⁶ handle-samples of (x, y))
+# Measured on the default turn (2001 times × 223 bodies, sigma 0.02–0.1 m) on the 2-core Xeon of
+# docs/performance.md, rounded up: the bound per body-time (broad phase and the pairs' terms, which
+# grow with the reach ∝ sigma) and the Monte Carlo per sample at the peak (about 40 near pairs).
+_BOUND_SECONDS_PER_BODY_TIME = 2e-6
+_BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA = 2e-4  # per metre of sigma
+_BOUND_BYTES_PER_BODY_TIME = 2_000.0
+_MC_SECONDS_PER_SAMPLE = 1e-4
+_MC_BATCH_BYTES = 2_000_000 * 16 * 3.0
 
 
 @dataclass(frozen=True)
@@ -41,18 +45,27 @@ class ProbabilityPeakResult:
 
     Attributes
     ----------
-    sigma_m : float
-    probability : ndarray, shape (T,)
-        Closed-form probability of any overlap at every time.
-    peak_probability : float
-        Its maximum.
+    sigma_m, margin_m : float
+        The handle error and the clearance that counts as contact (m).
+    t : ndarray, shape (T,)
+        Times (s).
+    bound : ndarray, shape (T,)
+        Upper bound on P(two non-neighbour bodies within ``margin_m``) at every time.
+    pair : ndarray of int, shape (T, 2)
+        The pair with the largest term at every time (``(-1, -1)`` if none is near).
     peak_index : int
-    peak_time_s : float
-        Time of the peak (NaN if the state has no times).
-    peak_pair : tuple of int
-        The pair contributing most at the peak (``(-1, -1)`` if none).
-    mc_probability, mc_stderr : float
-        Monte Carlo estimate at the peak and its standard error.
+    peak_bound : float
+    at_time_s : float
+        Time of the peak (s).
+    bodies : tuple of int
+        The pair with the largest term at the peak.
+    mc_probability : float
+        Monte Carlo estimate at the peak instant.
+    mc_ci95 : tuple of float
+        Its Clopper–Pearson 95 % interval.
+    mc_samples : int
+    p_max : float or None
+        The limit the bound is compared with (``uncertainty.probability_bound``).
 
     See Also
     --------
@@ -60,61 +73,87 @@ class ProbabilityPeakResult:
     """
 
     sigma_m: float
-    probability: np.ndarray = field(repr=False)
-    peak_probability: float = 0.0
+    margin_m: float
+    t: np.ndarray = field(repr=False)
+    bound: np.ndarray = field(repr=False)
+    pair: np.ndarray = field(repr=False)
     peak_index: int = 0
-    peak_time_s: float = math.nan
-    peak_pair: tuple[int, int] = (-1, -1)
+    peak_bound: float = 0.0
+    at_time_s: float = math.nan
+    bodies: tuple[int, int] = (-1, -1)
     mc_probability: float = 0.0
-    mc_stderr: float = 0.0
+    mc_ci95: tuple[float, float] = (0.0, 1.0)
+    mc_samples: int = 0
+    p_max: float | None = None
+
+    @property
+    def within_limit(self) -> bool | None:
+        """Whether the peak bound is at most ``p_max`` (``None`` without a limit)."""
+        return None if self.p_max is None else bool(self.peak_bound <= self.p_max)
 
     def summary(self) -> dict:
         """The ``"collision_probability"`` entry of summary.json."""
         return {
             "sigma_m": self.sigma_m,
-            "peak_probability": self.peak_probability,
-            "peak_time_s": self.peak_time_s,
-            "peak_pair": list(self.peak_pair),
-            "mc_probability": self.mc_probability,
-            "mc_stderr": self.mc_stderr,
+            "margin_m": self.margin_m,
+            "peak_bound": self.peak_bound,
+            "peak_mc": self.mc_probability,
+            "mc_ci95": list(self.mc_ci95),
+            "mc_samples": self.mc_samples,
+            "at_time_s": self.at_time_s,
+            "bodies": list(self.bodies),
+            "window_s": [float(self.t[0]), float(self.t[-1])],
+            "p_max": self.p_max,
+            "within_p_max": self.within_limit,
         }
 
+    def rows(self) -> list[dict]:
+        """One row per time: ``t_s, bound, pair_i, pair_j`` (the tidy CSV)."""
+        return [
+            {"t_s": float(t), "bound": float(b), "pair_i": int(p[0]), "pair_j": int(p[1])}
+            for t, b, p in zip(self.t, self.bound, self.pair, strict=True)
+        ]
 
-def _probability_plan(state, formation, sigma, n_samples, seed):
-    """The arguments checked (``state`` may be a number of times), and the cost of the closed form and Monte Carlo."""
+
+def _probability_plan(state, formation, sigma, margin, n_samples, seed, p_max):
+    """The arguments checked (``state`` may be a number of times) and the cost of the bound and the Monte Carlo."""
+    formation = check_formation(formation)
     if isinstance(state, ChainState):
         T = state.n_times
-        if state.n_handles != check_formation(formation).n_handles:
+        if state.n_handles != formation.n_handles:
             raise InputError(
                 "state", f"a state of the formation's {formation.n_handles} handles", f"{state.n_handles} handles"
             )
     else:
-        T = check_int("state", state, 1)  # the number of times of a trajectory still to be computed
+        T = check_int("state", state, 1)  # the number of times of a motion still to be computed
     if T < 1:
-        raise InputError("state", "a trajectory of at least one time", f"{T} times")
-    formation = check_formation(formation)
+        raise InputError("state", "a motion of at least one time", f"{T} times")
     sigma = check_sigma(sigma)
+    margin = check_margin(margin)
     n_samples = check_int("n_samples", n_samples, 1, _MAX_SAMPLES)
     seed = check_int("seed", seed, 0)
+    if p_max is not None:
+        p_max = check_finite("p_max", p_max)
+        if not 0.0 < p_max < 1.0:
+            raise InputError("p_max", "a probability in (0, 1)", p_max)
     N = formation.n_bodies
-    # Pairs within z_max·3σ of touching, per body and time: about 2 + 6/m × that reach on the
-    # dense default coil (measured: 2.1 at 0.24 m, 2.7 at 0.48 m, 7.2 at 1.2 m, 14.7 at 2.4 m);
-    # none below the gap between turns. The exact count is checked again once the pairs are known.
-    pairs = float(T) * N * (2.0 + 6.0 * _Z_MAX * 3.0 * sigma) if sigma > 0 else 0.0
-    pairs_peak = pairs / T
-    closed = Cost(
-        bytes=_PROB_BYTES_PER_BODY_TIME * float(T) * N + _PROB_BYTES_PER_PAIR * min(pairs, float(PROBABILITY_BATCH)),
-        seconds=_PROB_SECONDS_PER_BODY_TIME * float(T) * N + _PROB_SECONDS_PER_PAIR * pairs,
-        what=f"the collision probability of {T:,} times × {N:,} bodies",
+    body_times = float(T) * N
+    bound = Cost(
+        bytes=_BOUND_BYTES_PER_BODY_TIME * body_times,
+        seconds=body_times * (_BOUND_SECONDS_PER_BODY_TIME + _BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA * sigma),
+        what=f"the collision-probability bound of {T:,} times × {N:,} bodies",
         field="formation" if N > T else "sigma",
     )
     mc = Cost(
         bytes=_MC_BATCH_BYTES,
-        seconds=_MC_SECONDS_PER_PAIR_SAMPLE * pairs_peak * n_samples,
+        seconds=_MC_SECONDS_PER_SAMPLE * n_samples * (sigma > 0),
         what=f"a Monte Carlo check of {n_samples:,} samples",
         field="n_samples",
     )
-    return formation, sigma, n_samples, seed, closed + mc
+    total = bound + mc
+    # The field of the part that takes longer (Cost.__add__ picks the larger memory).
+    total = Cost(total.bytes, total.seconds, total.what, mc.field if mc.seconds > bound.seconds else bound.field)
+    return formation, sigma, margin, n_samples, seed, p_max, total
 
 
 def collision_probability_peak(
@@ -122,26 +161,29 @@ def collision_probability_peak(
     formation: Formation,
     sigma: float,
     *,
-    n_samples: int = 4000,
+    margin: float = 0.0,
+    n_samples: int = 10_000,
     seed: int = 0,
+    p_max: float | None = None,
 ) -> ProbabilityPeakResult:
-    """Peak collision probability along a trajectory and when it occurs.
-
-    The closed form (:func:`coilpath.collision.collision_probability`) at every time
-    of ``state``, then a seeded Monte Carlo check
-    (:func:`coilpath.collision.collision_probability_mc`) at the peak.
+    """Upper bound on the collision probability at every time of a motion, its peak, and a Monte Carlo check.
 
     Parameters
     ----------
     state : ChainState
-        The trajectory, shape (T, H), T >= 1.
+        The motion, shape (T, H), T >= 1: a trajectory on the spiral or the motion
+        through the turn (:func:`coilpath.studies.turn_motion`).
     formation : Formation
     sigma : float
         Handle position error (m), >= 0.
-    n_samples : int, default 4000
-        Monte Carlo samples, >= 1.
+    margin : float, default 0
+        Clearance (m) below which two bodies count as colliding, >= 0.
+    n_samples : int, default 10000
+        Monte Carlo samples at the peak instant, >= 1.
     seed : int, default 0
-        >= 0.
+        >= 0; the same seed gives the same estimate.
+    p_max : float, optional
+        A limit in (0, 1) to compare the peak with (reported, and drawn on the figure).
 
     Returns
     -------
@@ -149,24 +191,41 @@ def collision_probability_peak(
 
     Examples
     --------
+    Four seconds on the spiral near the first contact, 2 cm errors (the bound is
+    0.203, 0.557 and 0.598 at the three times; Monte Carlo with 4000 samples gives
+    0.158, 0.491 and 0.475):
+
     >>> from coilpath.studies.trajectory import trajectory
     >>> tr = trajectory(t_start=405.0, t_end=409.0, dt=2.0)
     >>> pk = collision_probability_peak(tr.state, tr.formation, 0.02, n_samples=500)
-    >>> round(pk.peak_probability, 4), pk.peak_time_s, pk.peak_pair
-    (0.4833, 407.0, (0, 9))
-    >>> abs(pk.mc_probability - pk.peak_probability) < 4 * pk.mc_stderr + 0.05
-    True
+    >>> pk.at_time_s, pk.bodies, pk.peak_bound >= pk.mc_ci95[0]
+    (409.0, (0, 11), True)
     """
     if not isinstance(state, ChainState):
-        raise InputError("state", "a ChainState (a trajectory)", type(state).__name__)
-    formation, sigma, n_samples, seed, cost = _probability_plan(state, formation, sigma, n_samples, seed)
+        raise InputError("state", "a ChainState (a motion)", type(state).__name__)
+    formation, sigma, margin, n_samples, seed, p_max, cost = _probability_plan(
+        state, formation, sigma, margin, n_samples, seed, p_max
+    )
     require(cost)
-    p, best = collision_probability(state, formation, sigma)
-    k = int(np.argmax(p))
-    t = float(state.t[k])
-    pk = (int(best[k, 0]), int(best[k, 1]))
-    mc, se = collision_probability_mc(state.at(k), formation, sigma, n_samples=n_samples, seed=seed)
-    return ProbabilityPeakResult(float(sigma), p, float(p[k]), k, t, pk, float(mc[0]), float(se[0]))
+    b = collision_probability_bound(state, formation, sigma, margin=margin)
+    k = int(np.argmax(b.bound))
+    p, _ = collision_probability_mc(state.at(k), formation, sigma, n_samples=n_samples, seed=seed, margin=margin)
+    lo, hi = mc_interval(p, n_samples)
+    return ProbabilityPeakResult(
+        sigma_m=float(sigma),
+        margin_m=float(margin),
+        t=np.asarray(state.t, dtype=float),
+        bound=b.bound,
+        pair=b.pair,
+        peak_index=k,
+        peak_bound=float(b.bound[k]),
+        at_time_s=float(state.t[k]),
+        bodies=(int(b.pair[k, 0]), int(b.pair[k, 1])),
+        mc_probability=float(p[0]),
+        mc_ci95=(float(lo[0]), float(hi[0])),
+        mc_samples=n_samples,
+        p_max=p_max,
+    )
 
 
 @same_parameters(collision_probability_peak)
@@ -174,20 +233,20 @@ def collision_probability_peak_cost(*args, **kwargs) -> Cost:
     """What :func:`collision_probability_peak` would cost, without doing it.
 
     The parameters of :func:`collision_probability_peak`, validated the same way,
-    except that ``state`` may also be just the number of times of a trajectory not
-    yet computed (an int).
+    except that ``state`` may also be just the number of times of a motion not yet
+    computed (an int).
 
     Returns
     -------
     Cost
-        The closed form over every time (from an estimate of the pairs within
-        reach of touching, which grows with ``sigma``) then the Monte Carlo at the
-        peak; ``field`` is ``"n_samples"`` when the Monte Carlo dominates.
+        The bound over every time (growing with ``sigma``: its reach is about 24σ)
+        and the Monte Carlo at the peak; ``field`` is ``"n_samples"`` when the
+        Monte Carlo dominates.
 
     Examples
     --------
-    >>> c = collision_probability_peak_cost(301, None, 0.02)
-    >>> c.field, collision_probability_peak_cost(301, None, 0.2).seconds > c.seconds
-    ('n_samples', True)
+    >>> c = collision_probability_peak_cost(2001, None, 0.05)
+    >>> c.field, collision_probability_peak_cost(2001, None, 0.05, n_samples=10**8).field
+    ('sigma', 'n_samples')
     """
     return _probability_plan(**arguments(collision_probability_peak, args, kwargs))[-1]
