@@ -132,7 +132,8 @@ def test_the_contest_window_is_strictly_faster_than_the_constant_speed():
     assert s["saving_pct"] == pytest.approx(100 * (1 - r.time_s / r.constant_speed_time_s), rel=1e-12)
     assert s["max_agent_speed_mps"] <= 2.0 + 1e-9
     assert s["binding"][0]["constraint"] == "speed"
-    assert sum(b["length_m"] for b in s["binding"]) == pytest.approx(200.0, rel=1e-12)
+    assert sum(b["length_m"] for b in r.binding_lengths()) == pytest.approx(200.0, rel=1e-12)
+    assert s["binding"] == r.binding_lengths()[:10]  # summary.json: the ten longest
     # The time is the schedule's: the sum of 2 Δs / (v_j + v_{j+1}).
     v, ds = r.schedule.v, np.diff(r.schedule.s)
     assert r.time_s == pytest.approx(float(np.sum(2 * ds / (v[:-1] + v[1:]))), rel=1e-12)

@@ -86,6 +86,7 @@ _KINK_NEWTON = 4
 _SAFETY = 2.0  # the sag margin's factor
 _X_CAP = 1e12  # m²/s²: a bound that never binds (a ratio or curvature of zero)
 _LIMIT_CURVES = 4  # binding agents whose limit curve the figure draws
+_SUMMARY_BINDINGS = 10  # the longest-binding (limit, agent) pairs summary.json lists
 # Time per knot and handle beyond placement (derivatives, rows, the LP of toppra): 0.35 µs
 # measured on the contest window (2,001 knots × 224 handles, 0.16 s), rounded up.
 _SECONDS_PER_KNOT_HANDLE = 5e-7
@@ -261,7 +262,7 @@ class SpeedProfileResult:
             "constant_speed_time_s": self.constant_speed_time_s,
             "constant_speed_mps": self.constant_speed_mps,
             "saving_pct": self.saving_pct,
-            "binding": self.binding_lengths(),
+            "binding": self.binding_lengths()[:_SUMMARY_BINDINGS],
             "max_agent_speed_mps": self.max_agent_speed_mps,
             "max_agent_accel_mps2": self.max_agent_accel_mps2,
             "max_agent_lateral_accel_mps2": self.max_agent_lateral_accel_mps2,
@@ -633,39 +634,14 @@ def speed_profile(
     >>> r.max_agent_accel_mps2 <= 0.5 + 1e-9, r.speed_excess_mps <= 1e-9
     (True, True)
     """
-    plan = _plan(
-        formation,
-        turn,
-        speed_limit,
-        max_accel,
-        max_lateral_accel,
-        s_start,
-        s_end,
-        start_speed,
-        end_speed,
-        ds,
-        dt,
-        method,
-    )
+    kw = {"speed_limit": speed_limit, "max_accel": max_accel, "max_lateral_accel": max_lateral_accel}
+    kw |= {"start_speed": start_speed, "end_speed": end_speed, "ds": ds, "dt": dt, "method": method}
+    plan = _plan(formation, turn, s_start=s_start, s_end=s_end, **kw)
     require(plan.cost)
     paths = turn_paths(plan.turn, plan.before, plan.after)
     s_a, s_b = plan.window
     peak, _, _ = peak_speed_ratio(paths, plan.formation, s_a, s_b, step=0.25, n_candidates=4, xtol=1e-9)
-    return time_optimal_profile(
-        paths,
-        plan.formation,
-        s_a,
-        s_b,
-        speed_limit=speed_limit,
-        max_accel=max_accel,
-        max_lateral_accel=max_lateral_accel,
-        start_speed=start_speed,
-        end_speed=end_speed,
-        ds=ds,
-        dt=dt,
-        method=method,
-        peak_ratio=float(peak),
-    )
+    return time_optimal_profile(paths, plan.formation, s_a, s_b, peak_ratio=float(peak), **kw)
 
 
 @same_parameters(speed_profile)
