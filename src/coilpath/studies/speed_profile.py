@@ -87,6 +87,10 @@ _SAFETY = 2.0  # the sag margin's factor
 _X_CAP = 1e12  # m²/s²: a bound that never binds (a ratio or curvature of zero)
 _LIMIT_CURVES = 4  # binding agents whose limit curve the figure draws
 _SUMMARY_BINDINGS = 10  # the longest-binding (limit, agent) pairs summary.json lists
+# Peak memory per knot and handle (samples at knots and midpoints, the rows and the solver's copies, the
+# verification): 320 B (speed limit) and 490 B (with accelerations) measured with tracemalloc on the
+# contest window (2,001 knots × 224 handles), rounded up.
+_BYTES_PER_KNOT_HANDLE = 520.0
 # Time per knot and handle beyond placement (derivatives, rows, the LP of toppra): 0.35 µs
 # measured on the contest window (2,001 knots × 224 handles, 0.16 s), rounded up.
 _SECONDS_PER_KNOT_HANDLE = 5e-7
@@ -577,7 +581,7 @@ def _plan(
     crossings = 4.0 * min(H, (s_b - s_a) / max(formation.shortest_link, 1e-9)) * 3.0
     n_out = 0.0 if dt is None else (s_b - s_a) / (0.2 * dt) + 1.0
     steps = (3.0 * n + (_KINK_NEWTON + 2.0) * crossings + n_out) * H
-    rows = 8.0 * 16.0 * n * H  # samples (P, H) × 4 and the rows a, b (N, 2H) and their copies in the solver
+    rows = _BYTES_PER_KNOT_HANDLE * n * H
     field = blame(formation=H / 224.0, ds=0.1 / step, s_start=-s_a / 100.0, s_end=s_b / 100.0)
     cost = Cost(
         bytes=rows + PLACEMENT_BYTES_PER_HANDLE_STEP * _CHUNK * H,
