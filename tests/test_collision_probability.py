@@ -70,3 +70,144 @@ def test_probability_decreases_with_gap():
     assert ps[0] >= 0.5
     assert all(b <= a for a, b in itertools.pairwise(ps))
     assert ps[-1] < 1e-9
+
+
+# --- the proven upper bound (coilpath.collision.bound) ---------------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from scipy.stats import binomtest, chi2  # noqa: E402
+
+from coilpath.collision.bound import FAR_PROBABILITY, collision_probability_bound, far_reach  # noqa: E402
+from coilpath.collision.probability import mc_interval  # noqa: E402
+from coilpath.formation import bench_dragon  # noqa: E402
+from coilpath.kinematics import simulate  # noqa: E402
+from coilpath.studies.trajectory import default_spiral_path  # noqa: E402
+
+
+def _chain(angle, gap, shift):
+    """Three 2.2 m bodies folded back: body 2 beside body 0 at ``gap`` (m), shifted along by ``shift``, turned by ``angle``."""
+    f = Formation([Body(2.2, 0.3, 0.275)] * 3)
+    L = 1.65
+    h0, h1 = np.array([0.0, 0.0]), np.array([L, 0.0])
+    h3 = np.array([shift, 0.3 + gap])
+    d = np.array([math.cos(angle), -math.sin(angle)]) * L
+    h2 = h3 + d
+    # body 1 joins h1 and h2: keep the chain a chain by placing h2 exactly a link from h1
+    v = h2 - h1
+    h2 = h1 + v / np.linalg.norm(v) * L
+    return f, np.array([[h0, h1, h2, h2 + (h3 - h2) / np.linalg.norm(h3 - h2) * L]])
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    sigma=st.floats(0.004, 0.06),
+    gap=st.floats(0.01, 0.12),
+    shift=st.floats(-0.6, 0.6),
+    angle=st.floats(-0.05, 0.05),
+)
+def test_bound_is_above_monte_carlo_on_random_folds(sigma, gap, shift, angle):
+    f, xy = _chain(angle, gap, shift)
+    b = collision_probability_bound(xy, f, sigma)
+    p, _ = C.collision_probability_mc(xy, f, sigma, n_samples=4000, seed=11)
+    lo, _ = mc_interval(p, 4000)
+    assert b.bound[0] >= lo[0], (b.bound[0], p[0], lo[0])
+    assert 0.0 <= b.bound[0] <= 1.0
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sigma=st.floats(0.003, 0.04), t0=st.floats(400.0, 411.5))
+def test_bound_is_above_monte_carlo_near_first_contact(sigma, t0):
+    """Hypothesis over σ and times on the paper's spiral just before the first contact (412.47 s)."""
+    f = bench_dragon()
+    st_ = simulate(default_spiral_path(f), f, np.array([t0, t0 + 0.5, t0 + 1.0]))
+    b = collision_probability_bound(st_, f, sigma)
+    for k in range(3):
+        p, _ = C.collision_probability_mc(st_.at(k), f, sigma, n_samples=2000, seed=k)
+        lo, _ = mc_interval(p, 2000)
+        assert b.bound[k] >= lo[0], (k, b.bound[k], p[0])
+
+
+def test_bound_on_the_known_defect_and_face_to_face():
+    """Corner on a face's line just past its end (the old closed form said 0.754 against 0.117): a true bound."""
+    f, xy = _u_turn(0.35, shift=2.0)  # body 2 slid along, its corner just past body 0's end, 5 cm off its line
+    p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
+    lo, hi = mc_interval(p, 20000)
+    b = collision_probability_bound(xy, f, 0.02).bound[0]
+    assert lo[0] <= b <= 1.0
+    f, xy = _u_turn(0.35)  # face to face, 5 cm
+    p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
+    lo, hi = mc_interval(p, 20000)
+    b = collision_probability_bound(xy, f, 0.02).bound[0]
+    # Its looseness here (docs/validation.md): 0.2467 against 0.0616 (MC, 95 % up to 0.064), the union
+    # counts body 0's far corner crossing the line of body 2's face 1.6 m past the face's end.
+    assert lo[0] <= b and round(b, 4) == 0.2467
+
+
+@pytest.mark.parametrize("gap_y", [0.25, 0.30, 0.3001, 0.31, 0.5])
+def test_bound_recovers_exact_contact_as_sigma_goes_to_zero(gap_y):
+    f, xy = _u_turn(gap_y)
+    sep = C.pair_separation(xy, f, [0], [2])[0, 0]
+    exact = 1.0 if sep <= 0 else 0.0
+    assert collision_probability_bound(xy, f, 0.0).bound[0] == exact
+    small = collision_probability_bound(xy, f, 1e-6).bound[0]
+    if sep > 1e-4:
+        assert small < 1e-9
+    elif sep < 0:
+        assert small == 1.0
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.03, 0.0499, 0.0501, 0.2])
+def test_margin_at_sigma_zero_is_the_clearance_test(margin):
+    """Face to face at 5 cm: the grown bodies' SAT separation is 0.05 − margin exactly (parallel faces)."""
+    f, xy = _u_turn(0.35)
+    sep = C.pair_separation(xy, f, [0], [2])[0, 0]
+    expected = 1.0 if sep <= margin else 0.0
+    assert collision_probability_bound(xy, f, 0.0, margin=margin).bound[0] == expected
+    pm, _ = C.collision_probability_mc(xy, f, 0.0, margin=margin, n_samples=20, pairs=[(0, 2)])
+    assert pm[0] == expected
+
+
+def test_margin_raises_the_bound_and_the_monte_carlo():
+    f, xy = _u_turn(0.40)
+    b0, b1 = (collision_probability_bound(xy, f, 0.02, margin=m).bound[0] for m in (0.0, 0.05))
+    p1, _ = C.collision_probability_mc(xy, f, 0.02, margin=0.05, n_samples=10000, seed=2)
+    p0, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=10000, seed=2)
+    assert b1 > b0 and p1[0] > p0[0]
+    assert b1 >= mc_interval(p1, 10000)[0][0]
+
+
+def test_far_reach_neglects_at_most_its_share():
+    L = bench_dragon().links
+    e, h = bench_dragon().holes, 0.5 * bench_dragon().widths
+    kappa = np.sqrt(e * e + h * h)
+    for sigma in (0.01, 0.05, 0.1):
+        reach, far = far_reach(L, kappa, sigma)
+        c = 0.5 + 2.0 * kappa / L
+        s2 = 0.5 + 2.0 * c * c
+        independent = chi2.sf(reach**2 / (4 * sigma**2 * s2), 4).sum()  # scipy's χ²₄ tail
+        assert far == pytest.approx(independent, rel=1e-9)
+        assert far <= FAR_PROBABILITY
+        # and the reach is the smallest that does so (to the bisection's resolution): 1 % less is not enough
+        assert chi2.sf((0.99 * reach) ** 2 / (4 * sigma**2 * s2.max()), 4) * L.size > FAR_PROBABILITY
+
+
+def test_mc_interval_is_clopper_pearson():
+    for k, n in ((0, 100), (3, 100), (50, 100), (100, 100), (7, 10000)):
+        lo, hi = mc_interval(k / n, n)
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+        assert float(lo) == pytest.approx(ci.low, abs=1e-12) and float(hi) == pytest.approx(ci.high, abs=1e-12)
+    with pytest.raises(InputError, match="level"):
+        mc_interval(0.5, 10, level=1.0)
+
+
+def test_bound_rejects_bad_input():
+    f, xy = _u_turn(0.32)
+    with pytest.raises(InputError, match="sigma"):
+        collision_probability_bound(xy, f, -0.01)
+    with pytest.raises(InputError, match="margin"):
+        collision_probability_bound(xy, f, 0.01, margin=-1e-3)
+    with pytest.raises(InputError, match="margin"):
+        C.collision_probability_mc(xy, f, 0.01, margin=float("nan"))
+    with pytest.raises(InputError, match="margin"):
+        C.collision_probability_mc(xy, f, 0.01, margin=0.1, method="pointset")

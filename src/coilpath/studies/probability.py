@@ -24,7 +24,7 @@ from ..collision.probability import check_margin, check_sigma, collision_probabi
 from ..errors import InputError
 from ..formation import Formation
 from ..kinematics import ChainState
-from .trajectory import check_formation
+from .trajectory import blame, check_formation
 
 __all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"]
 
@@ -142,7 +142,8 @@ def _probability_plan(state, formation, sigma, margin, n_samples, seed, p_max):
         bytes=_BOUND_BYTES_PER_BODY_TIME * body_times,
         seconds=body_times * (_BOUND_SECONDS_PER_BODY_TIME + _BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA * sigma),
         what=f"the collision-probability bound of {T:,} times × {N:,} bodies",
-        field="formation" if N > T else "sigma",
+        # What to change: the formation, the window's times or σ (the reach and so the pairs grow with it).
+        field=blame(formation=N / 223.0, state=T / 2001.0, sigma=sigma / 0.05),
     )
     mc = Cost(
         bytes=_MC_BATCH_BYTES,
@@ -241,12 +242,13 @@ def collision_probability_peak_cost(*args, **kwargs) -> Cost:
     Cost
         The bound over every time (growing with ``sigma``: its reach is about 24σ)
         and the Monte Carlo at the peak; ``field`` is ``"n_samples"`` when the
-        Monte Carlo dominates.
+        Monte Carlo dominates, else ``"formation"``, ``"state"`` (the times) or
+        ``"sigma"``, whichever is largest against the default manoeuvre.
 
     Examples
     --------
-    >>> c = collision_probability_peak_cost(2001, None, 0.05)
+    >>> c = collision_probability_peak_cost(20001, None, 0.05)  # ten times the default window's instants
     >>> c.field, collision_probability_peak_cost(2001, None, 0.05, n_samples=10**8).field
-    ('sigma', 'n_samples')
+    ('state', 'n_samples')
     """
     return _probability_plan(**arguments(collision_probability_peak, args, kwargs))[-1]
