@@ -77,3 +77,21 @@ def test_the_min_pitch_search_records_its_steps_and_horizons():
     assert mp.scan_horizon_m.shape == (n,) and np.all(mp.scan_margin_m <= mp.scan_horizon_m)
     # The last feasible step is the answer's bracket end: within tol of the minimum pitch.
     assert np.min(np.abs(mp.probe_pitch_m - mp.pitch_m)) <= 1e-3
+
+
+def test_a_run_with_videos_states_their_cost_first_and_refuses_what_will_not_fit():
+    from coilpath import figures
+    from coilpath.budget import BudgetError, limit
+    from coilpath.runner import preflight
+    from coilpath.scenario import Scenario
+
+    sc = Scenario()
+    formation = sc.build_formation()
+    plan = dict(preflight(sc, formation, animate=True))
+    drawing = figures.video_cost(formation)
+    # Drawing the five videos is most of it; their motions (turn, approach, coil-in at pitch_hi) are placed on top.
+    assert drawing.seconds < plan["animation"].seconds < drawing.seconds + 1.0
+    assert "animation" not in dict(preflight(sc, formation, animate=False))
+    with limit(max_seconds=10.0), pytest.raises(BudgetError) as err:
+        preflight(sc, formation, animate=True)
+    assert err.value.field == "formation.bodies" and "5 videos of 150 frames × 223 bodies" in str(err.value)

@@ -157,3 +157,35 @@ def test_formation_figure_single_time_and_colours(run, formation):
         plot.formation_figure(state.xy[:2], state.speed[:3], formation)
     with pytest.raises(InputError, match="times"):
         plot.formation_figure(state.xy[:2], state.speed[:2], formation, times=[1.0])
+
+
+def test_formation_figure_velocity_arrows_focus_window_and_highlight(run, formation, tmp_path):
+    """Fig. 2's arrows are the given velocities at the front's handles; a view draws only the bodies in it."""
+    from matplotlib.patches import Polygon
+    from matplotlib.quiver import Quiver
+
+    _, st = run
+    idx = [0, 20]
+    vel = st.tangent[idx] * st.speed[idx, :, None]
+    fig = plot.formation_figure(st.xy[idx], st.speed[idx], formation, velocity=vel, focus=4, highlight=(2,))
+    panels = _panels(fig)
+    assert len(panels) == 2
+    for ax, i in zip(panels, idx, strict=True):
+        (q,) = [c for c in ax.collections if isinstance(c, Quiver)]
+        np.testing.assert_allclose(np.column_stack([q.U, q.V]), vel[idx.index(i), :5])  # handles 0-4: 4 bodies
+        np.testing.assert_allclose(q.get_offsets(), st.xy[i, :5])
+        # Each panel frames the first 4 bodies (its own limits), and draws exactly the bodies overlapping it.
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        corners = body_corners(st.xy[i], formation)
+        assert np.all(corners[:4, :, 0] >= x0) and np.all(corners[:4, :, 0] <= x1)
+        lo, hi = corners.min(axis=1), corners.max(axis=1)
+        in_view = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+        (pc,) = [c for c in ax.collections if isinstance(c, PolyCollection) and not isinstance(c, Quiver)]
+        assert len(pc.get_paths()) == int(in_view.sum()) < N_BODIES
+        (outline,) = [p for p in ax.patches if isinstance(p, Polygon)]
+        np.testing.assert_allclose(outline.get_xy()[:4], corners[2])
+    _renders(fig, tmp_path / "velocities")
+    # A fixed window for every panel.
+    fig = plot.formation_figure(st.xy[idx], st.speed[idx], formation, window=(-2.0, 2.0, -3.0, 3.0))
+    assert all(ax.get_xlim() == (-2.0, 2.0) and ax.get_ylim() == (-3.0, 3.0) for ax in _panels(fig))

@@ -225,7 +225,12 @@ def formation_figure(
             ax.plot(path[:, 0], path[:, 1], **PATH_STYLE)
         if turn_radius is not None:
             ax.add_patch(Circle((0.0, 0.0), turn_radius, **CIRCLE_STYLE))
-        pc = draw_bodies(ax, polys[i], vb[i], norm, scale.cmap, lw=0.25 if formation.n_bodies > 50 and share else 0.5)
+        # Only the bodies in view (a window or focus shows part of the formation; the rest would still be written).
+        lo, hi = polys[i].min(axis=1), polys[i].max(axis=1)
+        x0, x1, y0, y1 = limits[i]
+        seen = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+        lw = 0.25 if formation.n_bodies > 50 and share else 0.5
+        pc = draw_bodies(ax, polys[i][seen], vb[i][seen], norm, scale.cmap, lw=lw)
         for k in highlight:
             ax.add_patch(Polygon(polys[i, int(k)], closed=True, fill=False, ec="tab:red", lw=1.6, zorder=4))
         ax.plot(p[i, 0, 0], p[i, 0, 1], "o", ms=3.5, color="tab:red", zorder=4)
