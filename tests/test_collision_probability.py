@@ -1,4 +1,4 @@
-"""Tests of coilpath.collision.probability: the closed form against Monte Carlo, sigma = 0, reproducibility."""
+"""Tests of coilpath.collision.probability and .bound: Monte Carlo, the closed-form estimate, the proven bound."""
 
 from __future__ import annotations
 
@@ -7,10 +7,17 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.stats import binomtest, chi2
 
 from coilpath import collision as C
+from coilpath.collision.bound import FAR_PROBABILITY, collision_probability_bound, far_reach
+from coilpath.collision.probability import mc_interval
 from coilpath.errors import InputError
-from coilpath.formation import Body, Formation
+from coilpath.formation import Body, Formation, bench_dragon
+from coilpath.kinematics import simulate
+from coilpath.studies.trajectory import default_spiral_path
 
 
 def _u_turn(gap_y, width=0.3, length=2.2, hole=0.275, shift=0.0):
@@ -74,19 +81,15 @@ def test_probability_decreases_with_gap():
 
 # --- the proven upper bound (coilpath.collision.bound) ---------------------------------------
 
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-from scipy.stats import binomtest, chi2  # noqa: E402
 
-from coilpath.collision.bound import FAR_PROBABILITY, collision_probability_bound, far_reach  # noqa: E402
-from coilpath.collision.probability import mc_interval  # noqa: E402
-from coilpath.formation import bench_dragon  # noqa: E402
-from coilpath.kinematics import simulate  # noqa: E402
-from coilpath.studies.trajectory import default_spiral_path  # noqa: E402
+# The property tests compare with the Monte Carlo's 99.99 % interval: with a 95 % one, a valid bound
+# equal to the truth would fail one example in 40 by chance (seen at 409.6 s, σ = 4 mm: bound
+# 0.4025, Monte Carlo 0.4255 of 2000 samples, 0.4004 ± 0.0015 of 100 000).
+_LEVEL = 0.9999
 
 
 def _chain(angle, gap, shift):
-    """Three 2.2 m bodies folded back: body 2 beside body 0 at ``gap`` (m), shifted along by ``shift``, turned by ``angle``."""
+    """Three 2.2 m bodies folded back: body 2 beside body 0 at ``gap`` (m), moved by ``shift``, turned by ``angle``."""
     f = Formation([Body(2.2, 0.3, 0.275)] * 3)
     L = 1.65
     h0, h1 = np.array([0.0, 0.0]), np.array([L, 0.0])
@@ -110,37 +113,48 @@ def test_bound_is_above_monte_carlo_on_random_folds(sigma, gap, shift, angle):
     f, xy = _chain(angle, gap, shift)
     b = collision_probability_bound(xy, f, sigma)
     p, _ = C.collision_probability_mc(xy, f, sigma, n_samples=4000, seed=11)
-    lo, _ = mc_interval(p, 4000)
+    lo, _ = mc_interval(p, 4000, level=_LEVEL)
     assert b.bound[0] >= lo[0], (b.bound[0], p[0], lo[0])
     assert 0.0 <= b.bound[0] <= 1.0
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(sigma=st.floats(0.003, 0.04), t0=st.floats(400.0, 411.5))
-def test_bound_is_above_monte_carlo_near_first_contact(sigma, t0):
-    """Hypothesis over σ and times on the paper's spiral just before the first contact (412.47 s)."""
-    f = bench_dragon()
-    st_ = simulate(default_spiral_path(f), f, np.array([t0, t0 + 0.5, t0 + 1.0]))
-    b = collision_probability_bound(st_, f, sigma)
-    for k in range(3):
-        p, _ = C.collision_probability_mc(st_.at(k), f, sigma, n_samples=2000, seed=k)
-        lo, _ = mc_interval(p, 2000)
-        assert b.bound[k] >= lo[0], (k, b.bound[k], p[0])
+_SPIRAL = {}
 
 
-def test_bound_on_the_known_defect_and_face_to_face():
-    """Corner on a face's line just past its end (the old closed form said 0.754 against 0.117): a true bound."""
-    f, xy = _u_turn(0.35, shift=2.0)  # body 2 slid along, its corner just past body 0's end, 5 cm off its line
+def _near_contact_state():
+    """The paper's spiral every 0.1 s from 400 s to just before the first contact (412.47 s), computed once."""
+    if not _SPIRAL:
+        f = bench_dragon()
+        _SPIRAL["f"], _SPIRAL["st"] = f, simulate(default_spiral_path(f), f, np.arange(400.0, 412.45, 0.1))
+    return _SPIRAL["f"], _SPIRAL["st"]
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sigma=st.floats(0.003, 0.04), k=st.integers(0, 124))
+def test_bound_is_above_monte_carlo_near_first_contact(sigma, k):
+    """Hypothesis over σ and times on the paper's spiral just before the first contact."""
+    f, states = _near_contact_state()
+    one = states.at(k)
+    b = collision_probability_bound(one, f, sigma)
+    p, _ = C.collision_probability_mc(one, f, sigma, n_samples=2000, seed=k)
+    lo, _ = mc_interval(p, 2000, level=_LEVEL)
+    assert b.bound[0] >= lo[0], (float(one.t[0]), b.bound[0], p[0])
+
+
+def test_bound_face_to_face_and_slid_along():
+    """Parallel bodies 5 cm apart, overlapping by 2.2 m (slid 2 m along) and by 0.59 m: a true bound; how loose."""
+    f, xy = _u_turn(0.35, shift=2.0)
     p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
-    lo, hi = mc_interval(p, 20000)
+    lo, _ = mc_interval(p, 20000)
     b = collision_probability_bound(xy, f, 0.02).bound[0]
-    assert lo[0] <= b <= 1.0
-    f, xy = _u_turn(0.35)  # face to face, 5 cm
+    # 0.0967 against 0.0848 (docs/validation.md)
+    assert lo[0] <= b and round(b, 4) == 0.0967
+    f, xy = _u_turn(0.35)
     p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
-    lo, hi = mc_interval(p, 20000)
+    lo, _ = mc_interval(p, 20000)
     b = collision_probability_bound(xy, f, 0.02).bound[0]
-    # Its looseness here (docs/validation.md): 0.2467 against 0.0616 (MC, 95 % up to 0.064), the union
-    # counts body 0's far corner crossing the line of body 2's face 1.6 m past the face's end.
+    # 0.2467 against 0.0606: the union counts body 0's far corner crossing the line of body 2's face
+    # 1.6 m past the face's end (docs/validation.md, "How loose the bound is")
     assert lo[0] <= b and round(b, 4) == 0.2467
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -13,7 +14,7 @@ from coilpath.collision.probability import collision_probability_mc, mc_interval
 from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import simulate
-from coilpath.runner import preflight, run_study
+from coilpath.runner import preflight, run_scenario
 from coilpath.scenario import Scenario
 from coilpath.studies.probability import collision_probability_peak, collision_probability_peak_cost
 from coilpath.studies.trajectory import default_spiral_path
@@ -124,23 +125,26 @@ def test_runner_plans_the_study_over_its_own_window():
     assert set(plan) == {"collision_probability"}
     assert plan["collision_probability"].seconds > 0
     assert preflight(_scenario(**{"uncertainty.sigma": 0.0})) == []  # σ = 0: nothing to bound
-    with limit(max_seconds=30.0), pytest.raises(BudgetError, match="studies.collision_probability.dt"):
+    with limit(max_seconds=30.0), pytest.raises(BudgetError, match=r"studies\.collision_probability\.dt"):
         preflight(_scenario(**{"studies.collision_probability.dt": 1e-5}))
 
 
-def test_runner_study_over_the_turn_window():
+def test_run_writes_summary_csv_and_figure(tmp_path):
     sc = _scenario(
         **{
             "studies.collision_probability.t_start": 10.0,
             "studies.collision_probability.t_end": 14.0,
             "studies.collision_probability.dt": 2.0,
             "uncertainty.samples": 500,
+            "outputs.figure_formats": ["png"],
         }
     )
-    from coilpath.runner import _probability_motion  # noqa: PLC2701 - the stage's own helper
-
-    name, study, _, kw = _probability_motion(sc)
-    st = study(sc.build_formation(), **kw).state
-    res = run_study(sc, sc.build_formation(), "collision_probability", st)
-    assert name == "turn_motion" and res.t.tolist() == [10.0, 12.0, 14.0]
-    assert res.p_max == sc.uncertainty.probability_bound and res.peak_bound >= res.mc_ci95[0]
+    report = run_scenario(sc, tmp_path / "out")
+    s = json.loads((tmp_path / "out" / "summary.json").read_text(encoding="utf-8"))["collision_probability"]
+    assert set(s) == SUMMARY_KEYS and s["window_s"] == [10.0, 14.0] and s["p_max"] == 0.01
+    assert s["peak_bound"] >= s["mc_ci95"][0] and s["mc_samples"] == 500
+    lines = (tmp_path / "out" / "collision_probability.csv").read_text(encoding="utf-8").splitlines()
+    assert lines[0] == "t_s,bound,pair_i,pair_j" and len(lines) == 4
+    t, b = zip(*((float(x.split(",")[0]), float(x.split(",")[1])) for x in lines[1:]), strict=True)
+    assert t == (10.0, 12.0, 14.0) and max(b) == pytest.approx(s["peak_bound"], rel=1e-5)
+    assert "figures/collision_probability.png" in report.files
