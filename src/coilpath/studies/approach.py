@@ -101,8 +101,10 @@ def approach(
     The last 10 s before the first contact of the default run (412.473838 s, the lead against body 8):
 
     >>> a = approach(t_end=412.473838, window=10.0, samples=3)
-    >>> a.t.round(3).tolist(), a.clearance_m[:2].round(4).tolist(), bool(abs(a.clearance_m[-1]) < 1e-6), a.pair[-1].tolist()
-    ([402.474, 407.474, 412.474], [0.0199, 0.0061], True, [0, 8])
+    >>> a.t.round(3).tolist(), a.clearance_m[:2].round(4).tolist(), a.pair[-1].tolist()
+    ([402.474, 407.474, 412.474], [0.0199, 0.0061], [0, 8])
+    >>> bool(abs(a.clearance_m[-1]) < 1e-6)  # touching at the end
+    True
     """
     kw = _window(t_end, window, samples)
     horizon = check_horizon(horizon)
