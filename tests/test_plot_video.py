@@ -95,3 +95,15 @@ def test_bad_input_is_refused_naming_the_field(frames, formation, tmp_path):
     with pytest.raises(InputError, match=r"panels\[0\]"):
         write_video(tmp_path / "a", frames, formation, "t", panels=[LiveCurve(np.zeros(3), "y")])
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_an_ffmpeg_that_fails_is_a_coilpath_error_not_a_traceback(frames, formation, tmp_path, monkeypatch):
+    import shutil
+
+    import imageio_ffmpeg
+
+    from coilpath.errors import CoilpathError
+
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", lambda: shutil.which("false"))  # exits 1 at once
+    with pytest.raises(CoilpathError, match=r"ffmpeg could not write v\.mp4"):
+        write_video(tmp_path / "v", frames, formation, "t", n_frames=5)

@@ -31,7 +31,7 @@ from matplotlib.patches import Circle
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
+from ..errors import CoilpathError, InputError
 from ..formation import Formation
 from .base import CIRCLE_STYLE, PATH_STYLE, ColourScale, as_array, bounds, circle_points, polyline
 from .formation import body_polygons, body_speeds, draw_bodies
@@ -149,6 +149,7 @@ class _Frames:
         self.keep = set() if self.mp4 else set(frame_indices(n_frames, GIF_MAX_FRAMES).tolist())
         self.gif: list = []
         self.k = 0
+        self.mp4_broken = False
         if self.mp4:
             import imageio_ffmpeg
 
@@ -160,8 +161,13 @@ class _Frames:
 
     def add(self, rgba: memoryview) -> None:
         """One frame: the canvas's RGBA buffer, piped as it is (no copy)."""
+        if self.mp4 and self.mp4_broken:
+            return
         if self.mp4:
-            self.proc.stdin.write(rgba)
+            try:
+                self.proc.stdin.write(rgba)
+            except BrokenPipeError:  # ffmpeg stopped: close() reports why
+                self.mp4_broken = True
         elif self.k in self.keep:
             from PIL import Image
 
@@ -170,9 +176,15 @@ class _Frames:
 
     def close(self) -> Path:
         if self.mp4:
-            _, err = self.proc.communicate(timeout=120)  # closes stdin: ffmpeg finishes the file
+            try:
+                _, err = self.proc.communicate(timeout=120)  # closes stdin: ffmpeg finishes the file
+            except BrokenPipeError:  # stdin's last flush, to an ffmpeg that already stopped
+                _, err = self.proc.communicate(timeout=120)
+            except subprocess.TimeoutExpired:
+                self.abort()
+                raise CoilpathError(f"ffmpeg did not finish {self.path.name} within 120 s") from None
             if self.proc.returncode != 0:
-                raise OSError(f"ffmpeg could not write {self.path.name}: {err.decode(errors='replace').strip()}")
+                raise CoilpathError(f"ffmpeg could not write {self.path.name}: {err.decode(errors='replace').strip()}")
         else:
             step_ms = 1000.0 * self.k / max(len(self.gif), 1) / self.fps  # the kept frames span the whole video
             self.gif[0].save(self.path, save_all=True, append_images=self.gif[1:], duration=step_ms, loop=0)
