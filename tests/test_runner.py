@@ -21,6 +21,7 @@ STUDY_FUNCTIONS = {
     "entry_radius": studies.entry_radius_study,
     "collision_probability": studies.collision_probability_peak,
     "design": design_turnaround,
+    "speed_profile": studies.speed_profile,
 }
 
 
