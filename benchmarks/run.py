@@ -59,7 +59,33 @@ def _entries() -> list[Entry]:
         fn = getattr(studies, attr, None)
         if fn is not None:
             out.append(Entry(name, fn, target, repeats))
+    out += _probability_entries()
     return out
+
+
+def _probability_entries() -> list[Entry]:
+    """The collision-probability bound over the default turn (−100…100 s at 0.1 s, σ = 0.05 m) and its Monte Carlo."""
+    from coilpath.collision.bound import collision_probability_bound
+    from coilpath.collision.probability import collision_probability_mc
+    from coilpath.studies import turn_motion
+
+    tm = turn_motion(t_start=-100.0, t_end=100.0, dt=0.1)  # the state, outside the timed calls
+    peak = int(np.argmax(collision_probability_bound(tm.state, tm.formation, 0.05).bound))
+    at_peak = tm.state.at(peak)
+    return [
+        Entry(
+            "collision-probability bound, turn −100…100 s at 0.1 s × 223 bodies, σ = 0.05 m",
+            lambda: collision_probability_bound(tm.state, tm.formation, 0.05),
+            2.0,
+            3,
+        ),
+        Entry(
+            "Monte Carlo 10⁴ samples at the bound's peak instant, σ = 0.05 m (pairs within 12σ, as the study)",
+            lambda: collision_probability_mc(at_peak, tm.formation, 0.05, n_samples=10_000, z_max=4.0),
+            1.0,
+            5,
+        ),
+    ]
 
 
 @dataclass

@@ -196,8 +196,9 @@ def test_far_reach_neglects_at_most_its_share():
     e, h = bench_dragon().holes, 0.5 * bench_dragon().widths
     kappa = np.sqrt(e * e + h * h)
     for sigma in (0.01, 0.05, 0.1):
-        reach, far = far_reach(L, kappa, sigma)
-        c = 0.5 + 2.0 * kappa / L
+        r_b = min(0.5 * L.min(), 2.0 * sigma * math.sqrt(math.log(1e16)))
+        reach, far = far_reach(L, kappa, sigma, r_b)
+        c = 0.5 + np.arcsin(r_b / L) * kappa / r_b
         s2 = 0.5 + 2.0 * c * c
         independent = chi2.sf(reach**2 / (4 * sigma**2 * s2), 4).sum()  # scipy's χ²₄ tail
         assert far == pytest.approx(independent, rel=1e-9)

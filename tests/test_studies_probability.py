@@ -49,7 +49,7 @@ def test_peak_of_the_bound_and_its_monte_carlo(near_contact):
     k = int(np.argmax(independent.bound))
     assert res.peak_index == k and res.at_time_s == st.t[k] and res.peak_bound == independent.bound[k]
     assert res.bodies == tuple(independent.pair[k]) and res.bodies[0] == 0  # the lead's corner
-    p, _ = collision_probability_mc(st.at(k), f, 0.01, n_samples=4000, seed=3)
+    p, _ = collision_probability_mc(st.at(k), f, 0.01, n_samples=4000, seed=3, z_max=4.0)  # pairs within 12σ
     lo, hi = mc_interval(p, 4000)
     assert res.mc_probability == p[0] and res.mc_ci95 == (lo[0], hi[0])
     assert res.peak_bound >= res.mc_ci95[0]

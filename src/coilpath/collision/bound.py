@@ -34,8 +34,9 @@ _SQRT2 = math.sqrt(2.0)
 FAR_PROBABILITY = 1e-12
 _BOUND_BATCH = 4096  # pairs per batch
 # Upper sums over |v| (half-normal) and s (χ²₃): the directions of the handle differences other than
-# the gap's own; a fine grid where the first-order z is below _FINE_Z, a coarse one elsewhere.
-_FINE_Z = 6.0
+# the gap's own; a fine grid where the first-order z is below _FINE_Z, coarser ones further out
+# (where every cell's term is far below 1e-14 anyway).
+_FINE_Z, _COARSE_Z = 6.0, 10.0
 _NEGLIGIBLE = 1e-16  # a pair whose cheap bound is below this is not refined
 
 
@@ -49,7 +50,8 @@ _FINE = _grid(
     [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 10.0],
     [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0, 13.0, 17.0, 25.0, 40.0, 70.0, 110.0],
 )
-_COARSE = _grid([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0], [0, 2, 4, 7, 11, 16, 23, 33, 50, 80, 110])
+_COARSE = _grid([0.0, 1.0, 2.0, 3.0, 4.0, 5.5, 7.0, 10.0], [0, 2, 4, 7, 12, 20, 35, 60, 110])
+_ROUGH = _grid([0.0, 2.0, 4.0, 5.5, 7.0, 10.0], [0, 4, 10, 25, 50, 110])
 # The cheap bound's grid: χ²₄ cells (upper edges used) and the mass beyond.
 _C4_EDGES = np.array([0.0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 40, 55, 80, 120])
 _C4_P = np.diff(chi2_dist.cdf(_C4_EDGES, 4))
@@ -103,13 +105,16 @@ def _chi2_tail(x: FloatArray, dof: int) -> FloatArray:
     return np.exp(-h) * total
 
 
-def far_reach(L: ArrayLike, kappa: ArrayLike, sigma: float, eps: float = FAR_PROBABILITY) -> tuple[float, float]:
-    """The broad phase's reach (m) and the probability it neglects (at most ``eps``).
+def far_reach(
+    L: ArrayLike, kappa: ArrayLike, sigma: float, r_b: float, eps: float = FAR_PROBABILITY
+) -> tuple[float, float]:
+    """The broad phase's reach (m) and the probability it neglects (at most ``eps``), while every ``|W| <= r_b``.
 
     Every point of a perturbed body is within ``|V| + c|W|`` of its nominal place, ``V``
     the error of the midpoint of its handles (``N(0, σ²/2 I₂)``), ``W`` the difference of
-    the two errors (``N(0, 2σ² I₂)``) and ``c = 1/2 + 2κ/L`` (the axis turns by
-    ``|u' − u| <= 2|W|/L``, and a corner is ``κ`` from the axis point it turns about).
+    the two errors (``N(0, 2σ² I₂)``) and ``c = 1/2 + ξκ/L``: while ``|W| <= r_b < L`` the
+    axis turns by ``|u' − u| <= |Δ| <= arcsin(|W|/L) <= ξ|W|/L`` (``ξ = arcsin(r_b/L)L/r_b``),
+    and a corner is ``κ`` from the axis point it turns about.
     By Cauchy–Schwarz ``|V| + c|W| <= σ√(1/2 + 2c²)·χ₄``; two bodies whose nominal distance
     is ``d`` meet only if one of them moves by ``d/2``, so the pairs beyond ``d`` together
     have probability at most ``Σ_bodies P(χ²₄ > d²/(4σ²(1/2 + 2c²)))``.
@@ -120,6 +125,8 @@ def far_reach(L: ArrayLike, kappa: ArrayLike, sigma: float, eps: float = FAR_PRO
         Per body: handle distance (m) and lever ``√(e² + h²)`` (m).
     sigma : float
         > 0 (m).
+    r_b : float
+        The radius of the handle differences (m), ``0 < r_b < min(L)``.
     eps : float, default :data:`FAR_PROBABILITY`
 
     Returns
@@ -131,11 +138,12 @@ def far_reach(L: ArrayLike, kappa: ArrayLike, sigma: float, eps: float = FAR_PRO
 
     Examples
     --------
-    >>> reach, far = far_reach([1.65, 1.65], [0.313, 0.313], 0.05)
+    >>> reach, far = far_reach([1.65, 1.65], [0.313, 0.313], 0.05, 0.6)
     >>> round(reach, 3), far <= 1e-12
-    (1.141, True)
+    (0.965, True)
     """
-    c = 0.5 + 2.0 * np.asarray(kappa, dtype=float) / np.asarray(L, dtype=float)
+    L = np.asarray(L, dtype=float)
+    c = 0.5 + np.arcsin(np.minimum(r_b / L, 1.0)) * np.asarray(kappa, dtype=float) / r_b
     s2 = 0.5 + 2.0 * c * c
     n = max(1, s2.size)
     lo, hi = 0.0, 4000.0  # x with n·P(χ²₄ > x) = eps, by bisection (60 halvings reach float resolution)
@@ -270,7 +278,10 @@ def _pair_bounds(xy, tt, i, j, e, h, kappa, sigma, r_b, sep):
     """Per pair: the cheap bound, or (when it is not negligible) the better of it and the face-line bound."""
     mA, DA, LA, uA, jA = _frames(xy[tt, i], xy[tt, i + 1])
     mB, DB, LB, uB, jB = _frames(xy[tt, j], xy[tt, j + 1])
-    best = _cheap_bound(sep, 0.5 + 2.0 * kappa[i] / LA, 0.5 + 2.0 * kappa[j] / LB, sigma)
+    # While |W| <= r_b a corner turns about its axis point by at most |u' − u| <= ξ|W|/L (ξ = arcsin(ρ)/ρ, ρ = r_b/L).
+    cA = 0.5 + np.arcsin(r_b / LA) * kappa[i] / r_b
+    cB = 0.5 + np.arcsin(r_b / LB) * kappa[j] / r_b
+    best = _cheap_bound(sep, cA, cB, sigma)
     sel = np.nonzero(best > _NEGLIGIBLE)[0]
     if sel.size == 0:
         return best
@@ -288,7 +299,8 @@ def _pair_bounds(xy, tt, i, j, e, h, kappa, sigma, r_b, sep):
     g0, gamma, c = g0[m, face], gamma[m, face], c[m, face]  # (S, 4)
     zf = z[m, face].ravel()
     out = np.empty(zf.size)
-    for mask, grid in ((zf < _FINE_Z, _FINE), (zf >= _FINE_Z, _COARSE)):
+    tiers = ((zf < _FINE_Z, _FINE), ((zf >= _FINE_Z) & (zf < _COARSE_Z), _COARSE), (zf >= _COARSE_Z, _ROUGH))
+    for mask, grid in tiers:
         if mask.any():
             out[mask] = _upper_sum(g0.ravel()[mask], gamma.ravel()[mask], c.ravel()[mask], sigma, grid)
     out = out.reshape(-1, 4).sum(-1)
@@ -362,7 +374,9 @@ def collision_probability_bound(
     L = np.sqrt((d * d).sum(-1)).min(axis=0)
     e, h = formation.holes + 0.5 * margin, 0.5 * formation.widths + 0.5 * margin
     kappa = np.sqrt(e * e + h * h)
-    reach, far = far_reach(L, kappa, sigma) if sigma > 0 else (0.0, 0.0)
+    # The radius of every body's handle difference: half the shortest link, or where e^(−r²/4σ²) is 1e-16.
+    r_b = min(0.5 * float(L.min(initial=np.inf)), 2.0 * sigma * math.sqrt(math.log(1e16)))
+    reach, far = far_reach(L, kappa, sigma, r_b) if sigma > 0 else (0.0, 0.0)
     require(
         Cost(seconds=_BOUND_SECONDS_PER_BODY_TIME * T * N, what=f"the near pairs of {T:,} times × {N:,} bodies"),
         "state",
@@ -387,16 +401,12 @@ def collision_probability_bound(
         ),
         "sigma",
     )
-    # The remainder's radius: half the shortest link, or where one body's e^(−r²/4σ²) is 1e-16.
-    r_b = min(0.5 * float(L.min(initial=np.inf)), 2.0 * sigma * math.sqrt(math.log(1e16)))
     term = np.zeros(i.size)
     for k in range(0, i.size, _BOUND_BATCH):
         sl = slice(k, k + _BOUND_BATCH)
         term[sl] = _pair_bounds(xy, tt[sl], i[sl], j[sl], e, h, kappa, sigma, r_b, sep[sl])
-    # Each body of a near pair may turn further than r_b: e^(−r_b²/4σ²) once per body and instant.
-    bodies = np.unique(np.concatenate((tt * N + i, tt * N + j)))
-    involved = np.bincount(bodies // N, minlength=T).astype(float)
-    tail = np.minimum(involved * math.exp(-0.25 * r_b * r_b / (sigma * sigma)) + far, 1.0)
+    # Any body's handle difference may exceed r_b: e^(−r_b²/4σ²) once per body and instant.
+    tail = np.full(T, min(N * math.exp(-0.25 * r_b * r_b / (sigma * sigma)) + far, 1.0))
     bound = np.minimum(np.bincount(tt, term, minlength=T) + tail, 1.0)
     order = np.lexsort((-term, tt))
     ut, first = np.unique(tt[order], return_index=True)

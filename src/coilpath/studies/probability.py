@@ -29,6 +29,7 @@ from .trajectory import blame, check_formation
 __all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"]
 
 _MAX_SAMPLES = 10**9  # most Monte Carlo samples
+_MC_Z_MAX = 4.0  # the Monte Carlo's pairs: nominal separation below margin + 4·3σ
 # Measured on the default turn (2001 times × 223 bodies, sigma 0.02–0.1 m) on the 2-core Xeon of
 # docs/performance.md, rounded up: the bound per body-time (broad phase and the pairs' terms, which
 # grow with the reach ∝ sigma) and the Monte Carlo per sample at the peak (about 40 near pairs).
@@ -210,7 +211,11 @@ def collision_probability_peak(
     require(cost)
     b = collision_probability_bound(state, formation, sigma, margin=margin)
     k = int(np.argmax(b.bound))
-    p, _ = collision_probability_mc(state.at(k), formation, sigma, n_samples=n_samples, seed=seed, margin=margin)
+    # The Monte Carlo tests the pairs within 12σ of the margin (z_max = 4 of 3σ): further pairs add less
+    # than 1e-12 together (the bound's own terms for them), far below what 10⁴–10⁷ samples resolve.
+    p, _ = collision_probability_mc(
+        state.at(k), formation, sigma, n_samples=n_samples, seed=seed, margin=margin, z_max=_MC_Z_MAX
+    )
     lo, hi = mc_interval(p, n_samples)
     return ProbabilityPeakResult(
         sigma_m=float(sigma),
