@@ -142,8 +142,8 @@ def test_bound_is_above_monte_carlo_near_first_contact(sigma, k):
 
 
 def test_bound_face_to_face_and_slid_along():
-    """Parallel bodies 5 cm apart, overlapping by 2.2 m (slid 2 m along) and by 0.59 m: a true bound; how loose."""
-    f, xy = _u_turn(0.35, shift=2.0)
+    """Parallel bodies 5 cm apart, body 2 stretched alongside all of body 0, or overlapping it by 0.59 m: how loose."""
+    f, xy = _u_turn(0.35, shift=2.0)  # body 2's handles 3.65 m apart: it runs beside body 0's whole side
     p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
     lo, _ = mc_interval(p, 20000)
     b = collision_probability_bound(xy, f, 0.02).bound[0]
