@@ -10,13 +10,15 @@ import pytest
 
 from coilpath.budget import BudgetError, limit
 from coilpath.collision.bound import collision_probability_bound
+from coilpath.collision.exact import clearance
 from coilpath.collision.probability import collision_probability_mc, mc_interval
 from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
 from coilpath.kinematics import simulate
 from coilpath.runner import preflight, run_scenario
 from coilpath.scenario import Scenario
-from coilpath.studies.probability import collision_probability_peak, collision_probability_peak_cost
+from coilpath.studies import first_contact, min_pitch
+from coilpath.studies.probability import collision_probability_peak, collision_probability_peak_cost, safety_envelope
 from coilpath.studies.trajectory import default_spiral_path
 
 SUMMARY_KEYS = {
@@ -148,3 +150,32 @@ def test_run_writes_summary_csv_and_figure(tmp_path):
     t, b = zip(*((float(x.split(",")[0]), float(x.split(",")[1])) for x in lines[1:]), strict=True)
     assert t == (10.0, 12.0, 14.0) and max(b) == pytest.approx(s["peak_bound"], rel=1e-5)
     assert "figures/collision_probability.png" in report.files
+
+
+def test_safety_envelope_and_first_contact_with_a_margin():
+    """First contact with a 5 cm margin: the envelopes touch when the SAT clearance is between m and (1 + √2)m/2."""
+    f = bench_dragon()
+    env = safety_envelope(f, 0.05)
+    np.testing.assert_allclose(env.links, f.links, rtol=0, atol=1e-12)  # the hinges stay
+    np.testing.assert_allclose(env.widths, f.widths + 0.05)
+    np.testing.assert_allclose(env.holes, f.holes + 0.025)
+    assert safety_envelope(f, 0.0) is f
+    fc = first_contact(margin=0.05)
+    assert fc.found and fc.time_s < 412.473838  # earlier than the bodies' own contact
+    path = default_spiral_path(f)
+    st = simulate(path, f, np.array([fc.time_s, fc.time_s - 1e-3]))
+    sep = clearance(st, f).value
+    assert 0.05 <= sep[0] <= (1 + math.sqrt(2)) / 2 * 0.05 + 1e-9
+    assert clearance(st.at(1), env).value[0] > 0.0  # the envelopes apart just before
+    with pytest.raises(InputError, match="margin"):
+        first_contact(margin=-0.01)
+    with pytest.raises(InputError, match="margin"):
+        safety_envelope(f, math.inf)
+
+
+def test_minimum_pitch_grows_with_the_margin():
+    """The front of the echelon (the lead and 40 bodies decide the default answer, 0.450337 m): a 5 cm margin."""
+    front = Formation.from_runs([(1, 3.41, 0.30, 0.275), (40, 2.20, 0.30, 0.275)])
+    mp = min_pitch(front, pitch_lo=0.44, pitch_hi=0.60, n_scan=5, tol=1e-3, margin=0.05)
+    same = min_pitch(safety_envelope(front, 0.05), pitch_lo=0.44, pitch_hi=0.60, n_scan=5, tol=1e-3)
+    assert mp.pitch_m == same.pitch_m and mp.pitch_m > 0.450337

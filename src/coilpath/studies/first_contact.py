@@ -19,6 +19,7 @@ from ..formation import Formation
 from ..kinematics import ChainState
 from ..paths import CompositePath, check_length
 from .contact_scan import DS_SCAN, check_scan, contact_scan, scan_cost
+from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
 __all__ = ["POINTSET_DENSITY", "FirstContactResult", "first_contact", "first_contact_cost"]
@@ -115,8 +116,10 @@ class _ContactPlan:
     cost: Cost
 
 
-def _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise) -> _ContactPlan:
-    formation = check_formation(formation)
+def _first_contact_plan(
+    formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise, margin=0.0
+) -> _ContactPlan:
+    formation = safety_envelope(check_formation(formation), margin)  # margin 0: the formation itself
     pitch = check_length("pitch", pitch)
     theta_lead = check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
@@ -144,6 +147,7 @@ def first_contact(
     dt_scan: float | None = None,
     rate: float | None = None,
     clockwise: bool = True,
+    margin: float = 0.0,
 ) -> FirstContactResult:
     """Earliest time at which any non-neighbour bodies touch on the inward spiral.
 
@@ -162,6 +166,11 @@ def first_contact(
         see :mod:`coilpath.studies.contact_scan`.
     clockwise : bool, default True
         Sense of coiling; the mirror image has the same contact time and bodies.
+    margin : float, default 0
+        Safety margin (m), >= 0: the first time the bodies' clearance falls to ``margin``,
+        i.e. their envelopes grown by ``margin/2`` touch
+        (:func:`coilpath.studies.probability.safety_envelope`; exactly the SAT clearance
+        for a corner against a face, earlier for corner against corner).
 
     Returns
     -------
@@ -176,7 +185,7 @@ def first_contact(
     >>> first_contact(t_max=100.0).found
     False
     """
-    plan = _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise)
+    plan = _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise, margin)
     require(plan.cost)
     path, v, t_end = plan.path, plan.v, plan.t_end
     out = contact_scan(path, plan.formation, v, 0.0, t_end, dt_scan=plan.dt, rate=plan.rate)

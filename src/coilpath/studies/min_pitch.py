@@ -22,6 +22,7 @@ from ..formation import Formation
 from ..kinematics import place_chain
 from ..paths import check_length, spiral_arc_length
 from .contact_scan import LEVELS, check_scan, contact_scan, front, scan_cost
+from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
 __all__ = ["WAY_IN_SECONDS_PER_HANDLE_SAMPLE", "MinPitchResult", "min_pitch", "min_pitch_cost", "time_to_radius"]
@@ -146,8 +147,10 @@ class _PitchPlan:
     cost: Cost
 
 
-def _min_pitch_plan(formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate):
-    formation = check_formation(formation)
+def _min_pitch_plan(
+    formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate, margin=0.0
+):
+    formation = safety_envelope(check_formation(formation), margin)  # margin 0: the formation itself
     R = check_length("turn_radius", turn_radius)
     lo = check_length("pitch_lo", pitch_lo)
     hi = check_length("pitch_hi", pitch_hi)
@@ -209,6 +212,7 @@ def min_pitch(
     theta_lead: float = DEFAULT_THETA_LEAD,
     dt_scan: float | None = None,
     rate: float | None = None,
+    margin: float = 0.0,
 ) -> MinPitchResult:
     """Smallest spiral pitch for which the lead reaches the turning circle without contact.
 
@@ -234,8 +238,9 @@ def min_pitch(
         Scan pitches (>= 2), evenly spaced; each gets the full contact scan.
     tol : float, default 1e-6
         Bracket width (m).
-    lead_speed, theta_lead, dt_scan, rate
-        As in :func:`coilpath.studies.first_contact.first_contact`.
+    lead_speed, theta_lead, dt_scan, rate, margin
+        As in :func:`coilpath.studies.first_contact.first_contact` (``margin``: the way in
+        keeps every clearance above it, m, >= 0).
 
     Returns
     -------
@@ -260,7 +265,7 @@ def min_pitch(
     (True, True, (0, 19))
     """
     plan = _min_pitch_plan(
-        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate
+        formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate, margin
     )
     require(plan.cost)
     formation, R, lo, hi, n_scan, tol = plan.formation, plan.R, plan.lo, plan.hi, plan.n_scan, plan.tol

@@ -26,7 +26,7 @@ from ..formation import Formation
 from ..kinematics import ChainState
 from .trajectory import blame, check_formation
 
-__all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"]
+__all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost", "safety_envelope"]
 
 _MAX_SAMPLES = 10**9  # most Monte Carlo samples
 _MC_Z_MAX = 4.0  # the Monte Carlo's pairs: nominal separation below margin + 4·3σ
@@ -38,6 +38,40 @@ _BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA = 2e-4  # per metre of sigma
 _BOUND_BYTES_PER_BODY_TIME = 2_000.0
 _MC_SECONDS_PER_SAMPLE = 1e-4
 _MC_BATCH_BYTES = 2_000_000 * 16 * 3.0
+
+
+def safety_envelope(formation: Formation | None, margin: float) -> Formation:
+    """The formation with every body grown by ``margin/2`` on every side: its safety envelope.
+
+    Lengths and widths grow by ``margin`` and the holes by ``margin/2``, so the links (the
+    hinges' distances) stay. Two envelopes touch as soon as the bodies' SAT clearance is at
+    most ``margin`` (each of the four SAT gaps shrinks by at least ``margin``), and exactly then
+    when a corner meets a face: the first contact and the minimum pitch "with a margin" are
+    those of the envelope (:func:`coilpath.studies.first_contact`, :func:`coilpath.studies.min_pitch`).
+
+    Parameters
+    ----------
+    formation : Formation or None
+        None: the 223-agent echelon.
+    margin : float
+        m, >= 0.
+
+    Returns
+    -------
+    Formation
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> env = safety_envelope(None, 0.1)
+    >>> [round(x, 12) for x in env.runs[0]], bool(np.allclose(env.links, safety_envelope(None, 0.0).links))
+    ([1, 3.51, 0.4, 0.325], True)
+    """
+    formation = check_formation(formation)
+    m = check_margin(margin)
+    if m == 0.0:
+        return formation
+    return Formation.from_runs([(c, le + m, w + m, e + 0.5 * m) for c, le, w, e in formation.runs], field="margin")
 
 
 @dataclass(frozen=True)
