@@ -1,0 +1,165 @@
+"""Tests of coilpath.collision.bound: the proven upper bound against Monte Carlo, σ → 0, the margin, the far reach."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.stats import chi2
+
+from coilpath import collision as C
+from coilpath.collision.bound import FAR_PROBABILITY, collision_probability_bound, far_reach
+from coilpath.collision.probability import mc_interval
+from coilpath.errors import InputError
+from coilpath.formation import Body, Formation, bench_dragon
+from coilpath.kinematics import simulate
+from coilpath.studies.trajectory import default_spiral_path
+
+
+def _u_turn(gap_y, width=0.3, length=2.2, hole=0.275, shift=0.0):
+    """Three bodies: 0 and 2 parallel face to face (centres gap_y apart), 1 joins them (test_collision_probability)."""
+    f = Formation([Body(length, width, hole), Body(length, width, hole), Body(length, width, hole)])
+    L = length - 2 * hole
+    h1 = np.array([0.0, 0.0])
+    h2 = np.array([-math.sqrt(L * L - gap_y * gap_y), gap_y])
+    return f, np.array([[h1 + np.array([L, 0.0]), h1, h2, h2 + np.array([L + shift, 0.0])]])
+
+
+# The property tests compare with the Monte Carlo's 99.99 % interval: with a 95 % one, a valid bound
+# equal to the truth would fail one example in 40 by chance (seen at 409.6 s, σ = 4 mm: bound
+# 0.4025, Monte Carlo 0.4255 of 2000 samples, 0.4004 ± 0.0015 of 100 000).
+_LEVEL = 0.9999
+
+
+def _chain(angle, gap, shift):
+    """Three 2.2 m bodies folded back: body 2 beside body 0 at ``gap`` (m), moved by ``shift``, turned by ``angle``."""
+    f = Formation([Body(2.2, 0.3, 0.275)] * 3)
+    L = 1.65
+    h0, h1 = np.array([0.0, 0.0]), np.array([L, 0.0])
+    h3 = np.array([shift, 0.3 + gap])
+    d = np.array([math.cos(angle), -math.sin(angle)]) * L
+    h2 = h3 + d
+    # body 1 joins h1 and h2: keep the chain a chain by placing h2 exactly a link from h1
+    v = h2 - h1
+    h2 = h1 + v / np.linalg.norm(v) * L
+    return f, np.array([[h0, h1, h2, h2 + (h3 - h2) / np.linalg.norm(h3 - h2) * L]])
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    sigma=st.floats(0.004, 0.06),
+    gap=st.floats(0.01, 0.12),
+    shift=st.floats(-0.6, 0.6),
+    angle=st.floats(-0.05, 0.05),
+)
+def test_bound_is_above_monte_carlo_on_random_folds(sigma, gap, shift, angle):
+    f, xy = _chain(angle, gap, shift)
+    b = collision_probability_bound(xy, f, sigma)
+    p, _ = C.collision_probability_mc(xy, f, sigma, n_samples=4000, seed=11)
+    lo, _ = mc_interval(p, 4000, level=_LEVEL)
+    assert b.bound[0] >= lo[0], (b.bound[0], p[0], lo[0])
+    assert 0.0 <= b.bound[0] <= 1.0
+
+
+_SPIRAL = {}
+
+
+def _near_contact_state():
+    """The paper's spiral every 0.1 s from 400 s to just before the first contact (412.47 s), computed once."""
+    if not _SPIRAL:
+        f = bench_dragon()
+        _SPIRAL["f"], _SPIRAL["st"] = f, simulate(default_spiral_path(f), f, np.arange(400.0, 412.45, 0.1))
+    return _SPIRAL["f"], _SPIRAL["st"]
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(sigma=st.floats(0.003, 0.04), k=st.integers(0, 124))
+def test_bound_is_above_monte_carlo_near_first_contact(sigma, k):
+    """Hypothesis over σ and times on the paper's spiral just before the first contact."""
+    f, states = _near_contact_state()
+    one = states.at(k)
+    b = collision_probability_bound(one, f, sigma)
+    p, _ = C.collision_probability_mc(one, f, sigma, n_samples=2000, seed=k)
+    lo, _ = mc_interval(p, 2000, level=_LEVEL)
+    assert b.bound[0] >= lo[0], (float(one.t[0]), b.bound[0], p[0])
+
+
+def test_bound_face_to_face_and_slid_along():
+    """Parallel bodies 5 cm apart, body 2 stretched alongside all of body 0, or overlapping it by 0.59 m: how loose."""
+    f, xy = _u_turn(0.35, shift=2.0)  # body 2's handles 3.65 m apart: it runs beside body 0's whole side
+    p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
+    lo, _ = mc_interval(p, 20000)
+    b = collision_probability_bound(xy, f, 0.02).bound[0]
+    # 0.0967 against 0.0848 (docs/validation.md)
+    assert lo[0] <= b and round(b, 4) == 0.0967
+    f, xy = _u_turn(0.35)
+    p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
+    lo, _ = mc_interval(p, 20000)
+    b = collision_probability_bound(xy, f, 0.02).bound[0]
+    # 0.2467 against 0.0606: the union counts body 0's far corner crossing the line of body 2's face
+    # 1.6 m past the face's end (docs/validation.md, "How loose the bound is")
+    assert lo[0] <= b and round(b, 4) == 0.2467
+
+
+@pytest.mark.parametrize("gap_y", [0.25, 0.30, 0.3001, 0.31, 0.5])
+def test_bound_recovers_exact_contact_as_sigma_goes_to_zero(gap_y):
+    f, xy = _u_turn(gap_y)
+    sep = C.pair_separation(xy, f, [0], [2])[0, 0]
+    exact = 1.0 if sep <= 0 else 0.0
+    assert collision_probability_bound(xy, f, 0.0).bound[0] == exact
+    small = collision_probability_bound(xy, f, 1e-6).bound[0]
+    if sep > 1e-4:
+        assert small < 1e-9
+    elif sep < 0:
+        assert small == 1.0
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.03, 0.0499, 0.0501, 0.2])
+def test_margin_at_sigma_zero_is_the_clearance_test(margin):
+    """Face to face at 5 cm: the grown bodies' SAT separation is 0.05 − margin exactly (parallel faces)."""
+    f, xy = _u_turn(0.35)
+    sep = C.pair_separation(xy, f, [0], [2])[0, 0]
+    expected = 1.0 if sep <= margin else 0.0
+    assert collision_probability_bound(xy, f, 0.0, margin=margin).bound[0] == expected
+    pm, _ = C.collision_probability_mc(xy, f, 0.0, margin=margin, n_samples=20, pairs=[(0, 2)])
+    assert pm[0] == expected
+
+
+def test_margin_raises_the_bound_and_the_monte_carlo():
+    f, xy = _u_turn(0.40)
+    b0, b1 = (collision_probability_bound(xy, f, 0.02, margin=m).bound[0] for m in (0.0, 0.05))
+    p1, _ = C.collision_probability_mc(xy, f, 0.02, margin=0.05, n_samples=10000, seed=2)
+    p0, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=10000, seed=2)
+    assert b1 > b0 and p1[0] > p0[0]
+    assert b1 >= mc_interval(p1, 10000)[0][0]
+
+
+def test_far_reach_neglects_at_most_its_share():
+    L = bench_dragon().links
+    e, h = bench_dragon().holes, 0.5 * bench_dragon().widths
+    kappa = np.sqrt(e * e + h * h)
+    for sigma in (0.01, 0.05, 0.1):
+        r_b = min(0.5 * L.min(), 2.0 * sigma * math.sqrt(math.log(1e16)))
+        reach, far = far_reach(L, kappa, sigma, r_b)
+        c = 0.5 + np.arcsin(r_b / L) * kappa / r_b
+        s2 = 0.5 + 2.0 * c * c
+        independent = chi2.sf(reach**2 / (4 * sigma**2 * s2), 4).sum()  # scipy's χ²₄ tail
+        assert far == pytest.approx(independent, rel=1e-9)
+        assert far <= FAR_PROBABILITY
+        # and the reach is the smallest that does so (to the bisection's resolution): 1 % less is not enough
+        assert chi2.sf((0.99 * reach) ** 2 / (4 * sigma**2 * s2.max()), 4) * L.size > FAR_PROBABILITY
+
+
+def test_bound_rejects_bad_input():
+    f, xy = _u_turn(0.32)
+    with pytest.raises(InputError, match="sigma"):
+        collision_probability_bound(xy, f, -0.01)
+    with pytest.raises(InputError, match="margin"):
+        collision_probability_bound(xy, f, 0.01, margin=-1e-3)
+    with pytest.raises(InputError, match="margin"):
+        C.collision_probability_mc(xy, f, 0.01, margin=float("nan"))
+    with pytest.raises(InputError, match="margin"):
+        C.collision_probability_mc(xy, f, 0.01, margin=0.1, method="pointset")
