@@ -342,7 +342,8 @@ def collision_probability_bound(
 
     Parameters
     ----------
-    state : ChainState or array_like of shape (T, H, 2)
+    state : ChainState or array_like, shape (T, H, 2)
+        Handle positions (m) at T instants.
     formation : Formation
     sigma : float
         Standard deviation of each handle coordinate (m), >= 0.

@@ -197,8 +197,8 @@ def collision_probability_peak(
     formation: Formation,
     sigma: float,
     *,
-    margin: float = 0.0,
-    n_samples: int = 10_000,
+    margin: float = 0.0,  # m
+    n_samples: int = 10_000,  # Monte Carlo at the peak
     seed: int = 0,
     p_max: float | None = None,
 ) -> ProbabilityPeakResult:
