@@ -30,12 +30,15 @@ __all__ = ["ProbabilityPeakResult", "collision_probability_peak", "collision_pro
 
 _MAX_SAMPLES = 10**9  # most Monte Carlo samples
 _MC_Z_MAX = 4.0  # the Monte Carlo's pairs: nominal separation below margin + 4·3σ
-# Measured on the default turn (2001 times × 223 bodies, sigma 0.02–0.1 m) on the 2-core Xeon of
-# docs/performance.md, rounded up: the bound per body-time (broad phase and the pairs' terms, which
-# grow with the reach ∝ sigma) and the Monte Carlo per sample at the peak (about 40 near pairs).
-_BOUND_SECONDS_PER_BODY_TIME = 2e-6
-_BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA = 2e-4  # per metre of sigma
-_BOUND_BYTES_PER_BODY_TIME = 2_000.0
+# Measured on the default turn (2001 times × 223 bodies) on the 2-core Xeon of docs/performance.md
+# (tracemalloc and wall time, load 0.7–2.5): the bound took 0.62 / 3.6 / 48 s and 225 / 481 / 904 MB
+# at sigma 0.02 / 0.05 / 0.1 m (its reach, about 20σ, takes in more pairs: the neighbouring coils
+# from 0.1 m on); the estimates below are 2.3 / 1.5 / 1.4× those times and 1.1× the memory.
+_BOUND_SECONDS_PER_BODY_TIME = 3e-6
+_BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA4 = 1.5  # per m⁴ of sigma⁴
+_BOUND_BYTES_PER_BODY_TIME = 150.0
+_BOUND_BYTES_PER_BODY_TIME_PER_SIGMA = 2e4  # per m of sigma
+# The Monte Carlo at the peak: 0.68 s for 10⁴ samples at sigma 0.05 and 0.1 m (pairs within 12σ).
 _MC_SECONDS_PER_SAMPLE = 1e-4
 _MC_BATCH_BYTES = 2_000_000 * 16 * 3.0
 
@@ -174,8 +177,8 @@ def _probability_plan(state, formation, sigma, margin, n_samples, seed, p_max):
     N = formation.n_bodies
     body_times = float(T) * N
     bound = Cost(
-        bytes=_BOUND_BYTES_PER_BODY_TIME * body_times,
-        seconds=body_times * (_BOUND_SECONDS_PER_BODY_TIME + _BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA * sigma),
+        bytes=body_times * (_BOUND_BYTES_PER_BODY_TIME + _BOUND_BYTES_PER_BODY_TIME_PER_SIGMA * sigma),
+        seconds=body_times * (_BOUND_SECONDS_PER_BODY_TIME + _BOUND_SECONDS_PER_BODY_TIME_PER_SIGMA4 * sigma**4),
         what=f"the collision-probability bound of {T:,} times × {N:,} bodies",
         # What to change: the formation, the window's times or σ (the reach and so the pairs grow with it).
         field=blame(formation=N / 223.0, state=T / 2001.0, sigma=sigma / 0.05),
