@@ -104,6 +104,20 @@ def test_bound_face_to_face_and_slid_along():
     assert lo[0] <= b and round(b, 4) == 0.2467
 
 
+def test_bound_on_the_old_estimates_defect():
+    """Three bodies in a line, 0 and 2 end to end 5 cm apart: body 2's corners lie on the lines of body 0's
+    sides just past its end. The old estimate says 0.9998 at σ = 0.02 m (Monte Carlo 0.047); the bound 0.112."""
+    f = Formation([Body(2.0, 0.3, 0.2), Body(0.85, 0.3, 0.2), Body(2.0, 0.3, 0.2)])
+    xy = np.array([[[0.0, 0.0], [-1.6, 0.0], [-2.05, 0.0], [-3.65, 0.0]]])
+    assert C.pair_separation(xy, f, [0], [2])[0, 0] == pytest.approx(0.05, abs=1e-12)
+    for sigma, value in ((0.01, 0.00076), (0.02, 0.1117), (0.04, 0.5327)):
+        p, _ = C.collision_probability_mc(xy, f, sigma, n_samples=20000, seed=1)
+        lo, _ = mc_interval(p, 20000)
+        b = collision_probability_bound(xy, f, sigma).bound[0]
+        assert lo[0] <= b and round(b, 5 if sigma == 0.01 else 4) == value
+    assert C.collision_probability(xy, f, 0.02)[0][0] > 0.99  # the estimate's defect, kept for the record
+
+
 @pytest.mark.parametrize("gap_y", [0.25, 0.30, 0.3001, 0.31, 0.5])
 def test_bound_recovers_exact_contact_as_sigma_goes_to_zero(gap_y):
     f, xy = _u_turn(gap_y)
