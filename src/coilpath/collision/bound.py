@@ -251,20 +251,25 @@ def _upper_sum(g0, gamma, c, sigma, grid):
     mass beyond the grid.
     """
     v_edges, s_edges, v_p, s_p, tail = grid
-    a0 = (-g0 / sigma)[:, None, None]
-    b2 = (2.0 * gamma * gamma)[:, None, None]
+    b2 = 2.0 * gamma * gamma
     beta2 = 1.0 + b2
     beta = np.sqrt(beta2)
-    k = (2.0 * sigma * c)[:, None, None]
+    k = 2.0 * sigma * c
     kap = k * (1.0 + _ETA) * b2 / beta2
-    R = a0 + k * s_edges[None, None, 1:] + k * (1.0 + 1.0 / _ETA) * (v_edges[None, 1:, None] ** 2) / beta2
-    disc = beta2 - 4.0 * kap * R
+    R = (-g0 / sigma)[:, None, None] + (
+        k[:, None, None] * s_edges[None, None, 1:]
+        + (k * (1.0 + 1.0 / _ETA) / beta2)[:, None, None] * (v_edges[None, 1:, None] ** 2)
+    )
+    disc = beta2[:, None, None] - 4.0 * kap[:, None, None] * R
     root = np.sqrt(np.maximum(disc, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z1 = 2.0 * R / (beta + root)
-        z2 = np.where(kap > 0, (beta + root) / (2.0 * kap), np.inf)
-        p = np.where(disc > 0, ndtr(z1) + ndtr(-z2), 1.0)
-    return np.einsum("fvs,v,s->f", np.minimum(p, 1.0), v_p, s_p) + tail
+    p = ndtr(2.0 * R / (beta[:, None, None] + root))  # Φ(z₁), z₁ the smaller root
+    # Φ(−z₂) with z₂ >= β/(2κ): only where that can be above float's smallest value (z₂ < 38).
+    far = np.nonzero(2.0 * kap * 38.0 > beta)[0]
+    if far.size:
+        z2 = (beta[far, None, None] + root[far]) / (2.0 * kap[far, None, None])
+        p[far] += ndtr(-z2)
+    p = np.where(disc > 0, np.minimum(p, 1.0), 1.0)
+    return (p @ s_p) @ v_p + tail
 
 
 def _cheap_bound(sep, cA, cB, sigma):
