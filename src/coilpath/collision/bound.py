@@ -335,12 +335,14 @@ def collision_probability_bound(
     3. *Exact in the midpoints, bounded in the turns.* A body's error is its midpoint
        error ``V`` plus its handle difference ``W``; given the ``W`` of both bodies the
        corner's distance to the face line is exactly ``N(G(W), σ²)``, and
-       ``G(W) >= g0 + Γ·W − c|W|²`` while each ``|W| <= r_b = L_min/2`` (``c`` from the
-       lever arms, docs/model.md). The expectation over ``W`` is bounded by an upper
-       sum over a grid of the gradient's direction and the χ²₃ rest.
+       ``G(W) >= g0 + Γ·W − c|W|²`` while each ``|W| <= r_b`` (``r_b = min(L_min/2,
+       2σ√(ln 10¹⁶))``, ``c`` from the lever arms, docs/model.md). The expectation over
+       ``W`` is bounded by an upper sum over a grid of the gradient's direction and the
+       χ²₃ rest; a cheaper per-pair bound along the nominal separating axis is used where
+       it is smaller or negligible.
     4. *Union.* Over all near pairs (Boole's inequality, no independence assumed),
-       plus ``e^(−r_b²/4σ²)`` once per body of a near pair (``|W| > r_b``) and the
-       pairs beyond the reach (:func:`far_reach`, <= :data:`FAR_PROBABILITY`).
+       plus ``N e^(−r_b²/4σ²)`` for any body's ``|W| > r_b`` and the pairs beyond the
+       reach (:func:`far_reach`, <= :data:`FAR_PROBABILITY`), at every instant.
 
     For ``σ = 0`` the result is exactly the contact test: 1 where two (grown) bodies
     overlap or touch (``sep <= 0`` for ``margin = 0``), else 0.
