@@ -57,10 +57,14 @@ def test_small_scenario_writes_every_file_it_asks_for(small_run):
     files = {str(p.relative_to(small_run)) for p in small_run.rglob("*") if p.is_file()}
     figs = {
         f"figures/{n}.png"
-        for n in ("formation", "speed_heatmap", "clearance", "pitch_margin", "turnaround", "speed_ratio")
+        for n in (
+            *("formation", "speed_heatmap", "clearance", "pitch_margin", "turnaround", "speed_ratio"),
+            # The paper's figures this run allows (no contact: no Fig. 4 or Fig. 9).
+            *("paper_fig2_velocities", "paper_fig5_turning_space", "paper_fig7_turn_situations"),
+        )
     }
     # No contact in this scenario, so there is no result2.xlsx / first_contact.csv.
-    tables = {"summary.json", "trajectory.csv", "turnaround.csv", "result1.xlsx", "result4.xlsx"}
+    tables = {"summary.json", "trajectory.csv", "turnaround.csv", "result1.xlsx", "result4.xlsx", "viewer.html"}
     assert files == {MANIFEST, *tables} | figs
     for f in figs:
         with Image.open(small_run / f) as im:

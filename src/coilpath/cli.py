@@ -178,6 +178,7 @@ _TOGGLES = (
     "max_speed",
     "collision_probability",
     "entry_radius",
+    "speed_profile",
 )
 
 
@@ -239,9 +240,7 @@ def _run_command(
 def run(
     scenario: ScenarioArg = None,
     out_dir: OutOpt = Path("results"),
-    animate: Annotated[
-        bool, typer.Option("--animate", help="Also write animation.gif (and .mp4 with ffmpeg).")
-    ] = False,
+    animate: Annotated[bool, typer.Option("--animate", help="Also write the five videos (MP4) into videos/.")] = False,
     max_memory: MaxMemoryOpt = None,
     max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
@@ -354,6 +353,9 @@ _TURNAROUND_FLAGS = {
     "--entry-radius": "studies.entry_radius.radii",
 }
 _MAX_SPEED_FLAGS = {**_TURN_FLAGS, "--limit": "limits.speed_limit"}
+_LIMIT_FLAGS = {f"--{k.replace('_', '-')}": f"limits.{k}" for k in ("speed_limit", "max_accel", "max_lateral_accel")}
+_PROFILE = {"--start": "s_start", "--end": "s_end", "--start-speed": "start_speed", "--end-speed": "end_speed"}
+_PROFILE_FLAGS = {**_LIMIT_FLAGS, **{f: f"studies.speed_profile.{k}" for f, k in _PROFILE.items()}}
 
 
 def _study_command(command: str, only: tuple[str, ...], flags: dict[str, str], params: dict) -> None:
@@ -470,6 +472,26 @@ def max_speed_cmd(
 ) -> None:
     """Largest constant lead speed that keeps every handle under the speed limit through the whole turn."""
     _study_command("max-speed", ("max_speed",), _MAX_SPEED_FLAGS, locals())
+
+
+@app.command("speed-profile")
+def speed_profile_cmd(
+    scenario: StudyScenarioArg = None,
+    speed_limit: Annotated[float | None, _opt("Speed limit of every agent (m/s); limits.speed_limit.")] = None,
+    max_accel: Annotated[float | None, _opt("Longitudinal acceleration limit (m/s²); limits.max_accel.")] = None,
+    max_lateral_accel: Annotated[float | None, _opt("Lateral acceleration limit (m/s²).")] = None,
+    start: Annotated[float | None, _opt("Window start: lead arc position (m), 0 at the entry.")] = None,
+    end: Annotated[float | None, _opt("Window end: lead arc position (m).")] = None,
+    start_speed: Annotated[float | None, _opt("Lead speed at the start (m/s); default free.")] = None,
+    end_speed: Annotated[float | None, _opt("Lead speed at the end (m/s); default free.")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-speed-profile"),
+    max_memory: MaxMemoryOpt = None,
+    max_seconds: MaxSecondsOpt = None,
+    quiet: QuietOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fastest lead motion through the turn under every agent's speed and acceleration limits: speed_profile.csv."""
+    _study_command("speed-profile", ("speed_profile",), _PROFILE_FLAGS, locals())
 
 
 @app.command("sweep")

@@ -62,7 +62,9 @@ STAGES = (
     "turnaround",
     "maximum lead speed",
     "entry radii",
+    "speed profile",
     "animation",
+    "viewer",
     "figures",
 )
 
@@ -96,6 +98,7 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "theta_lead": "path.start_turns",
         "t_max": "studies.first_contact.t_max",
         "clockwise": "path.clockwise",
+        "margin": "safety.margin",
     },
     "min_pitch": {
         "turn_radius": "turn.radius",
@@ -103,6 +106,7 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "pitch_hi": "studies.min_pitch.pitch_hi",
         "lead_speed": "motion.lead_speed",
         "theta_lead": "path.start_turns",
+        "margin": "safety.margin",
     },
     "turnaround": {
         "pitch": "turn.pitch",
@@ -142,17 +146,30 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "speed_limit": "limits.speed_limit",
         "lead_speed": "motion.lead_speed",
     },
-    # Over the trajectory's states (the study's first argument).
+    "speed_profile": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radius": "turn.entry_radius",
+        "speed_limit": "limits.speed_limit",
+        "max_accel": "limits.max_accel",
+        "max_lateral_accel": "limits.max_lateral_accel",
+        **{p: f"studies.speed_profile.{p}" for p in ("s_start", "s_end", "start_speed", "end_speed", "ds", "dt")},
+        "method": "studies.speed_profile.method",
+    },
+    # Over the states of its window's motion (the study's first argument, _probability_motion).
     "collision_probability": {
         "sigma": "uncertainty.sigma",
+        "margin": "safety.margin",
         "n_samples": "uncertainty.samples",
         "seed": "uncertainty.seed",
+        "p_max": "uncertainty.probability_bound",
     },
 }
 
 
 #: The studies that take the S-curve as one ``turn`` argument, built from these parameters.
-_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius", "design")
+_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius", "design", "speed_profile")
 _TURN_FIELDS = ("pitch", "turn_radius", "ratio", "entry_radius")
 #: The designer's constraints, one ``constraints`` argument (DesignConstraints) built from these.
 _CONSTRAINT_FIELDS = ("speed_limit", "lead_speed")
@@ -180,6 +197,9 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "turn.arc_ratio": sc.turn.arc_ratio,
         "turn.entry_radius": sc.turn.entry_radius,
         "limits.speed_limit": sc.limits.speed_limit,
+        "limits.max_accel": sc.limits.max_accel,
+        "limits.max_lateral_accel": sc.limits.max_lateral_accel,
+        **{f"studies.speed_profile.{k}": v for k, v in w.speed_profile.model_dump(exclude={"enabled"}).items()},
         "studies.trajectory.t_start": w.trajectory.t_start,
         "studies.trajectory.t_end": w.trajectory.t_end,
         "studies.trajectory.dt": w.trajectory.dt,
@@ -193,6 +213,8 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "uncertainty.sigma": sc.uncertainty.sigma,
         "uncertainty.samples": sc.uncertainty.samples,
         "uncertainty.seed": sc.uncertainty.seed,
+        "uncertainty.probability_bound": sc.uncertainty.probability_bound,
+        "safety.margin": sc.safety.margin,
     }
     kwargs = {param: values[field] for param, field in STUDY_FIELDS[name].items()}
     if name in _TURN_STUDIES:
@@ -242,7 +264,7 @@ def run_study(sc: Scenario, formation, name: str, state=None):
     ``name`` is a key of :data:`STUDY_FIELDS`: ``"trajectory"``, ``"first_contact"``,
     ``"min_pitch"``, ``"turnaround"`` (the S-curve geometry), ``"turn_motion"``,
     ``"max_speed"``, ``"entry_radius"`` or ``"collision_probability"`` (over
-    ``state``, the trajectory's :class:`~coilpath.kinematics.ChainState`). Errors
+    ``state``, a :class:`~coilpath.kinematics.ChainState`: :func:`_probability_motion`). Errors
     name the scenario field that caused them (:func:`in_scenario_terms`).
     """
     from . import studies
@@ -255,6 +277,7 @@ def run_study(sc: Scenario, formation, name: str, state=None):
         "turn_motion": studies.turn_motion,
         "max_speed": studies.max_lead_speed,
         "entry_radius": studies.entry_radius_study,
+        "speed_profile": studies.speed_profile,
         "collision_probability": lambda _formation, **kw: studies.collision_probability_peak(
             state, _formation, kw.pop("sigma"), **kw
         ),
@@ -270,16 +293,16 @@ def run_study(sc: Scenario, formation, name: str, state=None):
 def planned_studies(sc: Scenario) -> list[str]:
     """The studies a run of ``sc`` computes, in order (keys of :data:`STUDY_FIELDS`, plus ``"animation"``).
 
-    ``collision_probability`` runs over the trajectory, so only with the trajectory
-    enabled and ``uncertainty.sigma > 0``; ``turnaround`` is the S-curve geometry
+    ``collision_probability`` runs over its own window (:func:`_probability_motion`), only
+    with ``uncertainty.sigma > 0``; ``turnaround`` is the S-curve geometry
     and the motion through it (``turn_motion``).
     """
     w = sc.studies
     names = []
     if w.trajectory.enabled:
         names.append("trajectory")
-        if w.collision_probability.enabled and sc.uncertainty.sigma > 0:
-            names.append("collision_probability")
+    if w.collision_probability.enabled and sc.uncertainty.sigma > 0:
+        names.append("collision_probability")
     if w.first_contact.enabled:
         names.append("first_contact")
     if w.min_pitch.enabled:
@@ -290,14 +313,41 @@ def planned_studies(sc: Scenario) -> list[str]:
         names.append("max_speed")
     if w.entry_radius.enabled:
         names.append("entry_radius")
+    if w.speed_profile.enabled:
+        names.append("speed_profile")
     return names
 
 
-def _animation_window(sc: Scenario) -> dict:
-    """Turn-motion arguments of the animation: 120 frames over at least ±60 s of the turn."""
-    w = sc.studies.turnaround
-    span = max(abs(w.t_start), abs(w.t_end), 60.0)
-    return {**study_arguments(sc, "turn_motion"), "t_start": -span, "t_end": span, "dt": 2 * span / 119}
+def _video_studies(sc: Scenario, *, contact_s: float | None = None, pitch: float | None = None) -> list:
+    """The studies the videos of ``--animate`` need: ``(result key, scenario study, study, its cost, kwargs)``.
+
+    Each video has :data:`coilpath.figures.VIDEO_FRAMES` samples: the turn over the turnaround
+    study's window (at least ±60 s); the approach to first contact (the last
+    :data:`coilpath.figures.APPROACH_S` s before ``contact_s``); the coil-in at ``pitch``, the
+    minimum pitch, until the lead reaches the turning circle. Before those are known
+    (:func:`preflight`) the estimates take the window's end and ``pitch_hi`` (the longest way in).
+    """
+    from . import studies
+    from .studies.approach import approach, approach_cost
+
+    n, w = figures.VIDEO_FRAMES, sc.studies
+    span = max(abs(w.turnaround.t_start), abs(w.turnaround.t_end), 60.0)
+    turn = {**study_arguments(sc, "turn_motion"), "t_start": -span, "t_end": span, "dt": 2 * span / (n - 1)}
+    out = [("animation", "turn_motion", studies.turn_motion, studies.turn_motion_cost, turn)]
+    if w.first_contact.enabled:
+        run = {k: v for k, v in study_arguments(sc, "first_contact").items() if k not in ("t_max", "margin")}
+        t_end = figures.APPROACH_S if contact_s is None else contact_s
+        kw = {**run, "t_end": t_end, "window": figures.APPROACH_S, "samples": n}
+        out.append(("approach", "first_contact", approach, approach_cost, kw))
+    if w.min_pitch.enabled:
+        p = w.min_pitch.pitch_hi if pitch is None else pitch
+        try:
+            t_r = studies.time_to_radius(p, sc.theta_lead, sc.turn.radius, sc.motion.lead_speed)
+        except CoilpathError as e:
+            raise in_scenario_terms(e, "min_pitch") from None
+        kw = {**study_arguments(sc, "trajectory"), "pitch": p, "t_start": 0.0, "t_end": t_r, "dt": t_r / (n - 1)}
+        out.append(("min_pitch_coil_in", "trajectory", studies.trajectory, studies.trajectory_cost, kw))
+    return out
 
 
 def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> list[tuple[str, Cost]]:
@@ -339,6 +389,7 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         "turn_motion": studies.turn_motion_cost,
         "max_speed": studies.max_lead_speed_cost,
         "entry_radius": studies.entry_radius_study_cost,
+        "speed_profile": studies.speed_profile_cost,
     }
     plan = []
     names = planned_studies(sc)
@@ -346,8 +397,19 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         try:
             if name == "collision_probability":
                 kw = study_arguments(sc, name)
-                n_times = _window_size(sc.studies.trajectory)
-                cost = studies.collision_probability_peak_cost(n_times, formation, kw.pop("sigma"), **kw)
+                motion, _, motion_cost, mkw = _probability_motion(sc)
+                try:
+                    cost = motion_cost(formation, **mkw)
+                    require(cost, cost.field)
+                except CoilpathError as e:
+                    raise _in_window_terms(e, motion) from None
+                n_times = _window_size(sc.studies.collision_probability)
+                try:
+                    pc = studies.collision_probability_peak_cost(n_times, formation, kw.pop("sigma"), **kw)
+                    require(pc, pc.field)
+                except CoilpathError as e:
+                    raise _in_window_terms(e, name) from None
+                cost = cost + pc
             else:
                 cost = cost_of[name](formation, **study_arguments(sc, name))
             require(cost, cost.field)
@@ -355,12 +417,26 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
             raise in_scenario_terms(e, name) from None
         plan.append((name, cost))
     if animate if animate is not None else sc.outputs.animation:
+        cost = figures.video_cost(formation)
+        for _, name, _, cost_fn, kw in _video_studies(sc):
+            try:
+                cost = cost + cost_fn(formation, **kw)
+            except CoilpathError as e:
+                raise in_scenario_terms(e, name) from None
         try:
-            cost = studies.turn_motion_cost(formation, **_animation_window(sc))
-            require(cost)
+            require(cost, cost.field)
         except CoilpathError as e:
-            raise in_scenario_terms(e, "turn_motion") from None
+            raise in_scenario_terms(e, "animation") from None
         plan.append(("animation", cost))
+    shown = {"trajectory", "first_contact", "turn_motion", "animation"} & {name for name, _ in plan}
+    if sc.outputs.viewer and sc.outputs.figures and shown:
+        from .viewer import viewer_cost
+
+        w = sc.studies
+        n = _window_size(w.trajectory) * w.trajectory.enabled + _window_size(w.turnaround) * w.turnaround.enabled
+        cost = viewer_cost(formation, n + 120, approach={"trajectory", "first_contact"} <= shown)
+        require(cost, "formation")
+        plan.append(("viewer", cost))
     if plan:
         total = plan[0][1]
         for _, c in plan[1:]:
@@ -436,21 +512,49 @@ def _trajectory(r: _Run) -> None:
     r.headline(
         f"speed of handle 1 at {t_end:g} s", f"{traj.state.speed[-1, 1]:.6f} m/s", r.ref("v1_300") * default_window
     )
-    if r.sc.outputs.figures:  # the formation figure's path: 60 m before the lead's start to 5 m past its end
-        path, s_end = traj.path, traj.state.s[-1, 0]
-        r.results["trajectory_path_xy"] = path.point(
-            np.linspace(max(path.s_min, -60.0), min(path.s_max, s_end + 5), 2000)
-        )
+    if r.sc.outputs.figures:
+        r.results["trajectory_path_xy"] = _spiral_xy(traj.path, traj.state.s[-1, 0])
+
+
+def _spiral_xy(path, s_end: float):
+    """A figure's polyline of the spiral ``path``: 60 m before the lead's start to 5 m past ``s_end`` (m)."""
+    return path.point(np.linspace(max(path.s_min, -60.0), min(path.s_max, s_end + 5), 2000))
+
+
+def _probability_motion(sc: Scenario):
+    """The motion of the probability study's window: (study name, study, its cost, keyword arguments)."""
+    from . import studies
+
+    w = sc.studies.collision_probability
+    name = "turn_motion" if w.window == "turnaround" else "trajectory"
+    fn, cost = getattr(studies, name), getattr(studies, f"{name}_cost")
+    return name, fn, cost, {**study_arguments(sc, name), "t_start": w.t_start, "t_end": w.t_end, "dt": w.dt}
+
+
+def _in_window_terms(err: CoilpathError, name: str) -> CoilpathError:
+    """An error of the probability study or its motion, naming ``studies.collision_probability.*`` for its window."""
+    if getattr(err, "field", None) in ("t_start", "t_end", "dt", "state"):  # state: too many times
+        field = f"studies.collision_probability.{'dt' if err.field == 'state' else err.field}"
+        return InputError(field, err.allowed, err.value) if isinstance(err, InputError) else err.with_field(field)
+    return in_scenario_terms(err, name)
 
 
 def _collision_probability(r: _Run) -> None:
-    peak = r.study("collision_probability")
+    name, study, _, kw = _probability_motion(r.sc)
+    try:
+        state = study(r.formation, **kw).state
+    except CoilpathError as e:
+        raise _in_window_terms(e, name) from None
+    peak = run_study(r.sc, r.formation, "collision_probability", state)
+    r.results["collision_probability"] = peak
     r.report.summary["collision_probability"] = peak.summary()
-    i, j = peak.peak_pair
+    if r.sc.outputs.csv:
+        io.write_probability_csv(r.stage / "collision_probability.csv", peak.rows())
+    (i, j), (lo, hi) = peak.bodies, peak.mc_ci95
     r.headline(
-        f"peak collision probability (σ = {peak.sigma_m:g} m)",
-        f"{peak.peak_probability:.3e} at t = {peak.peak_time_s:g} s, bodies {i}–{j} "
-        f"(Monte Carlo {peak.mc_probability:.3e} ± {peak.mc_stderr:.1e})",
+        f"peak collision probability bound (σ = {peak.sigma_m:g} m)",
+        f"{peak.peak_bound:.3e} at t = {peak.at_time_s:g} s, bodies {i}–{j} "
+        f"(Monte Carlo {peak.mc_probability:.3e}, 95 % CI {lo:.1e}–{hi:.1e})",
     )
 
 
@@ -467,6 +571,11 @@ def _first_contact(r: _Run) -> None:
             f"first contact (pitch {r.sc.path.pitch:g} m)", f"{fc.time_s:.6f} s, bodies {i}–{j}", r.ref("contact")
         )
         r.headline("lead (x, y) at first contact", _fmt_xy(fc.lead_xy_m), r.ref("contact_xy"))
+        if r.sc.outputs.figures:  # the full formation at first contact (the paper's Fig. 9) on its spiral
+            from .studies import default_spiral_path
+
+            path = default_spiral_path(r.formation, fc.pitch, fc.theta_lead, clockwise=r.sc.path.clockwise)
+            r.results["first_contact_path_xy"] = _spiral_xy(path, fc.state.s[0, 0])
     else:
         lo, hi = fc.t_window_s
         r.headline("first contact", f"none in {lo:g}–{hi:g} s")
@@ -492,6 +601,7 @@ def _turnaround(r: _Run) -> None:
         from .turn import turn_polylines
 
         r.results["turnaround_polylines"] = turn_polylines(geo, 30.0, 30.0)
+        r.results["turn_motion_path_xy"] = tm.path.point(np.linspace(tm.path.s_min, tm.path.s_max, 3000))
 
 
 def _max_speed(r: _Run) -> None:
@@ -504,6 +614,15 @@ def _max_speed(r: _Run) -> None:
     r.headline(
         "peak speed ratio", f"{ms.peak_ratio:.6f} at handle {ms.handle}, t ≈ {ms.at_time_s:.2f} s", r.ref("peak")
     )
+    if r.sc.outputs.figures and "turn_motion" in r.results:  # the formation at the peak (the paper's Fig. 5)
+        from .studies import turn_motion
+
+        t = ms.at_lead_s_m / r.sc.motion.lead_speed
+        kw = {**study_arguments(r.sc, "turn_motion"), "t_start": t, "t_end": t, "dt": 1.0}
+        try:
+            r.results["turn_peak"] = turn_motion(r.formation, **kw)
+        except CoilpathError as e:
+            raise in_scenario_terms(e, "turn_motion") from None
 
 
 def _entry_radius(r: _Run) -> None:
@@ -525,16 +644,50 @@ def _entry_radius(r: _Run) -> None:
         )
 
 
-def _animation_motion(r: _Run) -> None:
-    """The turn motion the animation shows (its own window, :func:`_animation_window`) and its path polyline."""
-    from .studies import turn_motion
+def _speed_profile(r: _Run) -> None:
+    sp = r.study("speed_profile")
+    r.report.summary["speed_profile"] = sp.summary()
+    if r.sc.outputs.csv:
+        io.write_rows_csv(r.stage / "speed_profile.csv", sp.rows())
+        if sp.state is not None:  # every agent along the schedule, in the trajectory's tidy format
+            io.write_state_csv(r.stage / "speed_profile_motion.csv", sp.state, r.names)
+    const = f"{sp.constant_speed_time_s:.6f} s at the constant {sp.constant_speed_mps:.6f} m/s"
+    r.headline("time-optimal traversal", f"{sp.time_s:.6f} s ({const}: {sp.saving_pct:.2f} % less)")
+    top = ", ".join(f"{b['constraint']} of handle {b['agent']}" for b in sp.binding_lengths()[:3])
+    r.headline("binding limits (longest first)", top)
 
-    try:
-        tm = turn_motion(r.formation, **_animation_window(r.sc))
-    except CoilpathError as e:
-        raise in_scenario_terms(e, "turn_motion") from None
-    r.results["animation"] = tm
-    r.results["animation_path_xy"] = tm.path.point(np.linspace(tm.path.s_min, tm.path.s_max, 3000))
+
+def _animation_motion(r: _Run) -> None:
+    """The motions the videos show (:func:`_video_studies`, after the studies they start from) and their paths."""
+    fc, mp = r.results.get("first_contact"), r.results.get("min_pitch")
+    contact = fc.time_s if fc is not None and fc.found else None
+    for key, name, study, _, kw in _video_studies(r.sc, contact_s=contact, pitch=None if mp is None else mp.pitch_m):
+        if key == "approach" and contact is None:
+            continue  # no contact: no approach to show
+        try:
+            res = study(r.formation, **kw)
+        except CoilpathError as e:
+            raise in_scenario_terms(e, name) from None
+        r.results[key] = res
+        path = res.path
+        whole = key == "animation"  # the turn's path whole; a spiral's around the lead
+        r.results[f"{key}_path_xy"] = (
+            path.point(np.linspace(path.s_min, path.s_max, 3000)) if whole else _spiral_xy(path, res.state.s[-1, 0])
+        )
+    traj = r.results.get("trajectory")
+    if traj is not None and "trajectory_path_xy" not in r.results:  # the coil-in video's, also without figures
+        r.results["trajectory_path_xy"] = _spiral_xy(traj.path, traj.state.s[-1, 0])
+
+
+def _viewer(r: _Run) -> None:
+    """viewer.html: the coil-in to the first contact and the turn, frame by frame (:mod:`coilpath.viewer`)."""
+    from . import viewer
+
+    res, sc, f = r.results, r.sc, r.formation
+    kw = {"trajectory": res.get("trajectory"), "first_contact": res.get("first_contact"), "title": sc.name}
+    turn = res.get("turn_motion", res.get("animation"))
+    data = viewer.viewer_data(f, f.labels("en"), **kw, turn=turn, turn_radius=sc.turn.radius)  # the page's language
+    viewer.write_viewer(r.stage / viewer.VIEWER_FILE, data)
 
 
 #: The study stages of a run, in order: (planned study, progress stage, stage function).
@@ -546,7 +699,9 @@ _STUDY_STAGES = (
     ("turnaround", "turnaround", _turnaround),
     ("max_speed", "maximum lead speed", _max_speed),
     ("entry_radius", "entry radii", _entry_radius),
+    ("speed_profile", "speed profile", _speed_profile),
     ("animation", "animation", _animation_motion),
+    ("viewer", "viewer", _viewer),
 )
 
 
