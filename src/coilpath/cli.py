@@ -112,6 +112,33 @@ class _Stages:
         return False
 
 
+class _CountBar:
+    """A rich bar of done / total on stderr (a sweep's points, a design's generations), or nothing when off.
+
+    It starts with the first update, so that input refused before any work prints its one line only.
+    """
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label, self.enabled, self.bar = label, enabled, None
+
+    def update(self, done: int, total: int | None, description: str = "") -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            columns = (TextColumn(f"[bold]{self.label}"), BarColumn(), MofNCompleteColumn())
+            self.bar = Progress(*columns, TextColumn("{task.description}"), TimeElapsedColumn(), console=err)
+            self.bar.start()
+            self.bar.add_task("", total=total)
+        self.bar.update(self.bar.task_ids[0], completed=done, total=total, description=description)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
 def _emit(data: dict, as_json: bool, quiet: bool, text: str) -> None:
     if as_json:
         print(json.dumps(data, ensure_ascii=False))
@@ -511,6 +538,7 @@ def sweep_cmd(
     went away): the table is written with those points marked "lost", and one line says how many.
     """
     from .errors import InputError
+    from .runner import write_sweep
     from .scenario import ScenarioError, load_scenario
     from .sweep import SweepIncomplete, run_sweep
 
@@ -521,43 +549,14 @@ def sweep_cmd(
         raise InputError("--workers", ">= 1", workers)
     dest = out_dir if out_dir is not None else Path(f"sweep-{sc.name}")
     target = output.check_output(dest)
-    show = not quiet and not as_json
-    bar = None
-
-    def progress(done: int, total: int) -> None:
-        # The bar starts once the cluster answers, so that a bad address prints one line only.
-        nonlocal bar
-        if not show:
-            return
-        if bar is None:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-            bar = Progress(
-                TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err
-            )
-            bar.start()
-            bar.add_task("sweep", total=None)
-        bar.update(bar.task_ids[0], completed=done, total=total)
-
+    bar = _CountBar("sweep", not quiet and not as_json)  # starts once the cluster answers
     try:
-        res, lost = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=progress), None
+        res, lost = run_sweep(sc, scheduler=scheduler, n_workers=workers, progress=bar.update), None
     except SweepIncomplete as e:  # the cluster failed, not the studies: keep the rows it has, then exit 3
         res, lost = e.result, e
     finally:
-        if bar is not None:
-            bar.stop()
-    with output.staged_output(target, command="sweep") as stage:
-        res.to_csv(stage / "sweep.csv")
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError:
-            pass
-        else:
-            res.to_parquet(stage / "sweep.parquet")
-        if sc.sweep.heatmap is not None:
-            from .plot import save_figure, sweep_heatmap_figure
-
-            save_figure(sweep_heatmap_figure(res), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
+        bar.stop()
+    write_sweep(target, sc, res)
     summary = {
         "sweep": {"points": res.n_points, "errors": res.n_errors, "lost": res.n_lost, "columns": list(res.columns)}
     }
@@ -655,30 +654,10 @@ def design_cmd(
     # Without Dask installed and no scheduler asked for, the population is evaluated in this process.
     if dask:
         pool = dask_pool(scheduler=scheduler, n_workers=workers)
-    show = not quiet and not as_json
-    bar = None
+    bar = _CountBar("generation", not quiet and not as_json)  # starts with the first generation
 
     def callback(p) -> None:
-        # The bar starts with the first generation, so that bad input prints one line only.
-        nonlocal bar
-        if bar is None:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-            bar = Progress(
-                TextColumn("[bold]generation"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TextColumn("{task.description}"),
-                TimeElapsedColumn(),
-                console=err,
-            )
-            bar.start()
-            bar.add_task("", total=p.n_generations)
-        bar.update(
-            bar.task_ids[0],
-            completed=p.generation,
-            description=f"best {p.best:.6g}  mean {p.mean:.6g}  feasible {p.n_feasible}",
-        )
+        bar.update(p.generation, p.n_generations, f"best {p.best:.6g}  mean {p.mean:.6g}  feasible {p.n_feasible}")
 
     try:
         with pool as dpool, limit(**budget):
@@ -690,18 +669,15 @@ def design_cmd(
                 population=population,
                 generations=generations,
                 seed=seed,
-                callback=callback if show else None,
+                callback=callback,
                 map_fn=None if dpool is None else dpool.map,
             )
     except WorkersLost as e:  # the cluster failed, not the design: one line and exit 3, as for sweeps
-        if bar is not None:
-            bar.stop()
-            bar = None
+        bar.stop()
         print(f"coilpath: error: {e}; no design was written", file=sys.stderr)
         raise typer.Exit(3) from None
     finally:
-        if bar is not None:
-            bar.stop()
+        bar.stop()
     summary = res.summary()
     write_design(target, sc, formation, res)
     if as_json:

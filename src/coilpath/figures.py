@@ -17,7 +17,15 @@ from .plot.base import fmt_number as fmt
 from .plot.probability import probability_figure
 from .scenario import Scenario
 
-__all__ = ["APPROACH_S", "VIDEO_FRAMES", "design_figures", "run_animation", "run_figures", "video_cost"]
+__all__ = [
+    "APPROACH_S",
+    "VIDEO_FRAMES",
+    "design_figures",
+    "run_animation",
+    "run_figures",
+    "sweep_figures",
+    "video_cost",
+]
 
 #: Frames of every video of ``--animate`` (at 25 frames per second: 6 s each).
 VIDEO_FRAMES = 150
@@ -53,6 +61,12 @@ def design_figures(stage: Path, sc: Scenario, formation, res) -> None:
         title=f"GA design at its tightest moment (clearance {best.min_clearance:.4f} m)",
     )
     plot.save_figure(fig, stage / "design_formation", fmts)
+
+
+def sweep_figures(stage: Path, sc: Scenario, res) -> None:
+    """The heat map of a sweep result, when its ``[sweep]`` table asks for one."""
+    if sc.sweep is not None and sc.sweep.heatmap is not None:
+        plot.save_figure(plot.sweep_heatmap_figure(res), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
 
 
 def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:

@@ -38,6 +38,7 @@ __all__ = [
     "scenario_field",
     "study_arguments",
     "write_design",
+    "write_sweep",
 ]
 
 # Published reference numbers (docs/validation.md#validation) shown beside ours for the contest geometry.
@@ -755,6 +756,27 @@ def run_scenario(
             io.write_summary(stage / "summary.json", report.summary)
             report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     return report
+
+
+def write_sweep(out_dir: Path | str, sc: Scenario, res) -> None:
+    """Publish a sweep result: ``sweep.csv`` (and ``sweep.parquet`` with pyarrow) and its heat map.
+
+    Parameters
+    ----------
+    out_dir : path or OutputTarget
+        Replaced as a whole once every file has been written; untouched on failure.
+    sc : Scenario
+        The swept scenario (its ``[sweep]`` table and figure formats).
+    res : SweepResult
+        Of :func:`coilpath.sweep.run_sweep`, complete or with lost points marked.
+    """
+    import importlib.util
+
+    with output.staged_output(out_dir, command="sweep") as stage:
+        res.to_csv(stage / "sweep.csv")
+        if importlib.util.find_spec("pyarrow") is not None:  # Parquet is an optional extra
+            res.to_parquet(stage / "sweep.parquet")
+        figures.sweep_figures(stage, sc, res)
 
 
 def write_design(out_dir: Path | str, sc: Scenario, formation, res) -> None:
