@@ -128,7 +128,7 @@ def large_case(n_bodies: int, n_times: int) -> dict:
     theta_lead = float(spiral_arc_length_inverse(float(spiral_arc_length(LARGE_THETA_END, b)) + travel, b))
     path = default_spiral_path(formation, LARGE_PITCH, theta_lead)
     t = np.arange(n_times, dtype=float)
-    cl = clearance_chunked(path, formation, t, LARGE_SPEED)
+    cl = clearance_chunked(path, formation, t, lead_speed=LARGE_SPEED)
     wall = time.perf_counter() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
     return {

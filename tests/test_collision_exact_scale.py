@@ -230,7 +230,7 @@ def test_chunked_clearance_equals_unchunked(chunk):
     path = default_spiral_path(f, 0.55)
     t = np.arange(340.0, 430.0, 0.5)
     ref = C.clearance(simulate(path, f, t, 1.0), f)
-    cl = C.clearance_chunked(path, f, t, 1.0, chunk=chunk)
+    cl = C.clearance_chunked(path, f, t, lead_speed=1.0, chunk=chunk)
     np.testing.assert_array_equal(cl.value, ref.value)
     np.testing.assert_array_equal(cl.pair, ref.pair)
     assert cl.horizon == ref.horizon
@@ -247,6 +247,24 @@ def test_chunked_clearance_on_a_large_uniform_coil():
     np.testing.assert_array_equal(cl.value, ref.value)
     np.testing.assert_array_equal(cl.pair, ref.pair)
     assert 0.0 < ref.value.min() < 0.5
+
+
+def test_chunked_clearance_follows_a_lead_schedule():
+    """The lead's motion is passed on whole: a schedule chunked gives its unchunked clearance; a typo fails first."""
+    from coilpath.motion import LeadSchedule
+
+    f = Formation.uniform(30, 2.2, 0.3, 0.275)
+    path = default_spiral_path(f, 0.55)
+    schedule = LeadSchedule.from_speeds([0.0, 40.0, 80.0], [0.5, 1.5, 1.0])
+    t = np.linspace(0.0, schedule.duration, 23)
+    ref = C.clearance(simulate(path, f, t, schedule=schedule), f, horizon=math.inf)
+    cl = C.clearance_chunked(path, f, t, chunk=4, horizon=math.inf, schedule=schedule)
+    np.testing.assert_allclose(cl.value, ref.value, rtol=1e-13, atol=0)  # to rounding (1 ulp seen), see the docstring
+    np.testing.assert_array_equal(cl.pair, ref.pair)
+    const = C.clearance(simulate(path, f, t), f, horizon=math.inf)
+    assert not np.array_equal(ref.value, const.value)  # the schedule mattered
+    with pytest.raises(TypeError):
+        C.clearance_chunked(path, f, t, lead_sped=1.0)
 
 
 def test_chunk_arguments_are_checked():

@@ -30,8 +30,10 @@ Broad phase
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -671,23 +673,25 @@ def clearance_chunked(
     path: CompositePath,
     formation: Formation,
     t: ArrayLike,
-    lead_speed: float = 1.0,
-    s0: float = 0.0,
     *,
     horizon: float = DEFAULT_HORIZON,
     chunk: int | None = None,
+    **motion: Any,
 ) -> Clearance:
     """Simulate the formation and take its :func:`clearance`, a chunk of times at a time.
 
-    Equivalent to ``clearance(simulate(path, formation, t, lead_speed, s0), formation,
+    Equivalent to ``clearance(simulate(path, formation, t, **motion), formation,
     horizon=horizon)``, but only one chunk's :class:`~coilpath.kinematics.ChainState`
     exists at any moment, so the peak memory is bounded by the chunk, not by the run
     (the state of 10,000 bodies × 1,000 times alone is about 0.6 GB).
 
     Parameters
     ----------
-    path, formation, t, lead_speed, s0
+    path, formation, t
         The run, as in :func:`coilpath.kinematics.simulate`.
+    **motion
+        The lead's motion, keywords of :func:`coilpath.kinematics.simulate`
+        (``lead_speed``, ``s0``, ``schedule``); passed on to it for every chunk.
     horizon : float, default 0.5
         Saturation level (m), > 0, or ``inf``; see :func:`clearance`.
     chunk : int, optional
@@ -697,7 +701,9 @@ def clearance_chunked(
     Returns
     -------
     Clearance
-        The same as :func:`clearance` of the simulated states, bit for bit.
+        The same as :func:`clearance` of the simulated states: bit for bit at a
+        constant lead speed (tested); with a ``schedule``, to rounding (its positions
+        on a chunk may differ from the whole run's in the last bit).
 
     Examples
     --------
@@ -720,6 +726,7 @@ def clearance_chunked(
     if not isinstance(formation, Formation):
         raise InputError("formation", "a Formation", type(formation).__name__)
     t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
+    inspect.signature(simulate).bind(path, formation, t, **motion)  # an unknown keyword fails now, not in a chunk
     step = max(1, _KINEMATIC_HANDLE_TIMES // formation.n_handles) if chunk is None else check_int("chunk", chunk, 1)
     T = t.size
     # Only one chunk's state exists at a time; the time is all of them.
@@ -736,7 +743,7 @@ def clearance_chunked(
     value = np.empty(T)
     pair = np.empty((T, 2), dtype=np.intp)
     for k in range(0, T, step):
-        st = simulate(path, formation, t[k : k + step], lead_speed, s0)
+        st = simulate(path, formation, t[k : k + step], **motion)
         part = _clearance_batched(st.xy, formation, horizon, None)
         del st
         value[k : k + step], pair[k : k + step] = part.value, part.pair

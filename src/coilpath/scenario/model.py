@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import operator
 import re
 import warnings
 from typing import Annotated, Any, Literal
@@ -254,11 +255,20 @@ class _Window(_Model):
 
     @model_validator(mode="after")
     def _ordered(self):
-        if self.t_end < self.t_start:
-            raise ValueError(f"t_end must be >= t_start = {self.t_start:g} s, got {self.t_end:g} s")
+        _require_order(self, "t_end", ">=", "t_start", "s")
         if not math.isfinite(self.t_end - self.t_start):  # e.g. -1e308 … 1e308: no float can hold the length
             raise ValueError(f"the window t_end - t_start = {self.t_end:g} - ({self.t_start:g}) s overflows a float")
         return self
+
+
+_ORDER = {"<": operator.lt, ">": operator.gt, ">=": operator.ge}
+
+
+def _require_order(model: BaseModel, first: str, op: str, second: str, unit: str) -> None:
+    """Raise the one-line problem ``"<first> must be <op> <second> = …, got …"`` unless the two fields are in order."""
+    a, b = getattr(model, first), getattr(model, second)
+    if not _ORDER[op](a, b):
+        raise ValueError(f"{first} must be {op} {second} = {b:g} {unit}, got {a:g} {unit}")
 
 
 class TrajectoryStudy(_Window):
@@ -284,8 +294,7 @@ class MinPitchStudy(_Model):
 
     @model_validator(mode="after")
     def _range(self) -> MinPitchStudy:
-        if not self.pitch_lo < self.pitch_hi:
-            raise ValueError(f"pitch_lo must be < pitch_hi = {self.pitch_hi:g} m, got {self.pitch_lo:g} m")
+        _require_order(self, "pitch_lo", "<", "pitch_hi", "m")
         return self
 
 
@@ -334,8 +343,7 @@ class SpeedProfileStudy(_Model):
 
     @model_validator(mode="after")
     def _ordered(self) -> SpeedProfileStudy:
-        if not self.s_start < self.s_end:
-            raise ValueError(f"s_end must be > s_start = {self.s_start:g} m, got {self.s_end:g} m")
+        _require_order(self, "s_end", ">", "s_start", "m")
         return self
 
 
