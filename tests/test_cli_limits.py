@@ -109,8 +109,15 @@ def test_ten_million_bodies_are_counted_not_built(tmp_path):
         (["contact", "--pitch", "1e6"], "studies.first_contact.t_max"),
         (["trajectory", "--start", "-1e308"], "--start (studies.trajectory.t_start)"),
         (["turnaround", "--start", "-1e7"], "--start (studies.turnaround.t_start)"),
-        (["design", "--population", "100000000", "--workers", "1"], "--population: a GA of 100,000,000 designs"),
-        (["design", "--generations", "10000000", "--workers", "1"], "--generations: a GA of 1,000 designs"),
+        (
+            ["design", "--population", "10000000", "--workers", "1"],
+            "--population (design.population): a GA of 10,000,000",
+        ),
+        (["design", "--population", "100000000", "--workers", "1"], "--population (design.population): "),
+        (
+            ["design", "--generations", "10000000", "--workers", "1"],
+            "--generations (design.generations): a GA of 1,000",
+        ),
     ],
 )
 def test_runaway_flags_are_refused_fast(tmp_path, args, needle):

@@ -33,9 +33,10 @@ CONSTRAINT_PARAMS = set(inspect.signature(DesignConstraints).parameters)
 def test_every_mapped_parameter_is_a_parameter_of_the_study(name):
     params = set(inspect.signature(STUDY_FUNCTIONS[name]).parameters)
     mapped = set(STUDY_FIELDS[name])
-    if "constraints" in params:  # the designer: its constraints are one argument too
-        assert mapped - TURN_PARAMS == CONSTRAINT_PARAMS & mapped
-        assert set(study_arguments(Scenario(), name)) == {"turn", "constraints"}
+    if "constraints" in params:  # the designer: its constraints are one argument too, the GA's settings its own
+        rest = mapped - TURN_PARAMS - CONSTRAINT_PARAMS
+        assert mapped & CONSTRAINT_PARAMS and rest <= params
+        assert set(study_arguments(Scenario(), name)) == {"turn", "constraints"} | rest
     elif "turn" in params:  # the turn's fields build the one ``turn`` argument
         assert mapped & TURN_PARAMS and mapped - TURN_PARAMS <= params
         assert set(study_arguments(Scenario(), name)) == (mapped - TURN_PARAMS) | {"turn"}
@@ -101,3 +102,9 @@ def test_the_designer_gets_the_scenarios_constraints_and_names_their_fields():
     assert (c.speed_limit, c.lead_speed, c.clearance_margin) == (1.5, 0.8, 0.0)
     err = in_scenario_terms(InputError("speed_limit", "> 0 m/s", -1.0), "design")
     assert err.field == "limits.speed_limit"
+
+
+def test_the_designers_settings_come_from_the_design_table():
+    sc = Scenario().with_overrides({"design.population": 40, "design.objective": "speed", "design.seed": 7})
+    kw = study_arguments(sc, "design")
+    assert (kw["population"], kw["generations"], kw["objective"], kw["seed"]) == (40, 50, "speed", 7)

@@ -589,18 +589,22 @@ def view_cmd(
         webbrowser.open(page.resolve().as_uri())
 
 
+#: The scenario fields behind the design command's flags.
+_DESIGN_FLAGS = {f"--{k}": f"design.{k}" for k in ("population", "generations", "seed", "objective", "algorithm")}
+
+
 @app.command("design")
 def design_cmd(
     scenario: ScenarioArg = None,
-    population: Annotated[int, typer.Option(help="Individuals per generation, >= 2.")] = 1000,
-    generations: Annotated[int, typer.Option(help="Generations, >= 1.")] = 50,
-    seed: Annotated[int, typer.Option(help="Random seed: the same seed gives the same design, bit for bit.")] = 0,
+    population: Annotated[int | None, _opt("Individuals per generation, >= 2 (default 1000).")] = None,
+    generations: Annotated[int | None, _opt("Generations, >= 1 (default 50).")] = None,
+    seed: Annotated[int | None, _opt("Random seed: the same seed, the same design, bit for bit (default 0).")] = None,
     objective: Annotated[
-        str, typer.Option(help="length (minimise), speed (maximise admissible lead speed) or pareto.")
-    ] = "length",
+        str | None, _opt("length (minimise, the default), speed (maximise admissible lead speed) or pareto.")
+    ] = None,
     algorithm: Annotated[
-        str, typer.Option(help="paper (roulette wheel, elitism) or default (pymoo's GA / NSGA-II).")
-    ] = "paper",
+        str | None, _opt("paper (roulette wheel, elitism; the default) or default (pymoo's GA / NSGA-II).")
+    ] = None,
     scheduler: Annotated[
         str | None, typer.Option(help="Evaluate on the Dask scheduler at this address (e.g. tcp://127.0.0.1:8786).")
     ] = None,
@@ -625,14 +629,15 @@ def design_cmd(
     from .runner import in_scenario_terms, study_arguments, write_design
     from .turn.design import design_cost, design_turnaround
 
-    sc, given = _command_scenario(
-        scenario, _BUDGET_FLAGS, {"--max-memory": max_memory, "--max-seconds": max_seconds}, None
-    )
+    flags = {**_BUDGET_FLAGS, **_DESIGN_FLAGS}
+    values = {"--max-memory": max_memory, "--max-seconds": max_seconds, "--population": population}
+    values |= {"--generations": generations, "--seed": seed, "--objective": objective, "--algorithm": algorithm}
+    sc, given = _command_scenario(scenario, flags, values, None)
     formation = sc.build_formation()
-    try:
-        design_args = study_arguments(sc, "design")  # the space's S-curve and the constraints
+    try:  # the space's S-curve, the constraints and the GA's settings, all from the scenario
+        design_args = study_arguments(sc, "design")
     except CoilpathError as e:
-        raise in_scenario_terms(e, "design") from None
+        raise _in_flag_terms(in_scenario_terms(e, "design"), flags, given) from None
     if workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     budget = sc.budget_limits()
@@ -643,9 +648,9 @@ def design_cmd(
     try:  # the cost before a cluster starts or anything is written
         with limit(**budget):
             n_par = (workers or os.cpu_count() or 1) if dask and scheduler is None else 1
-            require(design_cost(formation, population=population, generations=generations, workers=n_par))
+            require(design_cost(formation, **design_args, workers=n_par))
     except BudgetError as e:
-        raise _in_flag_terms(e, _BUDGET_FLAGS, given).with_field(f"--{e.field}") from None
+        raise _in_flag_terms(e.with_field(f"design.{e.field}"), flags, given) from None
     target = output.check_output(out_dir)
 
     from .parallel import WorkersLost, dask_pool
@@ -664,11 +669,6 @@ def design_cmd(
             res = design_turnaround(
                 formation,
                 **design_args,
-                objective=objective,
-                algorithm=algorithm,
-                population=population,
-                generations=generations,
-                seed=seed,
                 callback=callback,
                 map_fn=None if dpool is None else dpool.map,
             )

@@ -146,6 +146,7 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "entry_radius": "turn.entry_radius",
         "speed_limit": "limits.speed_limit",
         "lead_speed": "motion.lead_speed",
+        **{p: f"design.{p}" for p in ("objective", "algorithm", "population", "generations", "seed")},
     },
     "speed_profile": {
         "pitch": "turn.pitch",
@@ -216,6 +217,7 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "uncertainty.seed": sc.uncertainty.seed,
         "uncertainty.probability_bound": sc.uncertainty.probability_bound,
         "safety.margin": sc.safety.margin,
+        **{f"design.{k}": v for k, v in sc.design.model_dump().items()},
     }
     kwargs = {param: values[field] for param, field in STUDY_FIELDS[name].items()}
     if name in _TURN_STUDIES:

@@ -243,6 +243,20 @@ class UncertaintySpec(_Model):
     seed: Annotated[int, Field(ge=0)] = 0
 
 
+class DesignSpec(_Model):
+    """The genetic turn designer (`coilpath design`): its objective, operators and size."""
+
+    objective: Literal["length", "speed", "pareto"] = Field(
+        "length", description="minimise the turn length, maximise the admissible lead speed, or both"
+    )
+    algorithm: Literal["paper", "default"] = Field(
+        "paper", description="the paper's GA (roulette wheel, elitism) or pymoo's (GA / NSGA-II)"
+    )
+    population: Annotated[int, Field(ge=2, le=10_000_000)] = 1000
+    generations: Annotated[int, Field(ge=1, le=10_000_000)] = 50
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
 class SafetySpec(_Model):
     margin: NonNegFloat = Field(0.0, description="smallest clearance between bodies that counts as safe (m)")
 
@@ -506,6 +520,7 @@ class Scenario(_Model):
     limits: LimitsSpec = LimitsSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     safety: SafetySpec = SafetySpec()
+    design: DesignSpec = DesignSpec()
     studies: StudiesSpec = StudiesSpec()
     outputs: OutputsSpec = OutputsSpec()
     budget: BudgetSpec = BudgetSpec()
