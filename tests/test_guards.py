@@ -335,10 +335,7 @@ def _cases():
     for fn in (S.max_lead_speed, S.max_lead_speed_cost):
         n = fn.__name__
         add(f"{n}-speed_limit-zero", lambda fn=fn: fn(speed_limit=0.0), "speed_limit")
-        add(f"{n}-xtol-zero", lambda fn=fn: fn(xtol=0.0), "xtol")
-        add(f"{n}-n_candidates-zero", lambda fn=fn: fn(n_candidates=0), "n_candidates")
-        add(f"{n}-n_candidates-bool", lambda fn=fn: fn(n_candidates=True), "n_candidates")
-        add(f"{n}-scan_step-inf", lambda fn=fn: fn(scan_step=INF), "scan_step")
+        add(f"{n}-search-tuple", lambda fn=fn: fn(search=(0.25, 4, 1e-9)), "search")
         add(f"{n}-margin-huge", lambda fn=fn: fn(margin=1e300), "margin")
     for fn in (S.turn_clearance, S.turn_clearance_cost):
         n = fn.__name__
@@ -358,7 +355,12 @@ def _cases():
     add("place_on_turn-s_lead-empty", lambda: trv.place_on_turn(TP, F, []), "s_lead")
     add("place_on_turn-s_lead-nan", lambda: trv.place_on_turn(TP, F, [NAN]), "s_lead")
     add("peak_speed_ratio-window", lambda: trv.peak_speed_ratio(TP, F, 1.0, 0.0), "s_b")
-    add("peak_speed_ratio-xtol", lambda: trv.peak_speed_ratio(TP, F, 0.0, 1.0, xtol=-1.0), "xtol")
+    add("peak_speed_ratio-search", lambda: trv.peak_speed_ratio(TP, F, 0.0, 1.0, {"xtol": 1e-9}), "search")
+    add("PeakSearch-xtol", lambda: trv.PeakSearch(xtol=-1.0), "xtol")
+    add("PeakSearch-xtol-zero", lambda: trv.PeakSearch(xtol=0.0), "xtol")
+    add("PeakSearch-n_candidates-zero", lambda: trv.PeakSearch(n_candidates=0), "n_candidates")
+    add("PeakSearch-n_candidates-bool", lambda: trv.PeakSearch(n_candidates=True), "n_candidates")
+    add("PeakSearch-step-inf", lambda: trv.PeakSearch(step=INF), "step")
     add("turn_paths-turn", lambda: trv.turn_paths(None, 10.0, 10.0), "turn")
     # -- cost helpers ------------------------------------------------------------------------
     add("placement_cost-nan", lambda: kin.placement_cost(NAN, 3), "n_times")

@@ -14,6 +14,7 @@ from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
 from coilpath.studies.min_pitch import time_to_radius
 from coilpath.studies.turn_clearance import DEFAULT_ENTRY_RADII
+from coilpath.turn.traversal import PeakSearch
 
 # (study, its cost function, extra arguments a study needs beyond its defaults)
 STATE = S.trajectory(t_end=10.0).state
@@ -100,7 +101,7 @@ def test_fields_name_what_to_change():
     assert S.min_pitch_cost(pitch_hi=100.0).field == "pitch_hi"
     assert S.turn_motion_cost(dt=1e-4).field == "dt"
     assert S.turn_motion_cost(t_start=-1e6).field == "t_start"
-    assert S.max_lead_speed_cost(scan_step=1e-5).field == "scan_step"
+    assert S.max_lead_speed_cost(search=PeakSearch(step=1e-5)).field == "search.step"
     assert S.turn_clearance_cost(scan_step=1e-5).field == "scan_step"
     assert S.collision_probability_peak_cost(301, None, 0.01, n_samples=10**8).field == "n_samples"
 

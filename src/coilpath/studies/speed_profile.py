@@ -644,7 +644,7 @@ def speed_profile(
     require(plan.cost)
     paths = turn_paths(plan.turn, plan.before, plan.after)
     s_a, s_b = plan.window
-    peak, _, _ = peak_speed_ratio(paths, plan.formation, s_a, s_b, step=0.25, n_candidates=4, xtol=1e-9)
+    peak, _, _ = peak_speed_ratio(paths, plan.formation, s_a, s_b)  # as max_lead_speed: the default PeakSearch
     return time_optimal_profile(paths, plan.formation, s_a, s_b, peak_ratio=float(peak), **kw)
 
 

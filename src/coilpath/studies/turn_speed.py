@@ -36,8 +36,9 @@ from ..kinematics import (
 from ..turn.geometry import Turnaround, check_turn
 from ..turn.traversal import (
     ENVELOPE_CHUNK,
-    MAX_CANDIDATES,
+    PeakSearch,
     TurnPaths,
+    check_search,
     check_traversal_resolution,
     handles_within,
     peak_speed_ratio,
@@ -123,13 +124,14 @@ class _SpeedPlan:
     turn: Turnaround
     limit: float
     margin: float
-    step: float
+    search: PeakSearch
     n_profile: int
     cost: Cost
 
 
-def _speed_scan_cost(formation, turn, margin, step, n_candidates, xtol, field_step) -> Cost:
+def _speed_scan_cost(formation, turn, margin, search: PeakSearch) -> Cost:
     """Placements of :func:`peak_speed_ratio` over the traversal window: coarse scan and refinement."""
+    step, n_candidates, xtol = search.step, search.n_candidates, search.xtol
     s_a, s_b = traversal_estimate(formation, turn.s_exit, margin)
     with np.errstate(over="ignore", invalid="ignore"):
         n_grid = max(3.0, float(np.ceil((s_b - s_a) / step)) + 1.0)
@@ -143,10 +145,8 @@ def _speed_scan_cost(formation, turn, margin, step, n_candidates, xtol, field_st
     H = formation.n_handles
     field = blame(
         formation=H / 224.0,
-        **{field_step: 0.25 / step},
+        **{"search.step": 0.25 / step, "search.xtol": iters / 8.0, "search.n_candidates": n_candidates / 4.0},
         margin=margin / 5.0,
-        xtol=iters / 8.0,
-        n_candidates=n_candidates / 4.0,
     )
     return Cost(
         bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * max(per_chunk, 33.0 * float(front[-1])),
@@ -169,19 +169,17 @@ def _profile_cost(scan: Cost, n_profile: int, n_handles: int) -> Cost:
     )
 
 
-def _max_speed_plan(formation, turn, speed_limit, margin, scan_step, n_candidates, xtol, n_profile):
+def _max_speed_plan(formation, turn, speed_limit, margin, search, n_profile):
     formation = check_formation(formation)
     limit = check_positive("speed_limit", speed_limit, "m/s")
     margin = check_positive("margin", margin, "m")
-    step = check_positive("scan_step", scan_step, "m")
-    n_cand = check_int("n_candidates", n_candidates, 1, MAX_CANDIDATES)
-    xtol = check_positive("xtol", xtol, "m")
+    search = check_search(search)
     n_profile = check_int("n_profile", n_profile, 0, _MAX_PROFILE)
     turn = check_turn(turn, link=formation.longest_link)
     check_traversal_resolution(formation, turn, margin)
-    cost = _speed_scan_cost(formation, turn, margin, step, n_cand, xtol, "scan_step")
+    cost = _speed_scan_cost(formation, turn, margin, search)
     cost = _profile_cost(cost, n_profile, formation.n_handles)
-    return _SpeedPlan(formation, turn, limit, margin, step, n_profile, cost)
+    return _SpeedPlan(formation, turn, limit, margin, search, n_profile, cost)
 
 
 def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaround, s_a: float, s_b: float, n: int):
@@ -200,9 +198,7 @@ def max_lead_speed(
     turn: Turnaround | None = None,
     speed_limit: float = 2.0,
     margin: float = 5.0,
-    scan_step: float = 0.25,
-    n_candidates: int = 4,
-    xtol: float = 1e-9,
+    search: PeakSearch | None = None,
     n_profile: int = 1200,
 ) -> MaxLeadSpeedResult:
     """Largest constant lead speed for which no handle exceeds ``speed_limit`` in the turn.
@@ -210,8 +206,8 @@ def max_lead_speed(
     Every speed is the lead speed times a ratio that depends only on the lead's arc
     position, so the answer is ``speed_limit / peak_ratio`` with the peak taken over
     all handles and the traversal window (module notes). The peak is found by a
-    coarse scan of lead positions (``scan_step``), then each of the best
-    ``n_candidates`` local maxima of the envelope ``max_k ratio_k`` is refined on the
+    coarse scan of lead positions (``search.step``), then each of the best
+    ``search.n_candidates`` local maxima of the envelope ``max_k ratio_k`` is refined on the
     bracket of ±1 scan step around it by vectorised bracket shrinking (33 points
     per placement call, the bracket shrinks 16× per call) on the envelope of the
     handles up to the last one within 5 % of the envelope there — the peak may
@@ -232,12 +228,9 @@ def max_lead_speed(
         Largest admissible handle speed (m/s), > 0.
     margin : float, default 5
         Window margin before the entry and past the exit (m), > 0.
-    scan_step : float, default 0.25
-        Coarse-scan spacing of lead positions (m), > 0.
-    n_candidates : int, default 4
-        Local maxima refined.
-    xtol : float, default 1e-9
-        Absolute tolerance on the lead position of the peak (m).
+    search : PeakSearch, optional
+        The scan spacing (0.25 m), local maxima refined (4) and tolerance on the lead
+        position of the peak (1e-9 m): :class:`~coilpath.turn.traversal.PeakSearch`.
     n_profile : int, default 1200
         Lead positions of the speed-ratio profile kept in the result (``profile_s``,
         ``profile_ratio``: every handle at each); 0 for none (a sweep needs none).
@@ -258,11 +251,11 @@ def max_lead_speed(
     >>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle  # the peak is in the first links
     (1.246266, 1.604793, 3)
     """
-    plan = _max_speed_plan(formation, turn, speed_limit, margin, scan_step, n_candidates, xtol, n_profile)
+    plan = _max_speed_plan(formation, turn, speed_limit, margin, search, n_profile)
     require(plan.cost)
-    formation, turn, limit, margin, step = plan.formation, plan.turn, plan.limit, plan.margin, plan.step
+    formation, turn, limit, margin = plan.formation, plan.turn, plan.limit, plan.margin
     paths, s_a, s_b = traversal(turn, formation, margin)
-    peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, step=step, n_candidates=n_candidates, xtol=xtol)
+    peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, plan.search)
     profile_s, profile_ratio = _speed_ratio_profile(paths, formation, turn, s_a, s_b, plan.n_profile)
     return MaxLeadSpeedResult(
         speed_mps=limit / peak,
@@ -285,7 +278,7 @@ def max_lead_speed_cost(*args, **kwargs) -> Cost:
     The same validation (and errors) as :func:`max_lead_speed`. The estimate counts
     the handle placements of the coarse scan (only the handles that may be past the
     entry, per 80 m chunk of lead positions) and of the refinement (33 points per
-    bracket shrink of 16×, ``n_candidates`` brackets) and of the ``n_profile`` lead
+    bracket shrink of 16×, ``search.n_candidates`` brackets) and of the ``n_profile`` lead
     positions of the profile at the measured placement throughput.
 
     Examples

@@ -56,11 +56,13 @@ __all__ = [
     "MAX_CANDIDATES",
     "ClearanceFn",
     "ClearanceScan",
+    "PeakSearch",
     "TurnCurve",
     "TurnPaths",
     "chain_extent",
     "chain_extent_estimate",
     "check_path_resolution",
+    "check_search",
     "check_traversal_resolution",
     "clearance_scan",
     "default_clearance",
@@ -478,21 +480,64 @@ def _zoom_max(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, xtol:
     return float(xs[j]), float(v[j])
 
 
+@dataclass(frozen=True)
+class PeakSearch:
+    """How :func:`peak_speed_ratio` finds the peak of the speed-ratio envelope: a scan, then brackets.
+
+    One object for the maximum-lead-speed study and the designer's exact verification,
+    which search the same way.
+
+    Parameters
+    ----------
+    step : float, default 0.25
+        Coarse-scan spacing of lead positions (m), > 0.
+    n_candidates : int, default 4
+        Local maxima of the envelope refined, 1 … :data:`MAX_CANDIDATES`.
+    xtol : float, default 1e-9
+        Tolerance on the lead position of the peak (m), > 0.
+
+    Examples
+    --------
+    >>> PeakSearch(step=0.5).n_candidates
+    4
+    >>> PeakSearch(xtol=0.0)
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: xtol = 0.0 is out of range: allowed > 0 m
+    """
+
+    step: float = 0.25
+    n_candidates: int = 4
+    xtol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "step", check_positive("step", self.step, "m"))
+        object.__setattr__(self, "n_candidates", check_int("n_candidates", self.n_candidates, 1, MAX_CANDIDATES))
+        object.__setattr__(self, "xtol", check_positive("xtol", self.xtol, "m"))
+
+
+def check_search(search: PeakSearch | None) -> PeakSearch:
+    """``search`` if it is a :class:`PeakSearch`; the default search for ``None``."""
+    if search is None:
+        return PeakSearch()
+    if not isinstance(search, PeakSearch):
+        raise InputError("search", "a PeakSearch (coilpath.turn.traversal)", type(search).__name__)
+    return search
+
+
 def peak_speed_ratio(
     paths: TurnPaths,
     formation: Formation | None,
     s_a: float,
     s_b: float,
-    *,
-    step: float = 0.25,
-    n_candidates: int = 4,
-    xtol: float = 1e-9,
+    search: PeakSearch | None = None,
 ) -> tuple[float, float, int]:
     """Largest speed ratio ``max_k v_k / v_lead`` for lead positions in ``[s_a, s_b]``.
 
-    Coarse scan of the envelope over all handles every ``step`` m of lead travel, then
-    bracket shrinking on the envelope around the ``n_candidates`` best local maxima (the
-    peak may switch handles inside a bracket), to ``xtol`` in lead position.
+    Coarse scan of the envelope over all handles every ``search.step`` m of lead travel,
+    then bracket shrinking on the envelope around the ``search.n_candidates`` best local
+    maxima (the peak may switch handles inside a bracket), to ``search.xtol`` in lead
+    position (:class:`PeakSearch`; its defaults when ``None``).
 
     Returns
     -------
@@ -512,9 +557,9 @@ def peak_speed_ratio(
     >>> round(peak, 6), round(at, 6), handle
     (1.074291, 13.936284, 4)
     """
-    paths, formation, s_a, s_b, step = _check_scan(paths, formation, s_a, s_b, step)
-    n_candidates = check_int("n_candidates", n_candidates, 1, MAX_CANDIDATES)
-    xtol = check_positive("xtol", xtol, "m")
+    search = check_search(search)
+    paths, formation, s_a, s_b, step = _check_scan(paths, formation, s_a, s_b, search.step)
+    n_candidates, xtol = search.n_candidates, search.xtol
     n = max(3, math.ceil((s_b - s_a) / step) + 1)
     grid = np.linspace(s_a, s_b, n)
     env, _ = _envelope(paths, formation, grid)

@@ -20,7 +20,7 @@ from ...checks import check_positive
 from ...errors import InputError
 from ...formation import Formation, bench_dragon
 from ...kinematics import place_chain
-from ..traversal import clearance_scan, peak_speed_ratio, traversal
+from ..traversal import PeakSearch, clearance_scan, peak_speed_ratio, traversal
 from .constraints import DesignConstraints, check_constraints
 from .genes import Design
 
@@ -133,8 +133,7 @@ def verify_design(
     *,
     margin: float = 5.0,
     scan_step: float = 0.1,
-    speed_scan_step: float = 0.25,
-    n_candidates: int = 4,
+    speed_search: PeakSearch | None = None,
 ) -> DesignEvaluation:
     """Evaluate a design exactly, as :mod:`coilpath.studies.turn` evaluates the S-curve.
 
@@ -142,8 +141,8 @@ def verify_design(
     Traversal: the lead from ``margin`` m before the entry until the last handle is
     ``margin`` m past the exit (:func:`~coilpath.turn.traversal.traversal`). Speed:
     :func:`~coilpath.turn.traversal.peak_speed_ratio`, a scan of the envelope
-    ``max_k v_k/v_lead`` every ``speed_scan_step`` m (front handles only, Vogt), best
-    local maxima refined to 1e-9 m. Clearance:
+    ``max_k v_k/v_lead`` (front handles only, Vogt), its best local maxima refined, as
+    the maximum-lead-speed study searches it (``speed_search``). Clearance:
     :func:`~coilpath.turn.traversal.clearance_scan` with the exact SAT clearance of
     :mod:`coilpath.collision` on every ``scan_step`` m of lead travel, three lowest
     minima refined by Brent. Costs ~2 s for the default formation.
@@ -160,10 +159,9 @@ def verify_design(
         Window margin (m), > 0.
     scan_step : float, default 0.1
         Lead-position spacing of the clearance scan (m), > 0.
-    speed_scan_step : float, default 0.25
-        Lead-position spacing of the speed scan (m), > 0.
-    n_candidates : int, default 4
-        Local maxima of the speed envelope refined.
+    speed_search : PeakSearch, optional
+        How the speed envelope's peak is searched; default
+        :class:`~coilpath.turn.traversal.PeakSearch` (0.25 m scan, 4 maxima, 1e-9 m).
 
     Returns
     -------
@@ -185,9 +183,7 @@ def verify_design(
     scan_step = check_positive("scan_step", scan_step, "m")
     paths, s_a, s_b = traversal(design, formation, margin)
     # Speed envelope and clearance, exactly as max_lead_speed and turn_clearance.
-    peak, best_x, handle = peak_speed_ratio(
-        paths, formation, s_a, s_b, step=speed_scan_step, n_candidates=n_candidates, xtol=1e-9
-    )
+    peak, best_x, handle = peak_speed_ratio(paths, formation, s_a, s_b, speed_search)
     c = clearance_scan(paths, formation, s_a, s_b, step=scan_step)
     xy, speed, path_xy = _tightest(design, formation, c.at_lead_s)
     return DesignEvaluation(
