@@ -15,12 +15,10 @@ from coilpath.turn.traversal import (
     chain_extent,
     chain_extent_estimate,
     clearance_scan,
-    handles_within,
     peak_speed_ratio,
     place_on_turn,
     speed_profile,
     traversal,
-    traversal_estimate,
     traversal_legs,
     traversal_window,
     turn_paths,
@@ -83,9 +81,6 @@ def test_traversal_window_puts_the_tail_at_the_margin(turn):
         assert float(st.s[0, -1]) == pytest.approx(turn.s_exit + margin, abs=1e-9)
         assert st.segment[0, -1] == 3  # every handle on the out-spiral
         assert traversal_window(paths, SHORT, margin) == (s_a, s_b)
-        # The estimate brackets the window from the right without placing anything.
-        e_a, e_b = traversal_estimate(SHORT, turn.s_exit, margin)
-        assert e_a == s_a and s_b < e_b < s_b + 0.1 * SHORT.total_link_length
         before, after = traversal_legs(SHORT, margin)
         assert paths.path.s_min == pytest.approx(-before, abs=1e-9)
         assert paths.path.s_max == pytest.approx(turn.s_exit + after, abs=1e-9)
@@ -95,14 +90,6 @@ def test_chain_extents_agree():
     for f in (SHORT, bench_dragon(), Formation.from_runs([(1, 3.41, 0.3, 0.275), (5000, 2.2, 0.3, 0.275)])):
         assert chain_extent_estimate(f) == pytest.approx(chain_extent(f), rel=1e-12)
         assert chain_extent(f) > f.total_link_length
-
-
-def test_handles_within_counts_the_front():
-    f = bench_dragon()
-    cum = np.concatenate(([0.0], np.cumsum(f.links)))  # links in front of every handle
-    for reach in (0.0, 1.0, 2.86, 10.0, 80.0, 1e4):
-        expected = min(int(np.sum(cum <= reach)) + 1, f.n_handles)  # those handles and the next
-        assert handles_within(f, [reach])[0] == expected, reach
 
 
 def test_peak_speed_ratio_bounds_a_fine_scan(turn):

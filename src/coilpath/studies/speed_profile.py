@@ -59,10 +59,10 @@ from ..kinematics import (
 from ..paths import CompositePath
 from ..topp import METHODS, time_optimal
 from ..turn.geometry import Turnaround, check_turn
+from ..turn.sizing import check_path_resolution
 from ..turn.traversal import (
     TurnPaths,
     chain_extent,
-    check_path_resolution,
     peak_speed_ratio,
     place_on_turn,
     turn_paths,

@@ -36,10 +36,10 @@ from ..formation import Formation
 from ..kinematics import ChainState, placement_cost, time_grid, time_grid_size
 from ..paths import CompositePath
 from ..turn.geometry import Turnaround, check_turn, s_curve
+from ..turn.sizing import check_path_resolution
 from ..turn.traversal import (
     chain_extent,
     chain_extent_estimate,
-    check_path_resolution,
     place_on_turn,
     turn_paths,
 )

@@ -28,15 +28,14 @@ from ..errors import InputError
 from ..formation import Formation
 from ..kinematics import format_count, placement_cost
 from ..turn.geometry import Turnaround, check_turn, minimum_turn_radius, s_curve
+from ..turn.sizing import check_traversal_resolution, traversal_estimate
 from ..turn.traversal import (
     CLEARANCE_HORIZON,
     MAX_CANDIDATES,
     ClearanceFn,
-    check_traversal_resolution,
     clearance_scan,
     default_clearance,
     traversal,
-    traversal_estimate,
 )
 from .trajectory import blame, check_formation
 

@@ -34,17 +34,15 @@ from ..kinematics import (
     placement_cost,
 )
 from ..turn.geometry import Turnaround, check_turn
+from ..turn.sizing import check_traversal_resolution, handles_within, traversal_estimate
 from ..turn.traversal import (
     ENVELOPE_CHUNK,
     PeakSearch,
     TurnPaths,
     check_search,
-    check_traversal_resolution,
-    handles_within,
     peak_speed_ratio,
     speed_profile,
     traversal,
-    traversal_estimate,
 )
 from .trajectory import blame, check_formation
 

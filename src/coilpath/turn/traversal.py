@@ -19,8 +19,8 @@ Conventions
   ratio that depends only on the lead's arc position.
 
 The studies of :mod:`coilpath.studies.turn` and the designer's exact verification
-(:func:`coilpath.turn.design.verify_design`) both run on these functions, and the
-studies size their work with the cost helpers at the end of this module.
+(:func:`coilpath.turn.design.verify_design`) both run on these functions; the studies
+size their work beforehand with :mod:`coilpath.turn.sizing`.
 
 Examples
 --------
@@ -46,8 +46,8 @@ from scipy.optimize import minimize_scalar
 from ..checks import check_array, check_finite, check_int, check_positive
 from ..errors import CoilpathError, InputError
 from ..formation import Formation, bench_dragon
-from ..kinematics import RESOLUTION_FRACTION, ChainState, place_chain
-from ..paths import CompositePath, spiral_resolution
+from ..kinematics import ChainState, place_chain
+from ..paths import CompositePath
 from .geometry import Turnaround, turnaround_path
 
 __all__ = [
@@ -61,17 +61,13 @@ __all__ = [
     "TurnPaths",
     "chain_extent",
     "chain_extent_estimate",
-    "check_path_resolution",
     "check_search",
-    "check_traversal_resolution",
     "clearance_scan",
     "default_clearance",
-    "handles_within",
     "peak_speed_ratio",
     "place_on_turn",
     "speed_profile",
     "traversal",
-    "traversal_estimate",
     "traversal_legs",
     "traversal_window",
     "turn_paths",
@@ -709,106 +705,3 @@ def clearance_scan(
     c = fn(place_on_turn(paths, formation, [best_x]), formation)
     pair = tuple(int(v) for v in np.asarray(c.pair)[0])
     return ClearanceScan(best_v, best_x, pair, min_ratio)
-
-
-# ---------------------------------------------------------------------------
-# Sizes without placing anything (the studies' cost estimates and checks)
-# ---------------------------------------------------------------------------
-
-
-def traversal_estimate(formation: Formation, s_exit: float, margin: float) -> tuple[float, float]:
-    """The lead window ``[s_a, s_b]`` of :func:`traversal`, estimated from the runs without placing anything.
-
-    Examples
-    --------
-    >>> from coilpath.formation import Formation
-    >>> s_a, s_b = traversal_estimate(Formation.uniform(4, 2.0, 0.3, 0.275), 13.6, 5.0)
-    >>> s_a, round(s_b, 6)
-    (-5.0, 24.69)
-    """
-    total = float(np.sum(formation.run_counts * formation.run_links))
-    return -margin, s_exit + margin + 1.05 * total
-
-
-def handles_within(formation: Formation, reach: ArrayLike) -> np.ndarray:
-    """Handles of the chain's front down to ``reach`` m of links behind the lead, from the runs.
-
-    Every handle whose links in front of it add up to at most ``reach``, and the next
-    one (the rear handle of the link that crosses ``reach``): the handles a placement
-    of a front reaching that far must include.
-
-    Parameters
-    ----------
-    formation : Formation
-    reach : array_like, shape (n,)
-        Arc lengths behind the lead (m).
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        Counts of handles (floats), at most ``formation.n_handles``.
-
-    Examples
-    --------
-    >>> from coilpath.formation import Formation
-    >>> handles_within(Formation.uniform(4, 2.0, 0.3, 0.275), [0.0, 1.5, 3.0, 100.0]).tolist()
-    [2.0, 3.0, 4.0, 5.0]
-    """
-    counts, links = formation.run_counts.astype(float), formation.run_links
-    ends = np.cumsum(counts * links)  # arc of chain behind the lead at each run's end
-    starts = ends - counts * links
-    r = np.maximum(np.asarray(reach, dtype=float), 0.0)[:, None]
-    inside = np.clip(np.floor((r - starts[None, :]) / links[None, :]) + 1.0, 0.0, counts[None, :])
-    return np.minimum(1.0 + inside.sum(axis=1), formation.n_handles)
-
-
-def check_path_resolution(formation: Formation, turn: Turnaround, extent: float, field: str, value: Any) -> None:
-    """Refuse a turn path ``extent`` m of spiral long whose far end float precision cannot resolve.
-
-    The far end of a spiral ``extent`` metres of arc beyond the entry is at
-    ``S(φ) ≈ S(θ_entry) + extent`` with ``S ≈ bφ²/2``; one ulp there (in angle, arc
-    length and position, :func:`coilpath.paths.spiral_resolution`) must be at most
-    :data:`~coilpath.kinematics.RESOLUTION_FRACTION` of the shortest link.
-
-    Raises
-    ------
-    InputError
-        Naming ``field`` (the parameter that makes the path long) and ``value``.
-
-    Examples
-    --------
-    >>> from coilpath.formation import Formation
-    >>> from coilpath.turn.geometry import s_curve
-    >>> f = Formation.uniform(4, 2.0, 0.3, 0.275)
-    >>> check_path_resolution(f, s_curve(1.7), 100.0, "margin", 5.0)  # fine: no error
-    >>> check_path_resolution(f, s_curve(1.7), 1e15, "margin", 1e15)  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    coilpath.errors.InputError: margin = ... is out of range: allowed a window whose path float precision ...
-    """
-    b = turn.pitch / (2.0 * math.pi)
-    far = math.sqrt(2.0 * (0.5 * b * turn.theta_entry**2 + extent + 1.0) / b) + turn.theta_entry
-    res = spiral_resolution(turn.pitch, far) if math.isfinite(far) else math.inf
-    L = formation.shortest_link
-    if not res <= RESOLUTION_FRACTION * L:
-        raise InputError(
-            field,
-            f"a window whose path float precision can resolve: {extent:.3g} m of spiral beyond the turn is "
-            f"resolved only to {res:.3g} m, over {RESOLUTION_FRACTION:g} of the {L:g} m link",
-            value,
-        )
-
-
-def check_traversal_resolution(formation: Formation, turn: Turnaround, margin: float) -> None:
-    """:func:`check_path_resolution` of a traversal's paths, naming the margin or the formation (the longer).
-
-    Examples
-    --------
-    >>> from coilpath.formation import Formation
-    >>> from coilpath.turn.geometry import s_curve
-    >>> check_traversal_resolution(Formation.uniform(4, 2.0, 0.3, 0.275), s_curve(1.7), 5.0)  # fine: no error
-    """
-    s_a, s_b = traversal_estimate(formation, turn.s_exit, margin)
-    chain = chain_extent_estimate(formation)
-    field, value = ("formation", f"{formation.n_bodies:,} bodies") if chain > margin else ("margin", margin)
-    check_path_resolution(formation, turn, max(-s_a, s_b) + chain + 10.0, field, value)
