@@ -426,6 +426,11 @@ def test_sweep_command_errors(tmp_path, monkeypatch, capsys):
     bad.write_text('[sweep]\ngrid."turn.radiu" = [4.5]\n', encoding="utf-8")
     assert main(["sweep", str(bad)]) == 2
     assert "unknown parameter 'turn.radiu'" in capsys.readouterr().err
+    t0 = time.monotonic()  # a mistyped worker count starts no processes
+    assert main(["sweep", str(sweep), "--workers", "99999", "--quiet", "--out", str(tmp_path / "o")]) == 2
+    assert time.monotonic() - t0 < 5
+    _one_error_line(capsys.readouterr().err, "--workers = 99999 is out of range: allowed an integer from 1 to")
+    assert not (tmp_path / "o").exists()
 
 
 def test_sweep_command_writes_table_and_heatmap(tmp_path, capsys):

@@ -118,6 +118,7 @@ def test_ten_million_bodies_are_counted_not_built(tmp_path):
             ["design", "--generations", "10000000", "--workers", "1"],
             "--generations (design.generations): a GA of 1,000",
         ),
+        (["design", "--workers", "99999"], "--workers = 99999 is out of range: allowed an integer from 1 to"),
     ],
 )
 def test_runaway_flags_are_refused_fast(tmp_path, args, needle):

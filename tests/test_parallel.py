@@ -187,6 +187,7 @@ def test_rerun_on_an_existing_cluster_gives_the_same_table(small, cluster_addres
 def test_tasks_that_kill_their_worker_are_lost_not_rows_of_errors():
     """A task whose worker dies (KilledWorker once Dask gives up on it) is lost: WorkersLost, never a silent row."""
     import dask
+    import distributed  # noqa: F401  (its config defaults first: leaving dask.config.set would drop them otherwise)
 
     # Dask reschedules a task whose worker died up to allowed-failures times; 0 makes the first death final.
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}), pytest.raises(WorkersLost) as exc:
@@ -582,6 +583,7 @@ def test_an_unresolvable_host_is_named(capfd, tmp_path):
 def test_design_with_lost_workers_exits_3_with_one_line(monkeypatch, capfd, tmp_path):
     """The designer's population chunks on a real LocalCluster whose worker dies: one line, exit 3, nothing written."""
     import dask
+    import distributed  # noqa: F401  (its config defaults first: leaving dask.config.set would drop them otherwise)
 
     from coilpath import cli
     from coilpath.turn import design
@@ -622,3 +624,12 @@ def test_design_without_dask_evaluates_in_this_process(monkeypatch, capfd, tmp_p
     assert capfd.readouterr().err == "coilpath: error: stop here\n"
     assert cli.main(["design", "--quiet", "--out", out, "--scheduler", "tcp://127.0.0.1:1"]) == 2  # Dask needed
     assert capfd.readouterr().err == f"coilpath: error: {DASK_HINT}\n"
+
+
+def test_a_local_cluster_of_too_many_workers_is_refused_before_it_starts():
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(InputError) as err:
+        map_chunks(abs, [1], n_workers=10**5)
+    assert err.value.field == "n_workers" and time.perf_counter() - t0 < 2.0  # nothing was started

@@ -34,19 +34,23 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from .errors import CoilpathError
+from .errors import CoilpathError, InputError
 
 __all__ = [
     "DEFAULT_MAX_SECONDS",
     "LONG_MAX_SECONDS",
+    "WORKER_BYTES",
+    "WORKER_SECONDS",
     "Budget",
     "BudgetError",
     "Cost",
     "arguments",
+    "check_workers",
     "current",
     "default_max_bytes",
     "format_bytes",
     "limit",
+    "machine_cores",
     "require",
     "same_parameters",
 ]
@@ -247,6 +251,52 @@ def require(cost: Cost, field: str | None = None) -> None:
     b = current()
     if not (cost.bytes <= b.max_bytes and cost.seconds <= b.max_seconds):
         raise BudgetError(field or cost.field or "budget", cost, b)
+
+
+# --- worker processes ---------------------------------------------------------------------------
+
+#: Memory of one local worker process (bytes): measured 161 MiB resident for a Dask worker that has
+#: imported the designer's fast evaluation (2026-12-15, this 2-core machine), with slack.
+WORKER_BYTES = 200.0 * 2**20
+#: Start-up time of one local worker process (s): 2 Dask workers started in 0.45 s.
+WORKER_SECONDS = 0.25
+
+
+def machine_cores() -> int:
+    """The cores this process may run on (its CPU affinity; the CPU count elsewhere), >= 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_workers(n: Any, field: str = "workers") -> int:
+    """``n`` worker processes to start on this machine, checked: 1 … 4 × its cores, and their memory fits.
+
+    More processes than that only compete for the same cores; a mistyped count must not
+    start thousands of them.
+
+    Raises
+    ------
+    coilpath.errors.InputError
+        ``n`` is not an integer from 1 to 4 × :func:`machine_cores` (naming ``field``).
+    BudgetError
+        Their memory (:data:`WORKER_BYTES` each) does not fit the budget in force.
+
+    Examples
+    --------
+    >>> check_workers(1)
+    1
+    >>> check_workers(10**5)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: workers = 100000 is out of range: allowed an integer from 1 to ...
+    """
+    top = 4 * machine_cores()
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= top:
+        raise InputError(field, f"an integer from 1 to {top} (4 × this machine's {machine_cores()} cores)", n)
+    require(Cost(n * WORKER_BYTES, n * WORKER_SECONDS, f"{n} worker processes", field))
+    return n
 
 
 # --- cost functions with their work's signature -----------------------------------------------

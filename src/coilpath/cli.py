@@ -537,6 +537,7 @@ def sweep_cmd(
     Exit status 3 when some points could not be computed because their Dask workers died (or the scheduler
     went away): the table is written with those points marked "lost", and one line says how many.
     """
+    from .budget import check_workers
     from .errors import InputError
     from .runner import write_sweep
     from .scenario import ScenarioError, load_scenario
@@ -545,7 +546,9 @@ def sweep_cmd(
     sc = load_scenario(scenario)
     if sc.sweep is None:
         raise ScenarioError([f"{scenario}: sweep: missing: add a [sweep] table with a grid (docs/scenarios.md)"])
-    if workers is not None and workers < 1:
+    if workers is not None and scheduler is None:  # processes on this machine: bounded, and they must fit
+        check_workers(workers, "--workers")
+    elif workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     dest = out_dir if out_dir is not None else Path(f"sweep-{sc.name}")
     target = output.check_output(dest)
@@ -624,7 +627,7 @@ def design_cmd(
     import contextlib
     import os
 
-    from .budget import LONG_MAX_SECONDS, BudgetError, limit, require
+    from .budget import LONG_MAX_SECONDS, BudgetError, check_workers, limit, require
     from .errors import InputError
     from .runner import in_scenario_terms, study_arguments, write_design
     from .turn.design import design_cost, design_turnaround
@@ -638,7 +641,9 @@ def design_cmd(
         design_args = study_arguments(sc, "design")
     except CoilpathError as e:
         raise _in_flag_terms(in_scenario_terms(e, "design"), flags, given) from None
-    if workers is not None and workers < 1:
+    if workers is not None and scheduler is None:  # processes on this machine: bounded, and they must fit
+        check_workers(workers, "--workers")
+    elif workers is not None and workers < 1:
         raise InputError("--workers", ">= 1", workers)
     budget = sc.budget_limits()
     budget["max_seconds"] = budget["max_seconds"] or LONG_MAX_SECONDS

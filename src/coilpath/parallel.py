@@ -42,7 +42,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import os
 import socket
 import struct
 import threading
@@ -51,6 +50,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from .budget import check_workers, machine_cores
 from .errors import CoilpathError, InputError
 
 __all__ = [
@@ -168,10 +168,7 @@ def _import_distributed():
 
 
 def _default_workers() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
+    return machine_cores()
 
 
 def local_cluster_options() -> dict[str, Any]:
@@ -427,6 +424,7 @@ def _client(scheduler: str | None, n_workers: int | None, n_tasks: int) -> Itera
     with _quiet_logs():
         if scheduler is None:
             n = n_workers if n_workers is not None else max(1, min(_default_workers(), n_tasks))
+            check_workers(n, "n_workers")  # processes on this machine: a bounded number that fits in memory
             try:
                 cluster = distributed.LocalCluster(n_workers=n, **local_cluster_options())
             except Exception as e:

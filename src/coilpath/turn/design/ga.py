@@ -35,7 +35,7 @@ from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-from ...budget import Cost, arguments, require, same_parameters
+from ...budget import Cost, arguments, check_workers, require, same_parameters
 from ...errors import InputError
 from ...formation import Formation, bench_dragon
 from ..geometry import Turnaround
@@ -470,6 +470,8 @@ def design_turnaround(
     )
     if workers > 1 and map_fn is None:
         from concurrent.futures import ProcessPoolExecutor
+
+        check_workers(workers)  # processes on this machine: a bounded number that fits in memory
 
         with ProcessPoolExecutor(workers) as pool:
             return run(map_fn=pool.map)
