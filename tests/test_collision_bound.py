@@ -17,16 +17,7 @@ from coilpath.errors import InputError
 from coilpath.formation import Body, Formation, bench_dragon
 from coilpath.kinematics import simulate
 from coilpath.studies.trajectory import default_spiral_path
-
-
-def _u_turn(gap_y, width=0.3, length=2.2, hole=0.275, shift=0.0):
-    """Three bodies: 0 and 2 parallel face to face (centres gap_y apart), 1 joins them (test_collision_probability)."""
-    f = Formation([Body(length, width, hole), Body(length, width, hole), Body(length, width, hole)])
-    L = length - 2 * hole
-    h1 = np.array([0.0, 0.0])
-    h2 = np.array([-math.sqrt(L * L - gap_y * gap_y), gap_y])
-    return f, np.array([[h1 + np.array([L, 0.0]), h1, h2, h2 + np.array([L + shift, 0.0])]])
-
+from conftest import u_turn
 
 # The property tests compare with the Monte Carlo's 99.99 % interval: with a 95 % one, a valid bound
 # equal to the truth would fail one example in 40 by chance (seen at 409.6 s, σ = 4 mm: bound
@@ -89,13 +80,13 @@ def test_bound_is_above_monte_carlo_near_first_contact(sigma, k):
 
 def test_bound_face_to_face_and_slid_along():
     """Parallel bodies 5 cm apart, body 2 stretched alongside all of body 0, or overlapping it by 0.59 m: how loose."""
-    f, xy = _u_turn(0.35, shift=2.0)  # body 2's handles 3.65 m apart: it runs beside body 0's whole side
+    f, xy = u_turn(0.35, shift=2.0)  # body 2's handles 3.65 m apart: it runs beside body 0's whole side
     p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
     lo, _ = mc_interval(p, 20000)
     b = collision_probability_bound(xy, f, 0.02).bound[0]
     # 0.0967 against 0.0848 (docs/validation.md)
     assert lo[0] <= b and round(b, 4) == 0.0967
-    f, xy = _u_turn(0.35)
+    f, xy = u_turn(0.35)
     p, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=20000, seed=1)
     lo, _ = mc_interval(p, 20000)
     b = collision_probability_bound(xy, f, 0.02).bound[0]
@@ -120,7 +111,7 @@ def test_bound_on_the_old_estimates_defect():
 
 @pytest.mark.parametrize("gap_y", [0.25, 0.30, 0.3001, 0.31, 0.5])
 def test_bound_recovers_exact_contact_as_sigma_goes_to_zero(gap_y):
-    f, xy = _u_turn(gap_y)
+    f, xy = u_turn(gap_y)
     sep = C.pair_separation(xy, f, [0], [2])[0, 0]
     exact = 1.0 if sep <= 0 else 0.0
     assert collision_probability_bound(xy, f, 0.0).bound[0] == exact
@@ -134,7 +125,7 @@ def test_bound_recovers_exact_contact_as_sigma_goes_to_zero(gap_y):
 @pytest.mark.parametrize("margin", [0.0, 0.03, 0.0499, 0.0501, 0.2])
 def test_margin_at_sigma_zero_is_the_clearance_test(margin):
     """Face to face at 5 cm: the grown bodies' SAT separation is 0.05 − margin exactly (parallel faces)."""
-    f, xy = _u_turn(0.35)
+    f, xy = u_turn(0.35)
     sep = C.pair_separation(xy, f, [0], [2])[0, 0]
     expected = 1.0 if sep <= margin else 0.0
     assert collision_probability_bound(xy, f, 0.0, margin=margin).bound[0] == expected
@@ -143,7 +134,7 @@ def test_margin_at_sigma_zero_is_the_clearance_test(margin):
 
 
 def test_margin_raises_the_bound_and_the_monte_carlo():
-    f, xy = _u_turn(0.40)
+    f, xy = u_turn(0.40)
     b0, b1 = (collision_probability_bound(xy, f, 0.02, margin=m).bound[0] for m in (0.0, 0.05))
     p1, _ = C.collision_probability_mc(xy, f, 0.02, margin=0.05, n_samples=10000, seed=2)
     p0, _ = C.collision_probability_mc(xy, f, 0.02, n_samples=10000, seed=2)
@@ -168,7 +159,7 @@ def test_far_reach_neglects_at_most_its_share():
 
 
 def test_bound_rejects_bad_input():
-    f, xy = _u_turn(0.32)
+    f, xy = u_turn(0.32)
     with pytest.raises(InputError, match="sigma"):
         collision_probability_bound(xy, f, -0.01)
     with pytest.raises(InputError, match="margin"):

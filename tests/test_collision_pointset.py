@@ -12,16 +12,7 @@ import pytest
 from coilpath import collision as C
 from coilpath.errors import InputError
 from coilpath.formation import Body, Formation
-
-
-def _u_turn(gap_y, width=0.3, length=2.2, hole=0.275, shift=0.0):
-    """Three bodies: 0 and 2 parallel face to face (centres gap_y apart), 1 joins them."""
-    f = Formation([Body(length, width, hole), Body(length, width, hole), Body(length, width, hole)])
-    L = length - 2 * hole
-    h1 = np.array([0.0, 0.0])
-    h2 = np.array([-math.sqrt(L * L - gap_y * gap_y), gap_y])  # body 1 has chord L
-    xy = np.array([[h1 + np.array([L, 0.0]), h1, h2, h2 + np.array([L + shift, 0.0])]])
-    return f, xy
+from conftest import u_turn
 
 
 def test_quaternion_rotation_is_the_rotation_matrix():
@@ -79,7 +70,7 @@ def test_pointset_grid_options_and_bad_density():
 
 def test_pointset_overlap_nested_and_apart():
     f = Formation([Body(2.2, 0.3, 0.275)] * 3)
-    _, xy = _u_turn(0.25)  # overlapping by 0.05
+    _, xy = u_turn(0.25)  # overlapping by 0.05
     assert C.pointset_contact(xy, f, 40.0).flag[0]
-    _, xy = _u_turn(0.40)
+    _, xy = u_turn(0.40)
     assert not C.pointset_contact(xy, f, 40.0).flag[0]

@@ -3,31 +3,19 @@
 from __future__ import annotations
 
 import itertools
-import math
 
-import numpy as np
 import pytest
 from scipy.stats import binomtest
 
 from coilpath import collision as C
 from coilpath.collision.probability import mc_interval
 from coilpath.errors import InputError
-from coilpath.formation import Body, Formation
-
-
-def _u_turn(gap_y, width=0.3, length=2.2, hole=0.275, shift=0.0):
-    """Three bodies: 0 and 2 parallel face to face (centres gap_y apart), 1 joins them."""
-    f = Formation([Body(length, width, hole), Body(length, width, hole), Body(length, width, hole)])
-    L = length - 2 * hole
-    h1 = np.array([0.0, 0.0])
-    h2 = np.array([-math.sqrt(L * L - gap_y * gap_y), gap_y])  # body 1 has chord L
-    xy = np.array([[h1 + np.array([L, 0.0]), h1, h2, h2 + np.array([L + shift, 0.0])]])
-    return f, xy
+from conftest import u_turn
 
 
 @pytest.mark.parametrize("gap_y", [0.25, 0.30, 0.31, 0.5])
 def test_sigma_zero_recovers_exact_test(gap_y):
-    f, xy = _u_turn(gap_y)
+    f, xy = u_turn(gap_y)
     sep = C.pair_separation(xy, f, [0], [2])[0, 0]
     expected = 1.0 if sep <= 0 else 0.0
     p, _ = C.collision_probability(xy, f, 0.0, pairs=[(0, 2)])
@@ -38,7 +26,7 @@ def test_sigma_zero_recovers_exact_test(gap_y):
 
 @pytest.mark.parametrize("gap_y,sigma", [(0.32, 0.01), (0.33, 0.01), (0.35, 0.02), (0.305, 0.005)])
 def test_closed_form_agrees_with_monte_carlo_face_to_face(gap_y, sigma):
-    f, xy = _u_turn(gap_y)
+    f, xy = u_turn(gap_y)
     p_cf, pair = C.collision_probability(xy, f, sigma)
     p_mc, se = C.collision_probability_mc(xy, f, sigma, n_samples=20000, seed=1)
     assert tuple(pair[0]) == (0, 2)
@@ -47,7 +35,7 @@ def test_closed_form_agrees_with_monte_carlo_face_to_face(gap_y, sigma):
 
 
 def test_monte_carlo_is_reproducible_and_seed_dependent():
-    f, xy = _u_turn(0.32)
+    f, xy = u_turn(0.32)
     a = C.collision_probability_mc(xy, f, 0.01, n_samples=3000, seed=7)
     b = C.collision_probability_mc(xy, f, 0.01, n_samples=3000, seed=7)
     c = C.collision_probability_mc(xy, f, 0.01, n_samples=3000, seed=8)
@@ -58,7 +46,7 @@ def test_monte_carlo_is_reproducible_and_seed_dependent():
 
 
 def test_probability_rejects_negative_sigma():
-    f, xy = _u_turn(0.32)
+    f, xy = u_turn(0.32)
     with pytest.raises(InputError, match="sigma"):
         C.collision_probability(xy, f, -0.01)
     with pytest.raises(InputError, match="sigma"):
@@ -68,7 +56,7 @@ def test_probability_rejects_negative_sigma():
 
 
 def test_probability_decreases_with_gap():
-    ps = [C.collision_probability(_u_turn(g)[1], _u_turn(g)[0], 0.01)[0][0] for g in (0.30, 0.31, 0.32, 0.34, 0.4)]
+    ps = [C.collision_probability(u_turn(g)[1], u_turn(g)[0], 0.01)[0][0] for g in (0.30, 0.31, 0.32, 0.34, 0.4)]
     assert ps[0] >= 0.5
     assert all(b <= a for a, b in itertools.pairwise(ps))
     assert ps[-1] < 1e-9

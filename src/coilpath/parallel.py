@@ -167,10 +167,6 @@ def _import_distributed():
     return distributed
 
 
-def _default_workers() -> int:
-    return machine_cores()
-
-
 def local_cluster_options() -> dict[str, Any]:
     """Keyword arguments of every LocalCluster coilpath starts: loopback only, no fixed port anywhere.
 
@@ -423,7 +419,7 @@ def _client(scheduler: str | None, n_workers: int | None, n_tasks: int) -> Itera
         raise InputError("n_workers", "an integer >= 1", n_workers)
     with _quiet_logs():
         if scheduler is None:
-            n = n_workers if n_workers is not None else max(1, min(_default_workers(), n_tasks))
+            n = n_workers if n_workers is not None else max(1, min(machine_cores(), n_tasks))
             check_workers(n, "n_workers")  # processes on this machine: a bounded number that fits in memory
             try:
                 cluster = distributed.LocalCluster(n_workers=n, **local_cluster_options())
@@ -716,7 +712,7 @@ def dask_pool(
         with dask_pool(n_workers=2) as pool:
             [pool.map(abs, [-1, 2, -3]) for generation in range(2)]  # [[1, 2, 3], [1, 2, 3]]
     """
-    cap = _default_workers() if max_workers is None else max(1, int(max_workers))
+    cap = machine_cores() if max_workers is None else max(1, int(max_workers))
     with _client(scheduler, n_workers, cap) as client:
         yield DaskPool(client)
 
