@@ -1,0 +1,118 @@
+"""The ``coilpath`` command.
+
+Bad input never produces a traceback: a :class:`~coilpath.errors.CoilpathError` or
+a usage error prints one line on stderr and exits with status 2. The commands live in
+:mod:`.studies` (run, validate and the study commands), :mod:`.design` and :mod:`.tools`
+(sweep, view); what they share in :mod:`.common`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+
+from ..errors import CoilpathError
+from . import design, studies, tools  # noqa: F401  (each registers its commands on the app)
+from .common import app
+
+try:  # recent typer ships its own copy of click
+    from typer._click.exceptions import ClickException
+except ImportError:  # pragma: no cover - older typer on the real click
+    from click.exceptions import ClickException
+from typer import Abort, Exit
+
+__all__ = ["app", "main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status.
+
+    SIGINT, SIGTERM and SIGHUP stop a command the same way (:func:`_interruptible`):
+    staging folders are removed, the output folder is left as it was, ``coilpath:
+    interrupted`` is printed and the status is 128 + the signal number (130, 143, 129).
+    """
+    import warnings
+
+    received: list[int] = []
+    try:
+        with warnings.catch_warnings(), _interruptible(received):  # both restore the caller's settings
+            warnings.showwarning = _show_warning
+            rv = app(args=argv, prog_name="coilpath", standalone_mode=False)
+    except KeyboardInterrupt:  # typer turns one into Exit(130); this is one raised outside its reach
+        rv = 130
+    except CoilpathError as e:
+        print(f"coilpath: error: {e}", file=sys.stderr)
+        return _exit(2, argv)
+    except (RecursionError, MemoryError, OverflowError) as e:
+        # Defence in depth: the readers and the budget refuse such input first; if one still
+        # escapes, it is reported like any bad input, not as a traceback.
+        what = (
+            "the input is nested too deeply to process"
+            if isinstance(e, RecursionError)
+            else "out of memory: the input asks for more than this machine has"
+            if isinstance(e, MemoryError)
+            else "a number in the input is too large"
+        )
+        print(f"coilpath: error: {what}{f' ({e})' if str(e) else ''}", file=sys.stderr)
+        return _exit(2, argv)
+    except Exit as e:
+        return _exit(e.exit_code, argv)
+    except Abort:
+        print("coilpath: aborted", file=sys.stderr)
+        return _exit(130, argv)
+    except ClickException as e:  # usage errors: bad option values, unknown options
+        if type(e).__name__ == "NoArgsIsHelpError":  # the help has been shown
+            return _exit(0, argv)
+        print(f"coilpath: error: {e.format_message()}", file=sys.stderr)
+        return _exit(2, argv)
+    code = rv if isinstance(rv, int) else 0
+    if received or code == 130:
+        with contextlib.suppress(OSError):  # after SIGHUP the terminal may be gone
+            print("coilpath: interrupted", file=sys.stderr)
+        code = 128 + received[0] if received else 130
+    return _exit(code, argv)
+
+
+_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+@contextlib.contextmanager
+def _interruptible(received: list[int]):
+    """SIGINT, SIGTERM and SIGHUP raise KeyboardInterrupt inside the block (numbers appended to ``received``).
+
+    A KeyboardInterrupt runs every context manager's clean-up, as Ctrl-C does; a swap
+    of an output folder already under way finishes first (:func:`coilpath.output.interrupt`).
+    """
+    from ..output import interrupt
+
+    def handler(signum, frame) -> None:
+        received.append(signum)
+        interrupt()
+
+    previous = {}
+    for sig in _SIGNALS:
+        try:
+            previous[sig] = signal.signal(sig, handler)
+        except (ValueError, OSError):  # not the main thread: leave the handlers alone
+            break
+    try:
+        yield
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning as one line on stderr (not the two-line file/source form that reads like a traceback)."""
+    print(f"coilpath: warning: {message} ({category.__name__})", file=sys.stderr if file is None else file)
+
+
+def _exit(code: int, argv: list[str] | None) -> int:
+    if argv is None:  # called as the console script
+        sys.exit(code)
+    return code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,276 @@
+"""What every ``coilpath`` command shares: the app, consoles, options, flags as scenario overrides, progress bars.
+
+A flag overrides one scenario field (``BUDGET_FLAGS`` and each command's table); an error about a
+field that a flag set is restated in the flag's terms (:func:`in_flag_terms`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .. import __version__, output
+from ..errors import CoilpathError
+
+__all__ = [
+    "BUDGET_FLAGS",
+    "TOGGLES",
+    "CountBar",
+    "JsonOpt",
+    "MaxMemoryOpt",
+    "MaxSecondsOpt",
+    "OutOpt",
+    "QuietOpt",
+    "ScenarioArg",
+    "Stages",
+    "app",
+    "command_scenario",
+    "emit",
+    "err",
+    "headline_table",
+    "in_flag_terms",
+    "opt",
+    "out",
+    "run_command",
+]
+
+app = typer.Typer(
+    name="coilpath",
+    help="Plan and simulate echelons of rigid agents hinged end to end (spiral coiling, collisions, turnarounds).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+
+err = Console(stderr=True)
+out = Console()
+
+OutOpt = Annotated[Path, typer.Option("--out", "-o", help="Output folder.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout, nothing else.")]
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"coilpath {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Show the version and exit.")
+    ] = False,
+) -> None:
+    """Plan and simulate echelons: chains of rigid agents linked end to end."""
+
+
+def headline_table(rows: list[tuple[str, str, str]]) -> Table:
+    table = Table(title="coilpath results", show_lines=False)
+    table.add_column("quantity")
+    table.add_column("coilpath", justify="right")
+    table.add_column("published reference", justify="right")
+    for r in rows:
+        table.add_row(*r)
+    return table
+
+
+ScenarioArg = Annotated[
+    Path | None,
+    typer.Argument(help="Scenario file (TOML). Default: the paper's 223-agent echelon.", show_default=False),
+]
+
+
+class Stages:
+    """A rich progress bar over named stages (on stderr), or nothing when quiet.
+
+    The bar appears with the first stage, so that input refused by the pre-flight
+    checks prints its one line and nothing else.
+    """
+
+    def __init__(self, names: tuple[str, ...], enabled: bool) -> None:
+        self.enabled = enabled
+        self.names = names
+        self.progress = None
+
+    def __enter__(self):
+        return self
+
+    def step(self, name: str) -> None:
+        if not self.enabled:
+            return
+        if self.progress is None:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.progress = Progress(
+                TextColumn("[bold]{task.description:<22}"), BarColumn(), TimeElapsedColumn(), console=err
+            )
+            self.progress.__enter__()
+            self.task = self.progress.add_task("starting", total=len(self.names))
+        done = self.names.index(name) if name in self.names else len(self.names)
+        self.progress.update(self.task, description=name, completed=done)
+
+    def __exit__(self, *exc):
+        if self.progress is not None:
+            if exc[0] is None:
+                self.progress.update(self.task, description="done", completed=len(self.names))
+            self.progress.__exit__(*exc)
+        return False
+
+
+class CountBar:
+    """A rich bar of done / total on stderr (a sweep's points, a design's generations), or nothing when off.
+
+    It starts with the first update, so that input refused before any work prints its one line only.
+    """
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label, self.enabled, self.bar = label, enabled, None
+
+    def update(self, done: int, total: int | None, description: str = "") -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            columns = (TextColumn(f"[bold]{self.label}"), BarColumn(), MofNCompleteColumn())
+            self.bar = Progress(*columns, TextColumn("{task.description}"), TimeElapsedColumn(), console=err)
+            self.bar.start()
+            self.bar.add_task("", total=total)
+        self.bar.update(self.bar.task_ids[0], completed=done, total=total, description=description)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def emit(data: dict, as_json: bool, quiet: bool, text: str) -> None:
+    if as_json:
+        print(json.dumps(data, ensure_ascii=False))
+    elif not quiet:
+        out.print(text)
+
+
+MaxMemoryOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--max-memory", help="Memory budget (GiB) of each study; default half of this machine's.", show_default=False
+    ),
+]
+MaxSecondsOpt = Annotated[
+    float | None,
+    typer.Option("--max-seconds", help="Budget of estimated run time (s); default 300.", show_default=False),
+]
+
+#: The scenario fields behind the budget flags of every command.
+BUDGET_FLAGS = {"--max-memory": "budget.max_memory_gib", "--max-seconds": "budget.max_seconds"}
+
+
+def _flag_name(field: str, flags: dict[str, str]) -> str | None:
+    """The flag that set scenario field ``field`` (possibly with a note in brackets), if any."""
+    base = field.split(" ", 1)[0]
+    return next((flag for flag, f in flags.items() if f == base), None)
+
+
+def in_flag_terms(e: CoilpathError, flags: dict[str, str], given: set[str]) -> CoilpathError:
+    """``e`` restated to name the flag (and its scenario field) when a flag of this command set that field."""
+    from ..budget import BudgetError
+    from ..errors import InputError
+    from ..scenario import ScenarioError
+
+    def label(field: str) -> str | None:
+        flag = _flag_name(field, flags)
+        return f"{flag} ({field})" if flag in given else None
+
+    if isinstance(e, ScenarioError):
+        problems = []
+        for line in e.problems:
+            head, sep, rest = line.partition(": ")
+            field, sep2, msg = rest.partition(": ")
+            new = label(field) if head == "scenario" and sep and sep2 else None
+            problems.append(f"{new}: {msg}" if new else line)
+        return ScenarioError(problems)
+    field = getattr(e, "field", None)
+    new = label(field) if isinstance(field, str) else None
+    if new is None:
+        return e
+    if isinstance(e, BudgetError):
+        return e.with_field(new)
+    if isinstance(e, InputError):
+        return InputError(new, e.allowed, e.value)
+    return e
+
+
+#: The study toggles of a scenario: a study command enables its own and no other.
+TOGGLES = (
+    "trajectory",
+    "first_contact",
+    "min_pitch",
+    "turnaround",
+    "max_speed",
+    "collision_probability",
+    "entry_radius",
+    "speed_profile",
+)
+
+
+def command_scenario(file: Path | None, flags: dict[str, str], values: dict[str, object], only: tuple[str, ...] | None):
+    """The scenario of a command: the file (default: the paper's echelon) with the flags given as overrides.
+
+    ``values`` maps flags to the values given (``None``: not given); ``only`` restricts
+    the run to these studies, without figures or animation (the study commands).
+    """
+    from ..scenario import load_scenario
+
+    sc = load_scenario(file)
+    given = {flag for flag, v in values.items() if v is not None}
+    overrides = {flags[flag]: values[flag] for flag in given}
+    if only is not None:
+        overrides |= {f"studies.{name}.enabled": name in only for name in TOGGLES}
+        overrides |= {"outputs.figures": False, "outputs.animation": False}
+    try:
+        return sc.with_overrides(overrides), given
+    except CoilpathError as e:
+        raise in_flag_terms(e, flags, given) from None
+
+
+def run_command(
+    file: Path | None,
+    flags: dict[str, str],
+    values: dict[str, object],
+    *,
+    only: tuple[str, ...] | None,
+    out_dir: Path,
+    quiet: bool,
+    as_json: bool,
+    animate: bool = False,
+    command: str = "run",
+) -> None:
+    """scenario → pre-flight → studies → files: ``coilpath run`` and every study command."""
+    from ..runner import STAGES, run_scenario
+
+    flags = {**flags, **BUDGET_FLAGS}
+    sc, given = command_scenario(file, flags, values, only)
+    target = output.check_output(out_dir)  # refuse a folder that is not coilpath's before any work
+    stages = STAGES if animate or sc.outputs.animation else tuple(s for s in STAGES if s != "animation")
+    try:
+        with Stages(stages, not quiet and not as_json) as bar:
+            report = run_scenario(sc, target, step=bar.step, animate=animate or None, command=command)
+    except CoilpathError as e:
+        raise in_flag_terms(e, flags, given) from None
+    if as_json:
+        print(json.dumps(report.summary, ensure_ascii=False))
+        return
+    if not quiet:
+        out.print(headline_table(report.headlines))
+        out.print(f"wrote {len(report.files)} files to {out_dir}/")
+
+
+def opt(help_text: str, *names: str):
+    return typer.Option(*names, help=help_text, show_default=False)

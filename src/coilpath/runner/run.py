@@ -1,0 +1,124 @@
+"""A run and the other published results: scenario → pre-flight → stages → figures → one staged folder."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from .. import figures, io, output
+from ..scenario import Scenario
+from .plan import preflight
+from .stages import STUDY_STAGES, Run, RunReport
+
+__all__ = ["STAGES", "run_default", "run_scenario", "write_design", "write_sweep"]
+
+#: Stages of a run, for progress displays.
+STAGES = (
+    "trajectory",
+    "collision probability",
+    "first contact",
+    "minimum pitch",
+    "turnaround",
+    "maximum lead speed",
+    "entry radii",
+    "speed profile",
+    "animation",
+    "viewer",
+    "figures",
+)
+
+
+def run_default(out_dir: Path | str, *, step: Callable[[str], None] | None = None) -> RunReport:
+    """Run the default scenario (the paper's 223-agent echelon) into ``out_dir``."""
+    return run_scenario(Scenario(), out_dir, step=step)
+
+
+def run_scenario(
+    scenario: Scenario,
+    out_dir: Path | str,
+    *,
+    step: Callable[[str], None] | None = None,
+    animate: bool | None = None,
+    command: str = "run",
+) -> RunReport:
+    """Run every enabled study of ``scenario`` and publish the outputs into ``out_dir``.
+
+    The scenario's ``[budget]`` table is in force where it sets a value (the CLI's
+    ``--max-memory`` / ``--max-seconds`` are overrides of that table); elsewhere the
+    budget of the caller. :func:`preflight` runs before anything is computed or written.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    out_dir : path or OutputTarget
+        Replaced as a whole once every file has been written; untouched on failure.
+    step : callable, optional
+        Called with the name of each stage before it runs (progress display).
+    animate : bool, optional
+        Write the animation; default ``scenario.outputs.animation``.
+    command : str, default "run"
+        The command named in the output folder's manifest.
+    """
+    from ..budget import limit
+
+    step = step or (lambda _msg: None)
+    sc = scenario
+    animate = sc.outputs.animation if animate is None else animate
+    with limit(**sc.budget_limits()):
+        formation = sc.build_formation()
+        planned = {name for name, _ in preflight(sc, formation, animate=animate)}
+        report = RunReport()
+        with output.staged_output(out_dir, command=command) as stage:
+            r = Run(sc, formation, stage, report)
+            for name, label, stage_fn in STUDY_STAGES:
+                if name in planned:
+                    step(label)
+                    stage_fn(r)
+            if sc.outputs.figures:
+                step("figures")
+                figures.run_figures(stage, sc, formation, r.results)
+            if animate:
+                step("animation")
+                figures.run_animation(stage, sc, formation, r.results)
+            io.write_summary(stage / "summary.json", report.summary)
+            report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
+    return report
+
+
+def write_sweep(out_dir: Path | str, sc: Scenario, res) -> None:
+    """Publish a sweep result: ``sweep.csv`` (and ``sweep.parquet`` with pyarrow) and its heat map.
+
+    Parameters
+    ----------
+    out_dir : path or OutputTarget
+        Replaced as a whole once every file has been written; untouched on failure.
+    sc : Scenario
+        The swept scenario (its ``[sweep]`` table and figure formats).
+    res : SweepResult
+        Of :func:`coilpath.sweep.run_sweep`, complete or with lost points marked.
+    """
+    import importlib.util
+
+    with output.staged_output(out_dir, command="sweep") as stage:
+        res.to_csv(stage / "sweep.csv")
+        if importlib.util.find_spec("pyarrow") is not None:  # Parquet is an optional extra
+            res.to_parquet(stage / "sweep.parquet")
+        figures.sweep_figures(stage, sc, res)
+
+
+def write_design(out_dir: Path | str, sc: Scenario, formation, res) -> None:
+    """Publish a design result: ``design.json`` and its figures, through the same writer as a run.
+
+    Parameters
+    ----------
+    out_dir : path or OutputTarget
+        Replaced as a whole once every file has been written; untouched on failure.
+    sc : Scenario
+        For the figure formats.
+    formation : Formation
+    res : DesignResult
+        Of :func:`coilpath.turn.design.design_turnaround`.
+    """
+    with output.staged_output(out_dir, command="design") as stage:
+        io.write_summary(stage / "design.json", {"design": res.summary()})
+        figures.design_figures(stage, sc, formation, res)
