@@ -120,7 +120,10 @@ def test_unknown_keys_list_the_allowed_ones():
         parse_scenario("[path]\npich = 0.5\n[limits]\nspeed = 2", "bad.toml")
     assert e.value.problems == [
         "bad.toml: path.pich: unknown key: allowed pitch, start_turns, clockwise",
-        "bad.toml: limits.speed: unknown key: allowed speed_limit, max_accel, max_lateral_accel",
+        (
+            "bad.toml: limits.speed: unknown key: allowed speed_limit, max_accel, max_lateral_accel, max_yaw_rate, "
+            "min_turn_radius"
+        ),
     ]
 
 

@@ -219,6 +219,8 @@ class LimitsSpec(_Model):
     speed_limit: PosFloat = Field(2.0, description="no handle may exceed this speed (m/s)")
     max_accel: PosFloat | None = Field(None, description="longitudinal acceleration limit of every agent (m/s²)")
     max_lateral_accel: PosFloat | None = Field(None, description="lateral acceleration limit of every agent (m/s²)")
+    max_yaw_rate: PosFloat | None = Field(None, description="yaw-rate limit of every body (rad/s)")
+    min_turn_radius: PosFloat | None = Field(None, description="smallest radius of curvature the path may have (m)")
 
 
 #: Largest ``budget.max_memory_gib`` (1 PiB): keeps the byte count a finite float.
