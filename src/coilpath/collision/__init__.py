@@ -14,6 +14,9 @@ whose indices differ by at least 2 can collide (hinged neighbours share a handle
 :mod:`coilpath.collision.probability`
     The probability of contact under Gaussian handle errors: closed form and
     Monte Carlo.
+:mod:`coilpath.collision.space`
+    The finite space: exact clearance of body rectangles to a boundary polygon
+    (or circle) and to obstacle polygons.
 
 Everything public is re-exported here, with the rectangle functions of
 :mod:`coilpath.geometry` that collision users work with.
@@ -52,6 +55,7 @@ from .pointset import (
     quaternion_z_rotation,
 )
 from .probability import PROBABILITY_BATCH, check_sigma, collision_probability, collision_probability_mc
+from .space import Space, body_space_clearance, check_polygon, make_space, polygon_clearance_cost
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -60,11 +64,14 @@ __all__ = [
     "PairSeparations",
     "PointsetContact",
     "PointsetGrid",
+    "Space",
     "body_corners",
     "body_frames",
     "body_points",
+    "body_space_clearance",
     "candidate_pairs",
     "check_horizon",
+    "check_polygon",
     "check_sigma",
     "check_state",
     "clearance",
@@ -73,11 +80,13 @@ __all__ = [
     "clearance_cost",
     "collision_probability",
     "collision_probability_mc",
+    "make_space",
     "pair_separation",
     "pair_separations",
     "pointset_contact",
     "pointset_grid",
     "pointset_overlap",
+    "polygon_clearance_cost",
     "quaternion_z_rotation",
     "rectangle_params",
     "separation",

@@ -1,0 +1,431 @@
+"""The finite space: exact clearance of body rectangles to a boundary polygon (or circle) and to obstacles.
+
+A :class:`Space` is a site: an optional *boundary* (a simple polygon, or a circle of
+radius ``R`` about the origin, today's turning circle) that every body must stay
+inside, and any number of *obstacle* polygons that no body may touch. Polygons are
+simple (no two edges cross, no vertex repeats), in either sense on input, stored
+counter-clockwise and open (the first vertex is not repeated at the end).
+
+Obstacle clearance
+    The Euclidean distance between a body rectangle and an obstacle polygon (the
+    filled region): ``0`` when they touch, cross or one contains the other. Two
+    disjoint polygons are closest at a vertex of one and an edge of the other, so
+    the distance is the least of the rectangle's 4 corners to the polygon's edges
+    and of the polygon's vertices to the rectangle (exact, no sampling).
+Boundary clearance (signed)
+    ``+d`` when the rectangle lies wholly inside the boundary: ``d`` is its distance
+    to the boundary's edges (how far it may still move in any direction);
+    ``0`` when it touches or crosses the boundary (or covers the whole site);
+    ``−d`` when it lies wholly outside: ``d`` is its distance to the site. The value
+    is continuous in the corners: it falls through 0 when a body first touches the
+    boundary, stays 0 while it crosses and turns negative once it is out.
+Circle boundary
+    The same, with the disk ``|p| <= R``: inside, the farthest point of a rectangle
+    from the centre is a corner, so ``d = R − max |corner|``; outside,
+    ``d = min over the rectangle |p| − R`` (the rectangle's distance to the centre).
+
+The arithmetic is vectorised over any batch of rectangles (times × bodies) and the
+polygon's edges, in chunks of bounded memory. shapely is the test oracle
+(tests/test_collision_space.py: equal to 1e-9 m on random non-convex cases).
+
+Examples
+--------
+>>> sq = make_space(boundary=[[0, 0], [10, 0], [10, 10], [0, 10]], obstacles=[[[4, 4], [6, 4], [5, 6]]])
+>>> r = np.array([[[2.0, 2.0], [1.0, 2.0], [1.0, 1.0], [2.0, 1.0]]])  # a unit square at (1..2, 1..2)
+>>> b, o = body_space_clearance(r, sq)
+>>> float(b[0]), float(o[0, 0])
+(1.0, 2.8284271247461903)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..budget import Cost
+from ..checks import check_array, check_positive
+from ..errors import InputError
+
+__all__ = [
+    "MAX_POLYGON_VERTICES",
+    "Space",
+    "body_space_clearance",
+    "check_polygon",
+    "make_space",
+    "polygon_clearance_cost",
+    "rect_circle_clearance",
+    "rect_polygon_clearance",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: Most vertices of one boundary or obstacle polygon (the simplicity check is quadratic in them).
+MAX_POLYGON_VERTICES = 2000
+#: Rectangles × polygon edges per chunk of the kernel: its (chunk, 4, E) temporaries stay a few MiB.
+_CHUNK_RECT_EDGES = 1 << 16
+# Throughput of the kernel, measured on the 2-core Xeon of docs/performance.md (0.1–0.2 µs
+# per rectangle-edge at 4 to 400 edges, load 1-2; 72 B per rectangle-edge of a chunk), rounded up.
+_SECONDS_PER_RECT_EDGE = 2.5e-7
+_BYTES_PER_RECT_EDGE = 400.0
+
+
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+def check_polygon(field: str, points: ArrayLike) -> FloatArray:
+    """A simple polygon from its vertices, counter-clockwise and open; an InputError naming the vertex at fault.
+
+    Parameters
+    ----------
+    field : str
+        The name errors give the polygon (e.g. ``"space.obstacles[1]"``); a vertex is
+        named ``field[k]``.
+    points : array_like, shape (P, 2)
+        Vertices (m) in order, either sense; the first may be repeated at the end
+        (a closed ring). At least 3 distinct vertices, at most
+        :data:`MAX_POLYGON_VERTICES`.
+
+    Returns
+    -------
+    ndarray, shape (P', 2)
+        The vertices counter-clockwise, the closing repeat dropped.
+
+    Raises
+    ------
+    InputError
+        Not finite, too few or too many vertices, a vertex repeating its predecessor,
+        zero area, or two edges that touch or cross (the message names both edges by
+        their first vertices as given).
+
+    Examples
+    --------
+    >>> check_polygon("b", [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0]]).tolist()  # clockwise, closed
+    [[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]]
+    >>> check_polygon("b", [[0, 0], [1, 1], [1, 0], [0, 1]])
+    Traceback (most recent call last):
+        ...
+    coilpath.errors.InputError: b[0] = ...: allowed a simple polygon (edges [0]-[1] and [2]-[3] cross)
+    """
+    p = check_array(field, points, ndim=2, last=2)
+    if p.shape[0] >= 2 and np.array_equal(p[0], p[-1]):
+        p = p[:-1]  # a closed ring
+    n = p.shape[0]
+    if not 3 <= n <= MAX_POLYGON_VERTICES:
+        raise InputError(field, f"3 to {MAX_POLYGON_VERTICES} distinct vertices [x, y] (m)", f"{n} vertices")
+    step = np.roll(p, -1, axis=0) - p
+    repeat = np.flatnonzero((step == 0).all(axis=1))
+    if repeat.size:
+        k = (int(repeat[0]) + 1) % n
+        raise InputError(f"{field}[{k}]", "a vertex different from the one before it", p[k].tolist())
+    area2 = float(np.sum(_cross(p[:, 0], p[:, 1], np.roll(p, -1, axis=0)[:, 0], np.roll(p, -1, axis=0)[:, 1])))
+    _check_simple(field, p, step)
+    if not abs(area2) > 0:
+        raise InputError(field, "a polygon of positive area", "zero area")
+    return p if area2 > 0 else p[::-1].copy()
+
+
+def _check_simple(field: str, p: FloatArray, step: FloatArray) -> None:
+    """No two non-adjacent edges touch or cross, and adjacent edges do not fold back onto each other."""
+    n = p.shape[0]
+    i, j = np.triu_indices(n, 1)
+    adjacent = (j == i + 1) | ((i == 0) & (j == n - 1))
+    a0, da, b0, db = p[i], step[i], p[j], step[j]
+    # Orientation of each edge's endpoints against the other edge's line.
+    o1 = _cross(da[:, 0], da[:, 1], b0[:, 0] - a0[:, 0], b0[:, 1] - a0[:, 1])
+    o2 = _cross(da[:, 0], da[:, 1], b0[:, 0] + db[:, 0] - a0[:, 0], b0[:, 1] + db[:, 1] - a0[:, 1])
+    o3 = _cross(db[:, 0], db[:, 1], a0[:, 0] - b0[:, 0], a0[:, 1] - b0[:, 1])
+    o4 = _cross(db[:, 0], db[:, 1], a0[:, 0] + da[:, 0] - b0[:, 0], a0[:, 1] + da[:, 1] - b0[:, 1])
+    # Non-adjacent edges may not even touch: the segments' distance must be positive.
+    dist = np.minimum(
+        np.minimum(_point_segment(b0, a0, da), _point_segment(b0 + db, a0, da)),
+        np.minimum(_point_segment(a0, b0, db), _point_segment(a0 + da, b0, db)),
+    )
+    bad = ~adjacent & (((o1 * o2 < 0) & (o3 * o4 < 0)) | (dist <= 0))
+    # Adjacent edges fold back when the next edge runs back along the previous one.
+    fold = adjacent & (o1 == 0) & (o2 == 0) & (np.einsum("ij,ij->i", da, db) < 0)
+    hit = np.flatnonzero(bad | fold)
+    if hit.size:
+        a, b = int(i[hit[0]]), int(j[hit[0]])
+        what = f"edges [{a}]-[{(a + 1) % n}] and [{b}]-[{(b + 1) % n}] {'cross' if bad[hit[0]] else 'fold back'}"
+        raise InputError(f"{field}[{a}]", f"a simple polygon ({what})", "a self-intersecting polygon")
+
+
+def _point_segment(q: FloatArray, a: FloatArray, d: FloatArray) -> FloatArray:
+    """Distance of points ``q`` to segments ``a → a + d`` (all broadcasting, last axis 2)."""
+    qa = q - a
+    dd = d[..., 0] ** 2 + d[..., 1] ** 2
+    s = np.clip((qa[..., 0] * d[..., 0] + qa[..., 1] * d[..., 1]) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.hypot(qa[..., 0] - s * d[..., 0], qa[..., 1] - s * d[..., 1])
+
+
+@dataclass(frozen=True)
+class Space:
+    """A site: an optional boundary (polygon or circle) and obstacle polygons (m). Made by :func:`make_space`.
+
+    Attributes
+    ----------
+    boundary : ndarray, shape (P, 2), or None
+        The boundary polygon, counter-clockwise, open.
+    obstacles : tuple of ndarray, shapes (Q_k, 2)
+        The obstacle polygons, counter-clockwise, open.
+    circle : float or None
+        Radius (m) of a circular boundary about the origin (instead of a polygon).
+    """
+
+    boundary: FloatArray | None
+    obstacles: tuple[FloatArray, ...]
+    circle: float | None
+
+    @property
+    def has_boundary(self) -> bool:
+        """True when the space has a boundary (polygon or circle)."""
+        return self.boundary is not None or self.circle is not None
+
+    @property
+    def n_edges(self) -> int:
+        """Polygon edges of the boundary and the obstacles together (a circle counts as 1)."""
+        b = 0 if self.boundary is None else self.boundary.shape[0]
+        return b + (self.circle is not None) + sum(o.shape[0] for o in self.obstacles)
+
+    def outline(self, n_circle: int = 361) -> FloatArray | None:
+        """The boundary as a closed polyline (m), shape (P + 1, 2); a circle as ``n_circle`` points; None if none."""
+        if self.boundary is not None:
+            return np.vstack((self.boundary, self.boundary[:1]))
+        if self.circle is not None:
+            a = np.linspace(0.0, 2.0 * math.pi, n_circle)
+            return self.circle * np.stack((np.cos(a), np.sin(a)), axis=1)
+        return None
+
+    def summary(self) -> dict:
+        """The space for summary.json: the boundary's kind and size, the obstacles' vertex counts."""
+        kind = "polygon" if self.boundary is not None else "circle" if self.circle is not None else "none"
+        return {
+            "boundary": kind,
+            "boundary_vertices": 0 if self.boundary is None else int(self.boundary.shape[0]),
+            "circle_radius_m": self.circle,
+            "obstacle_vertices": [int(o.shape[0]) for o in self.obstacles],
+        }
+
+
+def make_space(
+    boundary: ArrayLike | None = None, obstacles: ArrayLike | list = (), circle: float | None = None
+) -> Space:
+    """A checked :class:`Space`; errors name ``boundary[k]``, ``obstacles[i][k]`` or ``circle``.
+
+    Parameters
+    ----------
+    boundary : array_like, shape (P, 2), optional
+        A simple polygon (m), either sense, open or closed.
+    obstacles : sequence of array_like, shapes (Q_k, 2)
+        Simple polygons (m).
+    circle : float, optional
+        Radius (m) of a circular boundary about the origin; not together with ``boundary``.
+
+    Returns
+    -------
+    Space
+
+    Examples
+    --------
+    >>> s = make_space(circle=4.5, obstacles=[[[0, 0], [1, 0], [0, 1]]])
+    >>> s.has_boundary, s.n_edges, s.summary()["boundary"]
+    (True, 4, 'circle')
+    >>> make_space(obstacles=[[[0, 0], [1, 0], [1, 0], [0, 1]]])
+    Traceback (most recent call last):
+        ...
+    coilpath.errors.InputError: obstacles[0][2] = [1.0, 0.0] is out of range: allowed a vertex different from ...
+    """
+    if boundary is not None and circle is not None:
+        raise InputError("circle", "a circle or a boundary polygon, not both", circle)
+    b = None if boundary is None else check_polygon("boundary", boundary)
+    c = None if circle is None else check_positive("circle", circle, "m")
+    if isinstance(obstacles, np.ndarray) and obstacles.ndim == 3:
+        obstacles = list(obstacles)
+    if not isinstance(obstacles, list | tuple):
+        raise InputError("obstacles", "a list of polygons [[x, y], ...]", type(obstacles).__name__)
+    obs = tuple(check_polygon(f"obstacles[{k}]", o) for k, o in enumerate(obstacles))
+    return Space(b, obs, c)
+
+
+def polygon_clearance_cost(n_rectangles: float, space: Space, *, field: str = "state") -> Cost:
+    """Time and peak memory of :func:`body_space_clearance` on ``n_rectangles`` rectangles (no allocation).
+
+    Examples
+    --------
+    >>> c = polygon_clearance_cost(301 * 223, make_space(boundary=[[0, 0], [9, 0], [9, 9], [0, 9]]))
+    >>> round(c.seconds, 3), c.field
+    (0.067, 'state')
+    """
+    work = float(n_rectangles) * max(1, space.n_edges)
+    return Cost(
+        bytes=_BYTES_PER_RECT_EDGE * min(work, float(_CHUNK_RECT_EDGES)) + 16.0 * float(n_rectangles),
+        seconds=_SECONDS_PER_RECT_EDGE * work,
+        what=f"the clearance of {n_rectangles:,.0f} rectangles to {space.n_edges:,} edges",
+        field=field,
+    )
+
+
+def _frames(c: FloatArray):
+    """Centre, unit axis and normal, half-length and half-width of rectangles from corners (..., 4, 2)."""
+    centre = 0.5 * (c[..., 0, :] + c[..., 2, :])
+    e1, e2 = c[..., 0, :] - c[..., 1, :], c[..., 1, :] - c[..., 2, :]
+    a, h = np.hypot(e1[..., 0], e1[..., 1]), np.hypot(e2[..., 0], e2[..., 1])
+    u = e1 / np.where(a > 0, a, 1.0)[..., None]
+    v = e2 / np.where(h > 0, h, 1.0)[..., None]
+    return centre, u, v, 0.5 * a, 0.5 * h
+
+
+def _rect_polygon(c: FloatArray, poly: FloatArray) -> tuple[FloatArray, BoolArray, BoolArray]:
+    """Edge distance, overlap flag and corner-0-inside flag of rectangles ``c (M, 4, 2)`` and a polygon.
+
+    ``dist``: distance between the rectangle's and the polygon's boundaries, 0 when
+    they touch or cross; ``overlap``: the boundaries cross or a polygon vertex lies in
+    the rectangle; ``inside``: corner 0 lies inside the polygon (crossing number).
+    """
+    q = poly  # (E, 2)
+    d = np.roll(q, -1, axis=0) - q  # edge vectors (E, 2)
+    # Corners to polygon edges: (M, 4, E).
+    dc = _point_segment(c[:, :, None, :], q[None, None], d[None, None]).min(axis=(1, 2))
+    # Polygon vertices to the rectangle, in each rectangle's frame: (M, E).
+    centre, u, v, a, h = _frames(c)
+    rel = q[None] - centre[:, None, :]
+    x = np.abs(rel[..., 0] * u[:, None, 0] + rel[..., 1] * u[:, None, 1])
+    y = np.abs(rel[..., 0] * v[:, None, 0] + rel[..., 1] * v[:, None, 1])
+    ox, oy = np.maximum(x - a[:, None], 0.0), np.maximum(y - h[:, None], 0.0)
+    dv = np.hypot(ox, oy).min(axis=1)
+    vertex_in = ((ox == 0) & (oy == 0)).any(axis=1)
+    # Proper crossings of the rectangle's 4 edges with the polygon's: (M, 4, E).
+    r0 = c[:, :, None, :]
+    rd = np.roll(c, -1, axis=1)[:, :, None, :] - r0
+    q0, qd = q[None, None], d[None, None]
+    o1 = _cross(qd[..., 0], qd[..., 1], r0[..., 0] - q0[..., 0], r0[..., 1] - q0[..., 1])
+    o2 = _cross(qd[..., 0], qd[..., 1], r0[..., 0] + rd[..., 0] - q0[..., 0], r0[..., 1] + rd[..., 1] - q0[..., 1])
+    o3 = _cross(rd[..., 0], rd[..., 1], q0[..., 0] - r0[..., 0], q0[..., 1] - r0[..., 1])
+    o4 = _cross(rd[..., 0], rd[..., 1], q0[..., 0] + qd[..., 0] - r0[..., 0], q0[..., 1] + qd[..., 1] - r0[..., 1])
+    cross = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=(1, 2))
+    # Corner 0 inside the polygon: an odd number of edges straddle its horizontal ray to +x.
+    px, py = c[:, 0, 0][:, None], c[:, 0, 1][:, None]
+    y0, y1 = q[None, :, 1], q[None, :, 1] + d[None, :, 1]
+    straddle = (y0 > py) != (y1 > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = q[None, :, 0] + (py - y0) * d[None, :, 0] / (y1 - y0)
+    inside = (np.count_nonzero(straddle & (xs > px), axis=1) % 2) == 1
+    dist = np.where(cross, 0.0, np.minimum(dc, dv))
+    return dist, cross | vertex_in, inside
+
+
+def rect_polygon_clearance(corners: ArrayLike, polygon: ArrayLike, *, boundary: bool = False) -> FloatArray:
+    """Exact clearance of rectangles to one polygon: an obstacle's distance, or the signed boundary clearance.
+
+    Parameters
+    ----------
+    corners : array_like, shape (..., 4, 2)
+        Rectangle corners in order around each (m), e.g. :func:`coilpath.geometry.body_corners`.
+    polygon : array_like, shape (P, 2)
+        A simple polygon (m), as :func:`check_polygon` returns it (not checked here).
+    boundary : bool, default False
+        False: the distance to the filled polygon (0 on contact or overlap). True: the
+        signed boundary clearance (``+`` inside, 0 touching or crossing, ``−`` outside;
+        see the module's notes).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Clearance (m).
+
+    Examples
+    --------
+    >>> sq = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]]
+    >>> r = np.array([[3.0, 2.0], [1.0, 2.0], [1.0, 1.0], [3.0, 1.0]])
+    >>> float(rect_polygon_clearance(r, sq)), float(rect_polygon_clearance(r, sq, boundary=True))
+    (0.0, 1.0)
+    >>> float(rect_polygon_clearance(r + [5.0, 0.0], sq, boundary=True))  # 2 m to the right of the site
+    -2.0
+    """
+    c = np.asarray(corners, dtype=float)
+    q = np.asarray(polygon, dtype=float)
+    shape = c.shape[:-2]
+    flat = c.reshape(-1, 4, 2)
+    out = np.empty(flat.shape[0])
+    step = max(1, _CHUNK_RECT_EDGES // max(1, q.shape[0]))
+    for k in range(0, flat.shape[0], step):
+        dist, overlap, inside = _rect_polygon(flat[k : k + step], q)
+        if boundary:
+            out[k : k + step] = np.where(overlap, 0.0, np.where(inside, dist, -dist))
+        else:
+            out[k : k + step] = np.where(overlap | inside, 0.0, dist)
+    return out.reshape(shape)
+
+
+def rect_circle_clearance(corners: ArrayLike, radius: float) -> FloatArray:
+    """Signed clearance of rectangles to the boundary circle ``|p| = radius`` about the origin.
+
+    ``radius − max |corner|`` inside (> 0); 0 touching or crossing; ``−(dist(0, rect) − radius)``
+    outside.
+
+    Parameters
+    ----------
+    corners : array_like, shape (..., 4, 2)
+    radius : float
+        m, > 0.
+
+    Returns
+    -------
+    ndarray, shape (...)
+
+    Examples
+    --------
+    >>> r = np.array([[1.0, 0.5], [0.0, 0.5], [0.0, -0.5], [1.0, -0.5]])
+    >>> round(float(rect_circle_clearance(r, 3.0)), 12), float(rect_circle_clearance(r + [5.0, 0.0], 3.0))
+    (1.88196601125, -2.0)
+    """
+    c = np.asarray(corners, dtype=float)
+    far = np.hypot(c[..., 0], c[..., 1]).max(axis=-1)
+    centre, u, v, a, h = _frames(c)
+    x = np.abs(centre[..., 0] * u[..., 0] + centre[..., 1] * u[..., 1])
+    y = np.abs(centre[..., 0] * v[..., 0] + centre[..., 1] * v[..., 1])
+    near = np.hypot(np.maximum(x - a, 0.0), np.maximum(y - h, 0.0))
+    return np.where(far <= radius, radius - far, np.where(near > radius, radius - near, 0.0))
+
+
+def body_space_clearance(corners: ArrayLike, space: Space) -> tuple[FloatArray | None, FloatArray]:
+    """The clearance of every rectangle to the space's boundary and to each obstacle.
+
+    Parameters
+    ----------
+    corners : array_like, shape (..., 4, 2)
+        Rectangle corners (m).
+    space : Space
+
+    Returns
+    -------
+    boundary : ndarray, shape (...), or None
+        Signed boundary clearance (m); None when the space has no boundary.
+    obstacles : ndarray, shape (..., K)
+        Distance to each of the ``K`` obstacles (m), 0 on contact.
+
+    Examples
+    --------
+    >>> s = make_space(circle=10.0, obstacles=[[[3, -1], [4, -1], [4, 1], [3, 1]]])
+    >>> r = np.array([[1.0, 0.5], [0.0, 0.5], [0.0, -0.5], [1.0, -0.5]])
+    >>> b, o = body_space_clearance(r, s)
+    >>> round(float(b), 9), o.tolist()
+    (8.881966011, [2.0])
+    """
+    if not isinstance(space, Space):
+        raise InputError("space", "a Space (make_space)", type(space).__name__)
+    c = check_array("corners", corners, last=2)
+    if c.ndim < 2 or c.shape[-2] != 4:
+        raise InputError("corners", "rectangle corners of shape (..., 4, 2)", c.shape)
+    b = None
+    if space.boundary is not None:
+        b = rect_polygon_clearance(c, space.boundary, boundary=True)
+    elif space.circle is not None:
+        b = rect_circle_clearance(c, space.circle)
+    obs = [rect_polygon_clearance(c, o) for o in space.obstacles]
+    return b, (np.stack(obs, axis=-1) if obs else np.empty((*c.shape[:-2], 0)))
