@@ -1,10 +1,13 @@
 """The maximum lead speed through the turn: the largest constant lead speed at which no
-handle exceeds the speed limit while the formation coils in, turns and coils out.
+handle exceeds the speed limit (and every agent keeps within every other vehicle limit
+given) while the formation coils in, turns and coils out.
 
 Every handle speed is the lead speed times a ratio that depends only on the lead's
-arc position, so the answer is ``speed_limit / peak ratio``; the peak is found by the
+arc position, so the speed limit's cap is ``speed_limit / peak ratio``; the peak is found by the
 traversal engine (:func:`coilpath.turn.traversal.peak_speed_ratio`) over the
-traversal window of :mod:`coilpath.studies.turn`. The result also carries the
+traversal window of :mod:`coilpath.studies.turn`. The other limits cap the speed in closed form
+from the peak of their quantity per unit speed (:mod:`coilpath.studies.limits`): the answer is the
+smallest cap, and a path tighter than ``min_turn_radius`` admits no speed. The result also carries the
 speed-ratio profile of every handle that the speed-ratio figure draws.
 
 Examples
@@ -14,6 +17,9 @@ Examples
 >>> r = max_lead_speed(head, speed_limit=2.0, n_profile=0)
 >>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle
 (1.246266, 1.604793, 3)
+>>> r = max_lead_speed(head, max_lateral_accel=1.0, n_profile=0)  # κ r² peaks at 1.614951 per (m/s)²
+>>> round(r.speed_mps, 6), r.binding
+(0.786902, 'lateral_accel')
 """
 
 from __future__ import annotations
@@ -41,9 +47,11 @@ from ..turn.traversal import (
     TurnPaths,
     check_search,
     peak_speed_ratio,
+    place_on_turn,
     speed_profile,
     traversal,
 )
+from .limits import QUANTITIES, LimitCap, VehicleLimits, cap_speed, check_limits, min_path_radius, window_peaks
 from .trajectory import blame, check_formation
 
 __all__ = ["MaxLeadSpeedResult", "max_lead_speed", "max_lead_speed_cost"]
@@ -56,6 +64,11 @@ _PROFILE_CHUNK = 100  # lead positions per placement call of the profile
 #: 0.6–0.8 of the estimate with factor 1 on the default run and on 1,002 handles; 1.2 keeps
 #: the estimate above the measured time.
 _SPEED_SCAN_FACTOR = 1.2
+#: Time per handle-step of the other limits' scan (placement, derivatives, envelopes) over the bare
+#: placement time: window_peaks measured at 1.0–1.3 s for the three on the default run, 0.9–1.1 of the
+#: estimate with factor 2 (load 2–3); 1.2 MiB per 1,000 handle-steps of a scan chunk (50,000).
+_LIMIT_SCAN_FACTOR = 2.0
+_LIMIT_CHUNK_BYTES = 60e6
 
 
 @dataclass(frozen=True)
@@ -86,6 +99,18 @@ class MaxLeadSpeedResult:
     profile_ratio : ndarray, shape (M, H)
         Speed ratio ``v_k / v_lead`` of every handle at ``profile_s`` (what the
         speed-ratio figure draws).
+    caps : tuple of LimitCap
+        What each limit given allows (:class:`~coilpath.studies.limits.LimitCap`), the speed limit first;
+        ``speed_mps`` is the smallest of their ``speed_mps``.
+    binding : str
+        The quantity whose cap is ``speed_mps`` (``"speed"``, ``"accel"``, ``"lateral_accel"``,
+        ``"yaw_rate"``), or ``"min_turn_radius"`` when the path is tighter than it allows (then
+        ``speed_mps = 0``: no speed is admissible).
+    min_radius_m : float or None
+        Smallest radius of curvature of the path the chain covers in the window (m), when
+        ``min_turn_radius`` is given; ``min_radius_at_s_m`` where it is (path arc position, m).
+    limits : VehicleLimits
+        The limits given.
 
     Examples
     --------
@@ -105,15 +130,41 @@ class MaxLeadSpeedResult:
     turn: Turnaround
     profile_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0), repr=False, compare=False)
     profile_ratio: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 0)), repr=False, compare=False)
+    caps: tuple[LimitCap, ...] = ()
+    binding: str = "speed"
+    min_radius_m: float | None = None
+    min_radius_at_s_m: float | None = None
+    limits: VehicleLimits = dataclasses.field(default_factory=VehicleLimits)
+
+    @property
+    def feasible(self) -> bool:
+        """False when the path is tighter than ``min_turn_radius`` (no speed is admissible)."""
+        return self.binding != "min_turn_radius"
 
     def summary(self) -> dict:
-        """The ``"max_lead_speed"`` entry of summary.json."""
-        return {
+        """The ``"max_lead_speed"`` entry of summary.json.
+
+        With the speed limit alone, the speed and the speed ratio's peak; with any other limit also
+        ``"binding"``, ``"feasible"`` and ``"limits"`` (each limit's cap, peak and where).
+        """
+        out = {
             "speed_mps": self.speed_mps,
             "peak_ratio": self.peak_ratio,
             "at_time_s": self.at_time_s,
             "handle": self.handle,
         }
+        if set(self.limits.given()) - {"speed_limit"}:
+            out["binding"] = self.binding
+            out["feasible"] = self.feasible
+            out["limits"] = {QUANTITIES[c.name].limit: c.summary() for c in self.caps}
+            if self.limits.min_turn_radius is not None:
+                out["limits"]["min_turn_radius"] = {
+                    "limit": self.limits.min_turn_radius,
+                    "min_radius_m": self.min_radius_m,
+                    "at_s_m": self.min_radius_at_s_m,
+                    "holds": self.feasible,
+                }
+        return out
 
 
 @dataclass(frozen=True)
@@ -124,6 +175,7 @@ class _SpeedPlan:
     margin: float
     search: PeakSearch
     n_profile: int
+    limits: VehicleLimits
     cost: Cost
 
 
@@ -167,9 +219,37 @@ def _profile_cost(scan: Cost, n_profile: int, n_handles: int) -> Cost:
     )
 
 
-def _max_speed_plan(formation, turn, speed_limit, margin, search, n_profile):
+def _limits_cost(formation, turn, margin, search: PeakSearch, n_quantities: int) -> Cost:
+    """The other limits' scan (:func:`~coilpath.studies.limits.window_peaks`): every handle at every scan
+    position, then each quantity's ``search.n_candidates`` brackets (about 8 calls of 33 positions each)."""
+    if n_quantities == 0:
+        return Cost(what="")
+    s_a, s_b = traversal_estimate(formation, turn.s_exit, margin)
+    H = formation.n_handles
+    with np.errstate(over="ignore", invalid="ignore"):
+        n_grid = max(3.0, float(np.ceil((s_b - s_a) / search.step)) + 1.0)
+    iters = max(1.0, math.ceil(math.log(max(2.0 * search.step / search.xtol, 1.0)) / math.log(16.0)))
+    steps = (n_grid + n_quantities * search.n_candidates * iters * 33.0) * H
+    return Cost(
+        bytes=_LIMIT_CHUNK_BYTES + 8.0 * 3.0 * n_quantities * n_grid,
+        seconds=_LIMIT_SCAN_FACTOR * PLACEMENT_SECONDS_PER_HANDLE_STEP * steps,
+        what=f"a limits scan of {format_count(n_grid)} lead positions × {H:,} handles",
+        field=blame(formation=H / 224.0, **{"search.step": 0.25 / search.step}, margin=margin / 5.0),
+    )
+
+
+def _extra(limits: VehicleLimits) -> tuple[str, ...]:
+    """The quantities other than speed that a limit is given for."""
+    given = limits.given()
+    return tuple(q.name for q in QUANTITIES.values() if q.name != "speed" and q.limit in given)
+
+
+def _max_speed_plan(
+    formation, turn, speed_limit, max_accel, max_lateral_accel, max_yaw_rate, min_turn_radius, margin, search, n_profile
+):
     formation = check_formation(formation)
     limit = check_positive("speed_limit", speed_limit, "m/s")
+    limits = check_limits(limit, max_accel, max_lateral_accel, max_yaw_rate, min_turn_radius)
     margin = check_positive("margin", margin, "m")
     search = check_search(search)
     n_profile = check_int("n_profile", n_profile, 0, _MAX_PROFILE)
@@ -177,7 +257,15 @@ def _max_speed_plan(formation, turn, speed_limit, margin, search, n_profile):
     check_traversal_resolution(formation, turn, margin)
     cost = _speed_scan_cost(formation, turn, margin, search)
     cost = _profile_cost(cost, n_profile, formation.n_handles)
-    return _SpeedPlan(formation, turn, limit, margin, search, n_profile, cost)
+    extra = _limits_cost(formation, turn, margin, search, len(_extra(limits)))
+    if extra.seconds > 0:
+        cost = Cost(
+            bytes=max(cost.bytes, extra.bytes),
+            seconds=cost.seconds + extra.seconds,
+            what=f"{cost.what} and {extra.what}",
+            field=cost.field if cost.seconds >= extra.seconds else extra.field,
+        )
+    return _SpeedPlan(formation, turn, limit, margin, search, n_profile, limits, cost)
 
 
 def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaround, s_a: float, s_b: float, n: int):
@@ -195,11 +283,16 @@ def max_lead_speed(
     *,
     turn: Turnaround | None = None,
     speed_limit: float = 2.0,
+    max_accel: float | None = None,
+    max_lateral_accel: float | None = None,
+    max_yaw_rate: float | None = None,
+    min_turn_radius: float | None = None,
     margin: float = 5.0,
     search: PeakSearch | None = None,
     n_profile: int = 1200,
 ) -> MaxLeadSpeedResult:
-    """Largest constant lead speed for which no handle exceeds ``speed_limit`` in the turn.
+    """Largest constant lead speed for which no handle exceeds ``speed_limit`` in the turn (and every other limit
+    given holds).
 
     Every speed is the lead speed times a ratio that depends only on the lead's arc
     position, so the answer is ``speed_limit / peak_ratio`` with the peak taken over
@@ -214,6 +307,12 @@ def max_lead_speed(
     per-handle Brent would need. Candidates whose grid value plus twice the largest
     neighbouring change cannot reach the best refined peak are skipped.
 
+    Each other limit given caps the speed in closed form from the peak over the window of
+    its quantity per unit lead speed (``|r'|``, ``|κ| r²``, ``|dφ/ds|``, found by
+    :func:`~coilpath.studies.limits.window_peaks` on every handle with the same ``search``):
+    ``sqrt(max_accel / max|r'|)``, ``sqrt(max_lateral_accel / max |κ| r²)``,
+    ``max_yaw_rate / max|dφ/ds|``. The answer is the smallest cap; ``binding`` names it.
+
     Parameters
     ----------
     formation : Formation, optional
@@ -224,6 +323,13 @@ def max_lead_speed(
         formation's longest link.
     speed_limit : float, default 2
         Largest admissible handle speed (m/s), > 0.
+    max_accel, max_lateral_accel : float, optional
+        Limits of every handle's tangential and lateral acceleration (m/s²), > 0.
+    max_yaw_rate : float, optional
+        Limit of every body's yaw rate (rad/s), > 0.
+    min_turn_radius : float, optional
+        Smallest radius of curvature (m) the path the chain covers may have, > 0; a tighter
+        path makes the result infeasible (``binding = "min_turn_radius"``, ``speed_mps = 0``).
     margin : float, default 5
         Window margin before the entry and past the exit (m), > 0.
     search : PeakSearch, optional
@@ -240,7 +346,7 @@ def max_lead_speed(
     Raises
     ------
     InputError
-        ``speed_limit <= 0`` or another parameter out of range.
+        ``speed_limit <= 0``, a limit that is not > 0 or another parameter out of range.
 
     Examples
     --------
@@ -249,14 +355,37 @@ def max_lead_speed(
     >>> round(r.speed_mps, 6), round(r.peak_ratio, 6), r.handle  # the peak is in the first links
     (1.246266, 1.604793, 3)
     """
-    plan = _max_speed_plan(formation, turn, speed_limit, margin, search, n_profile)
+    plan = _max_speed_plan(
+        formation,
+        turn,
+        speed_limit,
+        max_accel,
+        max_lateral_accel,
+        max_yaw_rate,
+        min_turn_radius,
+        margin,
+        search,
+        n_profile,
+    )
     require(plan.cost)
-    formation, turn, limit, margin = plan.formation, plan.turn, plan.limit, plan.margin
+    formation, turn, limit, margin, limits = plan.formation, plan.turn, plan.limit, plan.margin, plan.limits
     paths, s_a, s_b = traversal(turn, formation, margin)
     peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, plan.search)
+    caps = [LimitCap("speed", limit, float(peak), x, handle, limit / peak)]
+    for name, (q, at, agent) in window_peaks(paths, formation, s_a, s_b, _extra(limits), plan.search).items():
+        caps.append(LimitCap(name, getattr(limits, QUANTITIES[name].limit), q, at, agent, 0.0))
+        caps[-1] = dataclasses.replace(caps[-1], speed_mps=cap_speed(name, caps[-1].limit, q))
+    binding = min(caps, key=lambda c: c.speed_mps)  # the first of equal caps: the speed limit before the others
+    speed, name, radius = binding.speed_mps, binding.name, (None, None)
+    if limits.min_turn_radius is not None:
+        # The path the chain covers: from its tail at the window's start to the lead at its end.
+        tail = float(place_on_turn(paths, formation, [s_a]).s[0, -1])
+        radius = min_path_radius(paths.path, tail, s_b)
+        if radius[0] < limits.min_turn_radius:
+            speed, name = 0.0, "min_turn_radius"
     profile_s, profile_ratio = _speed_ratio_profile(paths, formation, turn, s_a, s_b, plan.n_profile)
     return MaxLeadSpeedResult(
-        speed_mps=limit / peak,
+        speed_mps=speed,
         peak_ratio=float(peak),
         at_lead_s_m=x,
         at_time_s=x / 1.0,
@@ -266,6 +395,11 @@ def max_lead_speed(
         turn=turn,
         profile_s=profile_s,
         profile_ratio=profile_ratio,
+        caps=tuple(caps),
+        binding=name,
+        min_radius_m=radius[0],
+        min_radius_at_s_m=radius[1],
+        limits=limits,
     )
 
 
