@@ -36,7 +36,9 @@ from pydantic import (
 
 from ..formation import Formation, bench_dragon
 from .fields import is_leaf_path, is_number_field, resolve
+from .geodetic import ExportFormat, GeodeticSpec
 from .messages import ScenarioError, problem_lines, quoted_key
+from .space import SpaceSpec
 
 __all__ = [
     "MAX_BODIES",
@@ -383,6 +385,8 @@ class OutputsSpec(_Model):
     figure_formats: list[Literal["png", "svg", "pdf"]] = Field(default_factory=lambda: ["png", "svg"], min_length=1)
     animation: bool = False
     viewer: bool = Field(True, description="viewer.html, the interactive page (written with the figures)")
+    export: list[ExportFormat] = Field(default_factory=list, description="export formats (docs/exports.md)")
+    export_of: Literal["agents", "handles"] = Field("agents", description="export every agent's centre or every handle")
 
 
 class GridRange(_Model):
@@ -527,6 +531,8 @@ class Scenario(_Model):
     outputs: OutputsSpec = OutputsSpec()
     budget: BudgetSpec = BudgetSpec()
     sweep: SweepSpec | None = None
+    space: SpaceSpec | None = None  # [space]: the site's boundary and obstacles (coilpath.scenario.space)
+    geodetic: GeodeticSpec | None = None
 
     @field_validator("name")
     @classmethod
