@@ -38,7 +38,6 @@ from ..formation import Formation, bench_dragon
 from .fields import is_leaf_path, is_number_field, resolve
 from .geodetic import ExportFormat, GeodeticSpec
 from .messages import ScenarioError, problem_lines, quoted_key
-from .space import SpaceSpec
 
 __all__ = [
     "MAX_BODIES",
@@ -531,7 +530,6 @@ class Scenario(_Model):
     outputs: OutputsSpec = OutputsSpec()
     budget: BudgetSpec = BudgetSpec()
     sweep: SweepSpec | None = None
-    space: SpaceSpec | None = None  # [space]: the site's boundary and obstacles (coilpath.scenario.space)
     geodetic: GeodeticSpec | None = None
 
     @field_validator("name")
