@@ -49,6 +49,11 @@ from ..budget import Cost
 from ..checks import check_array, check_positive
 from ..errors import InputError
 
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - without numba the scalar loop runs as plain Python
+    njit = None
+
 __all__ = [
     "MAX_POLYGON_VERTICES",
     "Space",
@@ -61,16 +66,14 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 #: Most vertices of one boundary or obstacle polygon (the simplicity check is quadratic in them).
 MAX_POLYGON_VERTICES = 2000
-#: Rectangles × polygon edges per chunk of the kernel: its (chunk, 4, E) temporaries stay a few MiB.
-_CHUNK_RECT_EDGES = 1 << 16
-# Throughput of the kernel, measured on the 2-core Xeon of docs/performance.md (0.1–0.2 µs
-# per rectangle-edge at 4 to 400 edges, load 1-2; 72 B per rectangle-edge of a chunk), rounded up.
-_SECONDS_PER_RECT_EDGE = 2.5e-7
-_BYTES_PER_RECT_EDGE = 400.0
+# Throughput of the compiled kernel, measured on the 2-core Xeon of docs/performance.md at load
+# 4.6: 80 / 55 / 34 ns per rectangle-edge at 4 / 40 / 400 edges (66,000 rectangles), rounded up;
+# memory: the corners (64 B), the result and the callers' temporaries per rectangle.
+_SECONDS_PER_RECT_EDGE = 1e-7
+_BYTES_PER_RECTANGLE = 200.0
 
 
 def _cross(ax, ay, bx, by):
@@ -259,11 +262,11 @@ def polygon_clearance_cost(n_rectangles: float, space: Space, *, field: str = "s
     --------
     >>> c = polygon_clearance_cost(301 * 223, make_space(boundary=[[0, 0], [9, 0], [9, 9], [0, 9]]))
     >>> round(c.seconds, 3), c.field
-    (0.067, 'state')
+    (0.027, 'state')
     """
     work = float(n_rectangles) * max(1, space.n_edges)
     return Cost(
-        bytes=_BYTES_PER_RECT_EDGE * min(work, float(_CHUNK_RECT_EDGES)) + 16.0 * float(n_rectangles),
+        bytes=_BYTES_PER_RECTANGLE * float(n_rectangles),
         seconds=_SECONDS_PER_RECT_EDGE * work,
         what=f"the clearance of {n_rectangles:,.0f} rectangles to {space.n_edges:,} edges",
         field=field,
@@ -280,43 +283,61 @@ def _frames(c: FloatArray):
     return centre, u, v, 0.5 * a, 0.5 * h
 
 
-def _rect_polygon(c: FloatArray, poly: FloatArray) -> tuple[FloatArray, BoolArray, BoolArray]:
-    """Edge distance, overlap flag and corner-0-inside flag of rectangles ``c (M, 4, 2)`` and a polygon.
+def _rect_polygon_loop(c, q, boundary, out):
+    """The clearance of each rectangle ``c[m] (4, 2)`` to polygon ``q (E, 2)`` into ``out[m]`` (scalar loop).
 
-    ``dist``: distance between the rectangle's and the polygon's boundaries, 0 when
-    they touch or cross; ``overlap``: the boundaries cross or a polygon vertex lies in
-    the rectangle; ``inside``: corner 0 lies inside the polygon (crossing number).
+    Per rectangle, in one pass over the polygon's edges: the least distance of its
+    corners to the edges and of the polygon's vertices to the rectangle (in its
+    frame), whether the boundaries properly cross, whether a polygon vertex lies in
+    the rectangle, and whether corner 0 lies inside the polygon (crossing number).
     """
-    q = poly  # (E, 2)
-    d = np.roll(q, -1, axis=0) - q  # edge vectors (E, 2)
-    # Corners to polygon edges: (M, 4, E).
-    dc = _point_segment(c[:, :, None, :], q[None, None], d[None, None]).min(axis=(1, 2))
-    # Polygon vertices to the rectangle, in each rectangle's frame: (M, E).
-    centre, u, v, a, h = _frames(c)
-    rel = q[None] - centre[:, None, :]
-    x = np.abs(rel[..., 0] * u[:, None, 0] + rel[..., 1] * u[:, None, 1])
-    y = np.abs(rel[..., 0] * v[:, None, 0] + rel[..., 1] * v[:, None, 1])
-    ox, oy = np.maximum(x - a[:, None], 0.0), np.maximum(y - h[:, None], 0.0)
-    dv = np.hypot(ox, oy).min(axis=1)
-    vertex_in = ((ox == 0) & (oy == 0)).any(axis=1)
-    # Proper crossings of the rectangle's 4 edges with the polygon's: (M, 4, E).
-    r0 = c[:, :, None, :]
-    rd = np.roll(c, -1, axis=1)[:, :, None, :] - r0
-    q0, qd = q[None, None], d[None, None]
-    o1 = _cross(qd[..., 0], qd[..., 1], r0[..., 0] - q0[..., 0], r0[..., 1] - q0[..., 1])
-    o2 = _cross(qd[..., 0], qd[..., 1], r0[..., 0] + rd[..., 0] - q0[..., 0], r0[..., 1] + rd[..., 1] - q0[..., 1])
-    o3 = _cross(rd[..., 0], rd[..., 1], q0[..., 0] - r0[..., 0], q0[..., 1] - r0[..., 1])
-    o4 = _cross(rd[..., 0], rd[..., 1], q0[..., 0] + qd[..., 0] - r0[..., 0], q0[..., 1] + qd[..., 1] - r0[..., 1])
-    cross = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=(1, 2))
-    # Corner 0 inside the polygon: an odd number of edges straddle its horizontal ray to +x.
-    px, py = c[:, 0, 0][:, None], c[:, 0, 1][:, None]
-    y0, y1 = q[None, :, 1], q[None, :, 1] + d[None, :, 1]
-    straddle = (y0 > py) != (y1 > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xs = q[None, :, 0] + (py - y0) * d[None, :, 0] / (y1 - y0)
-    inside = (np.count_nonzero(straddle & (xs > px), axis=1) % 2) == 1
-    dist = np.where(cross, 0.0, np.minimum(dc, dv))
-    return dist, cross | vertex_in, inside
+    E = q.shape[0]
+    for m in range(c.shape[0]):
+        cx, cy = 0.5 * (c[m, 0, 0] + c[m, 2, 0]), 0.5 * (c[m, 0, 1] + c[m, 2, 1])
+        ux, uy = c[m, 0, 0] - c[m, 1, 0], c[m, 0, 1] - c[m, 1, 1]
+        vx, vy = c[m, 1, 0] - c[m, 2, 0], c[m, 1, 1] - c[m, 2, 1]
+        la, lh = math.hypot(ux, uy), math.hypot(vx, vy)
+        ux, uy, vx, vy = ux / la, uy / la, vx / lh, vy / lh
+        a, h = 0.5 * la, 0.5 * lh
+        px, py = c[m, 0, 0], c[m, 0, 1]
+        best, cross, vertex_in, inside = math.inf, False, False, False  # best: a squared distance
+        for e in range(E):
+            x0, y0 = q[e, 0], q[e, 1]
+            x1, y1 = q[(e + 1) % E, 0], q[(e + 1) % E, 1]
+            dx, dy = x1 - x0, y1 - y0
+            if (y0 > py) != (y1 > py) and x0 + (py - y0) * dx / (y1 - y0) > px:
+                inside = not inside
+            rx, ry = x0 - cx, y0 - cy
+            lx, ly = abs(rx * ux + ry * uy) - a, abs(rx * vx + ry * vy) - h
+            if lx <= 0.0 and ly <= 0.0:
+                vertex_in = True
+            lx, ly = max(lx, 0.0), max(ly, 0.0)
+            best = min(best, lx * lx + ly * ly)
+            dd = dx * dx + dy * dy
+            for k in range(4):
+                ax, ay = c[m, k, 0], c[m, k, 1]
+                bx, by = c[m, (k + 1) % 4, 0], c[m, (k + 1) % 4, 1]
+                f = min(max(((ax - x0) * dx + (ay - y0) * dy) / dd, 0.0), 1.0)
+                gx, gy = ax - x0 - f * dx, ay - y0 - f * dy
+                best = min(best, gx * gx + gy * gy)
+                o1 = dx * (ay - y0) - dy * (ax - x0)
+                o2 = dx * (by - y0) - dy * (bx - x0)
+                if o1 * o2 < 0.0:
+                    o3 = (bx - ax) * (y0 - ay) - (by - ay) * (x0 - ax)
+                    o4 = (bx - ax) * (y1 - ay) - (by - ay) * (x1 - ax)
+                    if o3 * o4 < 0.0:
+                        cross = True
+        best = math.sqrt(best)
+        if cross or vertex_in:
+            out[m] = 0.0
+        elif boundary:
+            out[m] = best if inside else -best
+        else:
+            out[m] = 0.0 if inside else best
+
+
+# Compiled where numba is installed (a dependency; ~40x the vectorised form's speed, docs/performance.md).
+_rect_polygon_compiled = njit(cache=True)(_rect_polygon_loop) if njit is not None else _rect_polygon_loop
 
 
 def rect_polygon_clearance(corners: ArrayLike, polygon: ArrayLike, *, boundary: bool = False) -> FloatArray:
@@ -348,18 +369,11 @@ def rect_polygon_clearance(corners: ArrayLike, polygon: ArrayLike, *, boundary: 
     -2.0
     """
     c = np.asarray(corners, dtype=float)
-    q = np.asarray(polygon, dtype=float)
-    shape = c.shape[:-2]
-    flat = c.reshape(-1, 4, 2)
+    q = np.ascontiguousarray(polygon, dtype=float)
+    flat = np.ascontiguousarray(c.reshape(-1, 4, 2))
     out = np.empty(flat.shape[0])
-    step = max(1, _CHUNK_RECT_EDGES // max(1, q.shape[0]))
-    for k in range(0, flat.shape[0], step):
-        dist, overlap, inside = _rect_polygon(flat[k : k + step], q)
-        if boundary:
-            out[k : k + step] = np.where(overlap, 0.0, np.where(inside, dist, -dist))
-        else:
-            out[k : k + step] = np.where(overlap | inside, 0.0, dist)
-    return out.reshape(shape)
+    _rect_polygon_compiled(flat, q, bool(boundary), out)
+    return out.reshape(c.shape[:-2])
 
 
 def rect_circle_clearance(corners: ArrayLike, radius: float) -> FloatArray:
