@@ -10,6 +10,12 @@
 :mod:`coilpath.paths.composite`
     :class:`CompositePath`: segments joined with G1 continuity, evaluated at
     arrays of arc length ``s`` (m); its :class:`SegmentTable`.
+:mod:`coilpath.paths.clothoid`
+    :class:`Clothoid` (curvature linear in arc length) and :class:`ClothoidTable`,
+    lines, arcs and clothoids evaluated together.
+:mod:`coilpath.paths.route`
+    Routes: :func:`route_path` from explicit segments or from waypoints smoothed by
+    biarcs (G1) or clothoid fillets (G2); :class:`RoutePath`.
 
 Everything public is re-exported here.
 
@@ -21,7 +27,9 @@ Examples
 (8.8, -11.0)
 """
 
+from .clothoid import Clothoid, ClothoidTable, clothoid_family
 from .composite import CompositePath, SegmentTable
+from .route import RoutePath, biarc, check_g2, clothoid_corners, route_path, segment_route, waypoint_headings
 from .segments import (
     G1_ANGLE_TOL,
     G1_POSITION_TOL,
@@ -46,18 +54,28 @@ __all__ = [
     "STEP_BACK_F_MAX",
     "ArchimedeanSpiral",
     "CircularArc",
+    "Clothoid",
+    "ClothoidTable",
     "CompositePath",
     "LineSegment",
     "PolarSegment",
+    "RoutePath",
     "Segment",
     "SegmentTable",
+    "biarc",
+    "check_g2",
     "check_length",
+    "clothoid_corners",
+    "clothoid_family",
     "inward_spiral",
     "polar_curvature",
     "polar_frame",
     "polar_speed",
     "polar_step_back",
+    "route_path",
+    "segment_route",
     "spiral_arc_length",
     "spiral_arc_length_inverse",
     "spiral_resolution",
+    "waypoint_headings",
 ]
