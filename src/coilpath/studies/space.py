@@ -1,0 +1,333 @@
+"""The space-clearance study: every body's clearance to the site's boundary and obstacles over a motion.
+
+Over a motion of the formation (the trajectory's spiral, the turn's S-curve or a
+route: a path, a time grid and the lead's motion on it), per time:
+
+- the smallest signed clearance of any body to the boundary
+  (:mod:`coilpath.collision.space`: ``+`` inside, 0 touching or crossing, ``−`` out)
+  and the body attaining it;
+- for each obstacle, the smallest distance of any body to it and that body.
+
+The *first exit* is the first time any body touches the boundary (its clearance
+falls to 0), the *first contact* the first time any body touches an obstacle. Each
+is bracketed on the sampled grid (the first sample at or below 0 and the one
+before it) and then refined on the continuous motion — the formation placed anew
+at each trial time, exactly as :func:`coilpath.kinematics.simulate` places it — by
+bisection on "clear at t" to :data:`REFINE_TOL_S` (1e-7 s), so the printed time is
+right to 1e-6 s. Like the first-contact scan's level 0, the bracket is the grid's:
+an exit that starts and ends between two samples (a corner grazing out and back in
+within one step) is not seen; a finer ``dt`` finds it. The motion is *feasible*
+when no body leaves the boundary or touches an obstacle in the window.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..budget import Cost, require
+from ..checks import check_array, check_positive
+from ..collision import Space, body_space_clearance, polygon_clearance_cost
+from ..errors import InputError
+from ..formation import Formation
+from ..geometry import body_corners
+from ..kinematics import ChainState, LeadSchedule, check_count, placement_cost, simulate
+from ..paths import CompositePath
+
+__all__ = ["REFINE_TOL_S", "SpaceClearanceResult", "space_clearance", "space_clearance_cost"]
+
+#: Width of the final bracket of an exit or contact time (s).
+REFINE_TOL_S = 1e-7
+#: Most bisection steps of one refinement (a bracket of 1e9 s halves to 1e-7 s in 54).
+_MAX_BISECT = 80
+#: Body-times × (edges + 1) per batch of the per-time minima (bounded memory).
+_BATCH = 1 << 18
+# The corners, the circle's clearance and the minima per body and time besides the polygon kernel:
+# about 1 µs on the default trajectory (301 × 223 against a circle and a square, load 5.5), rounded up.
+_SECONDS_PER_BODY_TIME = 1e-6
+
+
+@dataclass(frozen=True)
+class SpaceClearanceResult:
+    """Result of :func:`space_clearance`.
+
+    Attributes
+    ----------
+    space : Space
+    motion : str
+        Which motion was checked (``"trajectory"``, ``"turnaround"``, ``"route"`` or as given).
+    t : ndarray, shape (T,)
+        Times (s).
+    boundary : ndarray, shape (T,), or None
+        Smallest signed boundary clearance of any body (m); None without a boundary.
+    boundary_body : ndarray of int, shape (T,), or None
+        The body attaining it (smallest index on ties).
+    obstacles : ndarray, shape (T, K)
+        Smallest distance of any body to each obstacle (m).
+    obstacle_body : ndarray of int, shape (T, K)
+    exit_time_s, exit_body
+        First time a body touches the boundary (s, refined) and which; None if none.
+    contact_time_s, contact_body, contact_obstacle
+        First time a body touches an obstacle (s, refined), which body and obstacle; None if none.
+    at_time_s : float
+        The moment the figures show: the first exit or contact, else the time of the
+        smallest clearance.
+    at_xy, at_speed : ndarray, shapes (H, 2) and (H,)
+        Every handle's position (m) and speed (m/s) at ``at_time_s``.
+    """
+
+    space: Space
+    motion: str
+    t: np.ndarray = field(repr=False)
+    boundary: np.ndarray | None = field(repr=False)
+    boundary_body: np.ndarray | None = field(repr=False)
+    obstacles: np.ndarray = field(repr=False)
+    obstacle_body: np.ndarray = field(repr=False)
+    exit_time_s: float | None
+    exit_body: int | None
+    contact_time_s: float | None
+    contact_body: int | None
+    contact_obstacle: int | None
+    at_time_s: float
+    at_xy: np.ndarray = field(repr=False)
+    at_speed: np.ndarray = field(repr=False)
+
+    @property
+    def feasible(self) -> bool:
+        """No body leaves the boundary or touches an obstacle in the window."""
+        return self.exit_time_s is None and self.contact_time_s is None
+
+    @property
+    def min_clearance(self) -> np.ndarray:
+        """The smallest clearance to any element (boundary or obstacle) per time (m), shape (T,)."""
+        parts = [self.obstacles] if self.boundary is None else [self.boundary[:, None], self.obstacles]
+        both = np.concatenate(parts, axis=1)
+        return both.min(axis=1) if both.shape[1] else np.full(self.t.shape, math.inf)
+
+    def summary(self) -> dict:
+        """The ``"space_clearance"`` entry of summary.json."""
+
+        def least(values, bodies):
+            k = int(np.argmin(values))
+            return {"min_clearance_m": float(values[k]), "at_time_s": float(self.t[k]), "body": int(bodies[k])}
+
+        return {
+            "motion": self.motion,
+            "space": self.space.summary(),
+            "t_window_s": [float(self.t[0]), float(self.t[-1])],
+            "boundary": None if self.boundary is None else least(self.boundary, self.boundary_body),
+            "obstacles": [
+                {"obstacle": k, **least(self.obstacles[:, k], self.obstacle_body[:, k])}
+                for k in range(self.obstacles.shape[1])
+            ],
+            "first_exit": None if self.exit_time_s is None else {"time_s": self.exit_time_s, "body": self.exit_body},
+            "first_contact": None
+            if self.contact_time_s is None
+            else {"time_s": self.contact_time_s, "body": self.contact_body, "obstacle": self.contact_obstacle},
+            "feasible": self.feasible,
+        }
+
+    def rows(self) -> list[dict]:
+        """One CSV row per time: the boundary's and each obstacle's clearance (m) and body."""
+        out = []
+        for i, t in enumerate(self.t):
+            row = {"t_s": float(t)}
+            if self.boundary is not None:
+                row |= {"boundary_m": float(self.boundary[i]), "boundary_body": int(self.boundary_body[i])}
+            for k in range(self.obstacles.shape[1]):
+                row[f"obstacle{k}_m"] = float(self.obstacles[i, k])
+                row[f"obstacle{k}_body"] = int(self.obstacle_body[i, k])
+            out.append(row)
+        return out
+
+
+def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, simulated: bool = True) -> Cost:
+    """What :func:`space_clearance` over ``n_times`` times would cost, without doing it.
+
+    The kernel over every body, time and edge
+    (:func:`coilpath.collision.space.polygon_clearance_cost`), the placement of the
+    formation at every time when the study simulates it (``simulated``), and two
+    refinements of :data:`_MAX_BISECT` single-time placements. ``field`` is
+    ``formation`` when bodies outnumber times, else ``t``.
+
+    Examples
+    --------
+    >>> from coilpath.collision import make_space
+    >>> from coilpath.formation import bench_dragon
+    >>> c = space_clearance_cost(301, bench_dragon(), make_space(circle=20.0))
+    >>> round(c.seconds, 3), c.field
+    (0.139, 't')
+    """
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
+    if not isinstance(space, Space):
+        raise InputError("space", "a Space (coilpath.collision.make_space)", type(space).__name__)
+    T, N, H = check_count("n_times", n_times), formation.n_bodies, formation.n_handles
+    fld = "formation" if N > T else "t"
+    kernel = polygon_clearance_cost(T * N, space, field=fld)
+    refine = placement_cost(2 * _MAX_BISECT, H, field=fld)
+    cost = Cost(
+        bytes=kernel.bytes + refine.bytes + 4.0 * 16.0 * min(T * N, _BATCH) + 48.0 * T,
+        seconds=kernel.seconds
+        + _SECONDS_PER_BODY_TIME * T * N
+        + refine.seconds
+        + 2 * _MAX_BISECT * polygon_clearance_cost(N, space).seconds,
+        what=f"the space clearance of {T:,.0f} times × {N:,} bodies",
+        field=fld,
+    )
+    return cost + placement_cost(T, H, field=fld) if simulated else cost
+
+
+def _minima(xy: np.ndarray, formation: Formation, space: Space):
+    """Per time: the smallest boundary clearance and its body, each obstacle's smallest distance and body."""
+    T, N, K = xy.shape[0], formation.n_bodies, len(space.obstacles)
+    b = np.empty(T) if space.has_boundary else None
+    bb = np.empty(T, dtype=np.intp) if space.has_boundary else None
+    o, ob = np.empty((T, K)), np.empty((T, K), dtype=np.intp)
+    step = max(1, _BATCH // (N * max(1, space.n_edges)))
+    for k in range(0, T, step):
+        bv, ov = body_space_clearance(body_corners(xy[k : k + step], formation), space)
+        if bv is not None:
+            bb[k : k + step] = np.argmin(bv, axis=1)
+            b[k : k + step] = np.take_along_axis(bv, bb[k : k + step, None], axis=1)[:, 0]
+        if K:
+            ob[k : k + step] = np.argmin(ov, axis=1)
+            o[k : k + step] = np.take_along_axis(ov, ob[k : k + step, None, :], axis=1)[:, 0]
+    return b, bb, o, ob
+
+
+def _first_touch(values: np.ndarray, t: np.ndarray, clear_at) -> float | None:
+    """The first time ``values`` (per sample) reaches 0, refined by bisection on ``clear_at(t) -> bool``."""
+    hit = np.flatnonzero(values <= 0.0)
+    if not hit.size:
+        return None
+    k = int(hit[0])
+    if k == 0:
+        return float(t[0])  # already touching at the window's start
+    lo, hi = float(t[k - 1]), float(t[k])
+    for _ in range(_MAX_BISECT):
+        if hi - lo <= REFINE_TOL_S:
+            break
+        mid = 0.5 * (lo + hi)
+        if clear_at(mid):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def space_clearance(
+    formation: Formation,
+    space: Space,
+    path: CompositePath,
+    t,
+    *,
+    lead_speed: float = 1.0,
+    s0: float = 0.0,
+    schedule: LeadSchedule | None = None,
+    state: ChainState | None = None,
+    motion: str = "trajectory",
+) -> SpaceClearanceResult:
+    """Each body's clearance to the boundary and obstacles over a motion; the first exit and contact.
+
+    Parameters
+    ----------
+    formation : Formation
+    space : Space
+        :func:`coilpath.collision.make_space` (the scenario's ``[space]``).
+    path : CompositePath
+        The path the lead follows.
+    t : array_like, shape (T,)
+        Times (s), increasing, at least one.
+    lead_speed, s0, schedule
+        The lead's motion, as in :func:`coilpath.kinematics.simulate` (the refinement
+        places the formation at trial times with them).
+    state : ChainState, optional
+        The formation already placed at ``t`` by that motion (not placed again).
+    motion : str, default "trajectory"
+        The motion's name, for the summary.
+
+    Returns
+    -------
+    SpaceClearanceResult
+
+    Examples
+    --------
+    Six bodies on a straight line at 1 m/s towards a wall at x = 20 m (the site is
+    30 m × 10 m, the lead's front 0.25 m ahead of its handle):
+
+    >>> from coilpath.collision import make_space
+    >>> from coilpath.paths import CompositePath, LineSegment
+    >>> f = Formation.uniform(6, 2.0, 0.5, 0.25)
+    >>> path = CompositePath([LineSegment((-40.0, 0.0), (60.0, 0.0))], s_start=-40.0)
+    >>> site = make_space(boundary=[[-10, -5], [20, -5], [20, 5], [-10, 5]])
+    >>> r = space_clearance(f, site, path, np.arange(0.0, 31.0, 5.0))
+    >>> round(r.exit_time_s, 6), r.exit_body, r.feasible
+    (19.75, 0, False)
+    """
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
+    if not isinstance(space, Space):
+        raise InputError("space", "a Space (coilpath.collision.make_space)", type(space).__name__)
+    if not isinstance(path, CompositePath):
+        raise InputError("path", "a CompositePath", type(path).__name__)
+    t = check_array("t", t, ndim=1)
+    if t.size == 0 or np.any(np.diff(t) <= 0):
+        raise InputError("t", "at least one time (s), increasing", f"{t.size} times")
+    if schedule is None:
+        check_positive("lead_speed", lead_speed, "m/s")
+    if state is not None and (not isinstance(state, ChainState) or state.xy.shape[:2] != (t.size, formation.n_handles)):
+        raise InputError("state", f"a ChainState of {t.size} times × {formation.n_handles} handles", type(state))
+    require(space_clearance_cost(t.size, formation, space, simulated=state is None))
+
+    def place(times):
+        return simulate(path, formation, times, lead_speed=lead_speed, s0=s0, schedule=schedule)
+
+    st = place(t) if state is None else state
+    b, bb, o, ob = _minima(st.xy, formation, space)
+
+    def clear_at(which):
+        def test(tt: float) -> bool:
+            bv, ov = body_space_clearance(body_corners(place([tt]).xy[0], formation), space)
+            return bool(np.min(bv) > 0.0) if which == "boundary" else bool(ov.size == 0 or np.min(ov) > 0.0)
+
+        return test
+
+    exit_t = None if b is None else _first_touch(b, t, clear_at("boundary"))
+    contact_t = _first_touch(o.min(axis=1), t, clear_at("obstacles")) if o.shape[1] else None
+    exit_body = contact_body = contact_obstacle = None
+    if exit_t is not None:
+        bv, _ = body_space_clearance(body_corners(place([exit_t + REFINE_TOL_S]).xy[0], formation), space)
+        exit_body = int(np.argmin(bv))
+    if contact_t is not None:
+        _, ov = body_space_clearance(body_corners(place([contact_t + REFINE_TOL_S]).xy[0], formation), space)
+        contact_body, contact_obstacle = (int(i) for i in np.unravel_index(np.argmin(ov), ov.shape))
+    events = [x for x in (exit_t, contact_t) if x is not None]
+    if events:
+        at = min(events)
+        shown = place([at])
+        at_xy, at_speed = shown.xy[0], shown.speed[0]
+    else:
+        parts = [o] if b is None else [b[:, None], o]
+        both = np.concatenate(parts, axis=1)
+        k = int(np.argmin(both.min(axis=1))) if both.shape[1] else 0
+        at, at_xy, at_speed = float(t[k]), st.xy[k], st.speed[k]
+    return SpaceClearanceResult(
+        space,
+        motion,
+        t,
+        b,
+        bb,
+        o,
+        ob,
+        exit_t,
+        exit_body,
+        contact_t,
+        contact_body,
+        contact_obstacle,
+        at,
+        at_xy,
+        at_speed,
+    )

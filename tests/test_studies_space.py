@@ -1,0 +1,144 @@
+"""The space-clearance study (coilpath.studies.space) against shapely on a route that leaves its site.
+
+The route: a line along y = 0, a U-turn of radius 5 m about (0, 5), a line back along
+y = 10. The site is an L (non-convex) whose right edge x = 3 m the lead's corner crosses
+on the U-turn, and an obstacle beside the way back. The first exit and the first
+contact times are checked against an independent computation: a fine scan and
+bisection on shapely's ``contains`` / ``intersects`` of the bodies' rectangles.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Polygon
+
+from coilpath.budget import BudgetError, limit
+from coilpath.collision import make_space
+from coilpath.errors import InputError
+from coilpath.formation import Formation
+from coilpath.geometry import body_corners
+from coilpath.kinematics import simulate
+from coilpath.paths import CircularArc, CompositePath, LineSegment
+from coilpath.studies.space import space_clearance, space_clearance_cost
+
+F = Formation.uniform(8, 1.0, 0.4, 0.1)
+PATH = CompositePath(
+    [
+        LineSegment((-30.0, 0.0), (0.0, 0.0)),
+        CircularArc((0.0, 5.0), 5.0, -math.pi / 2, math.pi),
+        LineSegment((0.0, 10.0), (-40.0, 10.0)),
+    ],
+    s_start=-30.0,
+)
+SITE = [[-40, -3], [3, -3], [3, 4], [8, 4], [8, 13], [-40, 13]]
+OBSTACLE = [[-10, 10.1], [-9, 10.1], [-9, 11], [-10, 11]]
+T = np.arange(-20.0, 40.0 + 1e-9, 0.5)
+
+
+def _rects(t: float) -> list[Polygon]:
+    return [Polygon(r) for r in body_corners(simulate(PATH, F, [t]).xy[0], F)]
+
+
+def _first_time(bad, lo: float, hi: float, step: float = 0.2) -> float:
+    """Independent: a scan at ``step`` for the first bad time, then bisection to 1e-9 s."""
+    ts = np.arange(lo, hi, step)
+    k = next(i for i, t in enumerate(ts) if bad(t))
+    a, b = ts[k - 1], ts[k]
+    while b - a > 1e-9:
+        m = 0.5 * (a + b)
+        a, b = (a, m) if bad(m) else (m, b)
+    return 0.5 * (a + b)
+
+
+@pytest.fixture(scope="module")
+def result():
+    return space_clearance(F, make_space(boundary=SITE, obstacles=[OBSTACLE]), PATH, T, motion="route")
+
+
+def test_first_exit_time_to_1e6_s_against_shapely(result):
+    site = Polygon(SITE)
+    want = _first_time(lambda t: not all(site.contains(r) for r in _rects(t)), -20.0, 40.0)
+    assert result.exit_time_s == pytest.approx(want, abs=1e-6)
+    assert result.exit_body == 0  # the lead's outer front corner
+    assert not result.feasible
+
+
+def test_first_obstacle_contact_time_to_1e6_s_against_shapely(result):
+    obs = Polygon(OBSTACLE)
+    want = _first_time(lambda t: any(r.intersects(obs) for r in _rects(t)), -20.0, 40.0)
+    assert result.contact_time_s == pytest.approx(want, abs=1e-6)
+    assert (result.contact_body, result.contact_obstacle) == (0, 0)
+    assert result.at_time_s == result.exit_time_s  # the figure shows the earlier event
+
+
+def test_per_time_minima_equal_shapely(result):
+    site, obs = Polygon(SITE), Polygon(OBSTACLE)
+    for i in range(0, T.size, 7):
+        rects = _rects(float(T[i]))
+        signed = [
+            r.distance(site.exterior) if site.contains(r) else 0.0 if r.intersects(site) else -r.distance(site)
+            for r in rects
+        ]
+        dist = [r.distance(obs) for r in rects]
+        assert result.boundary[i] == pytest.approx(min(signed), abs=1e-9)
+        assert result.boundary_body[i] == int(np.argmin(signed))
+        assert result.obstacles[i, 0] == pytest.approx(min(dist), abs=1e-9)
+
+
+def test_summary_and_rows(result):
+    s = result.summary()
+    assert s["motion"] == "route" and s["feasible"] is False
+    assert s["first_exit"] == {"time_s": result.exit_time_s, "body": 0}
+    assert s["boundary"]["min_clearance_m"] == float(result.boundary.min())
+    rows = result.rows()
+    assert len(rows) == T.size and set(rows[0]) == {
+        "t_s",
+        "boundary_m",
+        "boundary_body",
+        "obstacle0_m",
+        "obstacle0_body",
+    }
+    np.testing.assert_array_equal(result.min_clearance, np.minimum(result.boundary, result.obstacles[:, 0]))
+
+
+def test_a_wide_site_is_feasible_and_a_given_state_is_used():
+    space = make_space(boundary=[[-60, -20], [30, -20], [30, 30], [-60, 30]])
+    st = simulate(PATH, F, T)
+    r = space_clearance(F, space, PATH, T, state=st)
+    assert r.feasible and r.exit_time_s is None and r.contact_time_s is None
+    assert r.obstacles.shape == (T.size, 0)
+    k = int(np.argmin(r.boundary))
+    assert r.at_time_s == T[k]
+    np.testing.assert_array_equal(r.at_xy, st.xy[k])
+
+
+def test_circle_boundary_exit_at_the_start():
+    r = space_clearance(F, make_space(circle=2.0), PATH, T)
+    assert r.exit_time_s == T[0]  # outside from the start: no bracket to refine
+
+
+def test_errors_name_the_parameter():
+    space = make_space(circle=50.0)
+    cases = [
+        ({"t": [1.0, 0.0]}, "t"),
+        ({"t": []}, "t"),
+        ({"space": "x"}, "space"),
+        ({"path": None}, "path"),
+        ({"state": simulate(PATH, F, [0.0])}, "state"),
+        ({"lead_speed": -1.0}, "lead_speed"),
+    ]
+    for change, name in cases:
+        kw = {"formation": F, "space": space, "path": PATH, "t": T, **change}
+        with pytest.raises(InputError) as e:
+            space_clearance(**kw)
+        assert e.value.field == name
+
+
+def test_the_cost_is_checked_first():
+    big = space_clearance_cost(1e7, F, make_space(circle=50.0))
+    assert big.field == "t" and big.seconds > 60
+    t = np.arange(0.0, 1000.0)
+    need = space_clearance_cost(t.size, F, make_space(circle=50.0)).seconds
+    with limit(max_seconds=need / 2), pytest.raises(BudgetError):
+        space_clearance(F, make_space(circle=50.0), PATH, t)
