@@ -13,6 +13,7 @@ import numpy as np
 
 from . import plot
 from .budget import Cost
+from .plot.agility import agility_figure
 from .plot.base import fmt_number as fmt
 from .plot.probability import probability_figure
 from .scenario import Scenario
@@ -167,6 +168,17 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             cp.t, cp.bound, cp.at_time_s, cp.mc_probability, cp.mc_ci95, p_max=cp.p_max, sigma_m=cp.sigma_m
         )
         save(fig, "collision_probability")
+    ag = results.get("agility")
+    if ag is not None:  # every agent's peak along the chain, one panel per quantity, with the limits
+        p = ag.peaks
+        fig = agility_figure(
+            {k: q.value for k, q in p.items()},
+            units={k: q.unit for k, q in p.items()},
+            limits={k: q.limit for k, q in p.items()},
+            overall={k: (q.peak, q.agent) for k, q in p.items()},
+            title=f"peak of every agent over {ag.window_s[0]:g} … {ag.window_s[1]:g} s of the turn",
+        )
+        save(fig, "agility")
     ms = results.get("max_lead_speed")
     if ms is not None and tm is not None:  # with the turnaround, as it always was
         # The study's fine profile of lead positions around the turn (the peaks are narrow); the x axis is the

@@ -217,6 +217,7 @@ TOGGLES = (
     "collision_probability",
     "entry_radius",
     "speed_profile",
+    "agility",
 )
 
 

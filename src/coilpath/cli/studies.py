@@ -148,7 +148,12 @@ _TURNAROUND_FLAGS = {
     "--step": "studies.turnaround.dt",
     "--entry-radius": "studies.entry_radius.radii",
 }
-_MAX_SPEED_FLAGS = {**_TURN_FLAGS, "--limit": "limits.speed_limit"}
+_MAX_SPEED_FLAGS = {
+    **_TURN_FLAGS,
+    "--limit": "limits.speed_limit",
+    **{f"--{k.replace('_', '-')}": f"limits.{k}" for k in ("max_accel", "max_lateral_accel", "max_yaw_rate")},
+    "--min-turn-radius": "limits.min_turn_radius",
+}
 _LIMIT_FLAGS = {f"--{k.replace('_', '-')}": f"limits.{k}" for k in ("speed_limit", "max_accel", "max_lateral_accel")}
 _PROFILE = {"--start": "s_start", "--end": "s_end", "--start-speed": "start_speed", "--end-speed": "end_speed"}
 _PROFILE_FLAGS = {**_LIMIT_FLAGS, **{f: f"studies.speed_profile.{k}" for f, k in _PROFILE.items()}}
@@ -260,13 +265,18 @@ def max_speed_cmd(
     radius: RadiusOpt = None,
     ratio: RatioOpt = None,
     limit: Annotated[float | None, opt("Speed limit of every handle (m/s), > 0; limits.speed_limit.")] = None,
+    max_accel: Annotated[float | None, opt("Tangential acceleration limit (m/s²); limits.max_accel.")] = None,
+    max_lateral_accel: Annotated[float | None, opt("Lateral acceleration limit (m/s²).")] = None,
+    max_yaw_rate: Annotated[float | None, opt("Yaw-rate limit of every body (rad/s); limits.max_yaw_rate.")] = None,
+    min_turn_radius: Annotated[float | None, opt("Smallest radius of curvature of the path (m).")] = None,
     out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("results-max-speed"),
     max_memory: MaxMemoryOpt = None,
     max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
-    """Largest constant lead speed that keeps every handle under the speed limit through the whole turn."""
+    """Largest constant lead speed that keeps every handle under the speed limit (and every agent within every
+    limit given) through the whole turn."""
     _study_command("max-speed", ("max_speed",), _MAX_SPEED_FLAGS, locals())
 
 

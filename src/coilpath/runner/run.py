@@ -22,6 +22,7 @@ STAGES = (
     "maximum lead speed",
     "entry radii",
     "speed profile",
+    "agility",
     "animation",
     "viewer",
     "figures",
