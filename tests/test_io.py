@@ -2,9 +2,14 @@
 
 import csv
 import os
+import xml.etree.ElementTree as ET
+import zipfile
 
 import numpy as np
+import openpyxl
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as hs
 
 from coilpath import io, output
 from coilpath.formation import bench_dragon
@@ -103,3 +108,148 @@ def test_output_folder_that_cannot_be_written(tmp_path):
         with output.staged_output(f / "sub"):
             pass
     assert f.read_text() == "x"
+
+
+# The writers format whole columns at once (coilpath.io._decimal_text); the oracles below are the per-cell
+# writers they replace: the csv module with f"{v:.6f}", and XlsxWriter cell by cell.
+
+
+class _State:
+    """What the writers read of a ChainState: times (T,), positions (T, H, 2), speeds (T, H)."""
+
+    def __init__(self, t, xy, speed):
+        self.t, self.xy, self.speed = np.asarray(t, float), np.asarray(xy, float), np.asarray(speed, float)
+        self.n_times, self.n_handles = self.speed.shape
+
+
+def _oracle_csv(path, state, labels):
+    T, H = state.n_times, state.n_handles
+    r = lambda a: np.round(a, 6) + 0.0  # noqa: E731
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "handle", "label", "x_m", "y_m", "speed_mps"])
+        for i in range(T):
+            for h in range(H):
+                x, y, v = r(state.xy[i, h, 0]), r(state.xy[i, h, 1]), r(state.speed[i, h])
+                w.writerow([f"{state.t[i]:g}", h, labels[h], f"{x:.6f}", f"{y:.6f}", f"{v:.6f}"])
+
+
+def _oracle_workbook(path, sheets, width):
+    import xlsxwriter
+
+    wb = xlsxwriter.Workbook(str(path), {"constant_memory": True})
+    for name, labels, header, values in sheets:
+        ws = wb.add_worksheet(name)
+        ws.write_row(0, 1, header)
+        for r, (label, row) in enumerate(zip(labels, np.round(values, 6) + 0.0, strict=True), start=1):
+            ws.write_string(r, 0, label)
+            ws.write_row(r, 1, row.tolist())
+        ws.set_column(0, 0, width)
+    wb.close()
+
+
+def _cells(path):
+    """Every cell as (value, type): 4 (int) and 4.0 (float) are different cells to a reader."""
+    return {name: [[(v, type(v)) for v in row] for row in rows] for name, rows in read_sheets(path).items()}
+
+
+# Values that exercise every branch of the text: signs, integers, 1e-6, 16-digit renderings, 1e8.
+_AWKWARD = [0.0, -0.0, 4.0, -3.0, 4.5, 1e-6, -1.2e-5, 9.507466, -8.796375, 0.1, 123456789.123456, 1e8, 0.0000004]
+
+
+def _awkward_state(T=3, H=5):
+    rng = np.random.default_rng(7)
+    xy = rng.uniform(-20.0, 20.0, (T, H, 2))
+    flat = xy.reshape(-1)
+    flat[: len(_AWKWARD)] = _AWKWARD
+    return _State(np.arange(T) * 0.5 - 0.5, xy, rng.uniform(0.0, 2.0, (T, H)))
+
+
+def test_csv_is_the_csv_module_byte_for_byte(tmp_path):
+    state = _awkward_state()
+    labels = ["龙头", 'say "hi"', "a,b", " lead ", "x"]  # quoting as the csv module does it
+    io.write_state_csv(tmp_path / "new.csv", state, labels)
+    _oracle_csv(tmp_path / "old.csv", state, labels)
+    assert (tmp_path / "new.csv").read_bytes() == (tmp_path / "old.csv").read_bytes()
+
+
+def test_csv_with_nan_or_huge_values_takes_the_general_path(tmp_path):
+    state = _awkward_state()
+    state.speed[1, 2] = np.nan
+    state.xy[2, 0, 1] = 3e12
+    labels = list("abcde")
+    io.write_state_csv(tmp_path / "new.csv", state, labels)
+    _oracle_csv(tmp_path / "old.csv", state, labels)
+    assert (tmp_path / "new.csv").read_bytes() == (tmp_path / "old.csv").read_bytes()
+    assert b",nan\r\n" in (tmp_path / "new.csv").read_bytes()
+
+
+def test_csv_in_chunks_is_one_file(tmp_path, monkeypatch):
+    state = _awkward_state(T=7, H=3)
+    io.write_state_csv(tmp_path / "whole.csv", state, list("abc"))
+    monkeypatch.setattr(io, "_CHUNK_CELLS", 4)  # one instant a chunk
+    io.write_state_csv(tmp_path / "chunks.csv", state, list("abc"))
+    assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "chunks.csv").read_bytes()
+
+
+def test_table_workbook_is_xlsxwriters_cell_for_cell(tmp_path, short_run):
+    names = bench_dragon().labels()
+    io.write_table_workbook(tmp_path / "new.xlsx", short_run.state, names)
+    st = short_run.state
+    cols = io.time_labels(st.t)
+    pos = st.xy.transpose(1, 2, 0).reshape(-1, st.n_times)
+    sheets = [("位置", io.position_labels(names), cols, pos), ("速度", io.speed_labels(names), cols, st.speed.T)]
+    _oracle_workbook(tmp_path / "old.xlsx", sheets, 18)
+    assert _cells(tmp_path / "new.xlsx") == _cells(tmp_path / "old.xlsx")
+
+
+def test_workbook_awkward_values_labels_and_chunks(tmp_path, monkeypatch):
+    state = _awkward_state(T=4, H=6)
+    labels = ["a&b", "<c>", " lead", "tail ", "龙尾（后）", "x"]
+    io.write_table_workbook(tmp_path / "new.xlsx", state, labels)
+    cols = io.time_labels(state.t)
+    pos = state.xy.transpose(1, 2, 0).reshape(-1, state.n_times)
+    sheets = [("位置", io.position_labels(labels), cols, pos), ("速度", io.speed_labels(labels), cols, state.speed.T)]
+    _oracle_workbook(tmp_path / "old.xlsx", sheets, 18)
+    expected = _cells(tmp_path / "old.xlsx")
+    assert _cells(tmp_path / "new.xlsx") == expected
+    monkeypatch.setattr(io, "_CHUNK_ROWS", 5)  # rows formatted five at a time: the same sheets
+    io.write_table_workbook(tmp_path / "chunks.xlsx", state, labels)
+    assert _cells(tmp_path / "chunks.xlsx") == expected
+    state.xy[0, 0, 0] = 5e9  # beyond the vectorised text: XlsxWriter's %.16G, the same cells
+    io.write_table_workbook(tmp_path / "big.xlsx", state, labels)
+    sheets[0] = ("位置", io.position_labels(labels), cols, state.xy.transpose(1, 2, 0).reshape(-1, state.n_times))
+    _oracle_workbook(tmp_path / "big_old.xlsx", sheets, 18)
+    assert _cells(tmp_path / "big.xlsx") == _cells(tmp_path / "big_old.xlsx")
+    assert _cells(tmp_path / "big.xlsx")["位置"][1][1] == (5000000000, int)
+    state.speed[0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        io.write_table_workbook(tmp_path / "nan.xlsx", state, labels)
+
+
+def test_workbook_parts_and_column_width(tmp_path, short_run):
+    io.write_snapshot_workbook(tmp_path / "r2.xlsx", short_run.state, bench_dragon().labels())
+    with zipfile.ZipFile(tmp_path / "r2.xlsx") as z:
+        for name in z.namelist():  # every part is well-formed XML
+            ET.fromstring(z.read(name))
+        assert z.testzip() is None
+    wb = openpyxl.load_workbook(tmp_path / "r2.xlsx")  # not read-only: styles and dimensions are parsed too
+    ws = wb["Sheet1"]
+    assert ws.column_dimensions["A"].width == pytest.approx(14.7109375)  # XlsxWriter's set_column(0, 0, 14)
+    assert ws.max_row == 225 and ws.max_column == 4
+    wb.close()
+
+
+@settings(max_examples=60, deadline=None)
+@given(hs.lists(hs.floats(min_value=-9.99e8, max_value=9.99e8, allow_nan=False), min_size=1, max_size=40))
+def test_decimal_text_reads_back_exactly(values):
+    v = np.round(np.array(values), 6) + 0.0
+    for fixed in (True, False):
+        chars, keep = io._decimal_text(v, fixed=fixed)
+        texts = [bytes(c[k]).decode() for c, k in zip(chars, keep, strict=True)]
+        if fixed:
+            assert texts == [f"{x:.6f}" for x in v.tolist()]
+        else:
+            assert [float(t) for t in texts] == v.tolist()  # the shortest text of the rounded value
+            assert all(("." in t) == (not float(x).is_integer()) for t, x in zip(texts, v.tolist(), strict=True))
+            assert all(not t.endswith("0") or "." not in t for t in texts)
