@@ -168,6 +168,9 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             cp.t, cp.bound, cp.at_time_s, cp.mc_probability, cp.mc_ci95, p_max=cp.p_max, sigma_m=cp.sigma_m
         )
         save(fig, "collision_probability")
+    spc = results.get("space_clearance")
+    if spc is not None:  # the site under the formation at its first exit or tightest moment, the clearances
+        save(plot.space_clearance_figure(spc, formation, results.get("space_path_xy")), "space_clearance")
     ag = results.get("agility")
     if ag is not None:  # every agent's peak along the chain, one panel per quantity, with the limits
         p = ag.peaks

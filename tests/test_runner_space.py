@@ -1,0 +1,132 @@
+"""The [space] table through the scenario and the run: parsing, located errors, the stage, its outputs.
+
+Small runs: a 12-body formation on the default spiral (trajectory only, 61 times), so a
+run takes well under a second besides its figure.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Point, Polygon
+
+from coilpath.errors import InputError
+from coilpath.geometry import body_corners
+from coilpath.runner import preflight, run_scenario
+from coilpath.scenario import ScenarioError, parse_scenario
+
+SMALL = """
+name = "space"
+[formation]
+bodies = [{count = 12, length = 1.65, width = 0.3, hole = 0.275}]
+[studies.trajectory]
+t_end = 60.0
+[studies.first_contact]
+enabled = false
+[studies.min_pitch]
+enabled = false
+[studies.turnaround]
+enabled = false
+[studies.max_speed]
+enabled = false
+[outputs]
+figures = false
+viewer = false
+"""
+
+
+def _scenario(space: str, extra: str = ""):
+    return parse_scenario(SMALL + extra + "\n[space]\n" + space, "s.toml")
+
+
+def test_default_scenario_has_no_space_and_plans_no_space_study():
+    sc = parse_scenario(SMALL)
+    assert sc.space is None
+    assert "space_clearance" not in [name for name, _ in preflight(sc)]
+
+
+@pytest.mark.parametrize(
+    ("space", "where"),
+    [
+        ("obstacles = [[[0, 0], [1, 0], [1, 0], [0, 1]]]", "space.obstacles[0][2]"),
+        ("obstacles = [[[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 1], [1, 0], [0, 1]]]", "space.obstacles[1][0]"),
+        ('boundary = [[0, 0], [1, "a"], [1, 1]]', "space.boundary[1][1]"),
+        ("boundary = [[0, 0], [1, 0], [1, 1]]\ncircle = 3", "space.circle"),
+        ("circle = -1", "space.circle"),
+        ("boundary = [[0, 0], [1, 0]]", "space.boundary"),
+        ('motion = "spiral"', "space.motion"),
+    ],
+)
+def test_problems_name_the_vertex(space, where):
+    with pytest.raises(ScenarioError) as e:
+        _scenario(space)
+    assert len(e.value.problems) == 1
+    assert e.value.problems[0].startswith(f"s.toml: {where}: ")
+
+
+def test_a_motion_the_run_does_not_compute_is_refused_naming_space_motion():
+    sc = _scenario('circle = 30\nmotion = "turnaround"')
+    with pytest.raises(InputError) as e:
+        preflight(sc)
+    assert e.value.field == "space.motion" and "trajectory" in e.value.allowed
+
+
+def test_run_reports_the_space_clearance_checked_against_shapely(tmp_path):
+    # A square site around the coil (r ≈ 8.8 m) with a dent from the left to x = -8 m that the lead runs
+    # into after about a third of a turn, and one obstacle.
+    site = [[-12, -12], [12, -12], [12, 12], [-12, 12], [-12, 1], [-8, 1], [-8, -1], [-12, -1]]
+    obstacle = [[6, -1], [7, -1], [7, 1], [6, 1]]
+    sc = _scenario(f"boundary = {site}\nobstacles = [{obstacle}]")
+    plan = dict(preflight(sc))
+    assert plan["space_clearance"].seconds < 1.0
+    report = run_scenario(sc, tmp_path / "out")
+    out = tmp_path / "out"
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))["space_clearance"]
+    assert summary == report.summary["space_clearance"]
+    assert summary["motion"] == "trajectory" and summary["space"]["boundary_vertices"] == 8
+    # Every printed number against shapely at the times the CSV lists (6 decimals).
+    from coilpath.kinematics import simulate
+    from coilpath.studies import default_spiral_path
+
+    f = sc.build_formation()
+    path = default_spiral_path(f, sc.path.pitch, sc.theta_lead, clockwise=sc.path.clockwise)
+    rows = (out / "space_clearance.csv").read_text(encoding="utf-8").splitlines()
+    assert rows[0] == "t_s,boundary_m,boundary_body,obstacle0_m,obstacle0_body"
+    poly, obs = Polygon(site), Polygon(obstacle)
+    for line in rows[1::10]:
+        t, b, bb, o, ob = line.split(",")
+        rects = [Polygon(r) for r in body_corners(simulate(path, f, [float(t)]).xy[0], f)]
+        signed = [
+            r.distance(poly.exterior) if poly.contains(r) else 0.0 if r.intersects(poly) else -r.distance(poly)
+            for r in rects
+        ]
+        dist = [r.distance(obs) for r in rects]
+        assert float(b) == pytest.approx(min(signed), abs=1e-6) and int(bb) == int(np.argmin(signed))
+        assert float(o) == pytest.approx(min(dist), abs=1e-6) and int(ob) == int(np.argmin(dist))
+    first = summary["first_exit"]
+    assert 0 < first["time_s"] < 60 and not summary["feasible"]
+    for dt, inside in ((-1e-6, True), (1e-6, False)):  # inside just before the exit time, touching just after
+        rects = [Polygon(r) for r in body_corners(simulate(path, f, [first["time_s"] + dt]).xy[0], f)]
+        assert all(poly.contains(r) and r.distance(poly.exterior) > 0 for r in rects) is inside
+    heads = {q: v for q, v, _ in report.headlines}
+    assert heads["trajectory in the space"] == ("feasible" if summary["feasible"] else "infeasible")
+
+
+def test_a_circle_space_with_figures(tmp_path):
+    sc = _scenario("circle = 14.0", "").with_overrides({"outputs.figures": True, "outputs.figure_formats": ["png"]})
+    report = run_scenario(sc, tmp_path / "out")
+    s = report.summary["space_clearance"]
+    assert s["space"]["boundary"] == "circle" and s["feasible"] is True
+    assert (tmp_path / "out" / "figures" / "space_clearance.png").stat().st_size > 0
+    # The smallest clearance is the circle's radius less the farthest corner of any body.
+    f = sc.build_formation()
+    from coilpath.kinematics import simulate
+    from coilpath.studies import default_spiral_path
+
+    path = default_spiral_path(f, sc.path.pitch, sc.theta_lead, clockwise=sc.path.clockwise)
+    t = s["boundary"]["at_time_s"]
+    corners = body_corners(simulate(path, f, [t]).xy[0], f).reshape(-1, 2)
+    far = max(Point(0, 0).distance(Point(p)) for p in corners)
+    assert s["boundary"]["min_clearance_m"] == pytest.approx(14.0 - far, abs=1e-9)
+    assert math.isfinite(s["boundary"]["min_clearance_m"])
