@@ -38,7 +38,7 @@ from ..checks import check_finite
 from ..errors import InputError
 from .motion import MotionTable
 
-__all__ = ["GeoFrame", "geojson_document", "kml_document", "mission_text"]
+__all__ = ["ALT_RANGE_M", "GeoFrame", "geojson_document", "kml_document", "mission_text"]
 
 FloatArray = NDArray[np.float64]
 
@@ -51,6 +51,8 @@ _VALUE_DIGITS = 9
 _QGC_HEADER = "QGC WPL 110"
 _FRAME_GLOBAL, _FRAME_MISSION, _FRAME_GLOBAL_RELATIVE_ALT = 0, 2, 3
 _NAV_WAYPOINT, _DO_CHANGE_SPEED = 16, 178
+#: Heights the origin may have (m above the WGS84 ellipsoid), as the scenario's ``[geodetic] alt_m``.
+ALT_RANGE_M = (-1000.0, 100_000.0)
 _SPEED_STEP_MPS = 1e-3  # a new DO_CHANGE_SPEED item when the speed changes by more than this
 
 
@@ -82,7 +84,10 @@ class GeoFrame:
             raise InputError("lat_deg", "-90 < latitude < 90 deg (the poles have no east or north)", self.lat_deg)
         if not -180.0 <= lon <= 180.0:
             raise InputError("lon_deg", "-180 … 180 deg", self.lon_deg)
-        check_finite("alt_m", self.alt_m)
+        if not ALT_RANGE_M[0] <= check_finite("alt_m", self.alt_m) <= ALT_RANGE_M[1]:
+            raise InputError(
+                "alt_m", f"{ALT_RANGE_M[0]:g} … {ALT_RANGE_M[1]:g} m above the WGS84 ellipsoid", self.alt_m
+            )
         check_finite("rotation_deg", self.rotation_deg)
         if self.epoch.tzinfo is None:
             raise InputError("epoch", "a date-time with a time zone (e.g. 2026-05-01T10:00:00Z)", self.epoch)
