@@ -277,7 +277,12 @@ def read_motion_store(path: Path) -> tuple[list[MotionTable], dict]:
     bad = CoilpathError(f"{path} is not a motion store coilpath wrote (written by `coilpath run` with an export)")
     try:
         with np.load(path, allow_pickle=False) as z:
-            if not isinstance(z, np.lib.npyio.NpzFile) or "meta" not in z.files or z["meta"].dtype != np.uint8 or z["meta"].size > _META_MAX_BYTES:
+            if (
+                not isinstance(z, np.lib.npyio.NpzFile)
+                or "meta" not in z.files
+                or z["meta"].dtype != np.uint8
+                or z["meta"].size > _META_MAX_BYTES
+            ):
                 raise bad
             doc = json.loads(z["meta"].tobytes().decode("utf-8"))
             if not isinstance(doc, dict) or doc.get("format") != _STORE_FORMAT:
