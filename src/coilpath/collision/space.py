@@ -43,16 +43,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..budget import Cost
 from ..checks import check_array, check_positive
 from ..errors import InputError
-
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - without numba the scalar loop runs as plain Python
-    njit = None
 
 __all__ = [
     "MAX_POLYGON_VERTICES",
@@ -336,8 +332,8 @@ def _rect_polygon_loop(c, q, boundary, out):
             out[m] = 0.0 if inside else best
 
 
-# Compiled where numba is installed (a dependency; ~40x the vectorised form's speed, docs/performance.md).
-_rect_polygon_compiled = njit(cache=True)(_rect_polygon_loop) if njit is not None else _rect_polygon_loop
+# Compiled (numba, a dependency): about 20 times the vectorised form's speed (docs/performance.md).
+_rect_polygon_compiled = njit(cache=True)(_rect_polygon_loop)
 
 
 def rect_polygon_clearance(corners: ArrayLike, polygon: ArrayLike, *, boundary: bool = False) -> FloatArray:

@@ -48,16 +48,13 @@ def draw_space(ax: Axes, outline: ArrayLike | None, obstacles: Sequence[ArrayLik
 
 
 def space_figure(
-    xy: ArrayLike,
-    speed: ArrayLike,
     formation: Formation,
+    moment: tuple[ArrayLike, ArrayLike, float | None],
     t: ArrayLike,
     clearance: dict[str, ArrayLike],
     *,
-    outline: ArrayLike | None = None,
-    obstacles: Sequence[ArrayLike] = (),
+    site: tuple[ArrayLike | None, Sequence[ArrayLike]] = (None, ()),
     path_xy: ArrayLike | None = None,
-    at_time: float | None = None,
     events: dict[str, float] | None = None,
     title: str | None = None,
 ) -> Figure:
@@ -65,21 +62,18 @@ def space_figure(
 
     Parameters
     ----------
-    xy : array_like, shape (H, 2)
-        Handle positions at the moment shown (m).
-    speed : array_like, shape (H,)
-        Handle speeds there (m/s), for the bodies' colours.
     formation : Formation
+    moment : (xy, speed, time)
+        The moment shown: every handle's position (m), shape (H, 2), and speed (m/s),
+        shape (H,), for the bodies' colours; its time (s) or None.
     t : array_like, shape (T,)
         Times (s).
     clearance : dict of str to array_like, shape (T,)
         Each curve's label and its clearance (m): the boundary's, each obstacle's.
-    outline, obstacles
+    site : (outline, obstacles)
         The site (m), as :func:`draw_space` takes them.
     path_xy : array_like, shape (M, 2), optional
         The path (m).
-    at_time : float, optional
-        The moment shown (s), marked on the curves.
     events : dict of str to float, optional
         Labelled times (s) to mark, e.g. the first exit.
     title : str, optional
@@ -87,11 +81,14 @@ def space_figure(
     Examples
     --------
     >>> f = Formation.uniform(2, 1.0, 0.4, 0.1)
-    >>> fig = space_figure([[2.0, 0.0], [1.2, 0.0], [0.4, 0.0]], [1.0, 1.0, 1.0], f, [0.0, 1.0],
-    ...                    {"boundary": [1.0, 0.5]}, outline=[[-1, -2], [4, -2], [4, 2], [-1, 2], [-1, -2]])
+    >>> xy = [[2.0, 0.0], [1.2, 0.0], [0.4, 0.0]]
+    >>> ring = [[-1, -2], [4, -2], [4, 2], [-1, 2], [-1, -2]]
+    >>> fig = space_figure(f, (xy, [1.0, 1.0, 1.0], 0.0), [0.0, 1.0], {"boundary": [1.0, 0.5]}, site=(ring, []))
     >>> len(fig.axes)
     3
     """
+    xy, speed, at_time = moment
+    outline, obstacles = site
     p = as_array("xy", xy, (formation.n_handles, 2))
     tt = as_array("t", t, (None,))
     polys = body_polygons(p, formation)
@@ -139,15 +136,12 @@ def space_clearance_figure(result, formation: Formation, path_xy: ArrayLike | No
     events = {"first exit": result.exit_time_s, "first contact": result.contact_time_s}
     verdict = "feasible" if result.feasible else "infeasible"
     return space_figure(
-        result.at_xy,
-        result.at_speed,
         formation,
+        (result.at_xy, result.at_speed, result.at_time_s),
         result.t,
         curves,
-        outline=result.space.outline(),
-        obstacles=result.space.obstacles,
+        site=(result.space.outline(), result.space.obstacles),
         path_xy=path_xy,
-        at_time=result.at_time_s,
         events={k: v for k, v in events.items() if v is not None},
         title=f"the {result.motion} in its space: {verdict}",
     )

@@ -61,6 +61,14 @@ def space_cost(sc: Scenario, formation, planned: list[str]) -> Cost:
     return Cost(cost.bytes, cost.seconds, cost.what, times if cost.field == "t" else "formation.bodies")
 
 
+def _lead_motion(res) -> dict:
+    """The lead's motion of a motion result, as keywords of :func:`coilpath.kinematics.simulate`."""
+    schedule = getattr(res, "schedule", None)
+    if schedule is not None:
+        return {"schedule": schedule}
+    return {"lead_speed": res.lead_speed, "s0": getattr(res, "s0", 0.0)}
+
+
 def space_stage(r) -> None:
     """Run the space clearance of ``r`` (a :class:`coilpath.runner.stages.Run`) and report it."""
     from ..studies import space_clearance
@@ -74,11 +82,9 @@ def space_stage(r) -> None:
         sc.space.build(),
         res.path,
         st.t,
-        lead_speed=res.lead_speed,
-        s0=getattr(res, "s0", 0.0),
-        schedule=getattr(res, "schedule", None),
         state=st,
         motion=motion,
+        **_lead_motion(res),
     )
     r.results["space_clearance"] = out
     r.report.summary["space_clearance"] = out.summary()

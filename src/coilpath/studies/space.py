@@ -22,8 +22,10 @@ when no body leaves the boundary or touches an obstacle in the window.
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +35,7 @@ from ..collision import Space, body_space_clearance, polygon_clearance_cost
 from ..errors import InputError
 from ..formation import Formation
 from ..geometry import body_corners
-from ..kinematics import ChainState, LeadSchedule, check_count, placement_cost, simulate
+from ..kinematics import ChainState, check_count, placement_cost, simulate
 from ..paths import CompositePath
 
 __all__ = ["REFINE_TOL_S", "SpaceClearanceResult", "space_clearance", "space_clearance_cost"]
@@ -224,11 +226,9 @@ def space_clearance(
     path: CompositePath,
     t,
     *,
-    lead_speed: float = 1.0,
-    s0: float = 0.0,
-    schedule: LeadSchedule | None = None,
     state: ChainState | None = None,
     motion: str = "trajectory",
+    **lead: Any,
 ) -> SpaceClearanceResult:
     """Each body's clearance to the boundary and obstacles over a motion; the first exit and contact.
 
@@ -241,13 +241,14 @@ def space_clearance(
         The path the lead follows.
     t : array_like, shape (T,)
         Times (s), increasing, at least one.
-    lead_speed, s0, schedule
-        The lead's motion, as in :func:`coilpath.kinematics.simulate` (the refinement
-        places the formation at trial times with them).
     state : ChainState, optional
         The formation already placed at ``t`` by that motion (not placed again).
     motion : str, default "trajectory"
         The motion's name, for the summary.
+    **lead
+        The lead's motion, keywords of :func:`coilpath.kinematics.simulate`
+        (``lead_speed``, ``s0``, ``schedule``); the refinement places the formation at
+        trial times with them.
 
     Returns
     -------
@@ -276,14 +277,15 @@ def space_clearance(
     t = check_array("t", t, ndim=1)
     if t.size == 0 or np.any(np.diff(t) <= 0):
         raise InputError("t", "at least one time (s), increasing", f"{t.size} times")
-    if schedule is None:
-        check_positive("lead_speed", lead_speed, "m/s")
+    inspect.signature(simulate).bind(path, formation, t, **lead)  # an unknown keyword fails now
+    if lead.get("schedule") is None:
+        check_positive("lead_speed", lead.get("lead_speed", 1.0), "m/s")
     if state is not None and (not isinstance(state, ChainState) or state.xy.shape[:2] != (t.size, formation.n_handles)):
         raise InputError("state", f"a ChainState of {t.size} times × {formation.n_handles} handles", type(state))
     require(space_clearance_cost(t.size, formation, space, simulated=state is None))
 
     def place(times):
-        return simulate(path, formation, times, lead_speed=lead_speed, s0=s0, schedule=schedule)
+        return simulate(path, formation, times, **lead)
 
     st = place(t) if state is None else state
     b, bb, o, ob = _minima(st.xy, formation, space)
