@@ -174,6 +174,29 @@ def test_compiled_and_vectorised_solvers_agree_on_the_turnaround(monkeypatch):
     np.testing.assert_array_equal(a.segment, v.segment)
 
 
+def test_the_compiled_placement_on_threads_is_the_one_thread_placement_bit_for_bit(monkeypatch):
+    from coilpath import _chain_kernel
+    from coilpath.studies.trajectory import default_spiral_path
+
+    f = Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * 400)
+    path = default_spiral_path(f, 0.55)
+    t = np.linspace(0.0, 400.0, 203)  # 203 × 402 handle-times: over PARALLEL_HANDLE_TIMES, in blocks on threads
+    assert t.size * f.n_handles >= _chain_kernel.PARALLEL_HANDLE_TIMES
+    threads = simulate(path, f, t)
+    monkeypatch.setattr(_chain_kernel, "PARALLEL_HANDLE_TIMES", 1 << 62)
+    one = simulate(path, f, t)
+    for name in ("s", "xy", "tangent", "speed", "segment"):
+        np.testing.assert_array_equal(getattr(threads, name), getattr(one, name))
+    # A failure found on a thread is reported as on one: the same time and handle.
+    short = CompositePath(path.segments, s_start=path.s_min + 600.0)
+    with pytest.raises(PlacementError) as on_one:
+        simulate(short, f, t)
+    monkeypatch.setattr(_chain_kernel, "PARALLEL_HANDLE_TIMES", 0)
+    with pytest.raises(PlacementError) as on_threads:
+        simulate(short, f, t)
+    assert str(on_threads.value) == str(on_one.value)
+
+
 # ---------------------------------------------------------------------------
 # Exact accelerations (coilpath.motion) and lead schedules
 # ---------------------------------------------------------------------------

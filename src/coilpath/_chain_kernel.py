@@ -15,11 +15,19 @@ import math
 import numpy as np
 
 try:
-    from numba import njit
+    from numba import get_num_threads, njit, prange
 except ImportError:  # pragma: no cover - exercised where numba is absent
-    njit = None
+    njit, prange = None, range
 
-__all__ = ["AVAILABLE", "MAX_BRACKET_STEPS", "PATH_ENDS", "STALLED", "TOO_MANY_STEPS", "place_followers"]
+__all__ = [
+    "AVAILABLE",
+    "MAX_BRACKET_STEPS",
+    "PARALLEL_HANDLE_TIMES",
+    "PATH_ENDS",
+    "STALLED",
+    "TOO_MANY_STEPS",
+    "place_followers",
+]
 
 AVAILABLE = njit is not None
 
@@ -32,6 +40,9 @@ TOO_MANY_STEPS = 3
 #: after 250,000 links of arc means the path coils tighter than the link, forever.
 MAX_BRACKET_STEPS = 1_000_000
 _STEP_BACK_F_MAX = 4.0 / 24.0  # L²κ²/24 at Lκ = 2
+#: Handles × times from which the times are placed on all cores (blocks of times in
+#: parallel; each time is placed on its own, so the result does not depend on it).
+PARALLEL_HANDLE_TIMES = 1 << 16
 
 
 def _frame(coef, j, q):
@@ -148,11 +159,25 @@ def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy, why)
     return fail
 
 
+def _place_blocks(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy, why, n_blocks):
+    """:func:`_place` on ``n_blocks`` blocks of times at once (numba ``prange``): the same failures."""
+    T = seg0.shape[0]
+    fail = np.zeros(T, dtype=np.int64)
+    for b in prange(n_blocks):
+        t0, t1 = b * T // n_blocks, (b + 1) * T // n_blocks
+        fail[t0:t1] = _place(
+            coef, q_start, q_end, seg0[t0:t1], q0[t0:t1], links, q_scale,
+            seg[:, t0:t1], qq[:, t0:t1], xx[:, t0:t1], yy[:, t0:t1], why[t0:t1],
+        )  # fmt: skip
+    return fail
+
+
 if AVAILABLE:
     _frame = njit(cache=True, inline="always")(_frame)
     _speed = njit(cache=True, inline="always")(_speed)
     _step_back = njit(cache=True, inline="always")(_step_back)
     _place = njit(cache=True)(_place)
+    _place_blocks = njit(cache=True, parallel=True)(_place_blocks)
 
 
 def place_followers(path, seg0, q0, links):
@@ -182,7 +207,7 @@ def place_followers(path, seg0, q0, links):
     y = np.empty((H, T))
     why = np.zeros(T, dtype=np.int64)
     table = path.table
-    fail = _place(
+    args = (
         np.ascontiguousarray(table.coef, dtype=np.float64),
         np.ascontiguousarray(table.q_start, dtype=np.float64),
         np.ascontiguousarray(table.q_end, dtype=np.float64),
@@ -196,4 +221,9 @@ def place_followers(path, seg0, q0, links):
         y,
         why,
     )
+    if T * H >= PARALLEL_HANDLE_TIMES and T > 1:
+        # A few blocks per thread, so a thread slowed by the machine's other work holds up little.
+        fail = _place_blocks(*args, min(T, 4 * get_num_threads()))
+    else:
+        fail = _place(*args)
     return seg, q, x, y, fail, why

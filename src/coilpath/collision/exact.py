@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import inspect
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,6 +47,7 @@ from ..formation import Formation
 from ..geometry import body_frames, sat_separation
 from ..kinematics import ChainState, check_count, format_count, placement_cost, simulate
 from ..paths import CompositePath
+from . import _grid
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -77,6 +79,10 @@ _BATCH_BODY_TIMES = 1 << 15
 _NARROW_BATCH = 1 << 13
 #: Handles × times simulated at once by :func:`clearance_chunked` (0.7 GiB peak RSS at 10,000 bodies).
 _KINEMATIC_HANDLE_TIMES = 1 << 22
+#: Bodies × times whose frames the compiled clearance (:mod:`coilpath.collision._grid`) holds at once (48 MiB).
+_FRAME_BODY_TIMES = 1 << 20
+# Tests set this to compare the compiled clearance with the k-d tree one.
+_FORCE_NUMPY = False
 # Throughput of clearance(), measured (wall time, tracemalloc) on the 2-core Xeon of
 # docs/performance.md for 301 × 223, 100 × 2,000 and 20 × 10,000 bodies × times at
 # horizons 0.5 and 2 m (1.9–5.1 µs and 330–1,430 B per body-time of a batch), and
@@ -86,6 +92,11 @@ _CLEARANCE_SECONDS_PER_BODY_TIME_M = 1.5e-6
 _CLEARANCE_SECONDS_PER_PAIR_TIME = 1e-7  # exact separation of one pair at one time
 _CLEARANCE_BYTES_PER_BODY_TIME = 400.0  # plus the next, per metre of horizon (up to 10 m)
 _CLEARANCE_BYTES_PER_BODY_TIME_M = 600.0
+# The compiled clearance (one thread, CPU time, same machine and sizes): 170–540 ns per body-time at
+# horizon 0.05–0.5 m, 270–1,300 ns at 2 m; 88 B per body-time of its frame batch (tracemalloc).
+_COMPILED_SECONDS_PER_BODY_TIME = 2.5e-7  # plus the next, per metre of horizon
+_COMPILED_SECONDS_PER_BODY_TIME_M = 4.5e-7
+_COMPILED_BYTES_PER_BODY_TIME = 96.0
 
 
 def check_state(state: ChainState | ArrayLike, formation: Formation) -> FloatArray:
@@ -517,6 +528,16 @@ def _batch_times(formation: Formation, horizon: float, chunk: int | None) -> int
 def _clearance_batched(xy: FloatArray, formation: Formation, horizon: float, chunk: int | None) -> Clearance:
     """Clearance of ``xy (T, H, 2)`` in time batches (bounded memory, cache-sized broad and narrow phase)."""
     T = xy.shape[0]
+    if math.isfinite(horizon) and _grid.AVAILABLE and not _FORCE_NUMPY:
+        # Compiled grid and SAT per time: no pair arrays, only the frames of a batch of times.
+        step = max(1, _FRAME_BODY_TIMES // formation.n_bodies) if chunk is None else check_int("chunk", chunk, 1)
+        value = np.empty(T)
+        pair = np.empty((T, 2), dtype=np.intp)
+        for k in range(0, T, step):
+            value[k : k + step], pair[k : k + step] = _grid.clearance_min(
+                *body_frames(xy[k : k + step], formation), horizon
+            )
+        return Clearance(value, pair, horizon)
     step = _batch_times(formation, horizon, chunk)
     if T <= step:
         return Clearance.from_pairs(T, _near_below(xy, formation, horizon), horizon)
@@ -531,9 +552,11 @@ def _clearance_batched(xy: FloatArray, formation: Formation, horizon: float, chu
 def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HORIZON, *, field: str = "") -> Cost:
     """Time and peak memory of :func:`clearance` on ``n_times × n_bodies`` (measured constants, no allocation).
 
-    A finite horizon costs about ``2 + 1.5·horizon`` µs per body and time (the broad
-    phase finds more candidates further out), never more than all pairs; ``inf``
-    costs every pair at every time. Memory is one batch of about 2¹⁵ body-times.
+    A finite horizon costs about ``0.25 + 0.45·horizon`` µs per body and time with the
+    compiled grid (``2 + 1.5·horizon`` µs with the k-d tree where numba is absent; the
+    broad phase finds more candidates further out), never more than all pairs; ``inf``
+    costs every pair at every time. Memory is one batch of about 2²⁰ body-times
+    (2¹⁵ with the k-d tree).
 
     Parameters
     ----------
@@ -553,7 +576,7 @@ def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HOR
 
     >>> c = clearance_cost(301, 223)
     >>> round(c.seconds, 3), c.field
-    (0.185, 'state')
+    (0.032, 'state')
     >>> round(clearance_cost(301, 223, float("inf")).seconds, 3), clearance_cost(10, 10_000).field
     (0.738, 'formation')
     """
@@ -561,7 +584,11 @@ def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HOR
     horizon = check_horizon(horizon)
     pairs = max(0.0, (N - 1.0) * (N - 2.0) / 2.0)
     all_pairs = _CLEARANCE_SECONDS_PER_PAIR_TIME * pairs * T
-    if math.isfinite(horizon):
+    if math.isfinite(horizon) and _grid.AVAILABLE:
+        per = _COMPILED_SECONDS_PER_BODY_TIME + _COMPILED_SECONDS_PER_BODY_TIME_M * horizon
+        seconds = min(per * T * N, all_pairs + _COMPILED_SECONDS_PER_BODY_TIME * T * N)
+        nbytes = min(float(_FRAME_BODY_TIMES), T * N) * _COMPILED_BYTES_PER_BODY_TIME + 24.0 * T
+    elif math.isfinite(horizon):
         per = _CLEARANCE_SECONDS_PER_BODY_TIME + _CLEARANCE_SECONDS_PER_BODY_TIME_M * horizon
         seconds = min(per * T * N, all_pairs + _CLEARANCE_SECONDS_PER_BODY_TIME * T * N)
         batch = max(1.0, float(_BATCH_BODY_TIMES // max(1, int(min(N, 2**62))))) * N
@@ -676,6 +703,7 @@ def clearance_chunked(
     *,
     horizon: float = DEFAULT_HORIZON,
     chunk: int | None = None,
+    map_fn: Callable[[Callable[[Any], Any], Sequence[Any]], Sequence[Any]] | None = None,
     **motion: Any,
 ) -> Clearance:
     """Simulate the formation and take its :func:`clearance`, a chunk of times at a time.
@@ -697,6 +725,11 @@ def clearance_chunked(
     chunk : int, optional
         Times simulated at once (default: about ``2²² / H``, at least 1; 419 for
         10,001 handles, a peak of about 0.7 GiB).
+    map_fn : callable, optional
+        ``map_fn(fn, chunks)`` returning ``[fn(c) for c in chunks]`` in order, e.g. a
+        :class:`coilpath.parallel.DaskPool` (each chunk a task on a Dask cluster);
+        default a loop in this process. The chunks are the same either way, so the
+        result is too, bit for bit.
 
     Returns
     -------
@@ -740,11 +773,16 @@ def clearance_chunked(
             field="t" if T >= formation.n_handles else "formation",
         )
     )
-    value = np.empty(T)
-    pair = np.empty((T, 2), dtype=np.intp)
-    for k in range(0, T, step):
-        st = simulate(path, formation, t[k : k + step], **motion)
-        part = _clearance_batched(st.xy, formation, horizon, None)
-        del st
-        value[k : k + step], pair[k : k + step] = part.value, part.pair
+    chunks = [(path, formation, t[k : k + step], horizon, motion) for k in range(0, T, step)]
+    parts = [_chunk_clearance(c) for c in chunks] if map_fn is None else map_fn(_chunk_clearance, chunks)
+    value = np.concatenate([p[0] for p in parts]) if parts else np.empty(0)
+    pair = np.concatenate([p[1] for p in parts]).astype(np.intp, copy=False) if parts else np.empty((0, 2), np.intp)
     return Clearance(value, pair, horizon)
+
+
+def _chunk_clearance(chunk: tuple) -> tuple[FloatArray, IntArray]:
+    """One chunk of :func:`clearance_chunked`: ``(path, formation, t, horizon, motion)`` → ``(value, pair)``."""
+    path, formation, t, horizon, motion = chunk
+    state = simulate(path, formation, t, **motion)
+    cl = _clearance_batched(state.xy, formation, horizon, None)
+    return cl.value, cl.pair

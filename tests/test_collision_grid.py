@@ -1,0 +1,103 @@
+"""coilpath.collision._grid: the compiled grid clearance equals the k-d tree and all-pairs clearances, bit for bit.
+
+tests/test_collision_exact_scale.py checks ``clearance`` (the compiled grid wherever numba
+is installed) against all pairs on random folded chains; here: the branch for formations
+strung out over more cells than a table holds, the threads, a long lead, the k-d tree path
+on a spiral, and the chunks of ``clearance_chunked`` mapped by a map function.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coilpath import collision as C
+from coilpath.collision import _grid, exact
+from coilpath.formation import Body, Formation
+from coilpath.kinematics import simulate
+from coilpath.studies.trajectory import default_spiral_path
+
+pytestmark = pytest.mark.skipif(not _grid.AVAILABLE, reason="the compiled clearance needs numba")
+
+
+def _kdtree(xy, f, horizon, monkeypatch):
+    with monkeypatch.context() as m:
+        m.setattr(exact, "_FORCE_NUMPY", True)
+        return C.clearance(xy, f, horizon=horizon)
+
+
+def _same(a, b):
+    np.testing.assert_array_equal(a.value, b.value)
+    np.testing.assert_array_equal(a.pair, b.pair)
+
+
+def _zigzag(seed: int, n: int, n_times: int):
+    """A chain along a long diagonal, every link zigzagging, so its cells outnumber ``4N + 1024``."""
+    rng = np.random.default_rng(seed)
+    f = Formation.uniform(n, 2.0, 0.3, 0.2)
+    ang = math.pi / 4 + rng.choice([-1.0, 1.0], (n_times, n)) * rng.uniform(0.0, 1.4, (n_times, n))
+    xy = np.zeros((n_times, n + 1, 2))
+    xy[:, 1:] = np.cumsum(f.links[None, :, None] * np.stack((np.cos(ang), np.sin(ang)), -1), axis=1)
+    return f, xy
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(3, 400), horizon=st.floats(1e-3, 2.0))
+def test_a_formation_over_more_cells_than_a_table_matches_all_pairs(seed, n, horizon):
+    f, xy = _zigzag(seed, n, 3)
+    got = C.clearance(xy, f, horizon=horizon)
+    _same(got, C.clearance_all_pairs(xy, f, horizon=horizon))
+
+
+def test_the_zigzag_really_takes_the_sorted_key_branch():
+    f, xy = _zigzag(1, 400, 1)
+    c = C.body_frames(xy, f)[0][0]
+    cell = 2.0 * float(np.hypot(1.0, 0.15)) + math.sqrt(2.0) * 0.5
+    cells = (np.ptp(c[:, 0]) / cell + 1) * (np.ptp(c[:, 1]) / cell + 1)
+    assert cells > 4 * f.n_bodies + 1024
+
+
+def _spiral(n_bodies: int, n_times: int):
+    f = Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * (n_bodies - 1))  # a long lead: a big body
+    return f, simulate(default_spiral_path(f, 0.55), f, np.linspace(380.0, 430.0, n_times))
+
+
+@pytest.mark.parametrize("horizon", [0.05, 0.5, 2.0])
+def test_threads_and_kd_tree_agree_on_a_coil(horizon, monkeypatch):
+    f, state = _spiral(300, 240)  # 72,000 body-times: over PARALLEL_BODY_TIMES, so the times run on threads
+    assert state.n_times * f.n_bodies >= _grid.PARALLEL_BODY_TIMES
+    threads = C.clearance(state, f, horizon=horizon)
+    assert threads.contact.any() and not threads.contact.all()  # the coil closes up in the window
+    monkeypatch.setattr(_grid, "PARALLEL_BODY_TIMES", 1 << 62)
+    _same(C.clearance(state, f, horizon=horizon), threads)
+    _same(_kdtree(state, f, horizon, monkeypatch), threads)
+
+
+def test_a_lead_many_times_longer_than_the_rest():
+    f = Formation([Body(30.0, 0.4, 0.5)] + [Body(1.0, 0.2, 0.1)] * 60)
+    rng = np.random.default_rng(3)
+    ang = np.cumsum(rng.normal(0.0, 1.2, (4, f.n_bodies)), axis=1)
+    xy = np.zeros((4, f.n_handles, 2))
+    xy[:, 1:] = np.cumsum(f.links[None, :, None] * np.stack((np.cos(ang), np.sin(ang)), -1), axis=1)
+    for horizon in (0.01, 0.3, 3.0):
+        _same(C.clearance(xy, f, horizon=horizon), C.clearance_all_pairs(xy, f, horizon=horizon))
+
+
+def test_clearance_chunked_through_a_map_function_is_the_same():
+    f = Formation.uniform(120, 2.2, 0.3, 0.275)
+    path = default_spiral_path(f, 0.55)
+    t = np.linspace(0.0, 420.0, 57)
+    calls = []
+
+    def map_fn(fn, chunks):
+        calls.append(len(chunks))
+        return [fn(c) for c in reversed(chunks)][::-1]  # any order of evaluation, results in order
+
+    mapped = C.clearance_chunked(path, f, t, chunk=10, map_fn=map_fn)
+    assert calls == [6]
+    _same(mapped, C.clearance_chunked(path, f, t, chunk=10))
+    _same(mapped, C.clearance(simulate(path, f, t), f))
