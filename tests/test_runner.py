@@ -22,6 +22,7 @@ STUDY_FUNCTIONS = {
     "collision_probability": studies.collision_probability_peak,
     "design": design_turnaround,
     "speed_profile": studies.speed_profile,
+    "agility": studies.agility,
 }
 
 
