@@ -60,7 +60,57 @@ def _entries() -> list[Entry]:
         if fn is not None:
             out.append(Entry(name, fn, target, repeats))
     out += _probability_entries()
+    out += _space_entries()
+    out += _export_entries()
     return out
+
+
+def _export_entries() -> list[Entry]:
+    """Each export format for the 223 agents of the default trajectory at 1,000 times (0…300 s), into a temp folder."""
+    import atexit
+    import pathlib
+    import shutil
+
+    from coilpath import export
+    from coilpath.studies import trajectory
+
+    tr = trajectory(t_end=300.0, dt=0.3)  # 1,001 times; the state outside the timed calls
+    handles = export.handle_motion("trajectory", tr.path, tr.state, tr.formation.labels("en"))
+    agents = export.agent_motion(handles)
+    frame = export.GeoFrame(47.3977, 8.5456, 488.0, 30.0)
+    folder = pathlib.Path(tempfile.mkdtemp(prefix="coilpath-bench-export-"))
+
+    def write(fmt):
+        return lambda: export.write_exports(folder, [agents], [fmt], frame)
+
+    atexit.register(shutil.rmtree, folder, True)
+    out = [Entry("export: agents from the handles, 1,001 t × 223 agents", lambda: export.agent_motion(handles), 0.1)]
+    for fmt, target in (("csv", 3.0), ("parquet", 0.5), ("geojson", 5.0), ("kml", 5.0), ("mission", 3.0)):
+        out.append(Entry(f"export {fmt}, 1,001 t × 223 agents", write(fmt), target, 3))
+    return out
+
+
+def _space_entries() -> list[Entry]:
+    """The space clearance over the default trajectory (301 t × 223 bodies, states given as in a run)."""
+    from coilpath.collision import make_space
+    from coilpath.studies import space_clearance, trajectory
+
+    tr = trajectory()  # the states, outside the timed calls
+    a = np.linspace(0.0, 2.0 * np.pi, 41)[:-1]
+    r = 12.0 * (1.0 + 0.2 * np.cos(5.0 * a))  # a five-lobed, non-convex site of 40 edges about the coil
+    site = make_space(
+        boundary=np.stack((r * np.cos(a), r * np.sin(a)), axis=1),
+        obstacles=[[[3, 3], [4, 3], [4, 4], [3, 4]], [[-6, -1], [-5, -1], [-5.5, 1]]],
+    )
+    circle = make_space(circle=12.0)
+
+    def run(space):
+        return lambda: space_clearance(tr.formation, space, tr.path, tr.state.t, state=tr.state, lead_speed=1.0)
+
+    return [
+        Entry("space clearance, trajectory 301 t × 223 bodies, 40-edge site + 2 obstacles", run(site), 0.3),
+        Entry("space clearance, trajectory 301 t × 223 bodies, circle R = 12 m", run(circle), 0.1),
+    ]
 
 
 def _probability_entries() -> list[Entry]:

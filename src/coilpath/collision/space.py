@@ -296,6 +296,14 @@ def _rect_polygon_loop(c, q, boundary, out):
         ux, uy, vx, vy = ux / la, uy / la, vx / lh, vy / lh
         a, h = 0.5 * la, 0.5 * lh
         px, py = c[m, 0, 0], c[m, 0, 1]
+        bx0, bx1 = (
+            min(c[m, 0, 0], c[m, 1, 0], c[m, 2, 0], c[m, 3, 0]),
+            max(c[m, 0, 0], c[m, 1, 0], c[m, 2, 0], c[m, 3, 0]),
+        )
+        by0, by1 = (
+            min(c[m, 0, 1], c[m, 1, 1], c[m, 2, 1], c[m, 3, 1]),
+            max(c[m, 0, 1], c[m, 1, 1], c[m, 2, 1], c[m, 3, 1]),
+        )
         best, cross, vertex_in, inside = math.inf, False, False, False  # best: a squared distance
         for e in range(E):
             x0, y0 = q[e, 0], q[e, 1]
@@ -303,6 +311,12 @@ def _rect_polygon_loop(c, q, boundary, out):
             dx, dy = x1 - x0, y1 - y0
             if (y0 > py) != (y1 > py) and x0 + (py - y0) * dx / (y1 - y0) > px:
                 inside = not inside
+            # An edge whose bounding box is further from the rectangle's than the best distance so far can
+            # neither cross it nor hold a vertex in it nor come closer: skip it (the answer is unchanged).
+            gx = max(min(x0, x1) - bx1, bx0 - max(x0, x1), 0.0)
+            gy = max(min(y0, y1) - by1, by0 - max(y0, y1), 0.0)
+            if (gx > 0.0 or gy > 0.0) and gx * gx + gy * gy >= best:
+                continue
             rx, ry = x0 - cx, y0 - cy
             lx, ly = abs(rx * ux + ry * uy) - a, abs(rx * vx + ry * vy) - h
             if lx <= 0.0 and ly <= 0.0:
