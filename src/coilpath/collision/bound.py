@@ -16,8 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import ndtr
-from scipy.stats import chi2 as chi2_dist
+
+# chdtr / chdtrc are the χ² CDF / survival function scipy.stats.chi2 evaluates (the same values), without
+# importing scipy.stats (~0.3 s at start-up).
+from scipy.special import chdtr, chdtrc, ndtr
 
 from ..budget import Cost, require
 from ..formation import Formation
@@ -42,8 +44,8 @@ _NEGLIGIBLE = 1e-16  # a pair whose cheap bound is below this is not refined
 
 def _grid(v_edges, s_edges):
     v, s = np.asarray(v_edges, dtype=float), np.asarray(s_edges, dtype=float)
-    tail = 2.0 * float(ndtr(-v[-1])) + float(chi2_dist.sf(s[-1], 3))
-    return v, s, 2.0 * np.diff(ndtr(v)), np.diff(chi2_dist.cdf(s, 3)), tail
+    tail = 2.0 * float(ndtr(-v[-1])) + float(chdtrc(3, s[-1]))
+    return v, s, 2.0 * np.diff(ndtr(v)), np.diff(chdtr(3, s)), tail
 
 
 _FINE = _grid(
@@ -54,8 +56,8 @@ _COARSE = _grid([0.0, 1.0, 2.0, 3.0, 4.0, 5.5, 7.0, 10.0], [0, 2, 4, 7, 12, 20, 
 _ROUGH = _grid([0.0, 2.0, 4.0, 5.5, 7.0, 10.0], [0, 4, 10, 25, 50, 110])
 # The cheap bound's grid: χ²₄ cells (upper edges used) and the mass beyond.
 _C4_EDGES = np.array([0.0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 40, 55, 80, 120])
-_C4_P = np.diff(chi2_dist.cdf(_C4_EDGES, 4))
-_C4_TAIL = float(chi2_dist.sf(_C4_EDGES[-1], 4))
+_C4_P = np.diff(chdtr(4, _C4_EDGES))
+_C4_TAIL = float(chdtrc(4, _C4_EDGES[-1]))
 _ETA = 0.5  # (v − b z)² <= (1 + 1/η) v² + (1 + η) b² z²
 # Measured on the default turn (0.1 s steps, σ = 0.05 m), rounded up: per near pair, per body-time.
 _BOUND_SECONDS_PER_PAIR = 2e-5

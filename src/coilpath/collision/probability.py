@@ -17,7 +17,6 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import ndtr, owens_t
-from scipy.stats import beta as beta_dist
 
 from ..budget import Cost, require
 from ..checks import check_finite, check_int, check_positive
@@ -98,6 +97,8 @@ def mc_interval(p: ArrayLike, n_samples: int, level: float = 0.95) -> tuple[Floa
     >>> lo.round(4).tolist(), hi.round(4).tolist()
     ([0.0, 0.3983], [0.0362, 0.6017])
     """
+    from scipy.stats import beta as beta_dist  # here: scipy.stats costs ~0.3 s of every command's start-up
+
     n = check_int("n_samples", n_samples, 1)
     level = check_finite("level", level)
     if not 0.0 < level < 1.0:
