@@ -34,7 +34,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..budget import Cost, require
 from ..checks import check_positive, check_range
@@ -342,6 +341,8 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         def g_(t, f=f, ii=ii, jj=jj):
             s = place_chain(path, f, np.array([v * t]), lead_speed=v)
             return float(pair_separation(s, f, ii, jj)[0, 0])
+
+        from scipy.optimize import brentq  # here: scipy.optimize is ~0.2 s of start-up
 
         root = brentq(g_, ta, tb, xtol=1e-10, rtol=4 * np.finfo(float).eps, maxiter=200)
         if best is None or root < best[0]:

@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_finite, check_int, check_positive, check_range
@@ -320,6 +319,8 @@ def min_pitch(
         da, db = d(a), d(b)
         if not (da <= 0.0 < db):
             break
+        from scipy.optimize import brentq  # here: scipy.optimize is ~0.2 s of start-up
+
         root = brentq(d, a, b, xtol=1e-3 * tol, rtol=4 * np.finfo(float).eps)
         hi_p = min(b, root + 0.5 * tol)
         ok_hi, _, out_hi = way_in(hi_p)
@@ -387,6 +388,8 @@ def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0)):
             return float(pair_separation(s1, f, ii, jj)[0, 0])
 
         a_t, b_t = ts[max(k - 1, 0)], ts[min(k + 1, ts.size - 1)]
+        from scipy.optimize import minimize_scalar
+
         res = minimize_scalar(h, bounds=(a_t, b_t), method="bounded", options={"xatol": 1e-9})
         return float(min(res.fun, sep[k]))
 

@@ -39,7 +39,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_finite, check_positive
@@ -453,6 +452,8 @@ def _refined_peaks(path, formation, sm: _Samples, s_a: float, s_b: float, wanted
             def neg(x, qfn=qfn):
                 one = _sample(path, formation, np.array([x]))
                 return -float(qfn(one.ratio, one.slope, one.curvature).max())
+
+            from scipy.optimize import minimize_scalar  # here: scipy.optimize is ~0.2 s of start-up
 
             res = minimize_scalar(
                 neg,
