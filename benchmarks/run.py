@@ -62,7 +62,24 @@ def _entries() -> list[Entry]:
     out += _probability_entries()
     out += _space_entries()
     out += _export_entries()
+    out += _agility_entries()
     return out
+
+
+def _agility_entries() -> list[Entry]:
+    """The agility study over the default turn (−100…100 s at 0.1 s) and the maximum lead speed under every limit."""
+    from coilpath import studies
+
+    limits = {"max_accel": 1.0, "max_lateral_accel": 1.0, "max_yaw_rate": 0.5}
+    return [
+        Entry("agility, turn −100…100 s at 0.1 s × 224 handles (peaks refined)", lambda: studies.agility(), 2.0, 5),
+        Entry(
+            "maximum lead speed under the speed, accel, lateral and yaw-rate limits",
+            lambda: studies.max_lead_speed(n_profile=0, **limits),
+            3.0,
+            5,
+        ),
+    ]
 
 
 def _export_entries() -> list[Entry]:
