@@ -64,7 +64,7 @@ def test_fast_judges_feasibility(ctx):
     # other three constraints are violated and the smallest link ratio is unknown (-inf).
     r2 = evaluate_chunk(s_curve_genes(ratio=1.0, entry_radius=0.6 * R)[None], ctx)
     assert r2.G[0, 0] < 0  # inside the circle
-    assert np.all(r2.G[0, 1:] >= 1e3)
+    assert np.all(r2.G[0, 1:4] >= 1e3) and np.all(r2.G[0, 4:] == 0.0)  # no limits: g4-g6 off
     assert r2.info[0, 4] == -math.inf and r2.info[0, 1] == 0.0  # no admissible speed
     fe = fast_evaluate(decode(s_curve_genes(ratio=1.0, entry_radius=0.6 * R)), ctx)
     assert not fe.simulated and fe.admissible_speed(2.0) == 0.0

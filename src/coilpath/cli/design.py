@@ -28,8 +28,13 @@ from .common import (
 
 __all__ = ["design_cmd"]
 
+#: The vehicle limits the design command takes as flags (``--max-lateral-accel`` …).
+_LIMIT_FLAGS = ("max_lateral_accel", "max_accel", "max_yaw_rate", "min_turn_radius")
 #: The scenario fields behind the design command's flags.
 _DESIGN_FLAGS = {f"--{k}": f"design.{k}" for k in ("population", "generations", "seed", "objective", "algorithm")}
+_DESIGN_FLAGS |= {"--sigma": "uncertainty.sigma", "--p-max": "uncertainty.probability_bound"}
+_DESIGN_FLAGS |= {"--margin": "safety.margin"}
+_DESIGN_FLAGS |= {f"--{k.replace('_', '-')}": f"limits.{k}" for k in _LIMIT_FLAGS}
 
 
 @app.command("design")
@@ -43,6 +48,24 @@ def design_cmd(
     ] = None,
     algorithm: Annotated[
         str | None, opt("paper (roulette wheel, elitism; the default) or default (pymoo's GA / NSGA-II).")
+    ] = None,
+    sigma: Annotated[
+        float | None, opt("Handle position error σ (m), >= 0: constrain the collision probability (default 0: off).")
+    ] = None,
+    p_max: Annotated[
+        float | None,
+        opt("Largest proven bound on the collision probability at any instant, in (0, 1) (default 0.01).", "--p-max"),
+    ] = None,
+    margin: Annotated[float | None, opt("Safety margin: the smallest clearance that counts as safe (m).")] = None,
+    max_lateral_accel: Annotated[
+        float | None, opt("Lateral acceleration limit of every agent (m/s²).", "--max-lateral-accel")
+    ] = None,
+    max_accel: Annotated[
+        float | None, opt("Tangential acceleration limit of every agent (m/s²).", "--max-accel")
+    ] = None,
+    max_yaw_rate: Annotated[float | None, opt("Yaw-rate limit of every body (rad/s).", "--max-yaw-rate")] = None,
+    min_turn_radius: Annotated[
+        float | None, opt("Smallest radius of curvature of the path (m).", "--min-turn-radius")
     ] = None,
     scheduler: Annotated[
         str | None, typer.Option(help="Evaluate on the Dask scheduler at this address (e.g. tcp://127.0.0.1:8786).")
@@ -71,6 +94,8 @@ def design_cmd(
     flags = {**BUDGET_FLAGS, **_DESIGN_FLAGS}
     values = {"--max-memory": max_memory, "--max-seconds": max_seconds, "--population": population}
     values |= {"--generations": generations, "--seed": seed, "--objective": objective, "--algorithm": algorithm}
+    values |= {"--sigma": sigma, "--p-max": p_max, "--margin": margin, "--max-lateral-accel": max_lateral_accel}
+    values |= {"--max-accel": max_accel, "--max-yaw-rate": max_yaw_rate, "--min-turn-radius": min_turn_radius}
     sc, given = command_scenario(scenario, flags, values, None)
     formation = sc.build_formation()
     try:  # the space's S-curve, the constraints and the GA's settings, all from the scenario

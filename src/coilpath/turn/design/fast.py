@@ -11,7 +11,15 @@ Objectives: the turn length (m), and/or the admissible lead speed
 * ``g2 = peak ratio × lead_speed − speed_limit`` — every handle under the limit at the
   chosen lead speed;
 * ``g3 = ratio_floor − min speed ratio`` — the chain can follow the curve (a ratio ``<= 0``
-  means the first-point-behind root jumps: a handle would move backwards or teleport).
+  means the first-point-behind root jumps: a handle would move backwards or teleport);
+* ``g4 = lead_speed − v_agility`` — every agent within the lateral-acceleration and yaw-rate
+  limits at the lead speed (``v_agility`` the largest lead speed they allow, from the sampled
+  coefficients of :mod:`coilpath.turn.design.envelope`; 0 without such limits;
+  ``max_accel`` is checked by the exact verification only);
+* ``g5 = min_turn_radius − min path radius`` (m; 0 without that limit);
+* ``g6 = log10(P_bound / p_max)`` — the proven per-instant bound on the collision
+  probability, over the sampled configurations (0 with ``sigma = 0``; computed only for
+  designs that clear the margin, 1 otherwise).
 
 With ``screen=True`` a design that leaves the circle is not simulated: its other
 constraints are reported as satisfied (0), so the constraint violation pymoo ranks it
@@ -49,6 +57,7 @@ from ...kinematics import place_chain
 from ...paths import ArchimedeanSpiral, CompositePath, spiral_arc_length, spiral_arc_length_inverse
 from ..geometry import Turnaround, check_turn
 from .constraints import DesignConstraints, check_constraints
+from .envelope import lead_probability, sampled_agility, steady_probability
 from .genes import Design, decode
 from .tables import CurveTable, follower_map
 
@@ -74,7 +83,7 @@ FloatArray = NDArray[np.float64]
 #: The objectives a design can be optimised for (see the module notes).
 OBJECTIVES = ("length", "speed", "pareto")
 #: Number of constraints (see the module notes).
-N_CONSTRAINTS = 4
+N_CONSTRAINTS = 7
 # Constraint value used when the chain cannot be simulated at all (m or dimensionless).
 _BROKEN = 1e3
 
@@ -120,6 +129,9 @@ class DesignContext:
     prefactor: FloatArray = field(repr=False, default=None)
     lead_offset: FloatArray = field(repr=False, default=None)
     turn: Turnaround | None = field(repr=False, default=None)
+    limits: DesignConstraints = field(repr=False, default_factory=DesignConstraints)
+    bodies: tuple = field(repr=False, default=())
+    probability_floor: float = 0.0
 
     @property
     def region_radius(self) -> float:
@@ -198,6 +210,7 @@ def make_context(
     objective: str = "length",
     model: FastModel | None = None,
     ratio_floor: float = 0.0,
+    probability_floor: float = 0.0,
 ) -> DesignContext:
     """Build the :class:`DesignContext` of a scenario (≈ 0.1 s: the out-spiral prefactor table).
 
@@ -215,6 +228,10 @@ def make_context(
         Scope and resolution of the fast evaluation; default :class:`FastModel`.
     ratio_floor : float, default 0
         Smallest admissible link speed ratio.
+    probability_floor : float, default 0
+        Added to the fast collision-probability bound of every design: the part of the
+        bound from bodies outside the region the fast model samples (the in- and
+        out-spiral turns side by side), as the GA calibrates it on the S-curve.
 
     Examples
     --------
@@ -287,6 +304,9 @@ def make_context(
         prefactor=P,
         lead_offset=Y,
         turn=turn,
+        limits=c,
+        bodies=(b0, b1),
+        probability_floor=float(check_finite("probability_floor", probability_floor)),
     )
 
 
@@ -311,6 +331,13 @@ class FastEvaluation:
         Smallest link speed ratio ``v_{k+1}/v_k`` on the traversal.
     simulated : bool
         False when the design was screened out (outside the circle) or could not be followed.
+    lateral, yaw : float
+        Sampled ``max |κ| r²`` (1/m) and ``max |φ'|`` (rad/m) over the agents
+        (:mod:`coilpath.turn.design.envelope`; NaN when not simulated).
+    min_path_radius : float
+        Smallest radius of curvature of the curve and the spirals at its ends (m).
+    peak_bound : float
+        Sampled peak of the proven collision-probability bound (NaN when not computed).
 
     Examples
     --------
@@ -328,10 +355,20 @@ class FastEvaluation:
     min_clearance: float
     min_link_ratio: float
     simulated: bool
+    lateral: float = math.nan
+    yaw: float = math.nan
+    min_path_radius: float = math.nan
+    peak_bound: float = math.nan
 
-    def admissible_speed(self, speed_limit: float) -> float:
-        """``speed_limit / peak_ratio`` (m/s); 0 if the chain cannot follow."""
-        return speed_limit / self.peak_ratio if math.isfinite(self.peak_ratio) and self.peak_ratio > 0 else 0.0
+    def admissible_speed(self, speed_limit: float, limits: DesignConstraints | None = None) -> float:
+        """The admissible lead speed (m/s): ``speed_limit / peak_ratio``, capped by ``limits``' agility limits.
+
+        0 if the chain cannot follow; the tangential limit is not part of the fast model.
+        """
+        v = speed_limit / self.peak_ratio if math.isfinite(self.peak_ratio) and self.peak_ratio > 0 else 0.0
+        if limits is None or not limits.agile:
+            return v
+        return min(v, limits.admissible_speed(self.peak_ratio, self.lateral, 0.0, self.yaw)[0])
 
 
 def _min_sep(cA, uA, aA, hA, cB, uB, aB, hB, reach: float) -> float:
@@ -544,7 +581,28 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
             )
             clear = min(clear, cl)
     clear = min(clear, ctx.horizon)
-    return FastEvaluation(length, rmax, peak, peak_s, peak_h, clear, min_rho, True)
+    lim = ctx.limits
+    lateral = yaw = math.nan
+    if lim.agile:
+        kap = np.abs(path.curvature(S))
+        lead = (lead_ok, np.abs(path.curvature(s_lead)), p_lead, t_lead, rho0)
+        lateral, yaw = sampled_agility(kap, xy, tan, C, rho, steady, lead)
+    bound = math.nan
+    if lim.probabilistic:
+        bound = 1.0  # a design that does not clear the margin is not bounded: it fails the constraint anyway
+        if clear > ctx.clearance_margin:
+            b0, b1 = ctx.bodies
+            bound = steady_probability(xy, b1, lim.sigma, lim.clearance_margin)
+            if bound + ctx.probability_floor <= lim.p_max:  # staged: the lead chains only when the steady ones pass
+                bound = max(bound, lead_probability(lead_ok, p_lead, xy, b0, b1, lim.sigma, lim.clearance_margin))
+            bound = bound + ctx.probability_floor
+    r_min = 1.0 / max(max(1.0 / a.radius for a in design.segments), _spiral_curvature(design.entry_radius, b))
+    return FastEvaluation(length, rmax, peak, peak_s, peak_h, clear, min_rho, True, lateral, yaw, r_min, bound)
+
+
+def _spiral_curvature(r: float, b: float) -> float:
+    """Curvature of the Archimedean spiral ``ρ = bθ`` at radius ``r`` (1/m): ``(r² + 2b²)/(r² + b²)^{3/2}``."""
+    return (r * r + 2.0 * b * b) / (r * r + b * b) ** 1.5
 
 
 # ----------------------------------------------------------------------------------------------
@@ -560,7 +618,7 @@ class ChunkResult:
     ----------
     F : ndarray, shape (n, n_obj)
         Minimised objectives: ``length`` (m) and/or ``−admissible lead speed`` (m/s).
-    G : ndarray, shape (n, 4)
+    G : ndarray, shape (n, 7)
         Constraints, feasible when ``<= 0`` (see the module notes).
     info : ndarray, shape (n, 6)
         ``length, admissible speed, peak ratio, min clearance, min link ratio, max radius``.
@@ -570,7 +628,7 @@ class ChunkResult:
     >>> from coilpath.turn.design.operators import initial_population
     >>> r = evaluate_chunk(initial_population(3, seed=0), make_context())
     >>> r.F.shape, r.G.shape, r.info.shape
-    ((3, 1), (3, 4), (3, 6))
+    ((3, 1), (3, 7), (3, 6))
     """
 
     F: FloatArray
@@ -584,6 +642,18 @@ def _objectives(ctx: DesignContext, length: float, v_adm: float) -> list[float]:
     if ctx.objective == "speed":
         return [-v_adm]
     return [length, -v_adm]
+
+
+def _limit_constraints(ctx: DesignContext, ev: FastEvaluation | None) -> tuple[float, float, float]:
+    """``g4, g5, g6`` (module notes); for a chain that cannot be simulated, each active one is broken."""
+    lim = ctx.limits
+    if ev is None:
+        return tuple(_BROKEN if on else 0.0 for on in (lim.agile, lim.min_turn_radius is not None, lim.probabilistic))
+    # Clamped below: a limit that does not bind (an infinite speed) is simply satisfied.
+    g4 = max(ctx.lead_speed - lim.agility_speed(ev.lateral, 0.0, ev.yaw)[0], -ctx.lead_speed) if lim.agile else 0.0
+    g5 = lim.min_turn_radius - ev.min_path_radius if lim.min_turn_radius is not None else 0.0
+    g6 = math.log10(max(ev.peak_bound, 1e-300) / lim.p_max) if lim.probabilistic else 0.0
+    return g4, g5, g6
 
 
 def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
@@ -615,17 +685,18 @@ def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
     for i in range(n):
         d = decode(X[i], pitch=ctx.pitch, turn_radius=R)
         ev = fast_evaluate(d, ctx)
-        v_adm = ev.admissible_speed(ctx.speed_limit)
+        v_adm = ev.admissible_speed(ctx.speed_limit, ctx.limits)
         F[i] = _objectives(ctx, d.length, v_adm)
         g0 = d.max_radius - R * (1.0 + 1e-12)  # rounding: an S-curve touches the circle at P
         if not ev.simulated and ctx.screen and g0 > 0:
-            G[i] = (g0, 0.0, 0.0, 0.0)  # staged: the cheap constraint alone ranks it
+            G[i] = (g0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # staged: the cheap constraint alone ranks it
         elif not ev.simulated:  # the chain cannot follow the curve
             G[i] = (
                 g0,
                 _BROKEN,
                 _BROKEN,
                 _BROKEN if not math.isfinite(ev.min_link_ratio) else ctx.ratio_floor - ev.min_link_ratio + 1.0,
+                *_limit_constraints(ctx, None),
             )
         else:
             G[i] = (
@@ -633,6 +704,7 @@ def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
                 ctx.clearance_margin - ev.min_clearance,
                 ev.peak_ratio * ctx.lead_speed - ctx.speed_limit,
                 ctx.ratio_floor - ev.min_link_ratio,
+                *_limit_constraints(ctx, ev),
             )
         info[i] = (d.length, v_adm, ev.peak_ratio, ev.min_clearance, ev.min_link_ratio, d.max_radius)
     return ChunkResult(F, G, info)

@@ -11,11 +11,12 @@ Examples
 >>> from coilpath.turn.design.fast import make_context
 >>> problem = DesignProblem(make_context())
 >>> problem.n_var, problem.n_obj, problem.n_ieq_constr
-(10, 1, 4)
+(10, 1, 7)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Callable, Iterable
@@ -69,7 +70,7 @@ MapFn = Callable[[Callable[..., fast.ChunkResult], list], Iterable[fast.ChunkRes
 
 
 class DesignProblem(Problem):
-    """The design problem for pymoo: 10 real genes, 1 or 2 objectives, 4 inequality constraints.
+    """The design problem for pymoo: 10 real genes, 1 or 2 objectives, 7 inequality constraints.
 
     ``map_fn(func, chunks)`` (e.g. ``concurrent.futures.Executor.map`` or a Dask client's
     map + gather, order-preserving) evaluates :func:`evaluate_chunk` over population
@@ -345,6 +346,11 @@ def _verified_baseline(turn, formation, constraints, scan_step) -> DesignEvaluat
 _SECONDS_PER_EVALUATION = 0.02
 _SECONDS_FIXED = 6.0
 _REFERENCE_HANDLES = 224
+# With sigma > 0 (measured at load ~5 on the 2 cores, 2026-12-15, rounded): a fast evaluation
+# costs ~6x more (the bound on the sampled chains), and the exact bound over a default traversal
+# (3,933 instants, ~460 near pairs each) with its Monte Carlo ~40 s per verified design.
+_PROBABILITY_EVALUATION_FACTOR = 6.0
+_PROBABILITY_VERIFY_SECONDS = 40.0
 # Genes, objectives, constraints and the copies pymoo keeps of them, per individual.
 _BYTES_PER_INDIVIDUAL = 4096.0
 
@@ -455,6 +461,14 @@ def design_turnaround(
     workers = _check_int("workers", workers, 1)
     require(design_cost(formation, population=pop, generations=gens, workers=workers, n_verify=n_verify))
     ctx = make_context(formation, turn, constraints, objective=objective, model=model)
+    if ctx.limits.probabilistic:
+        # The fast model bounds the bodies around the turn only: the rest (the in- and out-spiral
+        # turns side by side) is calibrated once on the S-curve, exact minus fast (the GA's view;
+        # every winner's bound is computed exactly over the whole formation and traversal).
+        base = _verified_baseline(ctx.turn, formation, ctx.limits, scan_step)
+        region = fast_evaluate(_baseline_design(ctx.turn), ctx).peak_bound
+        floor = max(0.0, base.probability.peak_bound - region) if region < 1.0 else 0.0
+        ctx = dataclasses.replace(ctx, probability_floor=floor)
     run = functools.partial(
         _run,
         ctx,
@@ -504,7 +518,12 @@ def design_cost(*args, **kwargs) -> Cost:
     n_handles = (bench_dragon() if formation is None else formation).n_handles
     scale = n_handles / _REFERENCE_HANDLES
     n_eval = float(pop) * float(gens)
-    seconds = scale * (_SECONDS_FIXED * (1.0 + n_verify) / 4.0 + n_eval * _SECONDS_PER_EVALUATION / workers)
+    c = kw["constraints"]
+    per_eval, per_verify = _SECONDS_PER_EVALUATION, _SECONDS_FIXED / 4.0
+    if isinstance(c, DesignConstraints) and c.probabilistic:
+        per_eval *= _PROBABILITY_EVALUATION_FACTOR
+        per_verify += _PROBABILITY_VERIFY_SECONDS
+    seconds = scale * (per_verify * (1.0 + n_verify) + n_eval * per_eval / workers)
     return Cost(
         bytes=float(pop) * _BYTES_PER_INDIVIDUAL,
         seconds=seconds,
@@ -558,7 +577,7 @@ def _run(
             cands.append(X[i])
         if len(cands) >= n_verify:
             break
-    limits = DesignConstraints(ctx.speed_limit, ctx.lead_speed, ctx.clearance_margin)
+    limits = ctx.limits
     verified = [
         verify_design(decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius), formation, limits, scan_step=scan_step)
         for c in cands
@@ -590,6 +609,7 @@ def _run(
         "population": pop,
         "generations": gens,
         "seed": seed,
+        "constraints": {k: v for k, v in dataclasses.asdict(limits).items()},
     }
     return DesignResult(
         best=best,

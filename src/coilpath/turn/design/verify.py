@@ -23,6 +23,7 @@ from ...kinematics import place_chain
 from ..traversal import PeakSearch, clearance_scan, peak_speed_ratio, traversal
 from .constraints import DesignConstraints, check_constraints
 from .genes import Design
+from .limits import AgilityPeaks, ProbabilityPeak, limit_scan
 
 __all__ = ["DesignEvaluation", "verify_design"]
 
@@ -48,7 +49,9 @@ class DesignEvaluation:
         Lead arc position of the peak (m, 0 at the entry; = time at 1 m/s).
     peak_handle : int
     admissible_speed : float
-        ``speed_limit / peak_ratio`` (m/s).
+        The largest constant lead speed at which every agent is within every limit
+        (m/s): ``speed_limit / peak_ratio`` without agility limits (see
+        :mod:`coilpath.turn.design.constraints`).
     min_clearance : float
         Smallest separation between non-neighbour bodies over the traversal (m).
     clearance_lead_s : float
@@ -69,6 +72,14 @@ class DesignEvaluation:
         Handle speed ratios there.
     tightest_path_xy : ndarray, shape (K, 2)
         The path around it, 80 m of arc behind to 20 m ahead of the lead (m).
+    agility : AgilityPeaks or None
+        The lateral, tangential and yaw peaks over the traversal (per ``v²``, ``v``).
+    probability : ProbabilityPeak or None
+        The collision probability's peak (proven bound, Monte Carlo), when ``sigma > 0``.
+    limiting : str
+        The limit that sets ``admissible_speed``.
+    constraints : DesignConstraints or None
+        What it was verified against.
 
     Examples
     --------
@@ -98,18 +109,39 @@ class DesignEvaluation:
     tightest_xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False, compare=False)
     tightest_speed: FloatArray = field(default_factory=lambda: np.empty(0), repr=False, compare=False)
     tightest_path_xy: FloatArray = field(default_factory=lambda: np.empty((0, 2)), repr=False, compare=False)
+    agility: AgilityPeaks | None = None
+    probability: ProbabilityPeak | None = None
+    limiting: str = "speed_limit"
+    constraints: DesignConstraints | None = field(default=None, repr=False)
 
     @property
     def feasible(self) -> bool:
-        """Inside, collision-free, chain can follow, all handles under the limit at the lead speed."""
-        return (
+        """Inside, collision-free, chain can follow, every agent within every limit at the lead speed.
+
+        With a probability constraint, the proven bound's peak is at most ``p_max``; with
+        ``min_turn_radius``, no part of the path curves tighter.
+        """
+        c = self.constraints
+        ok = (
             self.inside
             and self.min_clearance > self.clearance_margin
             and self.min_speed_ratio > 0.0
             and self.peak_ratio * self.lead_speed <= self.speed_limit
+            and (self.limiting == "speed_limit" or self.admissible_speed >= self.lead_speed)
         )
+        if c is not None and c.min_turn_radius is not None and self.agility is not None:
+            ok = ok and self.agility.min_path_radius >= c.min_turn_radius
+        if c is not None and c.probabilistic and self.probability is not None:
+            ok = ok and self.probability.peak_bound <= c.p_max
+        return ok
 
     def summary(self) -> dict:
+        extra = {}
+        if self.agility is not None:
+            extra["agility"] = {**self.agility.summary(self.admissible_speed), "limiting": self.limiting}
+        if self.probability is not None:
+            p_max = None if self.constraints is None else self.constraints.p_max
+            extra["collision_probability"] = {**self.probability.summary(self.lead_speed), "p_max": p_max}
         return {
             "length_m": self.length,
             "admissible_lead_speed_mps": self.admissible_speed,
@@ -123,6 +155,7 @@ class DesignEvaluation:
             "max_radius_m": self.max_radius,
             "inside": self.inside,
             "feasible": self.feasible,
+            **extra,
         }
 
 
@@ -134,6 +167,8 @@ def verify_design(
     margin: float = 5.0,
     scan_step: float = 0.1,
     speed_search: PeakSearch | None = None,
+    n_samples: int = 10_000,
+    seed: int = 0,
 ) -> DesignEvaluation:
     """Evaluate a design exactly, as :mod:`coilpath.studies.turn` evaluates the S-curve.
 
@@ -145,7 +180,10 @@ def verify_design(
     the maximum-lead-speed study searches it (``speed_search``). Clearance:
     :func:`~coilpath.turn.traversal.clearance_scan` with the exact SAT clearance of
     :mod:`coilpath.collision` on every ``scan_step`` m of lead travel, three lowest
-    minima refined by Brent. Costs ~2 s for the default formation.
+    minima refined by Brent. Vehicle limits and collision probability:
+    :func:`~coilpath.turn.design.limits.limit_scan` on the same ``scan_step`` grid (the
+    probability's peak checked by ``n_samples`` Monte Carlo samples, ``seed``). Costs
+    ~3 s for the default formation (more with ``sigma > 0``).
 
     Parameters
     ----------
@@ -162,6 +200,10 @@ def verify_design(
     speed_search : PeakSearch, optional
         How the speed envelope's peak is searched; default
         :class:`~coilpath.turn.traversal.PeakSearch` (0.25 m scan, 4 maxima, 1e-9 m).
+    n_samples : int, default 10000
+        Monte Carlo samples at the collision probability's peak instant (``sigma > 0``).
+    seed : int, default 0
+        Seed of that Monte Carlo.
 
     Returns
     -------
@@ -185,6 +227,18 @@ def verify_design(
     # Speed envelope and clearance, exactly as max_lead_speed and turn_clearance.
     peak, best_x, handle = peak_speed_ratio(paths, formation, s_a, s_b, speed_search)
     c = clearance_scan(paths, formation, s_a, s_b, step=scan_step)
+    agility, probability = limit_scan(
+        paths,
+        formation,
+        s_a,
+        s_b,
+        step=scan_step,
+        sigma=limits.sigma,
+        margin=max(limits.clearance_margin, 0.0),
+        n_samples=n_samples,
+        seed=seed,
+    )
+    v_adm, limiting = limits.admissible_speed(peak, agility.lateral, agility.tangential, agility.yaw)
     xy, speed, path_xy = _tightest(design, formation, c.at_lead_s)
     return DesignEvaluation(
         design=design,
@@ -194,7 +248,7 @@ def verify_design(
         peak_ratio=peak,
         peak_lead_s=float(best_x),
         peak_handle=handle,
-        admissible_speed=limits.speed_limit / peak if peak > 0 else 0.0,
+        admissible_speed=v_adm,
         min_clearance=float(c.min_clearance),
         clearance_lead_s=float(c.at_lead_s),
         clearance_pair=c.pair,
@@ -206,6 +260,10 @@ def verify_design(
         tightest_xy=xy,
         tightest_speed=speed,
         tightest_path_xy=path_xy,
+        agility=agility,
+        probability=probability,
+        limiting=limiting,
+        constraints=limits,
     )
 
 
