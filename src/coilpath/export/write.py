@@ -60,14 +60,15 @@ COLUMNS = (
 _FLOATS = ("x", "y", "heading", "speed", "accel", "curvature", "yaw_rate")
 
 # Cost per sample (one handle or agent at one time) of each format: bytes of memory at the peak
-# and seconds, measured on the 2-core Xeon of docs/performance.md for 223 agents × 301 times
-# (docs/performance.md#exports), rounded up.
+# (tracemalloc: csv 280, parquet 58 + pyarrow's own, geojson 1,898, kml 720, mission 3) and seconds
+# (csv 14, parquet 0.8, geojson 39, kml 15, mission 6 µs at load 9 on the 2-core Xeon of
+# docs/performance.md#exports, 223 agents × 1,001 times), rounded to cover both.
 _PER_SAMPLE = {
     "csv": (400.0, 1.5e-5),
-    "parquet": (200.0, 2e-6),
-    "geojson": (2500.0, 2e-5),
-    "kml": (1000.0, 2e-5),
-    "mission": (300.0, 1e-5),
+    "parquet": (120.0, 1.5e-6),
+    "geojson": (2500.0, 3e-5),
+    "kml": (1000.0, 1.5e-5),
+    "mission": (20.0, 8e-6),  # one agent's text at a time
 }
 # Reading the store and converting to agents, per sample.
 _BASE = (400.0, 1e-6)
