@@ -215,3 +215,17 @@ def test_the_default_turn_measured():
     assert round(p["accel"].value.max(), 6) == 1.804707  # what the 0.1 s grid alone sees
     tm = turn_motion(t_start=14.4, t_end=14.4)  # the lateral peak: handle 1 on the tighter arc
     assert tm.state.segment[0, 1] == 2
+
+
+def test_a_million_bodies_are_refused_before_anything_is_placed():
+    import time
+
+    from coilpath.budget import BudgetError
+    from coilpath.studies.turn_speed import max_lead_speed
+
+    huge = Formation.from_runs([(1, 3.41, 0.30, 0.275), (999_999, 2.20, 0.30, 0.275)])
+    for fn in (lambda: agility(huge), lambda: max_lead_speed(huge, max_lateral_accel=1.0)):
+        t0 = time.perf_counter()
+        with pytest.raises(BudgetError) as e:
+            fn()
+        assert e.value.field == "formation" and time.perf_counter() - t0 < 1.0
