@@ -26,6 +26,7 @@ __all__ = [
     "PATH_ENDS",
     "STALLED",
     "TOO_MANY_STEPS",
+    "envelope_followers",
     "place_followers",
 ]
 
@@ -71,6 +72,64 @@ def _step_back(coef, j, q, L):
     return L * ((1.0 + f) if f <= _STEP_BACK_F_MAX else 1.0) / math.sqrt(v2)
 
 
+def _next(coef, q_start, q_end, j, q, px, py, L, tol):
+    """The handle a chord ``L`` behind the one at ``(j, q)`` (position ``px, py``).
+
+    Returns ``(reason, segment, q, x, y, dx, dy)``: ``reason`` 0 when placed, else why
+    not (:data:`PATH_ENDS`, :data:`STALLED`, :data:`TOO_MANY_STEPS`); ``dx, dy`` the
+    path's derivative there (its tangent, unnormalised).
+    """
+    # Bracket [lo, hi] on segment cs: chord(lo) >= L > chord(hi).
+    cs = j
+    hi = q
+    lo = q - _step_back(coef, j, q, L)
+    steps = 0
+    while True:
+        at_start = False
+        if lo <= q_start[cs]:
+            lo = q_start[cs]
+            at_start = True
+        x, y, _, _ = _frame(coef, cs, lo)
+        if math.hypot(x - px, y - py) >= L:
+            break
+        steps += 1
+        if steps > MAX_BRACKET_STEPS:
+            return TOO_MANY_STEPS, cs, lo, x, y, 0.0, 0.0
+        if at_start:
+            if cs == 0:
+                return PATH_ENDS, cs, lo, x, y, 0.0, 0.0
+            cs -= 1
+            hi = q_end[cs]
+            lo = hi - _STEP_FRACTION * L / _speed(coef, cs, hi)
+            if not lo < hi:  # the step is below the float spacing of q (or NaN)
+                return STALLED, cs, lo, x, y, 0.0, 0.0
+        else:
+            hi = lo
+            lo = lo - _STEP_FRACTION * L / _speed(coef, cs, lo)
+            if not lo < hi:
+                return STALLED, cs, lo, x, y, 0.0, 0.0
+    # Safeguarded Newton on the chord, from the far end of the bracket.
+    r = lo
+    for _ in range(100):
+        x, y, dx, dy = _frame(coef, cs, r)
+        ex, ey = x - px, y - py
+        d = math.sqrt(ex * ex + ey * ey)
+        if d >= L:
+            lo = r
+        else:
+            hi = r
+        den = ex * dx + ey * dy
+        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= nr <= hi):
+            nr = 0.5 * (lo + hi)
+        done = abs(nr - r) <= tol or d == L or hi - lo <= tol
+        r = nr
+        if done:
+            break
+    x, y, dx, dy = _frame(coef, cs, r)
+    return 0, cs, r, x, y, dx, dy
+
+
 def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy, why):
     """Fill ``seg, qq, xx, yy`` (H, T) from the lead's ``seg0, q0`` (T,); returns the failures.
 
@@ -92,70 +151,49 @@ def _place(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy, why)
         xx[0, t] = px
         yy[0, t] = py
         for k in range(N):
-            L = links[k]
-            # Bracket [lo, hi] on segment cs: chord(lo) >= L > chord(hi).
-            cs = j
-            hi = q
-            lo = q - _step_back(coef, j, q, L)
-            reason = 0
-            steps = 0
-            while True:
-                at_start = False
-                if lo <= q_start[cs]:
-                    lo = q_start[cs]
-                    at_start = True
-                x, y, _, _ = _frame(coef, cs, lo)
-                if math.hypot(x - px, y - py) >= L:
-                    break
-                steps += 1
-                if steps > MAX_BRACKET_STEPS:
-                    reason = TOO_MANY_STEPS
-                    break
-                if at_start:
-                    if cs == 0:
-                        reason = PATH_ENDS
-                        break
-                    cs -= 1
-                    hi = q_end[cs]
-                    lo = hi - _STEP_FRACTION * L / _speed(coef, cs, hi)
-                    if not lo < hi:  # the step is below the float spacing of q (or NaN)
-                        reason = STALLED
-                        break
-                else:
-                    hi = lo
-                    lo = lo - _STEP_FRACTION * L / _speed(coef, cs, lo)
-                    if not lo < hi:
-                        reason = STALLED
-                        break
+            reason, j, q, px, py, _, _ = _next(coef, q_start, q_end, j, q, px, py, links[k], tol)
             if reason != 0:
                 fail[t] = k + 1
                 why[t] = reason
                 break
-            # Safeguarded Newton on the chord, from the far end of the bracket.
-            r = lo
-            for _ in range(100):
-                x, y, dx, dy = _frame(coef, cs, r)
-                ex, ey = x - px, y - py
-                d = math.sqrt(ex * ex + ey * ey)
-                if d >= L:
-                    lo = r
-                else:
-                    hi = r
-                den = ex * dx + ey * dy
-                nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
-                if not (lo <= nr <= hi):
-                    nr = 0.5 * (lo + hi)
-                done = abs(nr - r) <= tol or d == L or hi - lo <= tol
-                r = nr
-                if done:
-                    break
-            px, py, _, _ = _frame(coef, cs, r)
-            j = cs
-            q = r
             seg[k + 1, t] = j
             qq[k + 1, t] = q
             xx[k + 1, t] = px
             yy[k + 1, t] = py
+    return fail
+
+
+def _envelope(coef, q_start, q_end, seg0, q0, links, q_scale, n_links, env, arg, why):
+    """Largest speed ratio over handles ``0 … n_links[t]`` and its first handle, per lead position (threads).
+
+    The ratios as :func:`coilpath.kinematics.place_chain` forms them (unit tangents,
+    ``r_{k+1} = r_k (T_k·u)/(T_{k+1}·u)`` with ``u = P_k − P_{k+1}``), without storing
+    the chain. Returns the failures as :func:`_place` does.
+    """
+    T = seg0.shape[0]
+    fail = np.zeros(T, dtype=np.int64)
+    tol = 1e-13 * q_scale
+    for t in prange(T):
+        j, q = seg0[t], q0[t]
+        px, py, dx, dy = _frame(coef, j, q)
+        norm = math.sqrt(dx * dx + dy * dy)
+        tx, ty = dx / norm, dy / norm
+        ratio, best, best_k = 1.0, 1.0, 0
+        for k in range(n_links[t]):
+            reason, j, q, x, y, dx, dy = _next(coef, q_start, q_end, j, q, px, py, links[k], tol)
+            if reason != 0:
+                fail[t] = k + 1
+                why[t] = reason
+                break
+            norm = math.sqrt(dx * dx + dy * dy)
+            nx, ny = dx / norm, dy / norm
+            ux, uy = px - x, py - y
+            ratio = ratio * ((tx * ux + ty * uy) / (nx * ux + ny * uy))
+            if ratio > best:
+                best, best_k = ratio, k + 1
+            px, py, tx, ty = x, y, nx, ny
+        env[t] = best
+        arg[t] = best_k
     return fail
 
 
@@ -176,7 +214,9 @@ if AVAILABLE:
     _frame = njit(cache=True, inline="always")(_frame)
     _speed = njit(cache=True, inline="always")(_speed)
     _step_back = njit(cache=True, inline="always")(_step_back)
+    _next = njit(cache=True, inline="always")(_next)
     _place = njit(cache=True)(_place)
+    _envelope = njit(cache=True, parallel=True)(_envelope)
     _place_blocks = njit(cache=True, parallel=True)(_place_blocks)
 
 
@@ -227,3 +267,47 @@ def place_followers(path, seg0, q0, links):
     else:
         fail = _place(*args)
     return seg, q, x, y, fail, why
+
+
+def envelope_followers(path, seg0, q0, links, n_links):
+    """Compiled speed-ratio envelope: the largest ``v_k / v_lead`` of handles ``0 … n_links[t]`` (:func:`_envelope`).
+
+    Parameters
+    ----------
+    path : CompositePath
+        All segments polar (``path.table.polar``).
+    seg0, q0 : ndarray, shape (T,)
+        The lead's segment indices and native parameters.
+    links : ndarray, shape (N,)
+        Link lengths (m).
+    n_links : ndarray of int, shape (T,)
+        Links followed at each lead position, ``0 … N``.
+
+    Returns
+    -------
+    env : ndarray, shape (T,)
+        Largest speed ratio (1 for the lead alone).
+    arg : ndarray of int, shape (T,)
+        First handle attaining it.
+    fail, why : ndarray of int, shape (T,)
+        As :func:`place_followers`.
+    """
+    T = seg0.shape[0]
+    env = np.empty(T)
+    arg = np.zeros(T, dtype=np.int64)
+    why = np.zeros(T, dtype=np.int64)
+    table = path.table
+    fail = _envelope(
+        np.ascontiguousarray(table.coef, dtype=np.float64),
+        np.ascontiguousarray(table.q_start, dtype=np.float64),
+        np.ascontiguousarray(table.q_end, dtype=np.float64),
+        np.ascontiguousarray(seg0, dtype=np.int64),
+        np.ascontiguousarray(q0, dtype=np.float64),
+        np.ascontiguousarray(links, dtype=np.float64),
+        float(table.q_scale),
+        np.ascontiguousarray(np.minimum(n_links, links.shape[0]), dtype=np.int64),
+        env,
+        arg,
+        why,
+    )
+    return env, arg, fail, why

@@ -41,13 +41,13 @@ from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize_scalar
 
 from ..checks import check_array, check_finite, check_int, check_positive
 from ..errors import CoilpathError, InputError
 from ..formation import Formation, bench_dragon
 from ..kinematics import ChainState, place_chain
 from ..paths import CompositePath
+from ..ratios import speed_envelope
 from .geometry import Turnaround, turnaround_path
 
 __all__ = [
@@ -345,11 +345,19 @@ def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray) ->
     return place_chain(paths.path, sub, s_lead).speed
 
 
+def _front_links(formation: Formation, s_lead: np.ndarray) -> np.ndarray:
+    """Per lead position, the links up to the first handle certainly behind the entry (see :func:`_front_ratios`)."""
+    ahead = np.concatenate(([0.0], np.cumsum(formation.links)))  # arc of links in front of each handle
+    k = np.searchsorted(ahead, s_lead + 1e-9, side="right")  # first handle with s_lead - ahead < -1e-9
+    return np.where(k >= formation.n_bodies, formation.n_bodies, np.maximum(k, 1))
+
+
 def _envelope(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, chunk: float = ENVELOPE_CHUNK):
     """``max_k v_k/v_lead`` and its first arg-max handle at sorted lead positions ``s_lead``.
 
-    Chunks of ``chunk`` m of lead travel, so that each chunk places only the handles
-    that may be past the entry (see :func:`_front_ratios`).
+    Chunks of ``chunk`` m of lead travel; at each position only the handles that may be
+    past the entry are followed (see :func:`_front_ratios`), and the maximum is taken
+    as they are placed (:func:`coilpath.ratios.speed_envelope`, compiled on all cores).
     """
     env = np.empty(s_lead.shape)
     arg = np.empty(s_lead.shape, dtype=np.intp)
@@ -357,9 +365,8 @@ def _envelope(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, chunk:
     edges = np.unique(np.concatenate((edges, [s_lead.size])))
     for i0, i1 in itertools.pairwise(edges):
         if i1 > i0:
-            r = _front_ratios(paths, formation, s_lead[i0:i1])
-            env[i0:i1] = r.max(axis=1)
-            arg[i0:i1] = r.argmax(axis=1)
+            part = s_lead[i0:i1]
+            env[i0:i1], arg[i0:i1] = speed_envelope(paths.path, formation, part, _front_links(formation, part))
     return env, arg
 
 
@@ -572,7 +579,7 @@ def peak_speed_ratio(
         if env[i] + 2.0 * near < best_v:
             continue
         lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
-        x, v = _zoom_max(lambda x: _front_ratios(paths, formation, x).max(axis=1), lo, hi, xtol)
+        x, v = _zoom_max(lambda x: _envelope(paths, formation, x)[0], lo, hi, xtol)
         if v > best_v:
             best_v, best_x = v, x
     r = _front_ratios(paths, formation, np.array([best_x]))[0]
@@ -695,6 +702,8 @@ def clearance_scan(
 
     def f(x: float) -> float:
         return float(np.asarray(fn(place_on_turn(paths, formation, [x]), formation).value)[0])
+
+    from scipy.optimize import minimize_scalar  # here: scipy.optimize is ~0.2 s of start-up
 
     best_x, best_v = float(grid[cand[0]]), float(val[cand[0]])
     for i in cand:

@@ -1,0 +1,106 @@
+"""The speed-ratio envelope of a chain: its largest ``v_k / v_lead`` at each lead position, and where.
+
+The peak searches of the turn (:mod:`coilpath.turn.traversal`) scan this envelope over
+tens of thousands of lead positions; for a large formation each position needs
+thousands of handles. :func:`speed_envelope` takes the maximum as the chain is placed,
+in compiled code on all cores (:mod:`coilpath._chain_kernel`), without storing the
+chain; without numba, or on a path the kernel does not cover, it places the chain with
+:func:`coilpath.kinematics.place_chain` and reduces it. Both form the ratios the same
+way (unit tangents, ``r_{k+1} = r_k (T_k·u)/(T_{k+1}·u)``); they agree to rounding
+(the compiled path evaluates its sines and cosines with the C library, numpy with its
+own vectorised ones), tested.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _chain_kernel as _kernel
+from .budget import Cost, require
+from .checks import check_array
+from .errors import InputError
+from .formation import Formation
+from .kinematics import PLACEMENT_SECONDS_PER_HANDLE_STEP, check_resolution, format_count, place_chain
+from .paths import CompositePath
+
+__all__ = ["speed_envelope"]
+
+# Tests set this to compare the compiled envelope with the placed chain's.
+_FORCE_NUMPY = False
+
+
+def speed_envelope(
+    path: CompositePath, formation: Formation, s_lead: ArrayLike, n_links: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """``max_k v_k / v_lead`` over handles ``0 … n_links[t]`` and the first handle attaining it.
+
+    Parameters
+    ----------
+    path : CompositePath
+        The path; the chain trails the lead along decreasing ``s``.
+    formation : Formation
+    s_lead : array_like, shape (T,)
+        Lead arc positions (m).
+    n_links : array_like of int, shape (T,), optional
+        Links followed at each position, ``0 … N`` (larger counts mean all); default all.
+
+    Returns
+    -------
+    env : ndarray, shape (T,)
+        The largest speed ratio (1 when the lead is the fastest).
+    handle : ndarray of int, shape (T,)
+        The first handle attaining it.
+
+    Raises
+    ------
+    PlacementError
+        As :func:`~coilpath.kinematics.place_chain`, for the first position whose chain cannot be placed.
+
+    Examples
+    --------
+    Four bodies through the S-curve of pitch 1.7 m: at the lead position of its peak the
+    rear handle is the fastest, 7.4 % faster than the lead; 10 m before the turn the lead is:
+
+    >>> from coilpath.turn import s_curve, traversal
+    >>> f = Formation.uniform(4, 2.0, 0.3, 0.275)
+    >>> paths, _, _ = traversal(s_curve(1.7), f, 5.0)
+    >>> env, handle = speed_envelope(paths.path, f, [13.936284, -10.0])
+    >>> env.round(6).tolist(), handle.tolist()
+    ([1.074291, 1.0], [4, 0])
+    """
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
+    s_lead = np.atleast_1d(check_array("s_lead", s_lead, ndim=(0, 1)))
+    T, N = s_lead.size, formation.n_bodies
+    if n_links is None:
+        n = np.full(T, N, dtype=np.int64)
+    else:
+        n = np.atleast_1d(np.asarray(n_links))
+        if n.shape != (T,) or n.dtype.kind not in "iu" or (T and n.min() < 0):
+            raise InputError("n_links", f"one link count >= 0 per lead position, shape ({T},)", n_links)
+        n = np.minimum(n, N).astype(np.int64)
+    if not isinstance(path, CompositePath) or not (_kernel.AVAILABLE and path.table.polar) or _FORCE_NUMPY:
+        return _placed(path, formation, s_lead, n)
+    steps = float(n.sum()) + T  # handle-steps placed; nothing but three numbers per position is kept
+    what = f"a speed envelope of {format_count(T)} lead positions × up to {format_count(N + 1)} handles"
+    require(Cost(bytes=40.0 * T, seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * steps, what=what, field="s_lead"))
+    check_resolution(path, formation)
+    if T and not ((s_lead >= path.s_min) & (s_lead <= path.s_max)).all():
+        return _placed(path, formation, s_lead, n)  # its error names the position off the path
+    seg0, q0 = path.locate(s_lead)
+    env, arg, fail, _ = _kernel.envelope_followers(path, seg0, q0, formation.links, n)
+    if fail.any():  # the placement's own error, for the first position that fails
+        i = int(np.flatnonzero(fail)[0])
+        place_chain(path, formation.sub(0, int(fail[i])), s_lead[i : i + 1])
+    return env, arg.astype(np.intp)
+
+
+def _placed(path: CompositePath, formation: Formation, s_lead: np.ndarray, n: np.ndarray):
+    """:func:`speed_envelope` from the placed chain (numpy): its speeds, handles beyond ``n`` left out."""
+    if s_lead.size == 0:
+        return np.empty(0), np.empty(0, dtype=np.intp)
+    top = max(1, int(n.max()))
+    r = place_chain(path, formation if top >= formation.n_bodies else formation.sub(0, top), s_lead).speed
+    r = np.where(np.arange(r.shape[1])[None, :] <= n[:, None], r, -np.inf)
+    return r.max(axis=1), r.argmax(axis=1).astype(np.intp)

@@ -1,0 +1,70 @@
+"""coilpath.ratios: the compiled speed envelope is the placed chain's (to rounding), its errors place_chain's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coilpath import _chain_kernel, ratios
+from coilpath.errors import InputError, PlacementError
+from coilpath.formation import Body, Formation
+from coilpath.kinematics import place_chain
+from coilpath.ratios import speed_envelope
+from coilpath.turn import s_curve, traversal
+
+pytestmark = pytest.mark.skipif(not _chain_kernel.AVAILABLE, reason="the compiled envelope needs numba")
+
+F = Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * 30)
+PATHS, S_A, S_B = traversal(s_curve(1.7), F, 5.0)
+
+
+def _numpy(path, formation, s, n, monkeypatch):
+    with monkeypatch.context() as m:
+        m.setattr(ratios, "_FORCE_NUMPY", True)
+        return speed_envelope(path, formation, s, n)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), size=st.integers(1, 300))
+def test_compiled_envelope_is_the_placed_chains(seed, size):
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(S_A, S_B, size)
+    n = rng.integers(0, F.n_bodies + 3, size)  # counts beyond the chain mean all of it
+    env, arg = speed_envelope(PATHS.path, F, s, n)
+    # The reference from the placed chain directly: its speeds up to handle n, max and first arg-max.
+    r = place_chain(PATHS.path, F, s).speed
+    r = np.where(np.arange(F.n_handles)[None, :] <= np.minimum(n, F.n_bodies)[:, None], r, -np.inf)
+    np.testing.assert_allclose(env, r.max(axis=1), rtol=1e-13, atol=0)
+    # The first arg-max, wherever the runner-up is not within rounding of the maximum.
+    top2 = np.sort(r, axis=1)[:, -2:]
+    clear = top2[:, 1] - top2[:, 0] > 1e-12
+    np.testing.assert_array_equal(arg[clear], r.argmax(axis=1)[clear])
+
+
+def test_numpy_path_is_the_same_function(monkeypatch):
+    s = np.linspace(S_A, S_B, 400)
+    env, arg = speed_envelope(PATHS.path, F, s)
+    env_np, arg_np = _numpy(PATHS.path, F, s, None, monkeypatch)
+    np.testing.assert_allclose(env, env_np, rtol=1e-13, atol=0)
+    assert env.max() > 1.5 and (arg == arg_np).mean() > 0.99  # a real peak, the handles agree
+
+
+def test_a_chain_off_its_path_is_the_placements_error(monkeypatch):
+    short = traversal(s_curve(1.7), Formation.uniform(2, 2.2, 0.3, 0.275), 5.0)[0].path  # room for 2 bodies behind
+    s = np.array([short.s_min + 60.0, short.s_min + 1.0])
+    with pytest.raises(PlacementError) as compiled:
+        speed_envelope(short, F, s)
+    with pytest.raises(PlacementError) as placed:
+        _numpy(short, F, s, None, monkeypatch)
+    assert str(compiled.value) == str(placed.value)
+    with pytest.raises(PlacementError, match="off the path"):
+        speed_envelope(short, F, [short.s_max + 1.0])
+
+
+@pytest.mark.parametrize("n_links", [[1], [1, 2, 3], [-1, 0], [0.5, 1.0]])
+def test_link_counts_are_checked(n_links):
+    s = np.zeros(2)
+    with pytest.raises(InputError, match="n_links"):
+        speed_envelope(PATHS.path, F, s, np.array(n_links))
