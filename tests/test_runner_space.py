@@ -6,6 +6,7 @@ run takes well under a second besides its figure.
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -130,3 +131,31 @@ def test_a_circle_space_with_figures(tmp_path):
     far = max(Point(0, 0).distance(Point(p)) for p in corners)
     assert s["boundary"]["min_clearance_m"] == pytest.approx(14.0 - far, abs=1e-9)
     assert math.isfinite(s["boundary"]["min_clearance_m"])
+
+
+@pytest.mark.parametrize("name", ["square_route", "airfield"])
+def test_the_shipped_sites_report_their_space(tmp_path, name):
+    """The example sites' [space] on their routes (12 s of each): clear, with shapely's clearances."""
+    from coilpath.kinematics import simulate
+    from coilpath.paths import route_path
+    from coilpath.scenario import load_scenario
+    from coilpath.studies.route import lead_in
+
+    root = Path(__file__).resolve().parents[1]
+    sc = load_scenario(root / "scenarios" / f"{name}.toml")
+    sc = sc.with_overrides({"studies.trajectory.t_end": 12.0, "outputs.figures": False, "outputs.viewer": False})
+    report = run_scenario(sc, tmp_path / "out")
+    s = report.summary["space_clearance"]
+    assert s["motion"] == "route" and s["feasible"] is True
+    f = sc.build_formation()
+    path = route_path(sc.route, lead_in=lead_in(f))
+    site = Polygon(sc.space.boundary)
+    b = s["boundary"]
+    rects = [Polygon(r) for r in body_corners(simulate(path, f, [b["at_time_s"]], sc.motion.lead_speed).xy[0], f)]
+    assert b["min_clearance_m"] == pytest.approx(min(r.distance(site.exterior) for r in rects), abs=1e-9)
+    assert all(site.contains(r) for r in rects)
+    for o, poly in zip(s["obstacles"], sc.space.obstacles, strict=True):
+        at = simulate(path, f, [o["at_time_s"]], sc.motion.lead_speed).xy[0]
+        d = [Polygon(r).distance(Polygon(poly)) for r in body_corners(at, f)]
+        assert o["min_clearance_m"] == pytest.approx(min(d), abs=1e-9)
+        assert d[o["body"]] == pytest.approx(min(d), abs=1e-9)  # bodies on a straight leg tie to rounding

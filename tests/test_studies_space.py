@@ -89,7 +89,8 @@ def test_per_time_minima_equal_shapely(result):
 def test_summary_and_rows(result):
     s = result.summary()
     assert s["motion"] == "route" and s["feasible"] is False
-    assert s["first_exit"] == {"time_s": result.exit_time_s, "body": 0}
+    assert s["first_exit"] == {"time_s": result.exit_time_s, "body": 0, "at_start": False}
+    assert s["first_contact"] == {"time_s": result.contact_time_s, "body": 0, "obstacle": 0, "at_start": False}
     assert s["boundary"]["min_clearance_m"] == float(result.boundary.min())
     rows = result.rows()
     assert len(rows) == T.size and set(rows[0]) == {
@@ -115,7 +116,8 @@ def test_a_wide_site_is_feasible_and_a_given_state_is_used():
 
 def test_circle_boundary_exit_at_the_start():
     r = space_clearance(F, make_space(circle=2.0), PATH, T)
-    assert r.exit_time_s == T[0]  # outside from the start: no bracket to refine
+    assert r.exit_time_s == T[0] and r.exit_at_start  # outside from the start: no bracket to refine
+    assert not r.contact_at_start and r.contact_time_s is None
 
 
 def test_errors_name_the_parameter():

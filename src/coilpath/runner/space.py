@@ -20,31 +20,33 @@ from .plan import window_size
 
 __all__ = ["SPACE_MOTION_RESULTS", "space_cost", "space_motion", "space_stage"]
 
-#: For each ``space.motion``, the study (and result key) whose states are checked.
-SPACE_MOTION_RESULTS = {"trajectory": "trajectory", "turnaround": "turn_motion", "route": "route"}
+#: For each ``space.motion``, the study (and result key) whose states are checked: a route's motion
+#: is the trajectory study's on the route (coilpath.runner.route).
+SPACE_MOTION_RESULTS = {"trajectory": "trajectory", "turnaround": "turn_motion", "route": "trajectory"}
 
 
-def space_motion(sc: Scenario, planned: list[str]) -> str:
-    """The motion ``space.motion`` names, ``auto`` resolved; an InputError if the run does not compute it.
+def space_motion(sc: Scenario, planned) -> tuple[str, str]:
+    """The motion ``space.motion`` names, ``auto`` resolved: ``(its name, the result key of its study)``.
 
-    ``planned`` is the run's planned studies (:func:`coilpath.runner.plan.planned_studies`).
+    ``planned`` holds the run's planned studies (:func:`coilpath.runner.plan.planned_studies`) or
+    its results so far. With a ``[route]`` the trajectory is the route's motion. Raises an
+    InputError naming ``space.motion`` if the run does not compute that motion.
     """
+    has_route = getattr(sc, "route", None) is not None
+    have = [m for m in ("route", "trajectory", "turnaround") if SPACE_MOTION_RESULTS[m] in planned]
+    have = [m for m in have if (m == "route") == has_route or m == "turnaround"]
     motion = sc.space.motion
     if motion == "auto":
-        has_route = getattr(sc, "route", None) is not None
-        order = (["route"] if has_route else []) + ["trajectory", "turnaround"]
-        motion = next((m for m in order if SPACE_MOTION_RESULTS[m] in planned), order[0])
-    if SPACE_MOTION_RESULTS[motion] not in planned:
-        have = [m for m, key in SPACE_MOTION_RESULTS.items() if key in planned]
+        motion = have[0] if have else "route" if has_route else "trajectory"
+    elif motion == "trajectory" and has_route:
+        motion = "route"  # the trajectory follows the route
+    if motion not in have:
         raise InputError("space.motion", f"a motion this run computes ({', '.join(have) or 'none enabled'})", motion)
-    return motion
+    return motion, SPACE_MOTION_RESULTS[motion]
 
 
 def _window(sc: Scenario, motion: str):
-    w = sc.studies
-    if motion == "turnaround":
-        return w.turnaround
-    return getattr(w, "route", None) if motion == "route" and hasattr(w, "route") else w.trajectory
+    return sc.studies.turnaround if motion == "turnaround" else sc.studies.trajectory
 
 
 def space_cost(sc: Scenario, formation, planned: list[str]) -> Cost:
@@ -55,9 +57,9 @@ def space_cost(sc: Scenario, formation, planned: list[str]) -> Cost:
         space = sc.space.build()
     except InputError as e:
         raise InputError(f"space.{e.field}", e.allowed, e.value) from None
-    motion = space_motion(sc, planned)
+    motion, _ = space_motion(sc, planned)
     cost = space_clearance_cost(window_size(_window(sc, motion)), formation, space, simulated=False)
-    times = {"trajectory": "studies.trajectory.dt", "turnaround": "studies.turnaround.dt"}.get(motion, "space.motion")
+    times = "studies.turnaround.dt" if motion == "turnaround" else "studies.trajectory.dt"
     return Cost(cost.bytes, cost.seconds, cost.what, times if cost.field == "t" else "formation.bodies")
 
 
@@ -74,8 +76,8 @@ def space_stage(r) -> None:
     from ..studies import space_clearance
 
     sc = r.sc
-    motion = space_motion(sc, [key for key in SPACE_MOTION_RESULTS.values() if key in r.results])
-    res = r.results[SPACE_MOTION_RESULTS[motion]]
+    motion, key = space_motion(sc, list(r.results))
+    res = r.results[key]
     st = res.state
     out = space_clearance(
         r.formation,
@@ -103,12 +105,11 @@ def space_stage(r) -> None:
             f"{o['min_clearance_m']:.6f} m at t = {o['at_time_s']:g} s, body {o['body']}",
         )
     if out.exit_time_s is not None:
-        r.headline("first exit from the boundary", f"{out.exit_time_s:.6f} s, body {out.exit_body}")
+        when = "out at the start" if out.exit_at_start else "first exit from the boundary"
+        r.headline(when, f"{out.exit_time_s:.6f} s, body {out.exit_body}")
     if out.contact_time_s is not None:
-        r.headline(
-            "first obstacle contact",
-            f"{out.contact_time_s:.6f} s, body {out.contact_body}, obstacle {out.contact_obstacle}",
-        )
+        when = "on an obstacle at the start" if out.contact_at_start else "first obstacle contact"
+        r.headline(when, f"{out.contact_time_s:.6f} s, body {out.contact_body}, obstacle {out.contact_obstacle}")
     r.headline(f"{motion} in the space", "feasible" if out.feasible else "infeasible")
     if sc.outputs.figures:
         r.results["space_path_xy"] = res.path.point(np.linspace(float(st.s.min()), float(st.s.max()), 3000))

@@ -65,14 +65,16 @@ class SpaceClearanceResult:
     boundary : ndarray, shape (T,), or None
         Smallest signed boundary clearance of any body (m); None without a boundary.
     boundary_body : ndarray of int, shape (T,), or None
-        The body attaining it (smallest index on ties).
+        The body attaining it (smallest index on exact ties; bodies equally close to rounding may tie either way).
     obstacles : ndarray, shape (T, K)
         Smallest distance of any body to each obstacle (m).
     obstacle_body : ndarray of int, shape (T, K)
     exit_time_s, exit_body
-        First time a body touches the boundary (s, refined) and which; None if none.
+        First time a body touches the boundary (s, refined) and which; None if none; the
+        window's start when a body is already out then (:attr:`exit_at_start`).
     contact_time_s, contact_body, contact_obstacle
-        First time a body touches an obstacle (s, refined), which body and obstacle; None if none.
+        First time a body touches an obstacle (s, refined), which body and obstacle; None if
+        none; the window's start when one touches then (:attr:`contact_at_start`).
     at_time_s : float
         The moment the figures show: the first exit or contact, else the time of the
         smallest clearance.
@@ -102,6 +104,16 @@ class SpaceClearanceResult:
         return self.exit_time_s is None and self.contact_time_s is None
 
     @property
+    def exit_at_start(self) -> bool:
+        """A body touches or is outside the boundary at the window's start (nothing to refine)."""
+        return self.boundary is not None and bool(self.boundary[0] <= 0.0)
+
+    @property
+    def contact_at_start(self) -> bool:
+        """A body touches an obstacle at the window's start (nothing to refine)."""
+        return bool(self.obstacles.shape[1]) and bool(self.obstacles[0].min() <= 0.0)
+
+    @property
     def min_clearance(self) -> np.ndarray:
         """The smallest clearance to any element (boundary or obstacle) per time (m), shape (T,)."""
         parts = [self.obstacles] if self.boundary is None else [self.boundary[:, None], self.obstacles]
@@ -124,10 +136,17 @@ class SpaceClearanceResult:
                 {"obstacle": k, **least(self.obstacles[:, k], self.obstacle_body[:, k])}
                 for k in range(self.obstacles.shape[1])
             ],
-            "first_exit": None if self.exit_time_s is None else {"time_s": self.exit_time_s, "body": self.exit_body},
+            "first_exit": None
+            if self.exit_time_s is None
+            else {"time_s": self.exit_time_s, "body": self.exit_body, "at_start": self.exit_at_start},
             "first_contact": None
             if self.contact_time_s is None
-            else {"time_s": self.contact_time_s, "body": self.contact_body, "obstacle": self.contact_obstacle},
+            else {
+                "time_s": self.contact_time_s,
+                "body": self.contact_body,
+                "obstacle": self.contact_obstacle,
+                "at_start": self.contact_at_start,
+            },
             "feasible": self.feasible,
         }
 
