@@ -7,9 +7,18 @@ Usage::
     python benchmarks/run.py --repeats 7 --no-cli
     python benchmarks/run.py --large    # large formations only (224, 1,000, 10,000 bodies)
     python benchmarks/run.py --large -k 1,000
+    python benchmarks/run.py --cli-only --cli-repeats 7   # whole-process command times only
 
 Prints a Markdown table (median, min, target) and the machine it ran on, for
 docs/performance.md. Timings are wall-clock ``time.perf_counter`` around one call.
+
+The CLI table (:data:`CLI_ENTRIES`) times each command as a user runs it: a fresh
+``python -m coilpath`` process each time, start-up, imports, work and files included, after
+one untimed warm-up run of every command (disk cache, numba's cache); the commands take
+turns, round after round, so a burst of load on a shared machine spreads over all of them.
+Both the in-process and the CLI tables import this checkout's ``src/`` (not another
+installed copy). The load average is printed with the machine: the figures of a loaded
+machine are not a quiet one's.
 
 ``--large`` runs each entry of :func:`_large_entries` once, in a fresh subprocess
 (so its peak resident memory, ``ru_maxrss``, is that run's own): kinematics and
@@ -34,6 +43,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+# This checkout's package, in process and in the timed subprocesses (PYTHONPATH), whatever else is installed.
+SRC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
+sys.path.insert(0, SRC)
 
 
 @dataclass
@@ -260,18 +273,80 @@ def time_call(fn: Callable[[], object], repeats: int) -> list[float]:
     return times
 
 
-def time_cli(args: list[str], repeats: int) -> list[float]:
-    times = []
+@dataclass
+class CliEntry:
+    """A command timed as a whole process: ``coilpath ARGS`` (with ``--out`` and ``--quiet`` where ``out``)."""
+
+    name: str
+    args: list[str]
+    target_s: float | None
+    out: bool = True
+
+
+#: The commands of docs/performance.md's whole-process table, with issue 16's targets (warm, median).
+CLI_ENTRIES = [
+    CliEntry("`coilpath --help`", ["--help"], 0.3, out=False),
+    CliEntry("`coilpath trajectory` (trajectory.csv, result1.xlsx)", ["trajectory"], 0.6),
+    CliEntry("`coilpath contact` (result2.xlsx)", ["contact"], 0.5),
+    CliEntry("`coilpath turnaround` (turnaround.csv, result4.xlsx)", ["turnaround"], 0.6),
+    CliEntry("`coilpath max-speed`", ["max-speed"], 0.4),
+    CliEntry("`coilpath run` (all studies, workbooks, CSVs, figures, viewer.html)", ["run"], 4.0),
+]
+
+
+def time_commands(entries: list[CliEntry], repeats: int) -> dict[str, list[tuple[float, float]]]:
+    """(wall, CPU) seconds of each command as a fresh process, ``repeats`` rounds after one warm-up round.
+
+    CPU is the user + system time of the process and its children: on a machine loaded by other
+    jobs the wall time stretches, the CPU time much less (a forked figure process's time is in it).
+    """
+    import resource
+
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    times: dict[str, list[tuple[float, float]]] = {e.name: [] for e in entries}
     with tempfile.TemporaryDirectory() as d:
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            subprocess.run(
-                ["coilpath", *args, "--out", os.path.join(d, "results"), "--quiet"],
-                check=True,
-                stdout=subprocess.DEVNULL,
-            )
-            times.append(time.perf_counter() - t0)
+        for r in range(repeats + 1):
+            for e in entries:
+                extra = ["--out", os.path.join(d, "results"), "--quiet"] if e.out else []
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                subprocess.run(
+                    [sys.executable, "-m", "coilpath", *e.args, *extra], check=True, stdout=subprocess.DEVNULL, env=env
+                )
+                wall = time.perf_counter() - t0
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+                if r:  # round 0 warms the caches
+                    times[e.name].append((wall, cpu))
     return times
+
+
+def run_cli(k: str, repeats: int) -> bool:
+    """The whole-process table: median and min of each command, against its target."""
+    rows = [e for e in CLI_ENTRIES if k in e.name]
+    if not rows:
+        return True
+    print(f"\n| command (whole process, {repeats} warm runs) | wall median | wall min | CPU median | target | |")
+    print("|---|---:|---:|---:|---:|---|")
+    ok = True
+    times = time_commands(rows, repeats)
+    for e in rows:
+        walls, cpus = [w for w, _ in times[e.name]], [c for _, c in times[e.name]]
+        med = statistics.median(walls)
+        good = e.target_s is None or med <= e.target_s
+        ok &= good
+        tgt = f"≤ {e.target_s:g} s" if e.target_s else ""
+        row = f"| {e.name} | {med:.2f} s | {min(walls):.2f} s | {statistics.median(cpus):.2f} s | {tgt} |"
+        print(f"{row} {'ok' if good else 'MISSED'} |")
+    print(f"\nload average after: {_load()}")
+    return ok
+
+
+def _load() -> str:
+    try:
+        return " / ".join(f"{x:.2f}" for x in os.getloadavg()) + " (1, 5, 15 min)"
+    except OSError:  # pragma: no cover - not Unix
+        return "?"
 
 
 def machine() -> str:
@@ -292,7 +367,7 @@ def machine() -> str:
         pass
     return (
         f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy {np.__version__}"
-        f" ({blas}); {platform.system()} {platform.release()}"
+        f" ({blas}); {platform.system()} {platform.release()}; load average {_load()}"
     )
 
 
@@ -334,7 +409,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-k", default="", help="only entries whose name contains this")
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--no-cli", action="store_true", help="skip the `coilpath run` wall time")
+    ap.add_argument("--no-cli", action="store_true", help="skip the whole-process command times")
+    ap.add_argument("--cli-only", action="store_true", help="only the whole-process command times")
+    ap.add_argument("--cli-repeats", type=int, default=5, help="timed runs of each command (after one warm-up)")
     ap.add_argument("--large", action="store_true", help="only the large-formation runs (one subprocess each)")
     ap.add_argument("--large-child", nargs=2, type=int, metavar=("N", "T"), help=argparse.SUPPRESS)
     ap.add_argument(
@@ -349,25 +426,20 @@ def main() -> int:
         return 0 if run_large(a.k) else 1
     if a.design:
         return 0 if run_design(*a.design) else 1
-    print("| benchmark | median | min | target | |")
-    print("|---|---:|---:|---:|---|")
     ok = True
-    rows = [e for e in _entries() if a.k in e.name]
-    for e in rows:
-        ts = time_call(e.fn, e.repeats or a.repeats)
-        med = statistics.median(ts)
-        good = e.target_s is None or med <= e.target_s
-        ok &= good
-        tgt = f"≤ {e.target_s:g} s" if e.target_s else ""
-        print(f"| {e.name} | {med * 1e3:.1f} ms | {min(ts) * 1e3:.1f} ms | {tgt} | {'ok' if good else 'MISSED'} |")
-        sys.stdout.flush()
-    if not a.no_cli and "cli" in ("cli " + a.k if a.k else "cli"):
-        ts = time_cli(["run"], 3)
-        med = statistics.median(ts)
-        good = med <= 20.0
-        ok &= good
-        status = "ok" if good else "MISSED"
-        print(f"| `coilpath run` wall time (subprocess, 3 runs) | {med:.2f} s | {min(ts):.2f} s | ≤ 20 s | {status} |")
+    if not a.cli_only:
+        print("| benchmark (in process) | median | min | target | |")
+        print("|---|---:|---:|---:|---|")
+        for e in [e for e in _entries() if a.k in e.name]:
+            ts = time_call(e.fn, e.repeats or a.repeats)
+            med = statistics.median(ts)
+            good = e.target_s is None or med <= e.target_s
+            ok &= good
+            tgt = f"≤ {e.target_s:g} s" if e.target_s else ""
+            print(f"| {e.name} | {med * 1e3:.1f} ms | {min(ts) * 1e3:.1f} ms | {tgt} | {'ok' if good else 'MISSED'} |")
+            sys.stdout.flush()
+    if not a.no_cli:
+        ok &= run_cli(a.k, a.cli_repeats)
     return 0 if ok else 1
 
 
