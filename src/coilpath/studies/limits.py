@@ -25,18 +25,20 @@ import numpy as np
 from ..checks import check_positive
 from ..errors import InputError
 from ..formation import Formation
-from ..kinematics import SpeedRatios, speed_ratios
+from ..kinematics import SpeedRatios, place_chain, speed_ratios
 from ..paths import CompositePath
 from ..turn.traversal import PeakSearch, TurnPaths, place_on_turn
 
 __all__ = [
     "QUANTITIES",
+    "Envelope",
     "LimitCap",
     "Quantity",
     "VehicleLimits",
     "cap_speed",
     "check_limits",
     "min_path_radius",
+    "refine_peaks",
     "unit_quantities",
     "window_peaks",
 ]
@@ -186,35 +188,67 @@ class LimitCap:
 
 
 @dataclass(frozen=True)
-class _Envelope:
-    """One quantity's envelope over the agents at a batch of lead positions, kept as three vectors (P,)."""
+class Envelope:
+    """One quantity's envelope over the agents at lead positions ``s``, kept as three vectors of shape (P,).
 
-    value: np.ndarray  # max over the agents
-    first: np.ndarray  # the first agent attaining it (agents within 1e-12 of it share it)
-    last_near: np.ndarray  # the last agent within 5 % of it: where a refinement bracket's peak may be
+    Attributes
+    ----------
+    value : ndarray
+        The largest value over the agents.
+    first : ndarray of int
+        The first agent attaining it (agents within 1e-12 of it share it).
+    last_near : ndarray of int
+        The last agent within 5 % of it: the agents a refinement bracket's peak may belong to.
+    """
+
+    value: np.ndarray
+    first: np.ndarray
+    last_near: np.ndarray
+
+    @classmethod
+    def of(cls, q: np.ndarray) -> Envelope:
+        """The envelope of ``q``, shape (P, agents).
+
+        Examples
+        --------
+        >>> e = Envelope.of(np.array([[1.0, 3.0, 2.9], [2.0, 1.0, 0.0]]))
+        >>> e.value.tolist(), e.first.tolist(), e.last_near.tolist()
+        ([3.0, 2.0], [1, 0], [2, 0])
+        """
+        top = q.max(axis=1, keepdims=True)
+        first = np.argmax(q >= top * (1.0 - 1e-12), axis=1)
+        last = q.shape[1] - 1 - np.argmax((q >= 0.95 * top)[:, ::-1], axis=1)
+        return cls(top[:, 0], first, last)
+
+    @classmethod
+    def join(cls, parts: list[Envelope]) -> Envelope:
+        """The envelopes of consecutive batches of lead positions as one."""
+        return cls(*(np.concatenate([getattr(e, k) for e in parts]) for k in ("value", "first", "last_near")))
 
 
-def _scan(paths: TurnPaths, formation: Formation, s: np.ndarray, names: tuple[str, ...]) -> dict[str, _Envelope]:
+def _place(path: CompositePath | TurnPaths, formation: Formation, s: np.ndarray):
+    if isinstance(path, TurnPaths):
+        return path.path, place_on_turn(path, formation, s)
+    return path, place_chain(path, formation, s)
+
+
+def _scan(path, formation: Formation, s: np.ndarray, names: tuple[str, ...]) -> dict[str, Envelope]:
     """The envelope of each quantity ``names`` at lead positions ``s``, placed in chunks of bounded size."""
     n = max(1, _CHUNK_HANDLE_STEPS // formation.n_handles)
     parts: dict[str, list] = {k: [] for k in names}
     for i in range(0, s.size, n):
-        q = unit_quantities(speed_ratios(paths.path, place_on_turn(paths, formation, s[i : i + n])))
+        q = unit_quantities(speed_ratios(*_place(path, formation, s[i : i + n])))
         for k in names:
-            v = q[k]
-            top = v.max(axis=1, keepdims=True)
-            first = np.argmax(v >= top * (1.0 - 1e-12), axis=1)
-            last = v.shape[1] - 1 - np.argmax((v >= 0.95 * top)[:, ::-1], axis=1)
-            parts[k].append((top[:, 0], first, last))
-    return {k: _Envelope(*(np.concatenate(x) for x in zip(*v, strict=True))) for k, v in parts.items()}
+            parts[k].append(Envelope.of(q[k]))
+    return {k: Envelope.join(v) for k, v in parts.items()}
 
 
-def _refine(paths, formation, name: str, lo: float, hi: float, xtol: float) -> tuple[float, float, int]:
+def _refine(path, formation, name: str, lo: float, hi: float, xtol: float) -> tuple[float, float, int]:
     """The largest envelope ``max_agents q`` on ``[lo, hi]`` by bracket shrinking: (peak, lead s, agent)."""
     best = (-math.inf, lo, 0)
     for _ in range(_ZOOM_CALLS):
         xs = np.linspace(lo, hi, _ZOOM_POINTS)
-        env = _scan(paths, formation, xs, (name,))[name]
+        env = _scan(path, formation, xs, (name,))[name]
         i = int(np.argmax(env.value))
         if env.value[i] > best[0]:
             best = (float(env.value[i]), float(xs[i]), int(env.first[i]))
@@ -231,14 +265,53 @@ def _front(formation: Formation, last: int, name: str) -> Formation:
     return formation.sub(0, bodies) if bodies < formation.n_bodies else formation
 
 
+def refine_peaks(
+    path: CompositePath | TurnPaths,
+    formation: Formation,
+    s: np.ndarray,
+    envelopes: dict[str, Envelope],
+    search: PeakSearch,
+) -> dict[str, tuple[float, float, int]]:
+    """Each quantity's peak per unit speed between lead positions ``s`` (increasing, (P,)), from its envelope there.
+
+    The best ``search.n_candidates`` local maxima of each envelope (ends included) are refined by
+    bracket shrinking between their neighbours to ``search.xtol`` (at a joint of the path, where the
+    curvature and so ``r'`` jump, the bracket closes on the high side), on the chain up to the last
+    agent near the envelope there.
+
+    Returns
+    -------
+    dict
+        ``name → (peak, lead arc position (m), agent)``.
+    """
+    out = {}
+    last = s.size - 1
+    for name, g in envelopes.items():
+        env = g.value
+        j = int(np.argmax(env))
+        best = (float(env[j]), float(s[j]), int(g.first[j]))
+        if s.size >= 3:
+            inner = np.flatnonzero((env[1:-1] >= env[:-2]) & (env[1:-1] >= env[2:])) + 1
+            ends = [i for i, n in ((0, 1), (last, last - 1)) if env[i] >= env[n]]
+            cands = np.concatenate((inner, ends)).astype(int)
+        else:
+            cands = np.arange(s.size)
+        for i in cands[np.argsort(env[cands])[::-1][: search.n_candidates]]:
+            lo, hi = max(i - 1, 0), min(i + 1, last)
+            front = _front(formation, int(g.last_near[lo : hi + 1].max()), name)
+            got = _refine(path, front, name, float(s[lo]), float(s[hi]), search.xtol)
+            if got[0] > best[0]:
+                best = got
+        out[name] = best
+    return out
+
+
 def window_peaks(
     paths: TurnPaths, formation: Formation, s_a: float, s_b: float, names, search: PeakSearch
 ) -> dict[str, tuple[float, float, int]]:
     """Peak over lead positions ``[s_a, s_b]`` and the agents of each quantity per unit speed.
 
-    A scan at ``search.step``, then the best ``search.n_candidates`` local maxima of each
-    envelope are refined by bracket shrinking on ±1 step to ``search.xtol`` (at a joint of
-    the path, where the curvature and so ``r'`` jump, the bracket closes on the high side).
+    A scan at ``search.step``, then :func:`refine_peaks`.
 
     Returns
     -------
@@ -260,24 +333,7 @@ def window_peaks(
         return {}
     n = math.ceil((s_b - s_a) / search.step) + 1
     xs = np.linspace(s_a, s_b, max(n, 3))
-    h = xs[1] - xs[0]
-    grid = _scan(paths, formation, xs, names)
-    out = {}
-    for name in names:
-        g = grid[name]
-        env = g.value
-        j = int(np.argmax(env))
-        best = (float(env[j]), float(xs[j]), int(g.first[j]))
-        inner = np.flatnonzero((env[1:-1] >= env[:-2]) & (env[1:-1] >= env[2:])) + 1
-        ends = [i for i in (0, env.size - 1) if env[i] >= env[min(max(i, 1), env.size - 2)]]
-        cands = np.concatenate((inner, ends)).astype(int)
-        for i in cands[np.argsort(env[cands])[::-1][: search.n_candidates]]:
-            front = _front(formation, int(g.last_near[max(i - 1, 0) : i + 2].max()), name)
-            got = _refine(paths, front, name, max(s_a, xs[i] - h), min(s_b, xs[i] + h), search.xtol)
-            if got[0] > best[0]:
-                best = got
-        out[name] = best
-    return out
+    return refine_peaks(paths, formation, xs, _scan(paths, formation, xs, names), search)
 
 
 def min_path_radius(path: CompositePath, s_lo: float, s_hi: float) -> tuple[float, float]:
