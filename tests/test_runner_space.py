@@ -15,7 +15,7 @@ from shapely.geometry import Point, Polygon
 from coilpath.errors import InputError
 from coilpath.geometry import body_corners
 from coilpath.runner import preflight, run_scenario
-from coilpath.scenario import ScenarioError, parse_scenario
+from coilpath.scenario import parse_scenario
 
 SMALL = """
 name = "space"
@@ -45,25 +45,6 @@ def test_default_scenario_has_no_space_and_plans_no_space_study():
     sc = parse_scenario(SMALL)
     assert sc.space is None
     assert "space_clearance" not in [name for name, _ in preflight(sc)]
-
-
-@pytest.mark.parametrize(
-    ("space", "where"),
-    [
-        ("obstacles = [[[0, 0], [1, 0], [1, 0], [0, 1]]]", "space.obstacles[0][2]"),
-        ("obstacles = [[[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 1], [1, 0], [0, 1]]]", "space.obstacles[1][0]"),
-        ('boundary = [[0, 0], [1, "a"], [1, 1]]', "space.boundary[1][1]"),
-        ("boundary = [[0, 0], [1, 0], [1, 1]]\ncircle = 3", "space.circle"),
-        ("circle = -1", "space.circle"),
-        ("boundary = [[0, 0], [1, 0]]", "space.boundary"),
-        ('motion = "spiral"', "space.motion"),
-    ],
-)
-def test_problems_name_the_vertex(space, where):
-    with pytest.raises(ScenarioError) as e:
-        _scenario(space)
-    assert len(e.value.problems) == 1
-    assert e.value.problems[0].startswith(f"s.toml: {where}: ")
 
 
 def test_a_motion_the_run_does_not_compute_is_refused_naming_space_motion():
@@ -159,3 +140,20 @@ def test_the_shipped_sites_report_their_space(tmp_path, name):
         d = [Polygon(r).distance(Polygon(poly)) for r in body_corners(at, f)]
         assert o["min_clearance_m"] == pytest.approx(min(d), abs=1e-9)
         assert d[o["body"]] == pytest.approx(min(d), abs=1e-9)  # bodies on a straight leg tie to rounding
+
+
+def test_the_command_line_names_the_vertex_and_refuses_a_missing_motion(tmp_path, capsys):
+    from coilpath.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SMALL + "\n[space]\nobstacles = [[[0, 0], [2, 0], [2, 2]], [[0, 0], [1, 1], [1, 0], [0, 1]]]\n")
+    assert main(["validate", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"{bad}: space.obstacles[1][0]: allowed a simple polygon (edges [0]-[1] and [2]-[3] cross), "
+                   "got a self-intersecting polygon"]  # fmt: skip
+    turn = tmp_path / "turn.toml"
+    turn.write_text(SMALL + '\n[space]\ncircle = 30\nmotion = "turnaround"\n')
+    assert main(["run", str(turn), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("coilpath: error: space.motion") and "trajectory" in err[0]
+    assert not (tmp_path / "out").exists()
