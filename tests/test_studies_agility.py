@@ -213,6 +213,12 @@ def test_the_default_turn_measured():
     assert round(p["lateral_accel"].peak, 6) == 1.614951 and p["lateral_accel"].agent == 1
     assert round(p["yaw_rate"].peak, 6) == 1.036674 and p["yaw_rate"].agent == 1
     assert round(p["accel"].value.max(), 6) == 1.804707  # what the 0.1 s grid alone sees
+    path = _turn_path()
+    for name, q in p.items():  # each is the top of an exact 0.5 µm scan ±0.5 mm around it, on the chain ahead
+        ahead = Formation(bench_dragon().bodies[: q.agent + 2])
+        s = np.linspace(q.overall[3] - 5e-4, q.overall[3] + 5e-4, 2001)
+        top = float(unit_quantities(speed_ratios(path, place_chain(path, ahead, s)))[name].max())
+        assert top * (1 - 1e-12) <= q.peak <= top * (1 + 1e-4), name
     tm = turn_motion(t_start=14.4, t_end=14.4)  # the lateral peak: handle 1 on the tighter arc
     assert tm.state.segment[0, 1] == 2
 
