@@ -43,6 +43,8 @@ from coilpath.scenario import load_scenario, parse_scenario
 from coilpath.sweep import SweepIncomplete, SweepResult, evaluate_point, run_sweep, sweep_points
 
 STUDIES = ("turnaround", "max_speed")
+#: This checkout's source, for the ``dask`` subprocesses.
+SRC = Path(__file__).resolve().parents[1] / "src"
 
 # Six points, two of which fail (R = 4.0 m: the 2.86 m lead link does not fit the tighter arc).
 SMALL_TOML = """
@@ -224,10 +226,14 @@ def test_a_local_cluster_starts_while_port_8787_is_taken():
 
 @contextlib.contextmanager
 def _dask_process(args: list[str], log: Path):
-    """A ``python -m dask ...`` subprocess in its own process group, ended (group-wide, by its id) on exit."""
+    """A ``python -m dask ...`` subprocess in its own process group, ended (group-wide, by its id) on exit.
+
+    It imports coilpath from this checkout's ``src`` (as the tests do), not from wherever it is installed.
+    """
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))}
     with log.open("wb") as fh:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "dask", *args], stdout=fh, stderr=subprocess.STDOUT, start_new_session=True
+            [sys.executable, "-m", "dask", *args], stdout=fh, stderr=subprocess.STDOUT, start_new_session=True, env=env
         )
     try:
         yield proc
@@ -246,8 +252,9 @@ def _end(proc: subprocess.Popen, signals=((signal.SIGTERM, 10), (signal.SIGKILL,
 
 
 @contextlib.contextmanager
-def _dask_cluster(tmp_path: Path, *, nanny: bool = True):
-    """A real ``dask scheduler`` and one ``dask worker`` (1 thread) on 127.0.0.1, every port chosen by the OS.
+def _dask_cluster(tmp_path: Path, *, nanny: bool = True, n_workers: int = 1):
+    """A real ``dask scheduler`` and ``n_workers`` ``dask worker`` processes (1 thread each) on 127.0.0.1, every
+    port chosen by the OS.
 
     Yields ``(address, scheduler, worker)``; the address is read back from the
     scheduler file. With ``nanny=False`` the worker process is the one that computes
@@ -268,7 +275,7 @@ def _dask_cluster(tmp_path: Path, *, nanny: bool = True):
             time.sleep(0.1)
         worker_args = ["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard"]
         worker_args += ["--local-directory", str(tmp_path / "worker-space")]
-        worker_args += ["--nworkers", "1"] if nanny else ["--no-nanny"]
+        worker_args += ["--nworkers", str(n_workers)] if nanny else ["--no-nanny"]
         with _dask_process(worker_args, worker_log) as worker:
             try:
                 yield address, sched, worker
@@ -286,6 +293,31 @@ def test_real_dask_scheduler_and_worker(tmp_path):
         assert worker.poll() is None
     assert res == want
     assert res.n_points == 6 and res.n_errors == 2 and res.n_lost == 0
+
+
+def test_clearance_chunks_on_a_real_scheduler_and_two_workers_are_the_one_process_result(tmp_path):
+    from coilpath.collision import clearance_chunked
+    from coilpath.formation import Body, Formation
+    from coilpath.studies.trajectory import default_spiral_path
+
+    f = Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * 1499)  # the echelon, 1,500 long
+    path = default_spiral_path(f, 0.55)
+    t = np.linspace(300.0, 430.0, 48)  # 6 chunks of 8; the lead meets the next turn out at ~412 s
+    want = clearance_chunked(path, f, t, chunk=8)
+    assert want.contact.any() and not want.contact.all()
+    with _dask_cluster(tmp_path, n_workers=2) as (address, _, _), dask_pool(scheduler=address) as pool:
+        deadline = time.monotonic() + 60.0
+        while pool.n_workers < 2 and time.monotonic() < deadline:  # both workers registered, or fail below
+            time.sleep(0.2)
+        assert pool.n_workers == 2
+        from distributed import get_task_stream
+
+        with get_task_stream(client=pool.client) as stream:
+            got = clearance_chunked(path, f, t, chunk=8, map_fn=pool)
+        ran_on = {task["worker"] for task in stream.data}
+    np.testing.assert_array_equal(got.value, want.value)
+    np.testing.assert_array_equal(got.pair, want.pair)
+    assert len(ran_on) == 2
 
 
 # A sweep whose points take ~0.5 s each on one worker thread (the minimum pitch of a
