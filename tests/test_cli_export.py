@@ -254,3 +254,23 @@ def test_the_paper_formation_over_1000_steps_fits_and_a_huge_export_is_refused_n
 
             require(export_cost(100_000 * 100_000, ["csv"], geodetic=False))
     assert e.value.field == "outputs.export"
+
+
+def test_a_route_run_exports_its_trajectory(tmp_path):
+    """On a line–arc–line route every handle's exported curvature is the segment's: 0 or 1/5 m."""
+    route = """
+[route]
+segments = [{kind = "line", length = 20}, {kind = "arc", radius = 5, angle = 1.5}, {kind = "line", length = 20}]
+"""
+    text = SCENARIO.split("[path]")[0] + route + SCENARIO[SCENARIO.index("[studies.trajectory]") :]
+    text = text.replace("t_end = 6.0\ndt = 0.5", "t_end = 30.0\ndt = 1.0")
+    (tmp_path / "s.toml").write_text(text, encoding="utf-8")
+    assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "r"), "-q"]) == 0
+    head, rows = _read_csv(tmp_path / "r" / "export" / "trajectory.csv")
+    kappa = np.array([float(r[head.index("curvature_per_m")]) for r in rows])
+    heading = np.array([float(r[head.index("heading_ccw_from_x_rad")]) for r in rows])
+    on_arc = np.abs(kappa - 0.2) < 1e-12
+    assert len(rows) == 31 * (N_BODIES + 1) and on_arc.any()
+    np.testing.assert_allclose(kappa[~on_arc], 0.0, rtol=0, atol=1e-12)
+    assert heading.min() >= -1e-12 and heading.max() <= 1.5 + 1e-12
+    assert not (tmp_path / "r" / "export" / "turnaround.csv").exists()  # a route has no turnaround
