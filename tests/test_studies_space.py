@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
 from coilpath.budget import BudgetError, limit
@@ -144,3 +146,27 @@ def test_the_cost_is_checked_first():
     need = space_clearance_cost(t.size, F, make_space(circle=50.0)).seconds
     with limit(max_seconds=need / 2), pytest.raises(BudgetError):
         space_clearance(F, make_space(circle=50.0), PATH, t)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    st.floats(0.3, 3.0),  # lead speed (m/s)
+    st.floats(5.0, 25.0),  # distance from the lead's start to the wall (m)
+    st.floats(-math.pi, math.pi),  # heading of the line and the site
+    st.floats(0.2, 1.5),  # time step (s)
+)
+def test_exit_time_on_a_straight_line_is_the_closed_form(v, wall, heading, dt):
+    """A formation driving straight at a wall leaves when the lead's front edge reaches it: t = (X − e)/v."""
+    f = Formation.uniform(4, 1.2, 0.4, 0.15)
+    u = np.array([math.cos(heading), math.sin(heading)])
+    n = np.array([-u[1], u[0]])
+    path = CompositePath([LineSegment(tuple(-30.0 * u), tuple(150.0 * u))], s_start=-30.0)
+    corners = [(-20.0, -3.0), (wall, -3.0), (wall, 3.0), (-20.0, 3.0)]  # along u, across n
+    site = make_space(boundary=[list(a * u + b * n) for a, b in corners])
+    t = np.arange(0.0, 40.0, dt)
+    r = space_clearance(f, site, path, t, lead_speed=v)
+    want = (wall - 0.15) / v  # the front corners are the hole's distance ahead of the lead handle
+    if want >= t[-1]:
+        assert r.exit_time_s is None and r.feasible
+    else:
+        assert r.exit_time_s == pytest.approx(want, abs=1e-6) and r.exit_body == 0
