@@ -5,7 +5,7 @@ Usage::
     python benchmarks/run.py            # all entries
     python benchmarks/run.py -k contact # entries whose name contains "contact"
     python benchmarks/run.py --repeats 7 --no-cli
-    python benchmarks/run.py --large    # large formations only (224, 1,000, 10,000 bodies)
+    python benchmarks/run.py --large    # large formations only (224, 1,000, 10,000, 100,000 bodies)
     python benchmarks/run.py --large -k 1,000
     python benchmarks/run.py --cli-only --cli-repeats 7   # whole-process command times only
 
@@ -188,7 +188,8 @@ def _large_entries() -> list[LargeEntry]:
     return [
         LargeEntry("kinematics + exact collision, 224 bodies × 1,000 steps", 224, 1000, None, None),
         LargeEntry("kinematics + exact collision, 1,000 bodies × 1,000 steps", 1000, 1000, None, None),
-        LargeEntry("kinematics + exact collision, 10,000 bodies × 1,000 steps", 10000, 1000, 60.0, 4.0),
+        LargeEntry("kinematics + exact collision, 10,000 bodies × 1,000 steps", 10000, 1000, 10.0, 4.0),
+        LargeEntry("kinematics + exact collision, 100,000 bodies × 1,000 steps", 100000, 1000, 150.0, 4.0),
     ]
 
 
