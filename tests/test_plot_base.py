@@ -177,3 +177,18 @@ def test_a_run_draws_its_figures_and_videos_from_the_results_only(tmp_path, monk
     studies_ = ("formation", "speed_heatmap", "clearance", "pitch_margin", "turnaround", "speed_ratio")
     paper = ("fig2_velocities", "fig4_pointsets", "fig5_turning_space", "fig7_turn_situations", "fig9_first_contact")
     assert {f"figures/{n}.png" for n in studies_} | {f"figures/paper_{n}.png" for n in paper} <= figures_written
+
+
+def test_the_layout_is_computed_once_for_all_formats_and_the_figure_left_as_it_was(tmp_path, monkeypatch):
+    fig = plot.base.new_figure((3.0, 2.0))
+    ax = fig.add_subplot()
+    ax.set_xlabel("x (m)")
+    engine = fig.get_layout_engine()
+    calls = []
+    real = type(engine).execute
+    monkeypatch.setattr(type(engine), "execute", lambda self, f: calls.append(1) or real(self, f))
+    plot.save_figure(fig, tmp_path / "fig", formats=("png", "svg", "pdf"))
+    assert len(calls) == 1  # on the PNG; the SVG and PDF keep its positions
+    assert fig.get_layout_engine() is engine  # the caller's figure keeps its constrained layout
+    plot.save_figure(fig, tmp_path / "again", formats=("png",))
+    assert len(calls) == 2

@@ -218,11 +218,20 @@ def save_figure(
             raise InputError("formats", f"any of {', '.join(FIGURE_FORMATS)}", fmt)
     stem.parent.mkdir(parents=True, exist_ok=True)
     written = []
+    engine = fig.get_layout_engine()
     # Deterministic SVG ids and no timestamps, so reruns give identical files.
-    with matplotlib.rc_context({"svg.hashsalt": "coilpath", "svg.fonttype": "path"}):
-        for fmt in formats:
-            out = stem.parent / f"{stem.name}.{fmt}"
-            metadata = {"Date": None} if fmt == "svg" else ({"CreationDate": None} if fmt == "pdf" else None)
-            fig.savefig(out, format=fmt, dpi=dpi, metadata=metadata)
-            written.append(out)
+    try:
+        with matplotlib.rc_context({"svg.hashsalt": "coilpath", "svg.fonttype": "path"}):
+            for i, fmt in enumerate(formats):
+                out = stem.parent / f"{stem.name}.{fmt}"
+                metadata = {"Date": None} if fmt == "svg" else ({"CreationDate": None} if fmt == "pdf" else None)
+                fig.savefig(out, format=fmt, dpi=dpi, metadata=metadata)
+                written.append(out)
+                if i == 0 and engine is not None and len(formats) > 1:
+                    # One layout for every format: computed on the first, kept for the others
+                    # (constrained layout costs about two extra drawing passes per file).
+                    fig.set_layout_engine("none")
+    finally:
+        if engine is not None and fig.get_layout_engine() is not engine:
+            fig.set_layout_engine(engine)  # the caller's figure as it was
     return written
