@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coilpath.errors import InputError
-from coilpath.export import GeoFrame, MotionTable, geojson_document, kml_document, mission_text
+from coilpath.export import GeoFrame, MotionTable, geojson_text, kml_document, mission_text
 
 A, F_ = 6378137.0, 1 / 298.257223563  # WGS84
 E2 = F_ * (2 - F_)
@@ -56,7 +56,7 @@ def test_round_trip_to_local_within_a_millimetre_over_a_2_km_site(lat, lon, alt,
     np.testing.assert_allclose(-e * s + n * c, tab.y, rtol=0, atol=1e-6)
     np.testing.assert_allclose(u, 0.0, rtol=0, atol=1e-6)
     # The same through the written GeoJSON (its coordinates rounded to 1e-10 deg, 0.1 mm).
-    doc = geojson_document(tab, f)
+    doc = json.loads(geojson_text(tab, f))
     pts = [ft for ft in doc["features"] if ft["geometry"]["type"] == "Point"]
     lon_w, lat_w, h_w = np.array([p["geometry"]["coordinates"] for p in pts]).T
     x, y, up = f.to_local(lat_w, lon_w, h_w)
@@ -126,7 +126,7 @@ def test_times_are_the_epoch_plus_t():
 def test_geojson_validates_against_rfc_7946_with_lon_lat_order():
     f = GeoFrame(47.3977, 8.5456, 488.0, 0.0)
     tab = _table(3, 4)
-    doc = json.loads(json.dumps(geojson_document(tab, f)))  # as written: plain JSON
+    doc = json.loads(geojson_text(tab, f))  # the text as written
     fc = FeatureCollection.model_validate(doc)
     kinds = [ft.geometry.type for ft in fc.features]
     assert kinds == ["LineString"] * 3 + ["Point"] * 12

@@ -9,7 +9,7 @@ formats: docs/exports.md.
 
 from __future__ import annotations
 
-from .geo import GeoFrame, geojson_document, kml_document, mission_text
+from .geo import GeoFrame, geojson_text, kml_document, mission_text
 from .motion import MOTION_STORE, MotionTable, agent_motion, handle_motion, read_motion_store, write_motion_store
 from .write import (
     COLUMNS,
@@ -33,7 +33,7 @@ __all__ = [
     "agent_motion",
     "export_cost",
     "export_results",
-    "geojson_document",
+    "geojson_text",
     "handle_motion",
     "kml_document",
     "mission_text",

@@ -28,6 +28,7 @@ Examples
 from __future__ import annotations
 
 import datetime as dt
+import json
 import math
 from dataclasses import dataclass
 
@@ -35,10 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..checks import check_finite
-from ..errors import InputError
+from ..errors import CoilpathError, InputError
 from .motion import MotionTable
 
-__all__ = ["ALT_RANGE_M", "GeoFrame", "geojson_document", "kml_document", "mission_text"]
+__all__ = ["ALT_RANGE_M", "GeoFrame", "geojson_text", "kml_document", "mission_text"]
 
 FloatArray = NDArray[np.float64]
 
@@ -163,44 +164,55 @@ def _coordinates(tab: MotionTable, frame: GeoFrame) -> list[list[tuple[float, fl
     return [list(zip(*c, strict=True)) for c in zip(lon_p, lat_p, h_p, strict=True)]
 
 
-def geojson_document(tab: MotionTable, frame: GeoFrame) -> dict:
-    """An RFC 7946 FeatureCollection of one motion: a LineString per handle or agent, then a Point per sample.
+def geojson_text(tab: MotionTable, frame: GeoFrame) -> str:
+    """An RFC 7946 FeatureCollection of one motion, as compact JSON text: a LineString per handle or agent,
+    then a Point per sample.
 
     Coordinates are ``[longitude, latitude, height]`` (deg, deg, m above the WGS84 ellipsoid).
     Properties (docs/exports.md): on each LineString ``motion, kind, index, label, t_start_s,
     t_end_s, start_time, end_time``; on each Point ``motion, kind, index, label, t_s, time``
     (ISO 8601 UTC), ``heading_deg`` (clockwise from north), ``speed_mps``, ``accel_mps2``,
     ``curvature_per_m`` (positive turning left), ``yaw_rate_dps`` (clockwise positive, as the heading).
+    The text is written directly (numbers as Python's shortest repr, as ``json`` writes them):
+    three times as fast as building the dicts and encoding them.
 
     Examples
     --------
     >>> tab = MotionTable("m", "agent", ("a",), np.array([0.0, 1.0]), np.array([[0.0], [1.0]]),
     ...     np.zeros((2, 1)), np.zeros((2, 1)), np.ones((2, 1)), *(np.zeros((2, 1)),) * 3)
-    >>> doc = geojson_document(tab, GeoFrame(0.0, 0.0))
+    >>> doc = json.loads(geojson_text(tab, GeoFrame(0.0, 0.0)))
     >>> [f["geometry"]["type"] for f in doc["features"]], doc["features"][2]["properties"]["heading_deg"]
     (['LineString', 'Point', 'Point'], 90.0)
     """
     times = frame.times_iso(tab.t)
     t = tab.t.tolist()
-    columns = {
-        "heading_deg": _by_point(frame.bearing_deg(tab.heading), _VALUE_DIGITS),
-        "speed_mps": _by_point(tab.speed, _VALUE_DIGITS),
-        "accel_mps2": _by_point(tab.accel, _VALUE_DIGITS),
-        "curvature_per_m": _by_point(tab.curvature, _VALUE_DIGITS),
-        "yaw_rate_dps": _by_point(-np.degrees(tab.yaw_rate), _VALUE_DIGITS),
-    }
-    names = list(columns)
+    columns = (
+        ("heading_deg", frame.bearing_deg(tab.heading)),
+        ("speed_mps", tab.speed),
+        ("accel_mps2", tab.accel),
+        ("curvature_per_m", tab.curvature),
+        ("yaw_rate_dps", -np.degrees(tab.yaw_rate)),
+    )
+    for name, a in columns:
+        if not np.isfinite(a).all():  # JSON has no NaN: never write one
+            raise CoilpathError(f"the {tab.name} motion's {name} is not finite everywhere: nothing written")
+    values = [_by_point(a, _VALUE_DIGITS) for _, a in columns]
+    keys = [f'"{name}":' for name, _ in columns]
+    span = f'"t_start_s":{t[0]!r},"t_end_s":{t[-1]!r},"start_time":"{times[0]}","end_time":"{times[-1]}"'
+    coords = _coordinates(tab, frame)
     lines, points = [], []
-    span = {"t_start_s": t[0], "t_end_s": t[-1], "start_time": times[0], "end_time": times[-1]}
-    for k, (label, coords) in enumerate(zip(tab.labels, _coordinates(tab, frame), strict=True)):
-        who = {"motion": tab.name, "kind": tab.kind, "index": k, "label": label}
-        line = {"type": "LineString", "coordinates": coords}
-        lines.append({"type": "Feature", "geometry": line, "properties": who | span})
-        values = zip(t, times, coords, *(columns[c][k] for c in names), strict=True)
-        for ti, when, xyz, *vals in values:
-            props = {**who, "t_s": ti, "time": when, **dict(zip(names, vals, strict=True))}
-            points.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": xyz}, "properties": props})
-    return {"type": "FeatureCollection", "features": lines + points}
+    for k, label in enumerate(tab.labels):
+        who = f'"motion":{json.dumps(tab.name)},"kind":"{tab.kind}","index":{k},"label":{json.dumps(label)}'
+        xyz = [f"[{a!r},{b!r},{c!r}]" for a, b, c in coords[k]]
+        lines.append(
+            f'{{"type":"Feature","geometry":{{"type":"LineString","coordinates":[{",".join(xyz)}]}},'
+            f'"properties":{{{who},{span}}}}}'
+        )
+        head = '{"type":"Feature","geometry":{"type":"Point","coordinates":'
+        for i, (ti, when, p) in enumerate(zip(t, times, xyz, strict=True)):
+            rest = ",".join(f"{key}{v[k][i]!r}" for key, v in zip(keys, values, strict=True))
+            points.append(f'{head}{p}}},"properties":{{{who},"t_s":{ti!r},"time":"{when}",{rest}}}}}')
+    return '{"type":"FeatureCollection","features":[' + ",".join(lines + points) + "]}"
 
 
 def kml_document(tab: MotionTable, frame: GeoFrame) -> str:

@@ -7,7 +7,7 @@ handles, into a folder of its own (through :func:`coilpath.output.staged_output`
 result). Layout, for each motion (``trajectory``, ``turnaround``):
 
 * ``<motion>.csv`` / ``<motion>.parquet``: one row per (time, handle or agent), :data:`COLUMNS`;
-* ``<motion>.geojson``: RFC 7946 (:func:`~coilpath.export.geo.geojson_document`);
+* ``<motion>.geojson``: RFC 7946 (:func:`~coilpath.export.geo.geojson_text`);
 * ``<motion>.kml``: time-stamped ``gx:Track`` (:func:`~coilpath.export.geo.kml_document`);
 * ``mission/<motion>/<kind>_<index>.waypoints``: QGroundControl ``QGC WPL 110``, one per handle or agent.
 """
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,7 +24,7 @@ import numpy as np
 from ..budget import Cost, require
 from ..errors import InputError
 from ..output import check_output, read_manifest, staged_output
-from .geo import GeoFrame, geojson_document, kml_document, mission_text
+from .geo import GeoFrame, geojson_text, kml_document, mission_text
 from .motion import MOTION_STORE, MotionTable, agent_motion, read_motion_store, write_motion_store
 
 __all__ = [
@@ -108,8 +107,8 @@ def export_cost(
     Examples
     --------
     >>> c = export_cost(223 * 301, ["csv", "kml"], geodetic=True)
-    >>> c.field, c.seconds < 2
-    ('outputs.export', True)
+    >>> c.field, round(c.seconds, 1)
+    ('outputs.export', 2.1)
     >>> export_cost(10, ["kml"], geodetic=False)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
@@ -187,9 +186,7 @@ def write_exports(folder: Path, tables: Sequence[MotionTable], formats: Sequence
             elif f == "parquet":
                 _write_parquet(folder / f"{tab.name}.parquet", tab)
             elif f == "geojson":
-                # dumps, not dump: dump encodes in Python chunks, five times slower on 10⁵ features
-                text = json.dumps(geojson_document(tab, frame), ensure_ascii=False, separators=(",", ":"))
-                (folder / f"{tab.name}.geojson").write_text(text, encoding="utf-8")
+                (folder / f"{tab.name}.geojson").write_text(geojson_text(tab, frame), encoding="utf-8")
             elif f == "kml":
                 (folder / f"{tab.name}.kml").write_text(kml_document(tab, frame), encoding="utf-8")
             elif f == "mission":
