@@ -19,21 +19,14 @@ from coilpath.scenario import parse_scenario
 
 SMALL = """
 name = "space"
-[formation]
-bodies = [{count = 12, length = 1.65, width = 0.3, hole = 0.275}]
-[studies.trajectory]
-t_end = 60.0
-[studies.first_contact]
-enabled = false
-[studies.min_pitch]
-enabled = false
-[studies.turnaround]
-enabled = false
-[studies.max_speed]
-enabled = false
-[outputs]
-figures = false
-viewer = false
+outputs = {figures = false, viewer = false}
+formation.bodies = [{count = 12, length = 1.65, width = 0.3, hole = 0.275}]
+[studies]
+trajectory = {t_end = 60.0}
+first_contact = {enabled = false}
+min_pitch = {enabled = false}
+turnaround = {enabled = false}
+max_speed = {enabled = false}
 """
 
 
