@@ -17,7 +17,7 @@ from geojson_pydantic import FeatureCollection
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coilpath.errors import InputError
+from coilpath.errors import CoilpathError, InputError
 from coilpath.export import GeoFrame, MotionTable, geojson_text, kml_document, mission_text
 
 A, F_ = 6378137.0, 1 / 298.257223563  # WGS84
@@ -190,3 +190,10 @@ def test_qgc_mission_lines_follow_the_format():
     np.testing.assert_allclose([float(r[9]) for r in wps], lon, rtol=0, atol=1e-10)
     np.testing.assert_allclose([float(r[10]) for r in wps], h - h[0], rtol=0, atol=1e-4)
     np.testing.assert_allclose([float(r[7]) for r in wps], f.bearing_deg(tab.heading[:, 1]), rtol=0, atol=1e-6)
+
+
+def test_a_non_finite_value_is_refused_not_written_as_nan():
+    tab = _table(2, 3)
+    tab.speed[1, 1] = float("nan")
+    with pytest.raises(CoilpathError, match="speed_mps is not finite"):
+        geojson_text(tab, GeoFrame(0.0, 0.0))
