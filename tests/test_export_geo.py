@@ -197,3 +197,13 @@ def test_a_non_finite_value_is_refused_not_written_as_nan():
     tab.speed[1, 1] = float("nan")
     with pytest.raises(CoilpathError, match="speed_mps is not finite"):
         geojson_text(tab, GeoFrame(0.0, 0.0))
+
+
+def test_no_format_writes_a_nan(tmp_path):
+    from coilpath.export import FORMATS, write_exports
+
+    tab = _table(2, 3)
+    tab.curvature[0, 0] = float("inf")
+    with pytest.raises(CoilpathError, match="curvature are not finite"):
+        write_exports(tmp_path / "x", [tab], FORMATS, GeoFrame(0.0, 0.0))
+    assert not (tmp_path / "x").exists()

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..budget import Cost, require
-from ..errors import InputError
+from ..errors import CoilpathError, InputError
 from ..output import check_output, read_manifest, staged_output
 from .geo import GeoFrame, geojson_text, kml_document, mission_text
 from .motion import MOTION_STORE, MotionTable, agent_motion, read_motion_store, write_motion_store
@@ -178,6 +178,10 @@ def write_exports(folder: Path, tables: Sequence[MotionTable], formats: Sequence
     frame : GeoFrame or None
         Needed by the formats of :data:`GEO_FORMATS`.
     """
+    for tab in tables:  # before any file: no format writes a NaN
+        bad = [k for k in ("t", *_FLOATS) if not np.isfinite(getattr(tab, k)).all()]
+        if bad:
+            raise CoilpathError(f"the {tab.name} motion's {', '.join(bad)} are not finite everywhere: nothing exported")
     folder.mkdir(parents=True, exist_ok=True)
     for tab in tables:
         for f in formats:
