@@ -50,9 +50,16 @@ def _env(**extra: str) -> dict:
 
 def one_process(n_bodies: int, n_times: int, save: Path | None = None) -> dict:
     """The case in a fresh subprocess: its wall time, peak RSS and (optionally) its clearance saved to ``save``."""
+    import resource
+
     args = [sys.executable, str(HERE / "large.py"), "--child", str(n_bodies), str(n_times)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([*args, str(save or "")], check=True, capture_output=True, text=True, env=_env())
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    # CPU seconds of the whole child (imports and, with ``save``, the untimed second run included).
+    r["cpu_s"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return r
 
 
 def _case(n_bodies: int, n_times: int):
@@ -157,8 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     sizes = a.bodies or [10_000, 100_000]
     print(f"machine: {machine()}\n")
-    print("| run | wall time | µs per body-step | peak RSS | target | |")
-    print("|---|---:|---:|---:|---|---|")
+    print("| run | wall time | CPU time (process) | µs per body-step | peak RSS | target | |")
+    print("|---|---:|---:|---:|---:|---|---|")
     ok = True
     with tempfile.TemporaryDirectory() as d:
         for n in sizes:
@@ -174,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
             tgt = f"≤ {t_s:g} s, ≤ {t_gib:g} GiB" if t_s else ""
             per = r["wall_s"] / (n * a.steps) * 1e6
             print(
-                f"| {n:,} × {a.steps:,}, one process | {r['wall_s']:.1f} s | {per:.2f} | {gib:.2f} GiB | {tgt} |"
+                f"| {n:,} × {a.steps:,}, one process | {r['wall_s']:.1f} s | {r['cpu_s']:.1f} s | {per:.2f} |"
+                f" {gib:.2f} GiB | {tgt} |"
                 f" {'ok' if good else 'MISSED'} |",
                 flush=True,
             )
@@ -183,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
                 ok &= q["identical"]
                 per = q["wall_s"] / (n * a.steps) * 1e6
                 same = "identical to one process" if q["identical"] else "DIFFERENT from one process"
-                print(f"| {n:,} × {a.steps:,}, dask scheduler + {q['workers']} workers | {q['wall_s']:.1f} s |"
+                print(f"| {n:,} × {a.steps:,}, dask scheduler + {q['workers']} workers | {q['wall_s']:.1f} s | |"
                       f" {per:.2f} | | {same} | {'ok' if q['identical'] else 'MISSED'} |", flush=True)  # fmt: skip
     print(f"\nmachine after: {machine()}")
     return 0 if ok else 1
