@@ -107,18 +107,26 @@ class Stages:
         if self.progress is None:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+            # Redrawn at each stage, with no refresh thread: the figures stage forks its drawing
+            # processes, which it does only while this process runs one thread (coilpath.figures).
             self.progress = Progress(
-                TextColumn("[bold]{task.description:<22}"), BarColumn(), TimeElapsedColumn(), console=err
+                TextColumn("[bold]{task.description:<22}"),
+                BarColumn(),
+                TimeElapsedColumn(),
+                console=err,
+                auto_refresh=False,
             )
             self.progress.__enter__()
             self.task = self.progress.add_task("starting", total=len(self.names))
         done = self.names.index(name) if name in self.names else len(self.names)
         self.progress.update(self.task, description=name, completed=done)
+        self.progress.refresh()
 
     def __exit__(self, *exc):
         if self.progress is not None:
             if exc[0] is None:
                 self.progress.update(self.task, description="done", completed=len(self.names))
+                self.progress.refresh()
             self.progress.__exit__(*exc)
         return False
 
