@@ -274,3 +274,32 @@ segments = [{kind = "line", length = 20}, {kind = "arc", radius = 5, angle = 1.5
     np.testing.assert_allclose(kappa[~on_arc], 0.0, rtol=0, atol=1e-12)
     assert heading.min() >= -1e-12 and heading.max() <= 1.5 + 1e-12
     assert not (tmp_path / "r" / "export" / "turnaround.csv").exists()  # a route has no turnaround
+
+
+def test_the_shipped_airfield_exports_geojson_that_maps_back_onto_its_tables(tmp_path):
+    """scenarios/airfield.toml (8 s of it) with its [geodetic] origin: GeoJSON points back to the CSV's x, y (1 mm)."""
+    import re
+    from pathlib import Path
+
+    from geojson_pydantic import FeatureCollection
+
+    from coilpath.export import GeoFrame
+
+    site = Path(__file__).resolve().parents[1] / "scenarios" / "airfield.toml"
+    text = re.sub(r"(?m)^t_end = .*$", "t_end = 8.0", site.read_text(encoding="utf-8"))
+    text += '\n[outputs]\nfigures = false\nviewer = false\nexport = ["csv", "geojson"]\nexport_of = "handles"\n'
+    (tmp_path / "a.toml").write_text(text, encoding="utf-8")
+    assert main(["run", str(tmp_path / "a.toml"), "--out", str(tmp_path / "r"), "-q"]) == 0
+    doc = json.loads((tmp_path / "r" / "export" / "trajectory.geojson").read_text(encoding="utf-8"))
+    FeatureCollection.model_validate(doc)
+    _, rows = _read_csv(tmp_path / "r" / "export" / "trajectory.csv")
+    pts = [f for f in doc["features"] if f["geometry"]["type"] == "Point"]
+    assert len(pts) == len(rows) == 17 * 13  # 0 … 8 s at 0.5 s, 13 handles
+    g = load_scenario(site).geodetic
+    frame = GeoFrame(g.lat_deg, g.lon_deg, g.alt_m, g.rotation_deg, g.epoch)
+    lon, lat, h = np.array([p["geometry"]["coordinates"] for p in pts]).T
+    x, y, up = frame.to_local(lat, lon, h)
+    by_key = {(float(r[0]), int(r[1])): (float(r[3]), float(r[4])) for r in rows}
+    want = np.array([by_key[(p["properties"]["t_s"], p["properties"]["index"])] for p in pts])
+    assert np.hypot(x - want[:, 0], y - want[:, 1]).max() < 1e-3 and np.abs(up).max() < 1e-3
+    assert pts[0]["properties"]["time"] == "2026-05-01T08:00:00.000000Z"
