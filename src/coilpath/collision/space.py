@@ -65,10 +65,12 @@ FloatArray = NDArray[np.float64]
 
 #: Most vertices of one boundary or obstacle polygon (the simplicity check is quadratic in them).
 MAX_POLYGON_VERTICES = 2000
-# Throughput of the compiled kernel, measured on the 2-core Xeon of docs/performance.md at load
-# 4.6: 80 / 55 / 34 ns per rectangle-edge at 4 / 40 / 400 edges (66,000 rectangles), rounded up;
+# Throughput of the compiled kernel with its bounding-box pruning, measured on the 2-core Xeon of
+# docs/performance.md at load 11-13: 88 / 35 / 24 ns per rectangle-edge at 4 / 40 / 400 edges
+# (66,000 random rectangles), 20-31 ns on the default trajectory against 47 / 400 edges; rounded up
+# from the many-edge figures (with few edges the per-rectangle work of the callers dominates);
 # memory: the corners (64 B), the result and the callers' temporaries per rectangle.
-_SECONDS_PER_RECT_EDGE = 1e-7
+_SECONDS_PER_RECT_EDGE = 3e-8
 _BYTES_PER_RECTANGLE = 200.0
 
 
@@ -258,7 +260,7 @@ def polygon_clearance_cost(n_rectangles: float, space: Space, *, field: str = "s
     --------
     >>> c = polygon_clearance_cost(301 * 223, make_space(boundary=[[0, 0], [9, 0], [9, 9], [0, 9]]))
     >>> round(c.seconds, 3), c.field
-    (0.027, 'state')
+    (0.008, 'state')
     """
     work = float(n_rectangles) * max(1, space.n_edges)
     return Cost(

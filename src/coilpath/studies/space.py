@@ -179,7 +179,7 @@ def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, 
     >>> from coilpath.formation import bench_dragon
     >>> c = space_clearance_cost(301, bench_dragon(), make_space(circle=20.0))
     >>> round(c.seconds, 3), c.field
-    (0.139, 't')
+    (0.132, 't')
     """
     if not isinstance(formation, Formation):
         raise InputError("formation", "a Formation", type(formation).__name__)
