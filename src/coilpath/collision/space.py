@@ -24,9 +24,11 @@ Circle boundary
     from the centre is a corner, so ``d = R − max |corner|``; outside,
     ``d = min over the rectangle |p| − R`` (the rectangle's distance to the centre).
 
-The arithmetic is vectorised over any batch of rectangles (times × bodies) and the
-polygon's edges, in chunks of bounded memory. shapely is the test oracle
-(tests/test_collision_space.py: equal to 1e-9 m on random non-convex cases).
+The polygon clearance is one compiled loop (numba) over any batch of rectangles (times ×
+bodies) and the polygon's edges, with no temporaries beyond the result; an edge whose bounding
+box is further from the rectangle's than the best distance so far is skipped (it can neither
+cross, nor hold a vertex in, nor come closer). The circle's is vectorised numpy. shapely is
+the test oracle (tests/test_collision_space.py: equal to 1e-9 m on random non-convex cases).
 
 Examples
 --------
