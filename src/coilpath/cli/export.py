@@ -44,7 +44,7 @@ def _epoch(text: str) -> dt.datetime:
 
 @app.command("export")
 def export_cmd(
-    results: Annotated[Path, typer.Argument(help="A results folder of `coilpath run` with [outputs] export.")],
+    results: Annotated[Path, typer.Argument(help="A results folder of `coilpath run` with outputs.export set.")],
     formats: Annotated[
         list[str],
         typer.Option("--format", "-f", help="csv, parquet, geojson, kml or mission (repeat for several)."),
@@ -54,7 +54,7 @@ def export_cmd(
     ] = False,
     origin: Annotated[
         str | None,
-        typer.Option(help="Geodetic origin LAT,LON[,ALT] (deg, deg, m on WGS84); default the run's [geodetic]."),
+        typer.Option(help="Geodetic origin LAT,LON[,ALT] (deg, deg, m on WGS84); default the run's geodetic table."),
     ] = None,
     rotation: Annotated[
         float | None, typer.Option(help="Local x axis from east, counter-clockwise (deg); default the run's or 0.")
