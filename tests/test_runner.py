@@ -23,6 +23,8 @@ STUDY_FUNCTIONS = {
     "design": design_turnaround,
     "speed_profile": studies.speed_profile,
     "agility": studies.agility,
+    "route_contact": studies.route_contact,
+    "route_max_speed": studies.route_max_speed,
 }
 
 

@@ -88,12 +88,13 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     if traj is not None:
         st = traj.state
         idx = np.unique(np.linspace(0, st.n_times - 1, min(4, st.n_times)).round().astype(int))
-        path_xy = results["trajectory_path_xy"]
+        on_route = "route_path_xy" in results  # [route]: the whole route, not the spiral around the lead
+        path_xy = results["route_path_xy" if on_route else "trajectory_path_xy"]
         times = [float(st.t[i]) for i in idx]
         save(
             plot.formation_figure(
                 st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
-                title="formation on the inward spiral",
+                title="formation on the route" if on_route else "formation on the inward spiral",
             ),
             "formation",
         )  # fmt: skip
@@ -106,6 +107,15 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
                 title="velocity of every handle along the front of the formation (paper Fig. 2)",
             ),
             "paper_fig2_velocities",
+        )  # fmt: skip
+    rc = results.get("route_contact")
+    if rc is not None:  # [route]: the bodies' clearance along it (saturated at its horizon) and the first contact
+        save(
+            partial(
+                plot.clearance_figure, rc.scan_t, rc.clearance_m, rc.time_s if rc.found else None, None,
+                horizon=rc.clearance_horizon_m,
+            ),
+            "route_clearance",
         )  # fmt: skip
     fc = results.get("first_contact")
     if fc is not None:

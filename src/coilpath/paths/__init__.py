@@ -29,7 +29,16 @@ Examples
 
 from .clothoid import Clothoid, ClothoidTable, clothoid_family
 from .composite import CompositePath, SegmentTable
-from .route import RoutePath, biarc, check_g2, clothoid_corners, route_path, segment_route, waypoint_headings
+from .route import (
+    RoutePath,
+    biarc,
+    check_g2,
+    clothoid_corners,
+    route_path,
+    segment_route,
+    waypoint_headings,
+    with_leads,
+)
 from .segments import (
     G1_ANGLE_TOL,
     G1_POSITION_TOL,
@@ -78,4 +87,5 @@ __all__ = [
     "spiral_arc_length_inverse",
     "spiral_resolution",
     "waypoint_headings",
+    "with_leads",
 ]

@@ -55,8 +55,11 @@ def _piece_length(k_max: float, rate: float, length: float) -> float:
 
 def _integrate(theta0, kappa0, half_rate, w):
     """``∫₀ʷ (cos, sin)(θ0 + κ0 v + (c/2) v²) dv`` by Gauss–Legendre; arguments of one shape (…,)."""
-    v = np.multiply.outer(w, _NODES01)
-    phase = theta0[..., None] + v * (kappa0[..., None] + half_rate[..., None] * v)
+    v = w[..., None] * _NODES01
+    phase = v * half_rate[..., None]
+    phase += kappa0[..., None]
+    phase *= v
+    phase += theta0[..., None]
     return (np.cos(phase) @ _W01) * w, (np.sin(phase) @ _W01) * w
 
 
@@ -103,7 +106,8 @@ class ClothoidTable:
         # fmin skip NaN, so a NaN q takes the first piece and stays NaN below.
         first = self.first[seg]
         i = np.fmax(np.fmin(first + np.floor(q / self.h[seg]), self.last[seg]), first).astype(np.intp)
-        u0, x0, y0, th, ka, hc = np.moveaxis(self.pieces[i], -1, 0)
+        p = self.pieces[i]
+        u0, x0, y0, th, ka, hc = p[..., 0], p[..., 1], p[..., 2], p[..., 3], p[..., 4], p[..., 5]
         w = q - u0
         ix, iy = _integrate(th, ka, hc, w)
         a = th + w * (ka + hc * w)

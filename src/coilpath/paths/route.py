@@ -53,6 +53,7 @@ __all__ = [
     "route_path",
     "segment_route",
     "waypoint_headings",
+    "with_leads",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -557,15 +558,36 @@ def route_path(route, lead_in: float = 0.0) -> CompositePath:
             min_turn_radius=_get(route, "min_turn_radius"),
             field="route",
         )
-    lead = check_finite("lead_in", lead_in)
-    if lead < 0:
-        raise InputError("lead_in", ">= 0 m", lead_in)
-    s_start = 0.0
-    if lead > 0:
+    return with_leads(_build(segs, 0.0), lead_in, 0.0)
+
+
+def with_leads(path: CompositePath, before: float, after: float = 0.0) -> CompositePath:
+    """``path`` with straight lines of ``before`` m before its start and ``after`` m past its end, same ``s``.
+
+    The lines continue the end tangents, so the joints are G1 (and G2 where the path's
+    curvature is 0 at its ends); ``s`` then runs from ``path.s_min - before``.
+
+    Examples
+    --------
+    >>> bend = route_path({"segments": [{"kind": "arc", "radius": 2.0, "angle": 90.0}]})
+    >>> p = with_leads(bend, 1.0, 3.0)
+    >>> round(p.s_min, 12), round(p.s_max, 6), p.point([p.s_max]).round(12).tolist()
+    (-1.0, 6.141593, [[2.0, 5.0]])
+    """
+    if not isinstance(path, CompositePath):
+        raise InputError("path", "a CompositePath", type(path).__name__)
+    b, a = check_finite("lead_in", before), check_finite("lead_out", after)
+    if b < 0 or a < 0:
+        raise InputError("lead_in" if b < 0 else "lead_out", ">= 0 m", b if b < 0 else a)
+    segs = list(path.segments)
+    if b > 0:
         p0, t0 = segs[0].start, segs[0].start_tangent()
-        back = (float(p0[0] - lead * t0[0]), float(p0[1] - lead * t0[1]))
-        segs = [LineSegment(back, (float(p0[0]), float(p0[1]))), *segs]
-    return _build(segs, s_start - lead)
+        back = (float(p0[0] - b * t0[0]), float(p0[1] - b * t0[1]))
+        segs.insert(0, LineSegment(back, (float(p0[0]), float(p0[1]))))
+    if a > 0:
+        p1, t1 = segs[-1].end, segs[-1].end_tangent()
+        segs.append(LineSegment((float(p1[0]), float(p1[1])), (float(p1[0] + a * t1[0]), float(p1[1] + a * t1[1]))))
+    return _build(segs, path.s_min - b)
 
 
 def _build(segs: list[Segment], s_start: float) -> CompositePath:

@@ -13,6 +13,7 @@ from .. import figures
 from ..budget import BudgetError, Cost, require
 from ..errors import CoilpathError, InputError
 from ..scenario import Scenario
+from .route import ROUTE_PATH_STUDIES, ROUTE_STUDY_FIELDS, route_cost, route_of, route_studies
 
 __all__ = [
     "STUDY_FIELDS",
@@ -116,6 +117,7 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "seed": "uncertainty.seed",
         "p_max": "uncertainty.probability_bound",
     },
+    **ROUTE_STUDY_FIELDS,  # with [route]: first contact and the maximum lead speed along it (runner.route)
 }
 
 
@@ -177,6 +179,8 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         from ..turn.design import DesignConstraints
 
         kwargs["constraints"] = DesignConstraints(**{p: kwargs.pop(p) for p in _CONSTRAINT_FIELDS})
+    if name in ROUTE_PATH_STUDIES and sc.route is not None:
+        kwargs["path"] = route_of(sc)  # the lead follows the route (errors name route.*)
     if name == "max_speed" and not sc.outputs.figures:
         kwargs["n_profile"] = 0  # the speed-ratio profile is only drawn, never printed
     return kwargs
@@ -230,6 +234,8 @@ def run_study(sc: Scenario, formation, name: str, state=None):
         "max_speed": studies.max_lead_speed,
         "entry_radius": studies.entry_radius_study,
         "speed_profile": studies.speed_profile,
+        "route_contact": studies.route_contact,
+        "route_max_speed": studies.route_max_speed,
         "collision_probability": lambda _formation, **kw: studies.collision_probability_peak(
             state, _formation, kw.pop("sigma"), **kw
         ),
@@ -267,6 +273,8 @@ def planned_studies(sc: Scenario) -> list[str]:
         names.append("entry_radius")
     if w.speed_profile.enabled:
         names.append("speed_profile")
+    if sc.route is not None:  # the route's studies in place of the spiral's and the turn's
+        names = route_studies(sc, names)
     return names
 
 
@@ -342,12 +350,16 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         "max_speed": studies.max_lead_speed_cost,
         "entry_radius": studies.entry_radius_study_cost,
         "speed_profile": studies.speed_profile_cost,
+        "route_contact": studies.route_contact_cost,
+        "route_max_speed": studies.route_max_speed_cost,
     }
     plan = []
     names = planned_studies(sc)
     for name in names:
         try:
-            if name == "collision_probability":
+            if name == "route":  # the route's geometry, built: its errors before any work
+                cost = route_cost(sc, formation)
+            elif name == "collision_probability":
                 kw = study_arguments(sc, name)
                 motion, _, motion_cost, mkw = probability_motion(sc)
                 try:
@@ -368,7 +380,7 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         except CoilpathError as e:
             raise in_scenario_terms(e, name) from None
         plan.append((name, cost))
-    if animate if animate is not None else sc.outputs.animation:
+    if (animate if animate is not None else sc.outputs.animation) and sc.route is None:  # no videos of a route
         cost = figures.video_cost(formation)
         for _, name, _, cost_fn, kw in video_studies(sc):
             try:

@@ -16,6 +16,7 @@ from .. import io
 from ..errors import CoilpathError
 from ..scenario import Scenario
 from .plan import in_scenario_terms, in_window_terms, probability_motion, run_study, study_arguments, video_studies
+from .route import ROUTE_STAGES
 
 __all__ = ["REFERENCES", "STUDY_STAGES", "Run", "RunReport"]
 
@@ -260,12 +261,14 @@ def _viewer(r: Run) -> None:
 
 #: The study stages of a run, in order: (planned study, progress stage, stage function).
 STUDY_STAGES = (
+    ROUTE_STAGES[0],  # with [route]: its geometry first
     ("trajectory", "trajectory", _trajectory),
     ("collision_probability", "collision probability", _collision_probability),
     ("first_contact", "first contact", _first_contact),
     ("min_pitch", "minimum pitch", _min_pitch),
     ("turnaround", "turnaround", _turnaround),
     ("max_speed", "maximum lead speed", _max_speed),
+    *ROUTE_STAGES[1:],  # first contact and the maximum lead speed along a route
     ("entry_radius", "entry radii", _entry_radius),
     ("speed_profile", "speed profile", _speed_profile),
     ("animation", "animation", _animation_motion),

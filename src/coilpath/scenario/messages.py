@@ -187,6 +187,9 @@ def _tag_free(loc: tuple) -> tuple:
     """``loc`` without the tag pydantic adds for the form of a grid axis (list or range)."""
     if loc[:2] == ("sweep", "grid") and len(loc) > 3 and loc[3] in ("list", "range"):
         return loc[:3] + loc[4:]
+    # A route segment's kind (route.segments[3].arc.radius is route.segments[3].radius).
+    if loc[:2] == ("route", "segments") and len(loc) > 3 and loc[3] in ("line", "arc", "clothoid", "spiral"):
+        return loc[:3] + loc[4:]
     return loc
 
 

@@ -38,6 +38,7 @@ from ..formation import Formation, bench_dragon
 from .fields import is_leaf_path, is_number_field, resolve
 from .geodetic import ExportFormat, GeodeticSpec
 from .messages import ScenarioError, problem_lines, quoted_key
+from .route import RouteSpec
 
 __all__ = [
     "MAX_BODIES",
@@ -530,6 +531,7 @@ class Scenario(_Model):
     outputs: OutputsSpec = OutputsSpec()
     budget: BudgetSpec = BudgetSpec()
     sweep: SweepSpec | None = None
+    route: RouteSpec | None = None  # [route]: the formation's own path (coilpath.scenario.route)
     geodetic: GeodeticSpec | None = None
 
     @field_validator("name")
@@ -644,6 +646,7 @@ class Scenario(_Model):
             and self.motion == contest.motion
             and self.turn.model_dump(exclude={"entry_radius"}) == contest.turn.model_dump(exclude={"entry_radius"})
             and self.turn.entry_radius in (None, contest.turn.radius)
+            and self.route is None
         )
 
 

@@ -20,6 +20,14 @@ shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pit
 from .first_contact import FirstContactResult, first_contact, first_contact_cost
 from .min_pitch import MinPitchResult, min_pitch, min_pitch_cost, time_to_radius
 from .probability import ProbabilityPeakResult, collision_probability_peak, collision_probability_peak_cost
+from .route import (
+    RouteContactResult,
+    RouteSpeedResult,
+    route_contact,
+    route_contact_cost,
+    route_max_speed,
+    route_max_speed_cost,
+)
 from .speed_profile import SpeedProfileResult, speed_profile, speed_profile_cost, time_optimal_profile
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
 from .turn import TurnMotionResult, turn_motion, turn_motion_cost, turnaround_geometry
@@ -39,6 +47,8 @@ __all__ = [
     "MaxLeadSpeedResult",
     "MinPitchResult",
     "ProbabilityPeakResult",
+    "RouteContactResult",
+    "RouteSpeedResult",
     "SpeedProfileResult",
     "TrajectoryResult",
     "TurnClearanceResult",
@@ -54,6 +64,10 @@ __all__ = [
     "max_lead_speed_cost",
     "min_pitch",
     "min_pitch_cost",
+    "route_contact",
+    "route_contact_cost",
+    "route_max_speed",
+    "route_max_speed_cost",
     "speed_profile",
     "speed_profile_cost",
     "time_optimal_profile",

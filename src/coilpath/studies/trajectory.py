@@ -21,11 +21,13 @@ from ..paths import CompositePath, check_length, inward_spiral, spiral_resolutio
 
 __all__ = [
     "DEFAULT_THETA_LEAD",
+    "VECTORISED_PLACEMENT_FACTOR",
     "TrajectoryResult",
     "blame",
     "check_formation",
     "check_theta_lead",
     "default_spiral_path",
+    "path_placement_cost",
     "trajectory",
     "trajectory_cost",
     "window_field",
@@ -119,6 +121,29 @@ def default_spiral_path(
     return path
 
 
+#: The vectorised follower solver's time per handle-step over the compiled kernel's, on paths the kernel does not
+#: know (routes with clothoids): measured in benchmarks/run.py (docs/performance.md, "Routes").
+VECTORISED_PLACEMENT_FACTOR = 10.0
+
+
+def path_placement_cost(path: CompositePath, n_times: float, n_handles: float, *, field: str = "") -> Cost:
+    """:func:`~coilpath.kinematics.placement_cost` on ``path``: slower by :data:`VECTORISED_PLACEMENT_FACTOR`
+    where the compiled kernel cannot place the chain (a path that is not all of the polar family).
+
+    Examples
+    --------
+    >>> from coilpath.paths import route_path
+    >>> line = route_path({"segments": [{"kind": "line", "length": 5.0}]})
+    >>> bend = route_path({"segments": [{"kind": "clothoid", "length": 5.0, "curvature_rate": 0.01}]})
+    >>> round(path_placement_cost(bend, 100, 10).seconds / path_placement_cost(line, 100, 10).seconds, 6)
+    10.0
+    """
+    cost = placement_cost(n_times, n_handles, field=field)
+    if path.table.polar:
+        return cost
+    return Cost(bytes=cost.bytes, seconds=cost.seconds * VECTORISED_PLACEMENT_FACTOR, what=cost.what, field=cost.field)
+
+
 def window_field(dt: float, dt_default: float, t_start: float, t_end: float) -> str:
     """The time-grid parameter a user would change for a grid that is too big.
 
@@ -158,7 +183,7 @@ class _Plan:
     cost: Cost
 
 
-def _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise) -> _Plan:
+def _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise, path=None) -> _Plan:
     """The trajectory's arguments checked, its path built and its cost estimated."""
     formation = check_formation(formation)
     pitch = check_length("pitch", pitch)
@@ -166,19 +191,24 @@ def _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwis
     theta_lead = check_theta_lead(theta_lead)
     check_bool("clockwise", clockwise)
     t0, step, n = time_grid_size(t_start, t_end, dt)
-    path = default_spiral_path(formation, pitch, theta_lead, clockwise=clockwise)
+    if path is None:
+        path, on = default_spiral_path(formation, pitch, theta_lead, clockwise=clockwise), "spiral"
+    elif isinstance(path, CompositePath):
+        on = "path"  # a route (coilpath.paths.route_path): s = 0 where the lead starts
+    else:
+        raise InputError("path", "a CompositePath (e.g. coilpath.paths.route_path) or None", type(path).__name__)
     t_last = t0 + step * (n - 1.0)  # the grid's last time, as time_grid computes it
     if t_last * lead_speed > path.s_max or t0 * lead_speed < path.s_min:
         late = t_last * lead_speed > path.s_max
         raise InputError(
             "t_end" if late else "t_start",
-            f"a time at which the lead is still on the spiral: [{path.s_min / lead_speed:.6g}, "
+            f"a time at which the lead is still on the {on}: [{path.s_min / lead_speed:.6g}, "
             f"{path.s_max / lead_speed:.6g}] s",
             float(t_end if late else t0),
         )
     H = formation.n_handles
     field = "formation" if H > n else window_field(step, 1.0, t0, float(t_end))
-    cost = placement_cost(n, H, field=field)
+    cost = path_placement_cost(path, n, H, field=field)
     return _Plan(formation, path, pitch, lead_speed, theta_lead, cost)
 
 
@@ -234,8 +264,9 @@ def trajectory(
     t_end: float = 300.0,
     dt: float = 1.0,
     clockwise: bool = True,
+    path: CompositePath | None = None,
 ) -> TrajectoryResult:
-    """Every handle's position and exact speed while the lead coils in at constant speed.
+    """Every handle's position and exact speed while the lead coils in at constant speed (or follows ``path``).
 
     Parameters
     ----------
@@ -251,6 +282,10 @@ def trajectory(
         Time grid (s): ``t_start, t_start + dt, …, t_end``; ``dt > 0``.
     clockwise : bool, default True
         Sense of coiling in (counter-clockwise gives the mirror image, y → −y).
+    path : CompositePath, optional
+        The lead's path instead of the spiral, ``s = 0`` where the lead is at t = 0 and
+        room for the formation behind it (a route: :func:`coilpath.paths.route_path` with
+        a lead-in); ``pitch``, ``theta_lead`` and ``clockwise`` are then checked but not used.
 
     Returns
     -------
@@ -271,7 +306,7 @@ def trajectory(
     >>> np.hypot(*tr.state.xy[:, 0].T).round(3).tolist(), tr.summary()["handles"]
     ([8.8, 8.288, 7.742], 224)
     """
-    plan = _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise)
+    plan = _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise, path)
     require(plan.cost)
     t = time_grid(t_start, t_end, dt)
     state = simulate(plan.path, plan.formation, t, lead_speed=plan.lead_speed)
