@@ -303,3 +303,26 @@ def test_the_shipped_airfield_exports_geojson_that_maps_back_onto_its_tables(tmp
     want = np.array([by_key[(p["properties"]["t_s"], p["properties"]["index"])] for p in pts])
     assert np.hypot(x - want[:, 0], y - want[:, 1]).max() < 1e-3 and np.abs(up).max() < 1e-3
     assert pts[0]["properties"]["time"] == "2026-05-01T08:00:00.000000Z"
+
+
+def test_missions_for_more_agents_than_files_allowed_are_refused_naming_the_field():
+    from coilpath.export import MAX_MISSION_FILES
+
+    export_cost(10, ["mission"], geodetic=True, n_points=MAX_MISSION_FILES)  # fine
+    with pytest.raises(InputError) as e:
+        export_cost(10, ["csv", "mission"], geodetic=True, n_points=MAX_MISSION_FILES + 1)
+    assert e.value.field == "outputs.export" and "one file each" in str(e.value)
+    sc = Scenario.model_validate(
+        {
+            "formation": {"bodies": [{"count": 20_000, "length": 0.9, "width": 0.25, "hole": 0.1}]},
+            "studies": {
+                "turnaround": {"t_start": 0.0, "t_end": 0.0},
+                **{k: {"enabled": False} for k in ("trajectory", "first_contact", "min_pitch", "max_speed")},
+            },
+            "outputs": {"export": ["mission"], "figures": False},
+            "geodetic": {"lat_deg": 1.0, "lon_deg": 2.0},
+        }
+    )
+    with pytest.raises(InputError) as e:  # refused by the pre-flight, before any study runs
+        preflight(sc)
+    assert e.value.field == "outputs.export" and "mission for 20,000" in str(e.value)

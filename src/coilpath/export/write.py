@@ -31,6 +31,7 @@ __all__ = [
     "COLUMNS",
     "FORMATS",
     "GEO_FORMATS",
+    "MAX_MISSION_FILES",
     "export_cost",
     "export_results",
     "read_results",
@@ -56,6 +57,8 @@ COLUMNS = (
     "curvature_per_m",
     "yaw_rate_ccw_rad_s",
 )
+#: Most handles or agents a mission export writes (one file each, per motion).
+MAX_MISSION_FILES = 10_000
 _FLOATS = ("x", "y", "heading", "speed", "accel", "curvature", "yaw_rate")
 
 # Cost per sample (one handle or agent at one time) of each format: bytes of memory at the peak
@@ -78,6 +81,7 @@ def export_cost(
     formats: Sequence[str],
     *,
     geodetic: bool,
+    n_points: int = 0,
     field: str = "outputs.export",
     geo_field: str = "geodetic",
 ) -> Cost:
@@ -91,6 +95,8 @@ def export_cost(
         Each one of :data:`FORMATS`.
     geodetic : bool
         Whether a geodetic origin is known (the formats of :data:`GEO_FORMATS` need one).
+    n_points : int, optional
+        Handles or agents of each motion: a mission is one file each, at most :data:`MAX_MISSION_FILES`.
     field, geo_field : str
         The names errors give the formats and the origin (scenario fields or flags).
 
@@ -102,7 +108,7 @@ def export_cost(
     Raises
     ------
     InputError
-        An unknown format, or a geographic one without an origin.
+        An unknown format, a geographic one without an origin, or missions for too many agents.
 
     Examples
     --------
@@ -127,6 +133,9 @@ def export_cost(
     if geo and not geodetic:
         need = "a geodetic origin (the scenario's [geodetic] lat_deg, lon_deg or --origin LAT,LON[,ALT])"
         raise InputError(geo_field, f"{need}: {', '.join(geo)} write geographic coordinates", None)
+    if "mission" in formats and n_points > MAX_MISSION_FILES:
+        allowed = f"mission: at most {MAX_MISSION_FILES:,} handles or agents (one file each); export csv or parquet"
+        raise InputError(field, allowed, f"mission for {n_points:,}")
     n = float(n_samples)
     per_bytes = _BASE[0] + max(_PER_SAMPLE[f][0] for f in formats)  # one format at a time
     per_s = _BASE[1] + sum(_PER_SAMPLE[f][1] for f in formats)
@@ -196,8 +205,10 @@ def write_exports(folder: Path, tables: Sequence[MotionTable], formats: Sequence
             elif f == "mission":
                 sub = folder / "mission" / tab.name
                 sub.mkdir(parents=True, exist_ok=True)
+                width = max(3, len(str(tab.n_points - 1)))  # names sort in agent order
                 for k in range(tab.n_points):
-                    (sub / f"{tab.kind}_{k:03d}.waypoints").write_text(mission_text(tab, frame, k), encoding="utf-8")
+                    text = mission_text(tab, frame, k)
+                    (sub / f"{tab.kind}_{k:0{width}d}.waypoints").write_text(text, encoding="utf-8")
 
 
 def write_run_exports(
@@ -290,7 +301,9 @@ def export_results(
         raise InputError("--out", "a folder other than RESULTS and outside it", str(out))
     frame = frame if frame is not None else run_frame
     n = sum(h.n_times * (h.n_points - (of == "agents")) for h in handles)
-    require(export_cost(n, formats, geodetic=frame is not None, field="--format", geo_field="--origin"))
+    most = max((h.n_points - (of == "agents") for h in handles), default=0)
+    cost = export_cost(n, formats, geodetic=frame is not None, n_points=most, field="--format", geo_field="--origin")
+    require(cost)
     tables = select(handles, of)
     with staged_output(target, command="export") as stage:
         write_exports(stage, tables, formats, frame)
