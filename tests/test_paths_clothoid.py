@@ -4,6 +4,7 @@ exact tangents and curvature, the vectorised family table against the segments' 
 import math
 
 import numpy as np
+import pyclothoids
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -53,7 +54,6 @@ def test_positions_equal_the_fresnel_closed_form(heading, kappa0, rate, length):
 )
 @settings(max_examples=60, deadline=None)
 def test_positions_equal_pyclothoids(heading, kappa0, rate, length):
-    pyclothoids = pytest.importorskip("pyclothoids")
     ref = pyclothoids.Clothoid.StandardParams(1.0, 2.0, heading, kappa0, rate, length)
     cl = Clothoid((1.0, 2.0), heading, kappa0, rate, length)
     u = np.linspace(0.0, length, 17)
