@@ -132,38 +132,62 @@ def check_polygon(field: str, points: ArrayLike) -> FloatArray:
     return p if area2 > 0 else p[::-1].copy()
 
 
+def _segment_gap2(ax, ay, dx, dy, qx, qy):
+    """Squared distance of point ``q`` to the segment ``a → a + d``."""
+    f = min(max(((qx - ax) * dx + (qy - ay) * dy) / (dx * dx + dy * dy), 0.0), 1.0)
+    gx, gy = qx - ax - f * dx, qy - ay - f * dy
+    return gx * gx + gy * gy
+
+
+def _first_bad_pair(p, step):
+    """The first pair of edges ``(i, j, kind)`` (``i < j``) that breaks simplicity, else ``(-1, -1, 0)``.
+
+    Non-adjacent edges may not even touch (kind 1: they cross or touch); adjacent ones may
+    not fold back onto each other (kind 2). Edges whose bounding boxes are apart are skipped.
+    """
+    n = p.shape[0]
+    for i in range(n):
+        ax, ay, dax, day = p[i, 0], p[i, 1], step[i, 0], step[i, 1]
+        for j in range(i + 1, n):
+            bx, by, dbx, dby = p[j, 0], p[j, 1], step[j, 0], step[j, 1]
+            adjacent = j == i + 1 or (i == 0 and j == n - 1)
+            if not adjacent and (
+                max(ax, ax + dax) < min(bx, bx + dbx)
+                or max(bx, bx + dbx) < min(ax, ax + dax)
+                or max(ay, ay + day) < min(by, by + dby)
+                or max(by, by + dby) < min(ay, ay + day)
+            ):
+                continue
+            # Orientation of each edge's endpoints against the other edge's line.
+            o1 = dax * (by - ay) - day * (bx - ax)
+            o2 = dax * (by + dby - ay) - day * (bx + dbx - ax)
+            if adjacent:
+                if o1 == 0.0 and o2 == 0.0 and dax * dbx + day * dby < 0.0:
+                    return i, j, 2
+                continue
+            o3 = dbx * (ay - by) - dby * (ax - bx)
+            o4 = dbx * (ay + day - by) - dby * (ax + dax - bx)
+            touch = min(
+                min(_segment_gap2(ax, ay, dax, day, bx, by), _segment_gap2(ax, ay, dax, day, bx + dbx, by + dby)),
+                min(_segment_gap2(bx, by, dbx, dby, ax, ay), _segment_gap2(bx, by, dbx, dby, ax + dax, ay + day)),
+            )
+            if (o1 * o2 < 0.0 and o3 * o4 < 0.0) or touch <= 0.0:
+                return i, j, 1
+    return -1, -1, 0
+
+
+# Compiled (numba): the check is quadratic in the vertices (2,000 vertices: 2 million pairs).
+_segment_gap2 = njit(cache=True)(_segment_gap2)
+_first_bad_pair_compiled = njit(cache=True)(_first_bad_pair)
+
+
 def _check_simple(field: str, p: FloatArray, step: FloatArray) -> None:
     """No two non-adjacent edges touch or cross, and adjacent edges do not fold back onto each other."""
     n = p.shape[0]
-    i, j = np.triu_indices(n, 1)
-    adjacent = (j == i + 1) | ((i == 0) & (j == n - 1))
-    a0, da, b0, db = p[i], step[i], p[j], step[j]
-    # Orientation of each edge's endpoints against the other edge's line.
-    o1 = _cross(da[:, 0], da[:, 1], b0[:, 0] - a0[:, 0], b0[:, 1] - a0[:, 1])
-    o2 = _cross(da[:, 0], da[:, 1], b0[:, 0] + db[:, 0] - a0[:, 0], b0[:, 1] + db[:, 1] - a0[:, 1])
-    o3 = _cross(db[:, 0], db[:, 1], a0[:, 0] - b0[:, 0], a0[:, 1] - b0[:, 1])
-    o4 = _cross(db[:, 0], db[:, 1], a0[:, 0] + da[:, 0] - b0[:, 0], a0[:, 1] + da[:, 1] - b0[:, 1])
-    # Non-adjacent edges may not even touch: the segments' distance must be positive.
-    dist = np.minimum(
-        np.minimum(_point_segment(b0, a0, da), _point_segment(b0 + db, a0, da)),
-        np.minimum(_point_segment(a0, b0, db), _point_segment(a0 + da, b0, db)),
-    )
-    bad = ~adjacent & (((o1 * o2 < 0) & (o3 * o4 < 0)) | (dist <= 0))
-    # Adjacent edges fold back when the next edge runs back along the previous one.
-    fold = adjacent & (o1 == 0) & (o2 == 0) & (np.einsum("ij,ij->i", da, db) < 0)
-    hit = np.flatnonzero(bad | fold)
-    if hit.size:
-        a, b = int(i[hit[0]]), int(j[hit[0]])
-        what = f"edges [{a}]-[{(a + 1) % n}] and [{b}]-[{(b + 1) % n}] {'cross' if bad[hit[0]] else 'fold back'}"
+    a, b, kind = _first_bad_pair_compiled(np.ascontiguousarray(p), np.ascontiguousarray(step))
+    if kind:
+        what = f"edges [{a}]-[{(a + 1) % n}] and [{b}]-[{(b + 1) % n}] {'cross' if kind == 1 else 'fold back'}"
         raise InputError(f"{field}[{a}]", f"a simple polygon ({what})", "a self-intersecting polygon")
-
-
-def _point_segment(q: FloatArray, a: FloatArray, d: FloatArray) -> FloatArray:
-    """Distance of points ``q`` to segments ``a → a + d`` (all broadcasting, last axis 2)."""
-    qa = q - a
-    dd = d[..., 0] ** 2 + d[..., 1] ** 2
-    s = np.clip((qa[..., 0] * d[..., 0] + qa[..., 1] * d[..., 1]) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    return np.hypot(qa[..., 0] - s * d[..., 0], qa[..., 1] - s * d[..., 1])
 
 
 @dataclass(frozen=True)
