@@ -35,6 +35,7 @@ def test_the_table_builds_the_kernels_space():
         ("circle = -1", "space.circle"),
         ("boundary = [[0, 0], [1, 0]]", "space.boundary"),
         ('motion = "spiral"', "space.motion"),
+        ("obstacles = [" + ", ".join(["[[0, 0], [1, 0], [0, 1]]"] * 1001) + "]", "space.obstacles"),
     ],
 )
 def test_problems_name_the_vertex(space, where):

@@ -32,11 +32,14 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..errors import InputError
 
-__all__ = ["SPACE_MOTIONS", "SpaceSpec"]
+__all__ = ["MAX_OBSTACLES", "SPACE_MOTIONS", "SpaceSpec"]
 
 #: The motions the space clearance can check: ``auto`` takes the route when the scenario
 #: has one, else the trajectory, else the turnaround.
 SPACE_MOTIONS = ("auto", "trajectory", "turnaround", "route")
+
+#: Most obstacles of a site (each is checked, and costs the kernel its edges at every body and time).
+MAX_OBSTACLES = 1000
 
 Vertex = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
 Polygon = Annotated[list[Vertex], Field(min_length=3)]
@@ -48,7 +51,9 @@ class SpaceSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
     boundary: Polygon | None = Field(None, description="a simple polygon [[x, y], ...] every body must stay inside (m)")
-    obstacles: list[Polygon] = Field(default_factory=list, description="polygons no body may touch (m)")
+    obstacles: list[Polygon] = Field(
+        default_factory=list, max_length=MAX_OBSTACLES, description="polygons no body may touch (m)"
+    )
     circle: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = Field(
         None, description="radius of a circular boundary about the origin (m), instead of a polygon"
     )
