@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.stats import chi2
 
 from coilpath import collision as C
+from coilpath.collision import _bound_kernel
 from coilpath.collision.bound import FAR_PROBABILITY, collision_probability_bound, far_reach
 from coilpath.collision.probability import mc_interval
 from coilpath.errors import InputError
@@ -168,3 +169,19 @@ def test_bound_rejects_bad_input():
         C.collision_probability_mc(xy, f, 0.01, margin=float("nan"))
     with pytest.raises(InputError, match="margin"):
         C.collision_probability_mc(xy, f, 0.01, margin=0.1, method="pointset")
+
+
+@pytest.mark.skipif(not _bound_kernel.AVAILABLE, reason="numba is not installed")
+def test_compiled_upper_sums_equal_the_numpy_ones(monkeypatch):
+    # Only the speed differs: the bound of the near-contact fold and of a stretch of the spiral, to rounding.
+    import coilpath.collision.bound as B
+
+    f, state = _chain(0.02, 0.04, 0.1)
+    near_f, near = _near_contact_state()
+    cases = [(state, f, 0.03), (near.at(slice(0, 125, 6)), near_f, 0.02), (near.at(slice(0, 125, 6)), near_f, 0.05)]
+    compiled = [collision_probability_bound(s, ff, sg).bound for s, ff, sg in cases]
+    monkeypatch.setattr(B, "_FORCE_NUMPY", True)
+    refs = [collision_probability_bound(s, ff, sg).bound for s, ff, sg in cases]
+    for got, ref in zip(compiled, refs, strict=True):
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0.0)
+    assert max(r.max() for r in refs) > 1e-3  # cases where the refined sums matter

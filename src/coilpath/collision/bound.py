@@ -25,6 +25,7 @@ from ..budget import Cost, require
 from ..formation import Formation
 from ..geometry import body_frames, sat_separation
 from ..kinematics import ChainState
+from . import _bound_kernel
 from .exact import FloatArray, IntArray, candidate_pairs, check_state
 from .probability import check_margin, check_sigma
 
@@ -59,6 +60,8 @@ _C4_EDGES = np.array([0.0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 40, 55, 
 _C4_P = np.diff(chdtr(4, _C4_EDGES))
 _C4_TAIL = float(chdtrc(4, _C4_EDGES[-1]))
 _ETA = 0.5  # (v − b z)² <= (1 + 1/η) v² + (1 + η) b² z²
+# Tests set this to compare the compiled upper sums with the numpy ones.
+_FORCE_NUMPY = False
 # Measured on the default turn (0.1 s steps, σ = 0.05 m), rounded up: per near pair, per body-time.
 _BOUND_SECONDS_PER_PAIR = 2e-5
 _BOUND_SECONDS_PER_BODY_TIME = 1e-6
@@ -250,8 +253,11 @@ def _upper_sum(g0, gamma, c, sigma, grid):
     ``{β z − κ z² <= R}`` with ``κ = k(1 + η) b²/β²`` and ``R = a + k s + k(1 + 1/η) v²/β²``:
     ``z <= z₁`` or ``z >= z₂`` (the roots), probability ``Φ(z₁) + Φ(−z₂)``, which grows
     with ``R``. Summed over cells of ``|v|`` and ``s`` at their upper edges, plus the
-    mass beyond the grid.
+    mass beyond the grid. Compiled (:mod:`coilpath.collision._bound_kernel`, the same sums
+    to rounding) where numba is installed.
     """
+    if _bound_kernel.AVAILABLE and not _FORCE_NUMPY:
+        return _bound_kernel.upper_sum(g0, gamma, c, sigma, _ETA, grid)
     v_edges, s_edges, v_p, s_p, tail = grid
     b2 = 2.0 * gamma * gamma
     beta2 = 1.0 + b2
