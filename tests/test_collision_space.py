@@ -149,6 +149,7 @@ def test_check_polygon_orders_and_opens():
         ([[0, 0], [1, 0]], "p", "3 to"),
         ([[0, 0], [1, 0], [2, 0]], "p[0]", "fold back"),
         ([[0, 0], [1, 0], [float("nan"), 1]], "p", "finite"),
+        ([[0, 0], [2e7, 0], [0, 1]], "p[1]", "within"),
     ],
 )
 def test_check_polygon_names_the_vertex(points, field, words):

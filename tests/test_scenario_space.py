@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from coilpath.collision import Space
+from coilpath.collision import Space, body_space_clearance
 from coilpath.scenario import Scenario, ScenarioError, parse_scenario
 from coilpath.scenario.space import SpaceSpec
 
@@ -43,3 +45,31 @@ def test_problems_name_the_vertex(space, where):
         _scenario(space)
     assert len(e.value.problems) == 1
     assert e.value.problems[0].startswith(f"s.toml: {where}: ")
+
+
+COORD = st.one_of(st.floats(-20, 20), st.sampled_from([0.0, -1e7, 1e7, 2e7, -1e308, 1e308, float("nan"), float("inf")]))
+POLYGON = st.lists(st.lists(COORD, min_size=1, max_size=3), min_size=0, max_size=8)
+
+
+def _toml(v) -> str:
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return {float("inf"): "inf", float("-inf"): "-inf"}.get(v, "nan" if v != v else repr(float(v)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.one_of(st.none(), POLYGON), st.lists(POLYGON, max_size=3), st.one_of(st.none(), COORD))
+def test_any_space_table_is_a_space_or_one_line_problems(boundary, obstacles, circle):
+    """Random tables: every problem is one line naming a space field; what validates gives finite clearances."""
+    lines = [f"obstacles = {_toml(obstacles)}"]
+    lines += [] if boundary is None else [f"boundary = {_toml(boundary)}"]
+    lines += [] if circle is None else [f"circle = {_toml(circle)}"]
+    try:
+        sc = _scenario("\n".join(lines))
+    except ScenarioError as e:
+        assert e.problems and all(p.startswith("s.toml: space.") and "\n" not in p for p in e.problems)
+        return
+    sp = sc.space.build()
+    rect = np.array([[1.0, 0.5], [-1.0, 0.5], [-1.0, -0.5], [1.0, -0.5]])
+    b, o = body_space_clearance(rect, sp)
+    assert (b is None or np.isfinite(b)) and np.isfinite(o).all()

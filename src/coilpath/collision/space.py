@@ -53,6 +53,7 @@ from ..checks import check_array, check_positive
 from ..errors import InputError
 
 __all__ = [
+    "MAX_COORDINATE",
     "MAX_POLYGON_VERTICES",
     "Space",
     "body_space_clearance",
@@ -67,6 +68,8 @@ FloatArray = NDArray[np.float64]
 
 #: Most vertices of one boundary or obstacle polygon (the simplicity check is quadratic in them).
 MAX_POLYGON_VERTICES = 2000
+#: Largest |x| or |y| of a vertex (m): 10,000 km keeps every product of the kernel far from overflow.
+MAX_COORDINATE = 1e7
 # Throughput of the compiled kernel with its bounding-box pruning, measured on the 2-core Xeon of
 # docs/performance.md at load 11-13: 88 / 35 / 24 ns per rectangle-edge at 4 / 40 / 400 edges
 # (66,000 random rectangles), 20-31 ns on the default trajectory against 47 / 400 edges; rounded up
@@ -91,7 +94,7 @@ def check_polygon(field: str, points: ArrayLike) -> FloatArray:
     points : array_like, shape (P, 2)
         Vertices (m) in order, either sense; the first may be repeated at the end
         (a closed ring). At least 3 distinct vertices, at most
-        :data:`MAX_POLYGON_VERTICES`.
+        :data:`MAX_POLYGON_VERTICES`, each within ±:data:`MAX_COORDINATE` m.
 
     Returns
     -------
@@ -118,6 +121,9 @@ def check_polygon(field: str, points: ArrayLike) -> FloatArray:
     if p.shape[0] >= 2 and np.array_equal(p[0], p[-1]):
         p = p[:-1]  # a closed ring
     n = p.shape[0]
+    far = np.flatnonzero((np.abs(p) > MAX_COORDINATE).any(axis=1))
+    if far.size:
+        raise InputError(f"{field}[{int(far[0])}]", f"a vertex within ±{MAX_COORDINATE:g} m", p[far[0]].tolist())
     if not 3 <= n <= MAX_POLYGON_VERTICES:
         raise InputError(field, f"3 to {MAX_POLYGON_VERTICES} distinct vertices [x, y] (m)", f"{n} vertices")
     step = np.roll(p, -1, axis=0) - p

@@ -41,7 +41,9 @@ SPACE_MOTIONS = ("auto", "trajectory", "turnaround", "route")
 #: Most obstacles of a site (each is checked, and costs the kernel its edges at every body and time).
 MAX_OBSTACLES = 1000
 
-Vertex = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
+#: A vertex's coordinate (m): within ±10,000 km (coilpath.collision.space.MAX_COORDINATE).
+Coordinate = Annotated[float, Field(ge=-1e7, le=1e7, allow_inf_nan=False)]
+Vertex = Annotated[list[Coordinate], Field(min_length=2, max_length=2)]
 Polygon = Annotated[list[Vertex], Field(min_length=3)]
 
 
