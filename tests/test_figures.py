@@ -95,3 +95,75 @@ def test_a_run_with_videos_states_their_cost_first_and_refuses_what_will_not_fit
     with limit(max_seconds=10.0), pytest.raises(BudgetError) as err:
         preflight(sc, formation, animate=True)
     assert err.value.field == "formation.bodies" and "5 videos of 150 frames × 223 bodies" in str(err.value)
+
+
+# draw_figures: a run's figures shared among this process and forked copies of it.
+
+
+def _tiny(label):
+    from coilpath.plot.base import new_figure
+
+    def make():
+        fig = new_figure((2.0, 1.5))
+        fig.add_subplot().plot([0, 1], [0, 1], label=label)
+        return fig
+
+    return make
+
+
+def test_forked_figures_are_the_same_files_as_drawn_here(tmp_path):
+    from coilpath import figures
+
+    jobs = [(f"f{k}", _tiny(str(k))) for k in range(5)]
+    figures.draw_figures(tmp_path / "one", jobs, ("png", "svg"), workers=1)
+    figures.draw_figures(tmp_path / "three", jobs, ("png", "svg"), workers=3)
+    names = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert names == sorted(f"f{k}.{x}" for k in range(5) for x in ("png", "svg"))
+    for n in names:
+        assert (tmp_path / "three" / n).read_bytes() == (tmp_path / "one" / n).read_bytes()
+
+
+def test_an_error_in_a_forked_figure_is_raised_here_once(tmp_path):
+    import os
+
+    from coilpath import figures
+
+    def bad():
+        raise InputError("speed", "finite values", "nan")
+
+    log = tmp_path / "exits.txt"
+
+    class Cleanup:  # a caller's context manager: a child must not run it (it leaves by os._exit)
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            with open(log, "a") as fh:
+                fh.write(f"{os.getpid()}\n")
+
+    jobs = [("ok0", _tiny("a")), ("bad", bad), ("ok1", _tiny("b")), ("ok2", _tiny("c"))]
+    with pytest.raises(InputError, match="speed") as err, Cleanup():
+        figures.draw_figures(tmp_path / "figs", jobs, ("png",), workers=2)
+    assert err.value.field == "speed"
+    assert log.read_text().split() == [str(os.getpid())]  # the caller's clean-up ran once, here
+
+
+def test_figures_are_drawn_here_while_other_threads_run(tmp_path, monkeypatch):
+    import os
+    import threading
+
+    from coilpath import figures
+
+    def no_fork():
+        raise AssertionError("forked with another thread running")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        figures.draw_figures(tmp_path, [("a", _tiny("a")), ("b", _tiny("b"))], ("png",), workers=2)
+    finally:
+        stop.set()
+        t.join()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png"]

@@ -7,21 +7,26 @@ no path is built or evaluated here.
 
 from __future__ import annotations
 
+import os
+import sys
+import threading
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import plot
-from .budget import Cost
-from .plot.agility import agility_figure
-from .plot.base import fmt_number as fmt
-from .plot.probability import probability_figure
-from .scenario import Scenario
+from .budget import Cost, machine_cores
+
+if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), the planner that imports this does not
+    from .scenario import Scenario
 
 __all__ = [
     "APPROACH_S",
     "VIDEO_FRAMES",
     "design_figures",
+    "draw_figures",
     "run_animation",
     "run_figures",
     "sweep_figures",
@@ -39,6 +44,8 @@ def design_figures(stage: Path, sc: Scenario, formation, res) -> None:
 
     Drawn from the design result only (the verified best carries the formation at its tightest moment).
     """
+    from . import plot
+
     fmts = tuple(sc.outputs.figure_formats)
     radius = res.settings["turn_radius_m"]
     ylabel = (
@@ -66,6 +73,8 @@ def design_figures(stage: Path, sc: Scenario, formation, res) -> None:
 
 def sweep_figures(stage: Path, sc: Scenario, res) -> None:
     """The heat map of a sweep result, when its ``[sweep]`` table asks for one."""
+    from . import plot
+
     if sc.sweep is not None and sc.sweep.heatmap is not None:
         plot.save_figure(plot.sweep_heatmap_figure(res), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
 
@@ -77,12 +86,24 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     is built or evaluated here. Besides the study figures, the paper's (docs/model.md,
     "The paper's figures"): ``paper_fig2_velocities``, ``paper_fig4_pointsets``,
     ``paper_fig5_turning_space``, ``paper_fig7_turn_situations``, ``paper_fig9_first_contact``.
+
+    An entry ``save(partial(plot.some_figure, ...), name)`` is drawn later, with the others, in
+    parallel (:func:`draw_figures`): ``partial`` binds its arguments now (a lambda would see the
+    loop's last values); ``save(figure, name)`` writes a figure drawn already, here.
     """
+    from . import plot
+    from .plot.agility import agility_figure
+    from .plot.probability import probability_figure
+
     out = stage / "figures"
     fmts = tuple(sc.outputs.figure_formats)
+    later: list[tuple[str, Callable]] = []
 
     def save(fig, name):
-        plot.save_figure(fig, out / name, fmts)
+        if callable(fig):
+            later.append((name, fig))
+        else:
+            plot.save_figure(fig, out / name, fmts)
 
     traj = results.get("trajectory")
     if traj is not None:
@@ -92,17 +113,17 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         path_xy = results["route_path_xy" if on_route else "trajectory_path_xy"]
         times = [float(st.t[i]) for i in idx]
         save(
-            plot.formation_figure(
-                st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
+            partial(
+                plot.formation_figure, st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
                 title="formation on the route" if on_route else "formation on the inward spiral",
             ),
             "formation",
         )  # fmt: skip
-        save(plot.speed_heatmap(st.t, st.speed, title="speed of every handle"), "speed_heatmap")
+        save(partial(plot.speed_heatmap, st.t, st.speed, title="speed of every handle"), "speed_heatmap")
         # Fig. 2: each handle's velocity, its speed along the path's tangent, at the same instants.
         save(
-            plot.formation_figure(
-                st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
+            partial(
+                plot.formation_figure, st.xy[idx], st.speed[idx], formation, path_xy=path_xy, times=times, ncols=2,
                 velocity=st.tangent[idx] * st.speed[idx, :, None], focus=12,
                 title="velocity of every handle along the front of the formation (paper Fig. 2)",
             ),
@@ -125,8 +146,8 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             rect = plot.body_polygons(fc.state.xy[0], formation)
             inset = {"rect_a": rect[i], "rect_b": rect[j], "labels": (f"body {i}", f"body {j}")}
         save(
-            plot.clearance_figure(
-                fc.scan_t, fc.scan_clearance, fc.time_s if fc.found else None, inset,
+            partial(
+                plot.clearance_figure, fc.scan_t, fc.scan_clearance, fc.time_s if fc.found else None, inset,
                 horizon=fc.scan_horizon_m, inset_bounds=(0.3, 0.4, 0.38, 0.42),
             ),
             "clearance",
@@ -134,18 +155,18 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         if fc.found:
             labels = (f"body {i}", f"body {j}")
             save(
-                plot.pointset_contact_figure(
-                    fc.contact_corners, fc.contact_points, fc.contact_points_inside, labels, fc.time_s,
-                    fc.pointset_density,
+                partial(
+                    plot.pointset_contact_figure, fc.contact_corners, fc.contact_points, fc.contact_points_inside,
+                    labels, fc.time_s, fc.pointset_density,
                 ),
                 "paper_fig4_pointsets",
             )  # fmt: skip
             title = f"the full formation at first contact, t = {fc.time_s:.3f} s:\n"
             title += f"bodies {i} and {j} touch (paper Fig. 9)"
             save(
-                plot.formation_figure(
-                    fc.state.xy[0], fc.state.speed[0], formation, path_xy=results.get("first_contact_path_xy"),
-                    highlight=(i, j), title=title,
+                partial(
+                    plot.formation_figure, fc.state.xy[0], fc.state.speed[0], formation,
+                    path_xy=results.get("first_contact_path_xy"), highlight=(i, j), title=title,
                 ),
                 "paper_fig9_first_contact",
             )  # fmt: skip
@@ -154,37 +175,55 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         n = mp.scan_pitch_m.size
         probes = (mp.probe_pitch_m[n:], mp.probe_margin_m[n:]) if mp.probe_pitch_m.size > n else None
         save(
-            plot.pitch_margin_figure(
-                mp.scan_pitch_m, mp.scan_margin_m, mp.pitch_m, horizon=mp.scan_horizon_m, probes=probes
+            partial(
+                plot.pitch_margin_figure,
+                mp.scan_pitch_m,
+                mp.scan_margin_m,
+                mp.pitch_m,
+                horizon=mp.scan_horizon_m,
+                probes=probes,
             ),
             "pitch_margin",
         )
     if "turnaround_polylines" in results:
-        save(plot.turnaround_figure(results["turnaround_polylines"]), "turnaround")
+        save(partial(plot.turnaround_figure, results["turnaround_polylines"]), "turnaround")
     tm = results.get("turn_motion")
     if tm is not None:
-        fig = _turn_situations(tm, results.get("turn_motion_path_xy"), sc.turn.radius, formation)
+        fig = partial(_turn_situations, tm, results.get("turn_motion_path_xy"), sc.turn.radius, formation)
         save(fig, "paper_fig7_turn_situations")
     sp = results.get("speed_profile")
     if sp is not None:  # the schedule, the binding agents' limit curves, the constant-speed answer
         sch = sp.schedule
-        fig = plot.speed_profile_figure(
-            sch.s, sch.v, sp.constant_speed_mps, limit_speed=sp.limit_speed, limit_agents=sp.limit_agents
+        fig = partial(
+            plot.speed_profile_figure,
+            sch.s,
+            sch.v,
+            sp.constant_speed_mps,
+            limit_speed=sp.limit_speed,
+            limit_agents=sp.limit_agents,
         )
         save(fig, "speed_profile")
     cp = results.get("collision_probability")
     if cp is not None:  # the bound over its window (log scale), the limit, the Monte Carlo at the peak
-        fig = probability_figure(
-            cp.t, cp.bound, cp.at_time_s, cp.mc_probability, cp.mc_ci95, p_max=cp.p_max, sigma_m=cp.sigma_m
+        fig = partial(
+            probability_figure,
+            cp.t,
+            cp.bound,
+            cp.at_time_s,
+            cp.mc_probability,
+            cp.mc_ci95,
+            p_max=cp.p_max,
+            sigma_m=cp.sigma_m,
         )
         save(fig, "collision_probability")
     spc = results.get("space_clearance")
     if spc is not None:  # the site under the formation at its first exit or tightest moment, the clearances
-        save(plot.space_clearance_figure(spc, formation, results.get("space_path_xy")), "space_clearance")
+        save(partial(plot.space_clearance_figure, spc, formation, results.get("space_path_xy")), "space_clearance")
     ag = results.get("agility")
     if ag is not None:  # every agent's peak along the chain, one panel per quantity, with the limits
         p = ag.peaks
-        fig = agility_figure(
+        fig = partial(
+            agility_figure,
             {k: q.value for k, q in p.items()},
             units={k: q.unit for k, q in p.items()},
             limits={k: q.limit for k, q in p.items()},
@@ -199,8 +238,14 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         turn = ms.turn
         phases = {"arc 1": 0.0, "arc 2": turn.s_join, "out-spiral": turn.length}
         save(
-            plot.speed_ratio_figure(
-                ms.profile_s, ms.profile_ratio, ms.at_time_s, ms.peak_ratio, ms.handle, phases=phases
+            partial(
+                plot.speed_ratio_figure,
+                ms.profile_s,
+                ms.profile_ratio,
+                ms.at_time_s,
+                ms.peak_ratio,
+                ms.handle,
+                phases=phases,
             ),
             "speed_ratio",
         )
@@ -212,12 +257,139 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
                 f"(handle {ms.handle}, t = {float(st.t[0]):.2f} s; paper Fig. 5)"
             )
             save(
-                plot.formation_figure(
-                    st.xy[0], st.speed[0], formation, path_xy=results.get("turn_motion_path_xy"),
+                partial(
+                    plot.formation_figure, st.xy[0], st.speed[0], formation, path_xy=results.get("turn_motion_path_xy"),
                     turn_radius=sc.turn.radius, focus=_inside(st.xy[0], sc.turn.radius), title=title,
                 ),
                 "paper_fig5_turning_space",
             )  # fmt: skip
+    draw_figures(out, later, fmts)
+
+
+def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str, ...], workers: int = 0) -> None:
+    """Draw every job ``(name, make)`` — ``make()`` returns a Figure — into ``out/<name>.<format>``.
+
+    The jobs are shared among this process and up to ``workers - 1`` forked copies of it
+    (``0``: one process per core), each taking the next job not yet taken, so a run's figures take
+    about as long as the largest share rather than their sum. One job after another in this process
+    instead where forking is not safe (not Linux, or other threads running: a Dask worker, a GUI) or
+    not worth it (one job, one core). The first error of a job is raised here, as if it had been drawn here.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from coilpath.plot.base import new_figure
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> draw_figures(out, [("a", lambda: new_figure((2.0, 1.5))), ("b", lambda: new_figure((2.0, 1.5)))], ("png",))
+    >>> sorted(p.name for p in out.iterdir())
+    ['a.png', 'b.png']
+    """
+    from . import plot
+
+    def draw(k: int) -> None:
+        name, make = jobs[k]
+        plot.save_figure(make(), out / name, formats)
+
+    n = min(len(jobs), workers or machine_cores())
+    if n <= 1 or not _may_fork():
+        for k in range(len(jobs)):
+            draw(k)
+        return
+    _draw_forked(draw, len(jobs), n)
+
+
+def _may_fork() -> bool:
+    """Whether to fork: on Linux, with no other thread (a fork copies only the calling one), not from a daemon."""
+    import multiprocessing
+
+    alone = threading.active_count() == 1
+    return sys.platform.startswith("linux") and alone and not multiprocessing.current_process().daemon
+
+
+def _draw_forked(draw: Callable[[int], None], n_jobs: int, n_procs: int) -> None:
+    """``draw(k)`` for every k < ``n_jobs`` over this process and ``n_procs - 1`` forked children.
+
+    The job numbers wait in a pipe; each process reads the next one (a read of 4 bytes from a pipe is
+    atomic, so no job is taken twice) until the pipe is empty. The children are multiprocessing's
+    "fork" processes: they never return into the caller's stack (no context manager of the caller
+    runs twice), and each sends its exception, if any, through its own pipe.
+    """
+    import multiprocessing
+
+    tokens_r, tokens_w = os.pipe()
+    os.write(tokens_w, b"".join(k.to_bytes(4, "little") for k in range(n_jobs)))  # ~100 B: fits the pipe
+    os.close(tokens_w)
+
+    def take_all() -> None:
+        while len(b := os.read(tokens_r, 4)) == 4:
+            draw(int.from_bytes(b, "little"))
+
+    children = []  # (process, read end of its error pipe)
+    try:
+        ctx = multiprocessing.get_context("fork")
+        for _ in range(n_procs - 1):
+            err_r, err_w = os.pipe()
+            child = ctx.Process(target=_child, args=(take_all, err_r, err_w), daemon=True)
+            child.start()
+            os.close(err_w)
+            children.append((child, err_r))
+        take_all()
+    except BaseException:
+        for child, _ in children:
+            child.terminate()
+        raise
+    finally:
+        os.close(tokens_r)
+        failure = None
+        for child, err_r in children:
+            with os.fdopen(err_r, "rb") as fh:
+                sent = fh.read()
+            child.join()
+            if failure is None and (sent or child.exitcode != 0):
+                failure = _sent_error(sent, child.exitcode)
+    if failure is not None:
+        raise failure
+
+
+def _child(take_all: Callable[[], None], err_r: int, err_w: int) -> None:
+    """A figure process: draw until no job is left; on an error, send it (:func:`_sent_error`) and exit 1."""
+    import pickle
+    import signal
+
+    os.close(err_r)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the parent's handlers are not this process's
+        signal.signal(sig, signal.SIG_DFL)
+    try:
+        take_all()
+    except BaseException as e:  # everything goes back to the parent
+        try:  # its class, arguments and attributes: rebuilt there without calling its __init__
+            sent = pickle.dumps((f"{type(e).__name__}: {e}", type(e), e.args, vars(e)))
+        except Exception:
+            sent = pickle.dumps((f"{type(e).__name__}: {e}", RuntimeError, (), {}))
+        os.write(err_w, sent)
+        sys.exit(1)  # quietly: the parent raises it
+    finally:
+        os.close(err_w)
+
+
+def _sent_error(sent: bytes, status: int) -> BaseException:
+    """The exception a figure process sent (:func:`_draw_forked`), or one telling how it ended.
+
+    It is rebuilt from its class, ``args`` and attributes, as it was raised there: an InputError
+    keeps its field (the CLI's one line), whatever its ``__init__`` takes.
+    """
+    import pickle
+
+    if not sent:
+        return RuntimeError(f"a figure process ended with status {status}")
+    text, cls, args, attributes = pickle.loads(sent)  # written by this module's own child
+    try:
+        e = cls.__new__(cls)
+        e.args = args
+        e.__dict__.update(attributes)
+    except Exception:  # an exception type that cannot be rebuilt so: its text
+        return RuntimeError(text)
+    return e
 
 
 #: The paper's four motion situations of the turn (its Fig. 7): the lead on each segment of the turn's path.
@@ -230,6 +402,8 @@ def _turn_situations(tm, path_xy, radius: float, formation):
     On the spirals, which the window may show for long, the middle of the last (in-spiral) or first
     (out-spiral) stretch as long as the two arcs together.
     """
+    from . import plot
+
     t, seg = tm.t, tm.state.segment[:, 0]
     arcs = t[(seg == 1) | (seg == 2)]
     span = float(arcs[-1] - arcs[0]) if arcs.size > 1 else 10.0
@@ -292,6 +466,9 @@ def run_animation(stage: Path, sc: Scenario, formation, results: dict) -> list[P
     stages put in ``results`` (the animation stage of :mod:`coilpath.runner`) and only where
     its study ran. Returns the files written.
     """
+    from . import plot
+    from .plot.base import fmt_number as fmt
+
     out = stage / "videos"
     geo = results.get("turnaround")
     radius = sc.turn.radius if geo is None else geo.turn_radius
