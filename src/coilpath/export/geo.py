@@ -94,7 +94,14 @@ class GeoFrame:
             raise InputError("epoch", "a date-time with a time zone (e.g. 2026-05-01T10:00:00Z)", self.epoch)
 
     def to_enu(self, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """East and north (m) of local points ``x``, ``y`` (m, any shape)."""
+        """East and north (m) of local points ``x``, ``y`` (m, any shape).
+
+        Examples
+        --------
+        >>> e, n = GeoFrame(0.0, 0.0, rotation_deg=30.0).to_enu(np.array([2.0]), np.array([0.0]))
+        >>> e.round(9).tolist(), n.round(9).tolist()  # x points 30° north of east
+        ([1.732050808], [1.0])
+        """
         c, s = math.cos(math.radians(self.rotation_deg)), math.sin(math.radians(self.rotation_deg))
         return x * c - y * s, x * s + y * c
 
@@ -116,7 +123,14 @@ class GeoFrame:
         return np.asarray(lat, dtype=float), np.asarray(lon, dtype=float), np.asarray(h, dtype=float)
 
     def to_local(self, lat: FloatArray, lon: FloatArray, h: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Local x, y and the height above the site's plane (m) of geodetic points (deg, deg, m)."""
+        """Local x, y and the height above the site's plane (m) of geodetic points (deg, deg, m).
+
+        Examples
+        --------
+        >>> f = GeoFrame(47.0, 8.0, 400.0)
+        >>> [float(v[0].round(9)) for v in f.to_local(np.array([47.0]), np.array([8.0]), np.array([400.0]))]
+        [0.0, 0.0, 0.0]
+        """
         import pymap3d
 
         e, n, up = pymap3d.geodetic2enu(lat, lon, h, self.lat_deg, self.lon_deg, self.alt_m)
@@ -125,7 +139,13 @@ class GeoFrame:
         return e * c + n * s, -e * s + n * c, np.asarray(up, dtype=float)
 
     def bearing_deg(self, heading: FloatArray) -> FloatArray:
-        """Headings (rad, counter-clockwise from local x) as degrees clockwise from north, in [0, 360)."""
+        """Headings (rad, counter-clockwise from local x) as degrees clockwise from north, in [0, 360).
+
+        Examples
+        --------
+        >>> GeoFrame(0.0, 0.0).bearing_deg(np.array([0.0, np.pi / 2, np.pi, -np.pi / 2])).tolist()
+        [90.0, 0.0, 270.0, 180.0]
+        """
         b = np.mod(90.0 - np.degrees(heading) - self.rotation_deg, 360.0)
         return np.where(b >= 360.0, 0.0, b) + 0.0  # mod can round up to 360; +0.0 drops -0
 
@@ -142,7 +162,13 @@ class GeoFrame:
         return [f"{s}Z" for s in np.datetime_as_string(base + us.astype("timedelta64[us]"), unit="us")]
 
     def origin(self) -> dict:
-        """The frame as the ``[geodetic]`` fields (for the files' metadata)."""
+        """The frame as the ``[geodetic]`` fields (for the files' metadata).
+
+        Examples
+        --------
+        >>> GeoFrame(47.0, 8.0).origin()["epoch"]
+        '2000-01-01T00:00:00+00:00'
+        """
         return {
             "lat_deg": self.lat_deg,
             "lon_deg": self.lon_deg,

@@ -143,7 +143,15 @@ def export_cost(
 
 
 def select(handles: Sequence[MotionTable], of: str) -> list[MotionTable]:
-    """The tables to write: the handles' as they are, or the agents' (:func:`agent_motion`)."""
+    """The tables to write: the handles' as they are, or the agents' (:func:`agent_motion`).
+
+    Examples
+    --------
+    >>> one = np.zeros((1, 2))
+    >>> h = MotionTable("m", "handle", ("front", "rear"), np.zeros(1), np.array([[1.0, 0.0]]), *(one,) * 6)
+    >>> [(t.kind, t.labels) for t in select([h], "agents")], select([h], "handles")[0] is h
+    ([('agent', ('front',))], True)
+    """
     if of not in ("agents", "handles"):
         raise InputError("export_of", "'agents' or 'handles'", of)
     return list(handles) if of == "handles" else [agent_motion(h) for h in handles]
@@ -186,6 +194,16 @@ def write_exports(folder: Path, tables: Sequence[MotionTable], formats: Sequence
         Checked by :func:`export_cost` first.
     frame : GeoFrame or None
         Needed by the formats of :data:`GEO_FORMATS`.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> one = np.ones((2, 1))
+    >>> tab = MotionTable("m", "agent", ("a",), np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), *(one,) * 6)
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> write_exports(folder, [tab], ["csv", "mission"], GeoFrame(47.0, 8.0))
+    >>> sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+    ['m.csv', 'mission/m/agent_000.waypoints']
     """
     for tab in tables:  # before any file: no format writes a NaN
         bad = [k for k in ("t", *_FLOATS) if not np.isfinite(getattr(tab, k)).all()]
@@ -224,6 +242,18 @@ def write_run_exports(
         The handle tables of the run's motions (:func:`~coilpath.export.motion.handle_motion`).
     formats, of, frame
         ``[outputs] export``, ``[outputs] export_of`` and the ``[geodetic]`` frame.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> tab = MotionTable("m", "handle", ("a", "b"), np.zeros(1), np.array([[1.0, 0.0]]), *(np.zeros((1, 2)),) * 6)
+    >>> tmp = pathlib.Path(tempfile.mkdtemp())
+    >>> with staged_output(tmp / "run", command="run") as stage:
+    ...     write_run_exports(stage, [tab], ["csv"], of="agents", frame=GeoFrame(47.0, 8.0))
+    {'motions': ['m'], 'of': 'agents', 'formats': ['csv'], 'store': 'export/motion.npz'}
+    >>> tables, frame = read_results(tmp / "run")  # what `coilpath export` reads back
+    >>> tables[0].labels, tables[0].x.tolist(), frame.lat_deg
+    (('a', 'b'), [[1.0, 0.0]], 47.0)
     """
     store = stage / MOTION_STORE
     store.parent.mkdir(parents=True, exist_ok=True)
@@ -239,6 +269,14 @@ def read_results(results: Path | str) -> tuple[list[MotionTable], GeoFrame | Non
     ------
     InputError
         Naming ``RESULTS``: not a folder coilpath wrote, or written without an export (no store).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> read_results(tempfile.mkdtemp())  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: RESULTS = '...' is out of range: allowed a results folder of `coilpath run` ...
     """
     folder = Path(results)
     shown = str(results)
