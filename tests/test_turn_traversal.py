@@ -146,3 +146,43 @@ def test_bad_inputs(turn, call, field):
     with pytest.raises(InputError) as err:
         call(turn_paths(turn, 20.0, 20.0))
     assert err.value.field == field
+
+
+def _long_chain(n_bodies):
+    from coilpath.formation import Body
+
+    return Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * (n_bodies - 1))
+
+
+@pytest.mark.parametrize("pitch", [1.7, 1.2])
+def test_the_forward_chains_scan_is_the_envelope_and_finds_the_same_peak(pitch, monkeypatch):
+    import importlib
+
+    tv = importlib.import_module("coilpath.turn.traversal")
+    f = _long_chain(400)
+    paths, s_a, s_b = tv.traversal(s_curve(pitch), f, 5.0)
+    assert tv._orbit_scan(paths, f, s_a, s_b, 0.25) is None  # below ORBIT_BODIES: the plain grid
+    monkeypatch.setattr(tv, "ORBIT_BODIES", 100)
+    grid, env = tv._orbit_scan(paths, f, s_a, s_b, 0.25)
+    # Lead positions over the whole window, about a step apart; at each, the envelope of the placed chain.
+    assert grid[0] == s_a and grid[-1] == s_b and np.all(np.diff(grid) > 0) and np.diff(grid).max() <= 0.25 + 1e-9
+    pick = np.linspace(0, grid.size - 1, 300).astype(int)
+    np.testing.assert_allclose(env[pick], tv._envelope(paths, f, grid[pick])[0], rtol=1e-11, atol=0)
+    # The same peak as the plain scan (its position to the bracketing tolerance of a flat maximum).
+    peak, at, handle = tv.peak_speed_ratio(paths, f, s_a, s_b)
+    monkeypatch.setattr(tv, "ORBIT_BODIES", 10**9)
+    ref_peak, ref_at, ref_handle = tv.peak_speed_ratio(paths, f, s_a, s_b)
+    assert handle == ref_handle and abs(peak - ref_peak) <= 1e-13 * ref_peak and abs(at - ref_at) <= 1e-6
+
+
+def test_the_forward_chains_scan_ends_on_the_placed_chain_past_the_tail(monkeypatch):
+    # A chain whose tail ends the window just past the exit: its last positions come from the plain grid.
+    import importlib
+
+    tv = importlib.import_module("coilpath.turn.traversal")
+    monkeypatch.setattr(tv, "ORBIT_BODIES", 100)
+    f = _long_chain(150)
+    paths, s_a, s_b = tv.traversal(s_curve(1.7), f, 12.0)
+    grid, env = tv._orbit_scan(paths, f, s_a, s_b, 0.25)
+    tail = grid > grid[-1] - 5.0
+    np.testing.assert_allclose(env[tail], tv._envelope(paths, f, grid[tail])[0], rtol=1e-11, atol=0)

@@ -27,6 +27,7 @@ __all__ = [
     "STALLED",
     "TOO_MANY_STEPS",
     "envelope_followers",
+    "orbits_ahead",
     "place_followers",
 ]
 
@@ -197,6 +198,85 @@ def _envelope(coef, q_start, q_end, seg0, q0, links, q_scale, n_links, env, arg,
     return fail
 
 
+def _ahead(coef, j, q, q_end, px, py, L, tol):
+    """The point ``L`` of chord *ahead* of ``(j, q)`` on segment ``j`` alone: ``(ok, q', x, y, dx, dy)``.
+
+    Bracketed by steps of ``L/4`` of arc forward (the chord grows with the arc on a spiral
+    arc shorter than half a turn), then the safeguarded Newton of :func:`_next` mirrored.
+    ``ok`` is False when the segment ends first.
+    """
+    lo = q
+    hi = q + _step_back(coef, j, q, L)
+    for _ in range(MAX_BRACKET_STEPS):
+        if hi >= q_end:
+            hi = q_end
+        x, y, _, _ = _frame(coef, j, hi)
+        if math.hypot(x - px, y - py) >= L:
+            break
+        if hi >= q_end:
+            return False, hi, x, y, 0.0, 0.0
+        lo = hi
+        hi = hi + _STEP_FRACTION * L / _speed(coef, j, hi)
+    r = hi
+    for _ in range(100):
+        x, y, dx, dy = _frame(coef, j, r)
+        ex, ey = x - px, y - py
+        d = math.sqrt(ex * ex + ey * ey)
+        if d >= L:
+            hi = r
+        else:
+            lo = r
+        den = ex * dx + ey * dy
+        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= nr <= hi):
+            nr = 0.5 * (lo + hi)
+        done = abs(nr - r) <= tol or d == L or hi - lo <= tol
+        r = nr
+        if done:
+            break
+    x, y, dx, dy = _frame(coef, j, r)
+    return True, r, x, y, dx, dy
+
+
+def _ratio(ax, ay, tax, tay, bx, by, tbx, tby):
+    """Speed of the rear handle ``b`` over the front one ``a`` of a rigid link, ``(T_a·u)/(T_b·u)``."""
+    ux, uy = ax - bx, ay - by
+    return (tax * ux + tay * uy) / (tbx * ux + tby * uy)
+
+
+def _orbits(coef, q_end, q_sigma, L, L_lead, n_steps, q_scale, lead_q, factor):
+    """Chains on one spiral segment ahead of a handle at each ``q_sigma`` (threads over the starts).
+
+    For start ``i`` and step ``m``: the handle at ``q_sigma[i]`` is handle ``m + 1`` of a chain
+    of links ``L`` whose lead link is ``L_lead``: ``lead_q[i, m]`` is the lead's parameter and
+    ``factor[i, m]`` the speed of that handle over the lead's. NaN where the segment ends.
+    """
+    tol = 1e-13 * q_scale
+    for i in prange(q_sigma.shape[0]):
+        q = q_sigma[i]
+        x, y, dx, dy = _frame(coef, 0, q)
+        norm = math.sqrt(dx * dx + dy * dy)
+        tx, ty = dx / norm, dy / norm
+        inner = 1.0  # speed of the handle at q_sigma over handle 1's
+        for m in range(n_steps):
+            lead_q[i, m] = np.nan
+            factor[i, m] = np.nan
+        for m in range(n_steps):
+            ok, ql, lx, ly, ldx, ldy = _ahead(coef, 0, q, q_end, x, y, L_lead, tol)
+            if not ok:
+                break
+            norm = math.sqrt(ldx * ldx + ldy * ldy)
+            lead_q[i, m] = ql
+            factor[i, m] = inner * _ratio(lx, ly, ldx / norm, ldy / norm, x, y, tx, ty)
+            ok, q2, x2, y2, dx2, dy2 = _ahead(coef, 0, q, q_end, x, y, L, tol)
+            if not ok:
+                break
+            norm = math.sqrt(dx2 * dx2 + dy2 * dy2)
+            nx, ny = dx2 / norm, dy2 / norm
+            inner = inner * _ratio(x2, y2, nx, ny, x, y, tx, ty)
+            q, x, y, tx, ty = q2, x2, y2, nx, ny
+
+
 def _place_blocks(coef, q_start, q_end, seg0, q0, links, q_scale, seg, qq, xx, yy, why, n_blocks):
     """:func:`_place` on ``n_blocks`` blocks of times at once (numba ``prange``): the same failures."""
     T = seg0.shape[0]
@@ -217,6 +297,9 @@ if AVAILABLE:
     _next = njit(cache=True, inline="always")(_next)
     _place = njit(cache=True)(_place)
     _envelope = njit(cache=True, parallel=True)(_envelope)
+    _ahead = njit(cache=True, inline="always")(_ahead)
+    _ratio = njit(cache=True, inline="always")(_ratio)
+    _orbits = njit(cache=True, parallel=True)(_orbits)
     _place_blocks = njit(cache=True, parallel=True)(_place_blocks)
 
 
@@ -311,3 +394,23 @@ def envelope_followers(path, seg0, q0, links, n_links):
         why,
     )
     return env, arg, fail, why
+
+
+def orbits_ahead(segment_path, q_sigma, L, L_lead, n_steps):
+    """Chains ahead of handles at ``q_sigma`` on a one-segment polar path; see :func:`_orbits`.
+
+    Returns
+    -------
+    lead_q, factor : ndarray, shape (len(q_sigma), n_steps)
+        The lead's native parameter and the speed of the handle at ``q_sigma[i]`` (handle
+        ``m + 1``) over the lead's; NaN beyond the segment's end.
+    """
+    table = segment_path.table
+    q_sigma = np.ascontiguousarray(q_sigma, dtype=np.float64)
+    lead_q = np.empty((q_sigma.size, n_steps))
+    factor = np.empty((q_sigma.size, n_steps))
+    _orbits(
+        np.ascontiguousarray(table.coef, dtype=np.float64), float(table.q_end[0]), q_sigma, float(L),
+        float(L_lead), int(n_steps), float(table.q_scale), lead_q, factor,
+    )  # fmt: skip
+    return lead_q, factor

@@ -24,10 +24,12 @@ from .formation import Formation
 from .kinematics import PLACEMENT_SECONDS_PER_HANDLE_STEP, check_resolution, format_count, place_chain
 from .paths import CompositePath
 
-__all__ = ["speed_envelope"]
+__all__ = ["ORBITS_AVAILABLE", "chains_ahead", "speed_envelope"]
 
 # Tests set this to compare the compiled envelope with the placed chain's.
 _FORCE_NUMPY = False
+#: :func:`chains_ahead` can run (it exists only compiled).
+ORBITS_AVAILABLE = _kernel.AVAILABLE
 
 
 def speed_envelope(
@@ -104,3 +106,61 @@ def _placed(path: CompositePath, formation: Formation, s_lead: np.ndarray, n: np
     r = place_chain(path, formation if top >= formation.n_bodies else formation.sub(0, top), s_lead).speed
     r = np.where(np.arange(r.shape[1])[None, :] <= n[:, None], r, -np.inf)
     return r.max(axis=1), r.argmax(axis=1).astype(np.intp)
+
+
+def chains_ahead(
+    segment: CompositePath, s_handle: ArrayLike, link: float, lead_link: float, n_steps: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Chains of equal links ahead of a handle on one spiral: where the lead is, and how slow it is.
+
+    A chain whose handle ``m + 1`` is at ``s_handle[i]`` and whose links ahead of it are
+    ``link`` long, but for the lead's own ``lead_link``: the lead's arc position and the
+    speed ratio of that handle to the lead, for ``m = 0 … n_steps − 1``, by placing
+    handles *forward* from ``s_handle`` (one step per ``m``). On an out-spiral, where
+    every link is faster at its rear (Vogt), that handle is the fastest of the chain
+    ahead of it. Compiled only (:data:`ORBITS_AVAILABLE`).
+
+    Parameters
+    ----------
+    segment : CompositePath
+        One polar segment (e.g. a turn path's out-spiral alone).
+    s_handle : array_like, shape (M,)
+        Arc positions of the handle (m).
+    link, lead_link : float
+        Link lengths (m), > 0.
+    n_steps : int
+        Chain lengths ``m + 1 = 1 … n_steps`` handles ahead.
+
+    Returns
+    -------
+    lead_s, ratio : ndarray, shape (M, n_steps)
+        The lead's arc position (m) and ``v_handle / v_lead``; NaN beyond the segment's end.
+
+    Examples
+    --------
+    On a circle of radius 5 m every handle moves at the lead's speed, and a chord ``c``
+    spans ``10·asin(c/10)`` m of arc (3.046927 m for the 3 m lead link, then 2.013579 m more):
+
+    >>> from coilpath.paths import CircularArc
+    >>> circle = CompositePath([CircularArc((0.0, 0.0), 5.0, 0.0, 6.0)])
+    >>> lead_s, ratio = chains_ahead(circle, [0.0], 2.0, 3.0, 2)
+    >>> lead_s.round(6).tolist(), ratio.round(12).tolist()
+    ([[3.046927, 5.060506]], [[1.0, 1.0]])
+    """
+    if not isinstance(segment, CompositePath) or len(segment.segments) != 1 or not segment.table.polar:
+        raise InputError("segment", "a CompositePath of one polar segment", segment)
+    if not ORBITS_AVAILABLE:  # pragma: no cover - numba is a dependency
+        raise InputError("segment", "a machine with numba (the forward chains are compiled only)", segment)
+    s = np.atleast_1d(check_array("s_handle", s_handle, ndim=(0, 1)))
+    if s.size and not ((s >= segment.s_min) & (s <= segment.s_max)).all():
+        raise InputError("s_handle", f"arc positions on the segment, [{segment.s_min:g}, {segment.s_max:g}] m", s)
+    steps = int(n_steps)
+    what = f"{format_count(s.size)} chains of {format_count(steps)} handles ahead"
+    work = 2.0 * PLACEMENT_SECONDS_PER_HANDLE_STEP * s.size * steps  # two forward steps per handle
+    require(Cost(bytes=16.0 * s.size * steps, seconds=work, what=what, field="n_steps"))
+    _, q = segment.locate(s)
+    lead_q, ratio = _kernel.orbits_ahead(segment, q, link, lead_link, steps)
+    done = np.isfinite(lead_q)
+    lead_s = np.full(lead_q.shape, np.nan)
+    lead_s[done] = segment.arc_length(np.zeros(int(done.sum()), dtype=np.intp), lead_q[done])
+    return lead_s, ratio
