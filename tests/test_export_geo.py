@@ -207,3 +207,9 @@ def test_no_format_writes_a_nan(tmp_path):
     with pytest.raises(CoilpathError, match="curvature are not finite"):
         write_exports(tmp_path / "x", [tab], FORMATS, GeoFrame(0.0, 0.0))
     assert not (tmp_path / "x").exists()
+
+
+def test_a_single_instant_has_points_and_no_one_position_linestring():
+    doc = json.loads(geojson_text(_table(3, 1), GeoFrame(47.0, 8.0)))
+    FeatureCollection.model_validate(doc)
+    assert [f["geometry"]["type"] for f in doc["features"]] == ["Point"] * 3

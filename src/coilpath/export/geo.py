@@ -191,8 +191,8 @@ def _coordinates(tab: MotionTable, frame: GeoFrame) -> list[list[tuple[float, fl
 
 
 def geojson_text(tab: MotionTable, frame: GeoFrame) -> str:
-    """An RFC 7946 FeatureCollection of one motion, as compact JSON text: a LineString per handle or agent,
-    then a Point per sample.
+    """An RFC 7946 FeatureCollection of one motion, as compact JSON text: a LineString per handle or agent
+    (when there are two times or more), then a Point per sample.
 
     Coordinates are ``[longitude, latitude, height]`` (deg, deg, m above the WGS84 ellipsoid).
     Properties (docs/exports.md): on each LineString ``motion, kind, index, label, t_start_s,
@@ -230,10 +230,11 @@ def geojson_text(tab: MotionTable, frame: GeoFrame) -> str:
     for k, label in enumerate(tab.labels):
         who = f'"motion":{json.dumps(tab.name)},"kind":"{tab.kind}","index":{k},"label":{json.dumps(label)}'
         xyz = [f"[{a!r},{b!r},{c!r}]" for a, b, c in coords[k]]
-        lines.append(
-            f'{{"type":"Feature","geometry":{{"type":"LineString","coordinates":[{",".join(xyz)}]}},'
-            f'"properties":{{{who},{span}}}}}'
-        )
+        if len(xyz) >= 2:  # RFC 7946 §3.1.4: a LineString has two or more positions
+            lines.append(
+                f'{{"type":"Feature","geometry":{{"type":"LineString","coordinates":[{",".join(xyz)}]}},'
+                f'"properties":{{{who},{span}}}}}'
+            )
         head = '{"type":"Feature","geometry":{"type":"Point","coordinates":'
         for i, (ti, when, p) in enumerate(zip(t, times, xyz, strict=True)):
             rest = ",".join(f"{key}{v[k][i]!r}" for key, v in zip(keys, values, strict=True))
