@@ -68,3 +68,40 @@ def test_link_counts_are_checked(n_links):
     s = np.zeros(2)
     with pytest.raises(InputError, match="n_links"):
         speed_envelope(PATHS.path, F, s, np.array(n_links))
+
+
+def test_chains_ahead_follow_the_placement_backwards():
+    from coilpath.ratios import chains_ahead
+
+    out = PATHS.outward
+    s0 = out.s_min + 3.0
+    lead_s, ratio = chains_ahead(out, [s0], 2.2 - 0.55, 3.41 - 0.55, 40)
+    # Placing each of those chains from its lead puts handle m + 1 back at s0, at that speed ratio.
+    for m in (0, 1, 17, 39):
+        f = Formation([Body(3.41, 0.3, 0.275)] + [Body(2.2, 0.3, 0.275)] * m)
+        st = place_chain(out, f, [lead_s[0, m]])
+        assert abs(st.s[0, -1] - s0) < 1e-9
+        assert abs(st.speed[0, -1] - ratio[0, m]) < 1e-12
+    assert np.all(np.diff(ratio[0]) >= -1e-15)  # on an out-spiral the handle at s0 gains on the lead with every link
+
+
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        ((PATHS.path, [0.0], 1.0, 1.0, 3), "segment"),
+        ((PATHS.outward, [PATHS.outward.s_min - 1.0], 1.0, 1.0, 3), "s_handle"),
+    ],
+)
+def test_chains_ahead_bad_input(args, field):
+    from coilpath.ratios import chains_ahead
+
+    with pytest.raises(InputError, match=field):
+        chains_ahead(*args)
+
+
+def test_chains_ahead_end_at_the_segment_end():
+    from coilpath.ratios import chains_ahead
+
+    out = PATHS.outward
+    lead_s, ratio = chains_ahead(out, [out.s_max - 5.0], 1.65, 2.86, 4)
+    assert np.isfinite(lead_s[0, :2]).all() and np.isnan(lead_s[0, 3]) and np.isnan(ratio[0, 3])
