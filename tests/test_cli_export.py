@@ -326,3 +326,13 @@ def test_missions_for_more_agents_than_files_allowed_are_refused_naming_the_fiel
     with pytest.raises(InputError) as e:  # refused by the pre-flight, before any study runs
         preflight(sc)
     assert e.value.field == "outputs.export" and "mission for 20,000" in str(e.value)
+
+
+def test_a_store_whose_origin_was_edited_is_refused(tmp_path, capsys):
+    from coilpath.export import MOTION_STORE, write_motion_store
+
+    with staged_output(tmp_path / "r", command="run") as stage:  # listed in the manifest, but its origin is bad
+        (stage / "export").mkdir()
+        write_motion_store(stage / MOTION_STORE, [], {"geodetic": {"lat_deg": 1.0, "epoch": "noon"}})
+    assert main(["export", str(tmp_path / "r"), "-f", "csv", "-o", str(tmp_path / "o")]) == 2
+    _one_line_error(capsys, "as coilpath wrote it")

@@ -296,7 +296,10 @@ def read_results(results: Path | str) -> tuple[list[MotionTable], GeoFrame | Non
         return tables, None
     import datetime as dt
 
-    return tables, GeoFrame(**{**g, "epoch": dt.datetime.fromisoformat(g["epoch"])})
+    try:
+        return tables, GeoFrame(**{**g, "epoch": dt.datetime.fromisoformat(g["epoch"])})
+    except (TypeError, KeyError, ValueError, InputError):  # a store edited to the same size
+        raise InputError("RESULTS", f"a results folder whose {MOTION_STORE} is as coilpath wrote it", shown) from None
 
 
 def export_results(
