@@ -11,6 +11,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from coilpath.budget import BudgetError, limit
 from coilpath.cli import main
@@ -288,6 +290,7 @@ def test_the_shipped_airfield_exports_geojson_that_maps_back_onto_its_tables(tmp
     site = Path(__file__).resolve().parents[1] / "scenarios" / "airfield.toml"
     text = re.sub(r"(?m)^t_end = .*$", "t_end = 8.0", site.read_text(encoding="utf-8"))
     text += '\n[outputs]\nfigures = false\nviewer = false\nexport = ["csv", "geojson"]\nexport_of = "handles"\n'
+    text += "[studies.first_contact]\nenabled = false\n[studies.max_speed]\nenabled = false\n"  # not what is tested
     (tmp_path / "a.toml").write_text(text, encoding="utf-8")
     assert main(["run", str(tmp_path / "a.toml"), "--out", str(tmp_path / "r"), "-q"]) == 0
     doc = json.loads((tmp_path / "r" / "export" / "trajectory.geojson").read_text(encoding="utf-8"))
@@ -336,3 +339,53 @@ def test_a_store_whose_origin_was_edited_is_refused(tmp_path, capsys):
         write_motion_store(stage / MOTION_STORE, [], {"geodetic": {"lat_deg": 1.0, "epoch": "noon"}})
     assert main(["export", str(tmp_path / "r"), "-f", "csv", "-o", str(tmp_path / "o")]) == 2
     _one_line_error(capsys, "as coilpath wrote it")
+
+
+VALUES = [
+    "0",
+    "-0",
+    "47.3,8.5",
+    "47.3,8.5,400",
+    "91,0",
+    "0,181",
+    "1,2,3,4",
+    ",",
+    "nan,0",
+    "inf",
+    "1e308",
+    "-1e308",
+    "abc",
+    "",
+    "2026-05-01T10:00:00Z",
+    "2026-05-01",
+    "30",
+    "-359.9",
+    "360",
+    "1,5",
+]
+
+
+@settings(max_examples=40, deadline=None, database=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    flags=st.lists(st.sampled_from(["--origin", "--rotation", "--epoch", "--format"]), min_size=1, max_size=3),
+    values=st.lists(st.sampled_from(VALUES) | st.floats().map(repr), min_size=3, max_size=3),
+    fmt=st.sampled_from([*FORMATS, "shp", ""]),
+)
+def test_fuzzed_export_flags_exit_0_or_one_line_and_2(run, capsys, flags, values, fmt):
+    out = run / "fuzz"
+    args = ["export", str(run / "results"), "-f", fmt, "-o", str(out), "-q"]
+    for flag, value in zip(flags, values, strict=False):
+        args += [flag, value]
+    before = sorted((p.relative_to(out).as_posix(), p.stat().st_size) for p in out.rglob("*")) if out.exists() else None
+    rc = main(args)
+    err = capsys.readouterr().err
+    if rc != 0:  # a refused export leaves the earlier one as it was
+        after = (
+            sorted((p.relative_to(out).as_posix(), p.stat().st_size) for p in out.rglob("*")) if out.exists() else None
+        )
+        assert after == before
+    if rc == 0:
+        assert err == "" and (out / MANIFEST).is_file()
+    else:
+        assert rc == 2 and err.count("\n") == 1 and err.startswith("coilpath: error: "), (args, err)
+        assert "Traceback" not in err
