@@ -332,10 +332,44 @@ def _baseline_design(turn: Turnaround) -> Design:
     return s_curve_design(turn.pitch, turn.turn_radius, turn.ratio, turn.entry_radius)
 
 
-@functools.lru_cache(maxsize=8)
+# Exact evaluations of S-curve baselines, by (turn, formation, constraints, scan_step): each a pure
+# function of its key, so memoised (at most _N_BASELINES, the oldest dropped first).
+_BASELINES: dict = {}
+_N_BASELINES = 8
+
+
+def _remember(key, value: DesignEvaluation) -> DesignEvaluation:
+    if len(_BASELINES) >= _N_BASELINES:
+        del _BASELINES[next(iter(_BASELINES))]
+    _BASELINES[key] = value
+    return value
+
+
 def _verified_baseline(turn, formation, constraints, scan_step) -> DesignEvaluation:
     """Exact evaluation of the S-curve baseline (memoised: a pure function of its arguments)."""
-    return verify_design(_baseline_design(turn), formation, constraints, scan_step=scan_step)
+    key = (turn, formation, constraints, scan_step)
+    if key not in _BASELINES:
+        _remember(key, verify_design(_baseline_design(turn), formation, constraints, scan_step=scan_step))
+    return _BASELINES[key]
+
+
+def _verify_all(designs, turn, formation, constraints, scan_step, map_fn):
+    """The exact verification of ``designs`` and of the S-curve baseline; through ``map_fn`` when given.
+
+    One task per design (each a pure function of its arguments, so the result is the same
+    whichever worker computes it); the baseline joins them unless it is memoised already.
+    """
+    if map_fn is None:
+        verified = [verify_design(d, formation, constraints, scan_step=scan_step) for d in designs]
+        return verified, _verified_baseline(turn, formation, constraints, scan_step)
+    key = (turn, formation, constraints, scan_step)
+    known = _BASELINES.get(key)
+    todo = list(designs) if known is not None else [*designs, _baseline_design(turn)]
+    verify = functools.partial(verify_design, formation=formation, constraints=constraints, scan_step=scan_step)
+    out = list(map_fn(verify, todo))
+    if known is not None:
+        return out, known
+    return out[:-1], _remember(key, out[-1])
 
 
 # Measured on the 2-core machine of docs/performance.md (2026-12-15, the 223-body echelon,
@@ -578,10 +612,8 @@ def _run(
         if len(cands) >= n_verify:
             break
     limits = ctx.limits
-    verified = [
-        verify_design(decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius), formation, limits, scan_step=scan_step)
-        for c in cands
-    ]
+    designs = [decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius) for c in cands]
+    verified, baseline = _verify_all(designs, ctx.turn, formation, limits, scan_step, map_fn)
     feasible = [v for v in verified if v.feasible]
     if feasible:
         if objective == "speed":
@@ -590,7 +622,6 @@ def _run(
             best = min(feasible, key=lambda v: v.length)
     else:
         best = verified[0]
-    baseline = _verified_baseline(ctx.turn, formation, limits, scan_step)
     if objective == "pareto":
         dom = [v for v in feasible if _dominates(v, baseline)]
         if dom:
