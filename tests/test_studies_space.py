@@ -170,3 +170,23 @@ def test_exit_time_on_a_straight_line_is_the_closed_form(v, wall, heading, dt):
         assert r.exit_time_s is None and r.feasible
     else:
         assert r.exit_time_s == pytest.approx(want, abs=1e-6) and r.exit_body == 0
+
+
+def test_a_touch_between_two_samples_is_found_by_the_speed_bound():
+    """One 1.2 m body at 1 m/s passes under a spike of the wall in 1.2 s, between samples 3 s apart."""
+    f = Formation.uniform(1, 1.2, 0.4, 0.1)
+    path = CompositePath([LineSegment((-20.0, 0.0), (40.0, 0.0))], s_start=-20.0)
+    # The wall y = 0.6 with a spike down to (10, 0.15): its left flank meets the body's top edge
+    # y = 0.2 at x = 9.9 + 0.1 · 0.4 / 0.45, which the front corner (0.1 m ahead of the handle) reaches at:
+    want = 9.9 + 0.1 * 0.4 / 0.45 - 0.1
+    site = make_space(boundary=[[-10, -2], [30, -2], [30, 0.6], [10.1, 0.6], [10, 0.15], [9.9, 0.6], [-10, 0.6]])
+    t = np.arange(0.0, 20.0, 3.0)  # 9 and 12 s: the body is clear at both
+    r = space_clearance(f, site, path, t)
+    assert r.boundary[3] > 0 and r.boundary[4] > 0
+    assert r.exit_time_s == pytest.approx(want, abs=1e-6)
+    # An earlier touch could only be missed if it went less than ~1e-5 m deep (the zoom's last level).
+    assert 0 < r.missed_depth_m < 2.0 * 3.0 / 8**6
+    # A long clear motion at a coarse step is proven clear, not just sampled clear.
+    wide = space_clearance(f, make_space(circle=100.0), path, np.arange(0.0, 20.0, 3.0))
+    assert wide.feasible and wide.missed_depth_m == 0.0
+    assert wide.speed_bound_mps == pytest.approx(1.25 * (1 + (0.2 + 0.4) / 1.0))

@@ -38,12 +38,25 @@ from ..geometry import body_corners
 from ..kinematics import ChainState, check_count, placement_cost, simulate
 from ..paths import CompositePath
 
-__all__ = ["REFINE_TOL_S", "SpaceClearanceResult", "space_clearance", "space_clearance_cost"]
+__all__ = [
+    "REFINE_TOL_S",
+    "SpaceClearanceResult",
+    "point_speed_bound",
+    "space_clearance",
+    "space_clearance_cost",
+    "zoom_budget",
+]
 
 #: Width of the final bracket of an exit or contact time (s).
 REFINE_TOL_S = 1e-7
 #: Most bisection steps of one refinement (a bracket of 1e9 s halves to 1e-7 s in 54).
 _MAX_BISECT = 80
+#: Sub-steps per zoomed interval, zoom levels, and the extra samples of the zoom per event (exit,
+#: contact): as many as the grid has, at least 100, at most 1,000 (so the zoom at most doubles the work).
+_ZOOM, _LEVELS, _ZOOM_MIN, _ZOOM_MAX = 8, 6, 100, 1000
+#: Safety factor on the sampled speeds in the speed bound of a body's points (the speeds between
+#: samples are not sampled; like the first-contact scan's rate, an assumption, docs/model.md).
+_SPEED_MARGIN = 1.25
 #: Body-times × (edges + 1) per batch of the per-time minima (bounded memory).
 _BATCH = 1 << 18
 # The corners, the circle's clearance and the minima per body and time besides the polygon kernel:
@@ -80,6 +93,14 @@ class SpaceClearanceResult:
         smallest clearance.
     at_xy, at_speed : ndarray, shapes (H, 2) and (H,)
         Every handle's position (m) and speed (m/s) at ``at_time_s``.
+    missed_depth_m : float
+        An exit or contact earlier than the ones reported (or one at all where none is) can
+        only have been missed if it goes less deep than this (m): between samples the smallest
+        clearance falls at most ``speed_bound_mps`` per second, and the grid is zoomed where
+        that leaves room for a touch (:func:`point_speed_bound`); 0 when every interval is
+        proven clear.
+    speed_bound_mps : float
+        That bound on the speed of any body point (m/s).
     """
 
     space: Space
@@ -97,6 +118,8 @@ class SpaceClearanceResult:
     at_time_s: float
     at_xy: np.ndarray = field(repr=False)
     at_speed: np.ndarray = field(repr=False)
+    missed_depth_m: float = 0.0
+    speed_bound_mps: float = math.nan
 
     @property
     def feasible(self) -> bool:
@@ -148,6 +171,8 @@ class SpaceClearanceResult:
                 "at_start": self.contact_at_start,
             },
             "feasible": self.feasible,
+            "missed_depth_m": self.missed_depth_m,
+            "speed_bound_mps": self.speed_bound_mps,
         }
 
     def rows(self) -> list[dict]:
@@ -164,13 +189,25 @@ class SpaceClearanceResult:
         return out
 
 
+def zoom_budget(n_times: float) -> int:
+    """The extra samples the zoom of one event may take on a grid of ``n_times`` times.
+
+    Examples
+    --------
+    >>> zoom_budget(10), zoom_budget(301), zoom_budget(1e6)
+    (100, 301, 1000)
+    """
+    return int(min(_ZOOM_MAX, max(_ZOOM_MIN, n_times)))
+
+
 def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, simulated: bool = True) -> Cost:
     """What :func:`space_clearance` over ``n_times`` times would cost, without doing it.
 
     The kernel over every body, time and edge
     (:func:`coilpath.collision.space.polygon_clearance_cost`), the placement of the
-    formation at every time when the study simulates it (``simulated``), and two
-    refinements of :data:`_MAX_BISECT` single-time placements. ``field`` is
+    formation at every time when the study simulates it (``simulated``), the zoom's samples
+    of one event (:func:`zoom_budget`: placed and cleared) and two refinements of
+    :data:`_MAX_BISECT` single-time placements. ``field`` is
     ``formation`` when bodies outnumber times, else ``t``.
 
     Examples
@@ -179,7 +216,7 @@ def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, 
     >>> from coilpath.formation import bench_dragon
     >>> c = space_clearance_cost(301, bench_dragon(), make_space(circle=20.0))
     >>> round(c.seconds, 3), c.field
-    (0.132, 't')
+    (0.277, 't')
     """
     if not isinstance(formation, Formation):
         raise InputError("formation", "a Formation", type(formation).__name__)
@@ -188,13 +225,14 @@ def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, 
     T, N, H = check_count("n_times", n_times), formation.n_bodies, formation.n_handles
     fld = "formation" if N > T else "t"
     kernel = polygon_clearance_cost(T * N, space, field=fld)
-    refine = placement_cost(2 * _MAX_BISECT, H, field=fld)
+    Z = zoom_budget(T)
+    refine = placement_cost(2 * _MAX_BISECT + Z, H, field=fld)
     cost = Cost(
         bytes=kernel.bytes + refine.bytes + 4.0 * 16.0 * min(T * N, _BATCH) + 48.0 * T,
         seconds=kernel.seconds
         + _SECONDS_PER_BODY_TIME * T * N
         + refine.seconds
-        + 2 * _MAX_BISECT * polygon_clearance_cost(N, space).seconds,
+        + (2 * _MAX_BISECT + Z) * (polygon_clearance_cost(N, space).seconds + _SECONDS_PER_BODY_TIME * N),
         what=f"the space clearance of {T:,.0f} times × {N:,} bodies",
         field=fld,
     )
@@ -219,24 +257,85 @@ def _minima(xy: np.ndarray, formation: Formation, space: Space):
     return b, bb, o, ob
 
 
-def _first_touch(values: np.ndarray, t: np.ndarray, clear_at) -> float | None:
-    """The first time ``values`` (per sample) reaches 0, refined by bisection on ``clear_at(t) -> bool``."""
+def point_speed_bound(state: ChainState, formation: Formation) -> float:
+    """A bound (m/s) on the speed of any point of any body, from the handles' sampled speeds.
+
+    A point of body ``k`` is ``λF + (1 − λ)R + μ J(F − R)/L`` with ``λ`` in
+    ``[−e/L, 1 + e/L]`` and ``|μ| <= w/2`` (``F, R`` its handles, ``L`` its link), so its
+    speed is at most ``(1 + (2e + w)/L) max(|v_F|, |v_R|)``; the largest over the samples,
+    times :data:`_SPEED_MARGIN` for the speeds between them.
+
+    Examples
+    --------
+    >>> from coilpath.kinematics import simulate
+    >>> from coilpath.paths import CompositePath, LineSegment
+    >>> f = Formation.uniform(2, 1.2, 0.4, 0.1)
+    >>> st = simulate(CompositePath([LineSegment((-9.0, 0.0), (9.0, 0.0))], s_start=-9.0), f, [0.0, 1.0])
+    >>> round(point_speed_bound(st, f), 12)  # 1.25 × (1 + (0.2 + 0.4) / 1.0) × 1 m/s
+    2.0
+    """
+    v = np.abs(state.speed)
+    reach = 1.0 + (2.0 * formation.holes + formation.widths) / formation.links
+    return _SPEED_MARGIN * float((np.maximum(v[:, :-1], v[:, 1:]) * reach).max())
+
+
+def _zoom(t: np.ndarray, values: np.ndarray, minima_at, speed: float):
+    """Samples refined where the speed bound leaves room for a touch between two of them.
+
+    Between samples ``a`` and ``b`` the smallest clearance falls at most ``speed`` per second,
+    so it stays above 0 when ``m_a + m_b > speed (b − a)``. Every interval before the first
+    sample at or below 0 that this does not prove, and the interval that brackets that sample,
+    gets :data:`_ZOOM` − 1 more samples, for up to :data:`_LEVELS` levels and as many samples
+    as the grid has (:func:`zoom_budget`). Returns the samples and how deep a touch could go in
+    an interval still not proven clear, ``(speed (b − a) − m_a − m_b) / 2`` at most (m; 0 when
+    all are).
+    """
+    budget = zoom_budget(t.size)
+    for level in range(_LEVELS + 1):
+        hit = np.flatnonzero(values <= 0.0)
+        end = int(hit[0]) if hit.size else t.size - 1
+        i = np.arange(end)
+        flag = values[i] + values[i + 1] <= speed * (t[i + 1] - t[i])
+        if hit.size and end > 0:
+            flag[end - 1] = True  # the bracket: its first touch may lie earlier than bisection's
+        idx = np.flatnonzero(flag)
+        unproven = idx[idx < end - 1] if hit.size else idx
+        if not idx.size or level == _LEVELS or budget < _ZOOM - 1:
+            break
+        idx = idx[: budget // (_ZOOM - 1)]  # the earliest first: the first touch is wanted
+        sub = (t[idx, None] + (t[idx + 1] - t[idx])[:, None] * (np.arange(1, _ZOOM) / _ZOOM)).ravel()
+        budget -= sub.size
+        t, values = np.concatenate((t, sub)), np.concatenate((values, minima_at(sub)))
+        order = np.argsort(t, kind="stable")
+        t, values = t[order], values[order]
+    u = unproven
+    depth = 0.5 * (speed * (t[u + 1] - t[u]) - values[u] - values[u + 1])
+    return t, values, float(depth.max()) if u.size else 0.0
+
+
+def _first_touch(values: np.ndarray, t: np.ndarray, minima_at, speed: float) -> tuple[float | None, float]:
+    """The first time the smallest clearance reaches 0, and how deep an earlier touch could be and be missed (m).
+
+    The samples are zoomed (:func:`_zoom`), then the first one at or below 0 and the one
+    before bracket the time, refined by bisection on "clear at t" to :data:`REFINE_TOL_S`.
+    """
+    t, values, missed = _zoom(t, values, minima_at, speed)
     hit = np.flatnonzero(values <= 0.0)
     if not hit.size:
-        return None
+        return None, missed
     k = int(hit[0])
     if k == 0:
-        return float(t[0])  # already touching at the window's start
+        return float(t[0]), missed  # already touching at the window's start
     lo, hi = float(t[k - 1]), float(t[k])
     for _ in range(_MAX_BISECT):
         if hi - lo <= REFINE_TOL_S:
             break
         mid = 0.5 * (lo + hi)
-        if clear_at(mid):
+        if minima_at(np.array([mid]))[0] > 0.0:
             lo = mid
         else:
             hi = mid
-    return 0.5 * (lo + hi)
+    return 0.5 * (lo + hi), missed
 
 
 def space_clearance(
@@ -309,15 +408,18 @@ def space_clearance(
     st = place(t) if state is None else state
     b, bb, o, ob = _minima(st.xy, formation, space)
 
-    def clear_at(which):
-        def test(tt: float) -> bool:
-            bv, ov = body_space_clearance(body_corners(place([tt]).xy[0], formation), space)
-            return bool(np.min(bv) > 0.0) if which == "boundary" else bool(ov.size == 0 or np.min(ov) > 0.0)
+    def minima_at(which):
+        def at(times: np.ndarray) -> np.ndarray:
+            bv, _, ov, _ = _minima(place(times).xy, formation, space)
+            return bv if which == "boundary" else ov.min(axis=1)
 
-        return test
+        return at
 
-    exit_t = None if b is None else _first_touch(b, t, clear_at("boundary"))
-    contact_t = _first_touch(o.min(axis=1), t, clear_at("obstacles")) if o.shape[1] else None
+    speed = point_speed_bound(st, formation)
+    exit_t, exit_missed = (None, 0.0) if b is None else _first_touch(b, t, minima_at("boundary"), speed)
+    contact_t, contact_missed = (None, 0.0)
+    if o.shape[1]:
+        contact_t, contact_missed = _first_touch(o.min(axis=1), t, minima_at("obstacles"), speed)
     exit_body = contact_body = contact_obstacle = None
     if exit_t is not None:
         bv, _ = body_space_clearance(body_corners(place([exit_t + REFINE_TOL_S]).xy[0], formation), space)
@@ -351,4 +453,6 @@ def space_clearance(
         at,
         at_xy,
         at_speed,
+        missed_depth_m=max(exit_missed, contact_missed),
+        speed_bound_mps=speed,
     )
