@@ -10,14 +10,23 @@ route: a path, a time grid and the lead's motion on it), per time:
 
 The *first exit* is the first time any body touches the boundary (its clearance
 falls to 0), the *first contact* the first time any body touches an obstacle. Each
-is bracketed on the sampled grid (the first sample at or below 0 and the one
-before it) and then refined on the continuous motion — the formation placed anew
-at each trial time, exactly as :func:`coilpath.kinematics.simulate` places it — by
-bisection on "clear at t" to :data:`REFINE_TOL_S` (1e-7 s), so the printed time is
-right to 1e-6 s. Like the first-contact scan's level 0, the bracket is the grid's:
-an exit that starts and ends between two samples (a corner grazing out and back in
-within one step) is not seen; a finer ``dt`` finds it. The motion is *feasible*
-when no body leaves the boundary or touches an obstacle in the window.
+is found in three steps, on the continuous motion — the formation placed anew at
+each trial time, exactly as :func:`coilpath.kinematics.simulate` places it:
+
+1. The grid: the smallest clearance at every sample.
+2. The zoom: between samples ``a`` and ``b`` the smallest clearance falls at most
+   ``V`` per second (:func:`point_speed_bound`), so it stays above 0 when
+   ``m_a + m_b > V (b − a)``. Every interval that this does not prove, before the
+   first sample at or below 0, and the interval bracketing that sample, get 7 more
+   samples, for up to 6 levels (and as many extra samples as the grid has). What is
+   still not proven is reported as the depth a missed touch could have at most
+   (``missed_depth_m``; 0 when every interval is proven clear).
+3. The first sample at or below 0 and the one before it bracket the time; bisection
+   on "clear at t" narrows it to :data:`REFINE_TOL_S` (1e-7 s), so the printed time
+   is right to 1e-6 s.
+
+The motion is *feasible* when no body leaves the boundary or touches an obstacle in
+the window.
 """
 
 from __future__ import annotations
