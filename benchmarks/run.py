@@ -76,6 +76,56 @@ def _entries() -> list[Entry]:
     out += _space_entries()
     out += _export_entries()
     out += _agility_entries()
+    out += _route_entries()
+    return out
+
+
+def _route_waypoints(n: int = 20, leg: float = 40.0) -> list[list[float]]:
+    """``n`` waypoints of a meander: legs of ``leg`` m, turns drawn uniformly in ±1.2 rad (seed 1)."""
+    heading = np.cumsum(np.random.default_rng(1).uniform(-1.2, 1.2, n - 1))
+    heading[0] = 0.0
+    steps = leg * np.stack((np.cos(heading), np.sin(heading)), axis=1)
+    return np.vstack(([0.0, 0.0], np.cumsum(steps, axis=0))).tolist()
+
+
+def _route_entries() -> list[Entry]:
+    """A 20-waypoint route and the 223-body formation: smoothing + 1,000-step trajectory; contact and speed on it."""
+    from coilpath import studies
+    from coilpath.formation import bench_dragon
+    from coilpath.studies.route import route_with_lead_in
+
+    f = bench_dragon()
+    routes = {
+        "biarc (G1)": {"waypoints": _route_waypoints(), "method": "biarc"},
+        "clothoid fillets (G2, R = 8 m)": {
+            "waypoints": _route_waypoints(),
+            "method": "clothoid",
+            "min_turn_radius": 8.0,
+        },
+    }
+
+    def smooth_and_fly(route):
+        def run():
+            path = route_with_lead_in(route, f)
+            dt = path.s_max / 1000.0  # 1,000 steps from the route's start to (just before) its end
+            return studies.trajectory(f, path=path, t_start=0.0, t_end=999 * dt, dt=dt)
+
+        return run
+
+    out = [
+        Entry(f"route of 20 waypoints, {name}: smoothing + trajectory 1,000 t × 224 handles", smooth_and_fly(r), 1.0)
+        for name, r in routes.items()
+    ]
+    path = route_with_lead_in(routes["clothoid fillets (G2, R = 8 m)"], f)
+
+    def contact():
+        return studies.route_contact(f, path=path)
+
+    def speed():
+        return studies.route_max_speed(f, path=path)
+
+    out.append(Entry("first contact and clearance along that clothoid route", contact, 5.0, 3))
+    out.append(Entry("maximum lead speed along that clothoid route", speed, 10.0, 3))
     return out
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pyclothoids
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.special import fresnel
 
@@ -35,6 +35,7 @@ def fresnel_clothoid(x0, y0, theta0, kappa0, rate, u):
     length=st.floats(0.5, 40.0),
 )
 @settings(max_examples=60, deadline=None)
+@example(heading=0.0, kappa0=-0.125, rate=0.125, length=2.0)  # one piece, where 5 nodes were 1.6e-12 m off
 def test_positions_equal_the_fresnel_closed_form(heading, kappa0, rate, length):
     cl = Clothoid((3.0, -2.0), heading, kappa0, rate, length)
     u = np.linspace(0.0, length, 41)

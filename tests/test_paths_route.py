@@ -112,6 +112,11 @@ def test_a_biarc_between_aligned_poses_is_a_line_and_an_s_bend_has_opposite_turn
     a, b = biarc((0.0, 0.0), 0.0, (10.0, 3.0), 0.0)
     assert a.radius == pytest.approx(b.radius, rel=1e-12) and a.sweep == pytest.approx(-b.sweep, rel=1e-12)
     assert np.abs(b.end - [10.0, 3.0]).max() <= 1e-12
+    # Nearly aligned: radii of ~1e8 m, whose circles' centres would carry R·ε of rounding; still G1 to 1e-9.
+    segs = biarc((0.0, 0.0), 0.0, (100.0, 1e-6), 0.0)
+    path = CompositePath(segs)
+    assert np.abs(path.point([path.s_max])[0] - [100.0, 1e-6]).max() <= 1e-12
+    assert abs(_heading(path.tangent([path.s_max])[0])) <= 1e-12
 
 
 def test_clothoid_fillets_are_g2_and_never_tighter_than_the_minimum_radius():
@@ -199,7 +204,7 @@ def test_chain_invariants_on_random_routes(data):
     fd = v * np.linalg.norm(xp - xm, axis=-1) / (hi - lo)[:, None]
     np.testing.assert_allclose(state.speed, fd, rtol=0, atol=2e-6)
     # The vectorised route evaluation places the chain as the generic one of the same segments.
-    if isinstance(path, RoutePath):
+    if isinstance(path, RoutePath) and path.pieces is not None:
         plain = CompositePath(path.segments, path.s_min)
         np.testing.assert_allclose(place_chain(plain, f, t).xy, state.xy, rtol=0, atol=1e-10)
 

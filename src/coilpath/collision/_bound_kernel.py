@@ -22,7 +22,7 @@ try:
 except ImportError:  # pragma: no cover - exercised where numba is absent
     njit, prange = None, range
 
-__all__ = ["AVAILABLE", "upper_sum"]
+__all__ = ["AVAILABLE", "cheap_bound", "upper_sum"]
 
 AVAILABLE = njit is not None
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
@@ -68,10 +68,37 @@ def _all(g0, gamma, c, sigma, eta, v_edges, s_edges, v_p, s_p, tail, out):
         out[m] = _one(g0[m], gamma[m], c[m], sigma, eta, v_edges, s_edges, v_p, s_p, tail)
 
 
+def _cheap_all(sep, beta, sigma, sqrt_edges, p, tail, out):
+    for m in prange(sep.size):
+        total = 0.0
+        for q in range(p.size):
+            total += _phi(-(sep[m] / sigma - beta[m] * sqrt_edges[q])) * p[q]
+        total += tail
+        out[m] = total if total < 1.0 else 1.0
+
+
 if AVAILABLE:  # pragma: no branch
     _phi = njit(cache=True, inline="always")(_phi)
     _one = njit(cache=True)(_one)
     _all = njit(cache=True, parallel=True)(_all)
+    _cheap_all = njit(cache=True, parallel=True)(_cheap_all)
+
+
+def cheap_bound(sep, beta, sigma: float, sqrt_edges, p, tail: float) -> np.ndarray:
+    """``min(Σ_q Φ(−(sep/σ − β √e_q)) p_q + tail, 1)`` per pair: the cheap bound's χ²₄ upper sum.
+
+    Examples
+    --------
+    >>> from scipy.special import chdtr, chdtrc
+    >>> e = np.array([0.0, 4.0, 120.0])
+    >>> p = cheap_bound(np.array([0.3]), np.array([1.4]), 0.05, np.sqrt(e[1:]), np.diff(chdtr(4, e)), chdtrc(4, 120.0))
+    >>> round(float(p[0]), 6)
+    0.406414
+    """
+    sep, beta = (np.ascontiguousarray(x, dtype=float) for x in (sep, beta))
+    out = np.empty(sep.size)
+    _cheap_all(sep, beta, float(sigma), np.ascontiguousarray(sqrt_edges), np.ascontiguousarray(p), float(tail), out)
+    return out
 
 
 def upper_sum(g0, gamma, c, sigma: float, eta: float, grid) -> np.ndarray:

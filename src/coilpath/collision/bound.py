@@ -59,6 +59,7 @@ _ROUGH = _grid([0.0, 2.0, 4.0, 5.5, 7.0, 10.0], [0, 4, 10, 25, 50, 110])
 _C4_EDGES = np.array([0.0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 40, 55, 80, 120])
 _C4_P = np.diff(chdtr(4, _C4_EDGES))
 _C4_TAIL = float(chdtrc(4, _C4_EDGES[-1]))
+_SQRT_C4 = np.sqrt(_C4_EDGES[1:])
 _ETA = 0.5  # (v − b z)² <= (1 + 1/η) v² + (1 + η) b² z²
 # Tests set this to compare the compiled upper sums with the numpy ones.
 _FORCE_NUMPY = False
@@ -283,6 +284,8 @@ def _upper_sum(g0, gamma, c, sigma, grid):
 def _cheap_bound(sep, cA, cB, sigma):
     """``P(Y + √2(c_A χ_A + c_B χ_B) >= sep/σ)``, bounded by an upper sum over χ²₄ (docs/model.md)."""
     beta = math.sqrt(2.0) * np.sqrt(cA * cA + cB * cB)
+    if _bound_kernel.AVAILABLE and not _FORCE_NUMPY:
+        return _bound_kernel.cheap_bound(sep, beta, sigma, _SQRT_C4, _C4_P, _C4_TAIL)
     z = sep[:, None] / sigma - beta[:, None] * np.sqrt(_C4_EDGES[None, 1:])
     return np.minimum(ndtr(-z) @ _C4_P + _C4_TAIL, 1.0)
 

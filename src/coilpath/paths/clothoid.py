@@ -5,11 +5,11 @@ rate ``c`` (1/m²) has heading ``θ(u) = θ0 + κ0 u + c u²/2`` and position
 ``P0 + ∫₀ᵘ (cos θ, sin θ) dv`` at arc length ``u``. The integral is a difference of
 Fresnel integrals, but that form loses every digit when ``κ0/c`` is large (a nearly
 circular piece), so it is evaluated instead by Gauss–Legendre quadrature on pieces
-over which the heading turns by at most :data:`PIECE_TURN` rad: on such a piece the
-integrand is an entire function of small phase range and :data:`GAUSS_NODES` nodes
-integrate it to rounding (the error term is below ``1/(2n)! ≈ 4e-19`` of the piece's
-length). Tangent and curvature are exact closed forms. The tests check positions
-against ``scipy.special.fresnel`` where that form is well conditioned.
+of length ``h`` with ``|κ| h <= PIECE_TURN`` and ``|c| h²/2 <= PIECE_BEND``: on such a
+piece the heading is a quadratic of small coefficients and :data:`GAUSS_NODES` nodes
+integrate ``(cos θ, sin θ)`` to rounding (see the constants). Tangent and curvature are
+exact closed forms. The tests check positions against ``scipy.special.fresnel`` where
+that form is well conditioned and against Bertolazzi's Clothoids (``pyclothoids``).
 
 :class:`ClothoidTable` evaluates many clothoid-family segments (clothoids, and lines
 and arcs as clothoids of zero rate) at per-point segment indices in one vectorised
@@ -30,14 +30,25 @@ from ..checks import check_finite
 from ..errors import InputError
 from .segments import CircularArc, LineSegment, Segment, check_length
 
-__all__ = ["GAUSS_NODES", "MAX_PIECES", "PIECE_TURN", "Clothoid", "ClothoidTable", "clothoid_family"]
+__all__ = [
+    "GAUSS_NODES",
+    "MAX_PIECES",
+    "PIECE_BEND",
+    "PIECE_TURN",
+    "Clothoid",
+    "ClothoidTable",
+    "clothoid_family",
+    "piece_frame",
+]
 
 FloatArray = NDArray[np.float64]
 
-#: Largest heading change (rad) over one quadrature piece.
-PIECE_TURN = 0.5
-#: Gauss–Legendre nodes per piece: the error term, ``(n!)⁴/((2n+1)((2n)!)³)`` times the
-#: ``2n``-th power of the piece's turn, is below 1e-19 of its length.
+#: Largest ``|κ| h`` (rad) and ``|c| h²/2`` (rad) over one quadrature piece of length ``h``.
+PIECE_TURN = 0.7
+PIECE_BEND = 0.06
+#: Gauss–Legendre nodes per piece. Their error terms for the linear and the quadratic part of
+#: the heading, ``(n!)⁴/((2n+1)((2n)!)³)·(κh)^{2n}`` and about ``(n!)³/((2n+1)((2n)!)²)·(ch²/2)^n``,
+#: are both below 1e-17 of the piece's length at these bounds (below rounding).
 GAUSS_NODES = 6
 #: Most pieces one segment may have (a segment turning ~10⁵ rad is not a route).
 MAX_PIECES = 200_000
@@ -48,9 +59,13 @@ _W01 = 0.5 * _WEIGHTS
 
 
 def _piece_length(k_max: float, rate: float, length: float) -> float:
-    """Longest piece over which ``|κ| h + |c| h²/2 <= PIECE_TURN`` for ``|κ| <= k_max``."""
-    den = k_max + math.sqrt(k_max * k_max + 2.0 * abs(rate) * PIECE_TURN)
-    return length if den == 0.0 else min(length, 2.0 * PIECE_TURN / den)
+    """Longest piece with ``|κ| h <= PIECE_TURN`` for ``|κ| <= k_max`` and ``|c| h²/2 <= PIECE_BEND``."""
+    h = length
+    if k_max > 0:
+        h = min(h, PIECE_TURN / k_max)
+    if rate != 0:
+        h = min(h, math.sqrt(2.0 * PIECE_BEND / abs(rate)))
+    return h
 
 
 def _integrate(theta0, kappa0, half_rate, w):
@@ -63,11 +78,29 @@ def _integrate(theta0, kappa0, half_rate, w):
     return (np.cos(phase) @ _W01) * w, (np.sin(phase) @ _W01) * w
 
 
+def piece_frame(p: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(x, y, dx/dq, dy/dq)`` at ``q`` on pieces ``p`` (rows of :attr:`ClothoidTable.pieces`, ``q.shape + (6,)``).
+
+    ``q`` is measured as the pieces' first column (local or global arc length, m).
+
+    Examples
+    --------
+    >>> p = np.array([[0.0, 1.0, 2.0, 0.0, 0.0, 0.0]])  # a line from (1, 2) along +x
+    >>> [float(v[0]) for v in piece_frame(p, np.array([0.5]))]
+    [1.5, 2.0, 1.0, 0.0]
+    """
+    u0, x0, y0, th, ka, hc = p[..., 0], p[..., 1], p[..., 2], p[..., 3], p[..., 4], p[..., 5]
+    w = q - u0
+    ix, iy = _integrate(th, ka, hc, w)
+    a = th + w * (ka + hc * w)
+    return x0 + ix, y0 + iy, np.cos(a), np.sin(a)
+
+
 @dataclass(frozen=True)
 class ClothoidTable:
     """Clothoid-family segments (native parameter: local arc length) evaluated together.
 
-    Each segment is cut into pieces of length ``h`` (heading change <= :data:`PIECE_TURN`);
+    Each segment is cut into pieces of length ``h`` (:data:`PIECE_TURN`, :data:`PIECE_BEND`);
     each piece's start (position, heading, curvature) is stored, so a point is its
     piece's start plus one quadrature over less than ``h``.
 
@@ -106,12 +139,7 @@ class ClothoidTable:
         # fmin skip NaN, so a NaN q takes the first piece and stays NaN below.
         first = self.first[seg]
         i = np.fmax(np.fmin(first + np.floor(q / self.h[seg]), self.last[seg]), first).astype(np.intp)
-        p = self.pieces[i]
-        u0, x0, y0, th, ka, hc = p[..., 0], p[..., 1], p[..., 2], p[..., 3], p[..., 4], p[..., 5]
-        w = q - u0
-        ix, iy = _integrate(th, ka, hc, w)
-        a = th + w * (ka + hc * w)
-        return x0 + ix, y0 + iy, np.cos(a), np.sin(a)
+        return piece_frame(self.pieces[i], q)
 
     def curvature(self, seg, q) -> FloatArray:
         """Signed curvature ``κ0 + c q`` (1/m)."""
@@ -143,7 +171,7 @@ def clothoid_family(segments: Sequence[Segment]) -> ClothoidTable:
     --------
     >>> t = clothoid_family([LineSegment((0.0, 0.0), (3.0, 0.0)), Clothoid((3.0, 0.0), 0.0, 0.0, 0.1, 2.0)])
     >>> t.first.tolist(), t.last.tolist(), t.rate.tolist()
-    ([0.0, 1.0], [0.0, 1.0], [0.0, 0.1])
+    ([0.0, 1.0], [0.0, 2.0], [0.0, 0.1])
     """
     rows = [_family_row(s) for s in segments]
     theta0, kappa0, rate, length = (np.array([r[i] for r in rows], dtype=float) for i in range(4))

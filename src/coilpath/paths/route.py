@@ -38,8 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..checks import check_finite
 from ..errors import InputError
-from .clothoid import Clothoid, clothoid_family
-from .composite import CompositePath
+from .clothoid import Clothoid, clothoid_family, piece_frame
+from .composite import CompositePath, SegmentTable
 from .segments import STEP_BACK_F_MAX, CircularArc, LineSegment, Segment, check_length
 from .spiral import ArchimedeanSpiral
 
@@ -68,38 +68,83 @@ MAX_ROUTE_PARTS = 10_000
 class RoutePath(CompositePath):
     """A :class:`CompositePath` of lines, arcs and clothoids, evaluated in one vectorised expression.
 
-    Every segment's native parameter is its local arc length, so a path position is a
-    segment index and an offset, and all segments are evaluated together from their
-    :class:`~coilpath.paths.clothoid.ClothoidTable` (no loop over segments in the
-    follower solver). Same parameters as :class:`CompositePath`.
+    Every segment's native parameter is its local arc length. Without a clothoid the path
+    is of the polar family, which the compiled kernel places; only ``arc_length`` is
+    overridden (an offset, no loop over segments). With one, the follower solvers see the
+    whole path as **one** segment whose native parameter is the arc length ``s`` itself
+    (``table`` has one row; a :class:`~coilpath.kinematics.ChainState` on it has
+    ``segment`` 0): the path is C¹ in ``s`` (unit tangents, G1 joints), every point is its
+    quadrature piece's start plus one quadrature
+    (:func:`~coilpath.paths.clothoid.piece_frame`), so no link ever crosses a joint for the
+    solver and nothing loops over segments. ``segments`` are the route's as given. Same
+    parameters as :class:`CompositePath`.
 
     Examples
     --------
     >>> path = RoutePath([LineSegment((0.0, 0.0), (2.0, 0.0)), Clothoid((2.0, 0.0), 0.0, 0.0, 0.5, 1.0)])
-    >>> path.curvature([1.0, 2.5, 3.0]).tolist()
-    [0.0, 0.25, 0.5]
+    >>> path.curvature([1.0, 2.5, 3.0]).round(12).tolist(), path.table.q_end.tolist()
+    ([0.0, 0.25, 0.5], [3.0])
     """
 
     def __init__(self, segments: Sequence[Segment], s_start: float = 0.0) -> None:
         super().__init__(segments, s_start)
-        self.family = clothoid_family(self.segments)
+        if not all(isinstance(g, LineSegment | CircularArc | Clothoid) for g in self.segments):
+            raise InputError("segments", "lines, arcs and clothoids", segments)
         self._ends = self.s_min + np.concatenate(([0.0], np.cumsum([g.length for g in self.segments])))
+        #: The segments' quadrature pieces, each row (s at its start, x, y, heading, curvature, rate/2); None
+        #: for lines and arcs only (the polar closed forms).
+        self.pieces = None
+        if not self.table.polar:
+            fam = clothoid_family(self.segments)
+            n = (fam.last - fam.first + 1).astype(np.intp)
+            pieces = fam.pieces.copy()
+            pieces[:, 0] += np.repeat(self._ends[:-1], n)  # local → route arc length
+            pieces.setflags(write=False)
+            self.pieces, self._piece_s = pieces, np.ascontiguousarray(pieces[:, 0])
+            one = [np.array([self.s_min]), np.array([self.s_max])]
+            for a in one:
+                a.setflags(write=False)
+            self.q_scale = 1.0 + max(abs(self.s_min), abs(self.s_max))
+            self.table = SegmentTable(one[0], one[1], self.q_scale, None)
+
+    def _at(self, q):
+        """The pieces at route arc lengths ``q``; NaN takes the last and stays NaN."""
+        q = np.asarray(q, dtype=float)
+        i = np.searchsorted(self._piece_s, q, side="right")
+        i -= 1
+        np.maximum(i, 0, out=i)  # before the first piece (a trial point off the path): the first, extended
+        return self.pieces[i], q
+
+    def locate(self, s: ArrayLike) -> tuple[NDArray[np.intp], FloatArray]:
+        if self.pieces is None:
+            return super().locate(s)
+        s = self._check_domain(s)
+        return np.zeros(s.shape, dtype=np.intp), s
 
     def arc_length(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
+        if self.pieces is not None:
+            return np.array(q, dtype=float)
         return self._ends[np.asarray(seg)] + np.asarray(q, dtype=float)
 
     def frame_q(self, seg: NDArray[np.intp], q: FloatArray) -> tuple[FloatArray, ...]:
-        return self.family.frame(seg, q)
+        if self.pieces is None:
+            return super().frame_q(seg, q)
+        return piece_frame(*self._at(q))
 
     def speed_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
         return np.ones(np.broadcast(np.asarray(seg), np.asarray(q)).shape)
 
     def curvature_q(self, seg: NDArray[np.intp], q: FloatArray) -> FloatArray:
-        return self.family.curvature(seg, q)
+        if self.pieces is None:
+            return super().curvature_q(seg, q)
+        p, q = self._at(q)
+        return p[..., 4] + 2.0 * p[..., 5] * (q - p[..., 0])
 
     def step_back_q(self, seg: NDArray[np.intp], q: FloatArray, L: float) -> FloatArray:
+        if self.pieces is None:
+            return super().step_back_q(seg, q, L)
         # The arc of a chord L at the local curvature, L(1 + L²κ²/24) (see paths.polar_step_back).
-        kappa = self.family.curvature(seg, q)
+        kappa = self.curvature_q(seg, q)
         f = (L * L / 24.0) * kappa * kappa
         return L * np.where(f <= STEP_BACK_F_MAX, 1.0 + f, 1.0)
 
@@ -322,10 +367,14 @@ def _arc_to(p, t, m) -> Segment | None:
     if abs(cross) <= 1e-13 * c2 and dot > 0:
         return LineSegment(tuple(p), tuple(m))
     k = 2.0 * cross / c2
+    sweep = 2.0 * math.atan2(cross, dot)
+    if abs(k) * math.sqrt(c2) < 1e-4:
+        # Nearly straight: a circle's centre would lie ~R away and its points carry R·ε of rounding
+        # (beyond the G1 tolerance at R ~ 1e7 m); the same arc as a clothoid of zero rate is
+        # evaluated from its start point instead.
+        return Clothoid(tuple(p), math.atan2(t[1], t[0]), k, 0.0, abs(sweep / k))
     center = (p[0] - t[1] / k, p[1] + t[0] / k)
-    return CircularArc(
-        center, 1.0 / abs(k), math.atan2(p[1] - center[1], p[0] - center[0]), 2.0 * math.atan2(cross, dot)
-    )
+    return CircularArc(center, 1.0 / abs(k), math.atan2(p[1] - center[1], p[0] - center[0]), sweep)
 
 
 def biarc(p1, heading1: float, p2, heading2: float) -> list[Segment]:
@@ -526,7 +575,7 @@ def route_path(route, lead_in: float = 0.0) -> CompositePath:
     Returns
     -------
     CompositePath
-        A :class:`RoutePath` when every segment is a line, arc or clothoid and one is a clothoid.
+        A :class:`RoutePath` when every segment is a line, arc or clothoid (not with a spiral).
 
     Raises
     ------
@@ -539,7 +588,7 @@ def route_path(route, lead_in: float = 0.0) -> CompositePath:
     ...          {"kind": "clothoid", "length": 5.0, "curvature_rate": 0.04}, {"kind": "arc", "radius": 5.0,
     ...          "angle": 45.0}]}
     >>> path = route_path(route, lead_in=3.0)
-    >>> type(path).__name__, round(path.s_min, 9), round(path.s_max, 6), path.curvature([12.0, 16.0]).tolist()
+    >>> type(path).__name__, round(path.s_min, 9), round(path.s_max, 6), path.curvature([12.0, 16.0]).round(12).tolist()
     ('RoutePath', -3.0, 18.926991, [0.08, 0.2])
     """
     pre = "route."
@@ -591,8 +640,6 @@ def with_leads(path: CompositePath, before: float, after: float = 0.0) -> Compos
 
 
 def _build(segs: list[Segment], s_start: float) -> CompositePath:
-    if any(isinstance(g, Clothoid) for g in segs) and all(
-        isinstance(g, LineSegment | CircularArc | Clothoid) for g in segs
-    ):
+    if all(isinstance(g, LineSegment | CircularArc | Clothoid) for g in segs):
         return RoutePath(segs, s_start)
     return CompositePath(segs, s_start)
