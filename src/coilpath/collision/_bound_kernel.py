@@ -22,9 +22,12 @@ try:
 except ImportError:  # pragma: no cover - exercised where numba is absent
     njit, prange = None, range
 
-__all__ = ["AVAILABLE", "cheap_bound", "upper_sum"]
+__all__ = ["AVAILABLE", "PARALLEL_CELLS", "cheap_bound", "upper_sum"]
 
 AVAILABLE = njit is not None
+#: Cells (terms × grid cells) from which the terms are spread over the cores: below, one thread
+#: (waking the pool costs ~ms, more than the work of a small call, e.g. the designer's).
+PARALLEL_CELLS = 1 << 18
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 
 
@@ -68,20 +71,37 @@ def _all(g0, gamma, c, sigma, eta, v_edges, s_edges, v_p, s_p, tail, out):
         out[m] = _one(g0[m], gamma[m], c[m], sigma, eta, v_edges, s_edges, v_p, s_p, tail)
 
 
+def _all_serial(g0, gamma, c, sigma, eta, v_edges, s_edges, v_p, s_p, tail, out):
+    for m in range(g0.size):
+        out[m] = _one(g0[m], gamma[m], c[m], sigma, eta, v_edges, s_edges, v_p, s_p, tail)
+
+
+def _cheap_one(sep, beta, sigma, sqrt_edges, p, tail):
+    total = 0.0
+    for q in range(p.size):
+        total += _phi(-(sep / sigma - beta * sqrt_edges[q])) * p[q]
+    total += tail
+    return total if total < 1.0 else 1.0
+
+
 def _cheap_all(sep, beta, sigma, sqrt_edges, p, tail, out):
     for m in prange(sep.size):
-        total = 0.0
-        for q in range(p.size):
-            total += _phi(-(sep[m] / sigma - beta[m] * sqrt_edges[q])) * p[q]
-        total += tail
-        out[m] = total if total < 1.0 else 1.0
+        out[m] = _cheap_one(sep[m], beta[m], sigma, sqrt_edges, p, tail)
+
+
+def _cheap_all_serial(sep, beta, sigma, sqrt_edges, p, tail, out):
+    for m in range(sep.size):
+        out[m] = _cheap_one(sep[m], beta[m], sigma, sqrt_edges, p, tail)
 
 
 if AVAILABLE:  # pragma: no branch
     _phi = njit(cache=True, inline="always")(_phi)
     _one = njit(cache=True)(_one)
     _all = njit(cache=True, parallel=True)(_all)
+    _all_serial = njit(cache=True)(_all_serial)
+    _cheap_one = njit(cache=True, inline="always")(_cheap_one)
     _cheap_all = njit(cache=True, parallel=True)(_cheap_all)
+    _cheap_all_serial = njit(cache=True)(_cheap_all_serial)
 
 
 def cheap_bound(sep, beta, sigma: float, sqrt_edges, p, tail: float) -> np.ndarray:
@@ -97,7 +117,8 @@ def cheap_bound(sep, beta, sigma: float, sqrt_edges, p, tail: float) -> np.ndarr
     """
     sep, beta = (np.ascontiguousarray(x, dtype=float) for x in (sep, beta))
     out = np.empty(sep.size)
-    _cheap_all(sep, beta, float(sigma), np.ascontiguousarray(sqrt_edges), np.ascontiguousarray(p), float(tail), out)
+    run = _cheap_all if sep.size * p.size >= PARALLEL_CELLS else _cheap_all_serial
+    run(sep, beta, float(sigma), np.ascontiguousarray(sqrt_edges), np.ascontiguousarray(p), float(tail), out)
     return out
 
 
@@ -117,5 +138,6 @@ def upper_sum(g0, gamma, c, sigma: float, eta: float, grid) -> np.ndarray:
     v_edges, s_edges, v_p, s_p, tail = grid
     g0, gamma, c = (np.ascontiguousarray(x, dtype=float) for x in (g0, gamma, c))
     out = np.empty(g0.size)
-    _all(g0, gamma, c, float(sigma), float(eta), v_edges, s_edges, v_p, s_p, float(tail), out)
+    run = _all if g0.size * v_p.size * s_p.size >= PARALLEL_CELLS else _all_serial
+    run(g0, gamma, c, float(sigma), float(eta), v_edges, s_edges, v_p, s_p, float(tail), out)
     return out

@@ -40,7 +40,11 @@ from numpy.typing import NDArray
 from ...collision.bound import collision_probability_bound
 from ...formation import Body, Formation
 
-__all__ = ["lead_probability", "sampled_agility", "steady_probability"]
+__all__ = ["LEAD_STRIDE", "lead_probability", "sampled_agility", "steady_probability"]
+
+#: The lead chains' probability is bounded at every LEAD_STRIDE-th sampled lead position (the GA's
+#: view; the exact verification bounds every instant).
+LEAD_STRIDE = 4
 
 FloatArray = NDArray[np.float64]
 
@@ -152,6 +156,8 @@ def lead_probability(
 ) -> float:
     """Largest bound on P(contact) over the sampled lead chains: the lead body and the virtual bodies behind it.
 
+    Every :data:`LEAD_STRIDE`-th sampled lead position of each row.
+
     Parameters
     ----------
     ok : ndarray of bool, shape (J − 1, n)
@@ -174,6 +180,9 @@ def lead_probability(
     True
     """
     worst = 0.0
+    # Every LEAD_STRIDE-th sampled lead position: each row's chain repeats the steady chains' bodies
+    # behind handle 1, so its cost is theirs again; the lead body's own pairs are what it adds.
+    ok = ok & (np.arange(ok.shape[1]) % LEAD_STRIDE == 0)[None, :]
     for j in np.flatnonzero(ok.any(axis=1)):
         cols = np.flatnonzero(ok[j])
         rest = xy[j + 1 :, cols]  # handle 1 and the virtual handles behind it
