@@ -101,3 +101,30 @@ def test_clearance_chunked_through_a_map_function_is_the_same():
     assert calls == [6]
     _same(mapped, C.clearance_chunked(path, f, t, chunk=10))
     _same(mapped, C.clearance(simulate(path, f, t), f))
+
+
+def _as_set(ps):
+    return {(int(t), int(i), int(j)): float(s) for t, i, j, s in zip(ps.t_index, ps.i, ps.j, ps.sep, strict=True)}
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1), n=st.integers(3, 120), horizon=st.floats(1e-3, 2.0), lead=st.sampled_from([1, 6])
+)
+def test_the_compiled_candidates_are_the_kd_trees_with_the_same_separations(seed, n, horizon, lead):
+    rng = np.random.default_rng(seed)
+    f = Formation([Body(2.2 * lead, 0.3, 0.275)] + [Body(float(x), 0.3, 0.275) for x in rng.uniform(1.5, 2.5, n - 1)])
+    ang = np.cumsum(rng.normal(0.0, 1.5, (3, f.n_bodies)), axis=1)
+    xy = np.zeros((3, f.n_handles, 2))
+    xy[:, 1:] = np.cumsum(f.links[None, :, None] * np.stack((np.cos(ang), np.sin(ang)), -1), axis=1)
+    got = _as_set(C.pair_separations(xy, f, horizon))
+    exact._FORCE_NUMPY = True
+    try:
+        want = _as_set(C.pair_separations(xy, f, horizon))
+    finally:
+        exact._FORCE_NUMPY = False
+    # The same pairs but for ones within rounding of the search radius; every one has the same separation.
+    assert set(got) ^ set(want) <= {
+        k for k in set(got) | set(want) if min(got.get(k, 9.9), want.get(k, 9.9)) >= horizon
+    }
+    assert all(got[k] == want[k] for k in set(got) & set(want))

@@ -19,13 +19,15 @@ Exact test
 Broad phase
     Two rectangles whose centres are further apart than the sum of their
     half-diagonals plus ``√2·horizon`` are at Euclidean distance ``>= √2·horizon``
-    and hence at separation ``>= horizon``. :func:`clearance` finds the candidate
-    pairs with one k-d tree over the points ``(t_index·BIG, x, y)`` of a batch of
-    times (about 2¹⁵ bodies × times, so the tree and its pairs stay cache-sized)
-    and evaluates the exact separation only on them, so the clearance *saturated at
-    the horizon* is exact: ``value = min(horizon, min over all non-neighbour pairs
-    of sep)``. :func:`clearance_chunked` also simulates in time chunks, so memory
-    stays bounded for large formations (10,000 bodies × 1,000 steps: 24 s, 0.7 GiB).
+    and hence at separation ``>= horizon``. :func:`clearance` and
+    :func:`pair_separations` find the candidate pairs on a uniform grid per time and
+    evaluate the exact separation only on them, compiled on all cores
+    (:mod:`coilpath.collision._grid`); without numba, with one k-d tree over the
+    points ``(t_index·BIG, x, y)`` of a batch of times (about 2¹⁵ bodies × times, so
+    the tree and its pairs stay cache-sized). Either way the clearance *saturated at
+    the horizon* is exact: ``value = min(horizon, min over all non-neighbour pairs of
+    sep)``. :func:`clearance_chunked` also simulates in time chunks, so memory stays
+    bounded for large formations, and can send the chunks to a Dask cluster.
 """
 
 from __future__ import annotations
@@ -38,7 +40,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from ..budget import Cost, require
 from ..checks import check_array, check_finite, check_int, check_positive
@@ -217,6 +218,8 @@ def _candidates_flat(c: FloatArray, r: FloatArray, reach: float, min_gap: int) -
     pts = c.reshape(-1, 2).copy()
     if T > 1:
         pts[:, 0] += np.repeat(np.arange(T, dtype=float) * shift, N)
+    from scipy.spatial import cKDTree  # here: scipy.spatial is ~0.1 s of every command's start-up
+
     tree = cKDTree(pts, balanced_tree=False, compact_nodes=False, leafsize=16)
     pairs = tree.query_pairs(q, output_type="ndarray")
     lo, hi = pairs[:, 0], pairs[:, 1]  # lo < hi (query_pairs' own order)
@@ -358,6 +361,8 @@ def _separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSe
     """:func:`pair_separations` of validated positions ``xy (T, H, 2)``."""
     c, u, a, h = body_frames(xy, formation)
     T, N = a.shape
+    if math.isfinite(horizon) and _grid.AVAILABLE and not _FORCE_NUMPY:  # the same candidates, compiled
+        return PairSeparations(*_grid.candidate_separations(c, u, a, h, _SQRT2 * horizon))
     if math.isfinite(horizon):
         lo, hi = _candidates_flat(c, np.sqrt(a * a + h * h), _SQRT2 * horizon, 2)
     else:  # all pairs
