@@ -1,8 +1,10 @@
-"""The clothoid segment: positions against scipy's Fresnel integrals and Bertolazzi's Clothoids (pyclothoids),
+"""The clothoid segment: positions against a 25-digit quadrature (mpmath), scipy's Fresnel integrals and Bertolazzi's
+Clothoids (pyclothoids),
 exact tangents and curvature, the vectorised family table against the segments' own evaluation."""
 
 import math
 
+import mpmath
 import numpy as np
 import pyclothoids
 import pytest
@@ -50,11 +52,35 @@ def test_positions_equal_the_fresnel_closed_form(heading, kappa0, rate, length):
 @given(
     heading=st.floats(-math.pi, math.pi),
     kappa0=st.floats(-1.0, 1.0),
-    rate=st.floats(-0.5, 0.5),
+    rate=st.floats(-0.05, 0.05),  # the small rates, where the Fresnel forms lose digits (larger ones: below)
+    length=st.floats(0.1, 40.0),
+)
+@settings(max_examples=12, deadline=None)
+@example(heading=0.0, kappa0=-1.0, rate=2e-9, length=36.0)  # nearly a circle: pyclothoids is 1e-10 m off here
+def test_positions_equal_a_25_digit_quadrature(heading, kappa0, rate, length):
+    cl = Clothoid((1.0, 2.0), heading, kappa0, rate, length)
+
+    def phase(v):
+        return heading + kappa0 * v + rate * v * v / 2
+
+    with mpmath.workdps(25):
+        # Intervals of at most ~1 rad of heading, each by mpmath's Gauss-Legendre at 25 digits.
+        knots = mpmath.linspace(0, length, 2 + int(abs(kappa0) * length + abs(rate) * length * length))
+        x = 1 + mpmath.quad(lambda v: mpmath.cos(phase(v)), knots, method="gauss-legendre")
+        y = 2 + mpmath.quad(lambda v: mpmath.sin(phase(v)), knots, method="gauss-legendre")
+    p = cl.end
+    assert abs(p[0] - float(x)) <= 2e-15 * (1 + length) and abs(p[1] - float(y)) <= 2e-15 * (1 + length)
+
+
+@given(
+    heading=st.floats(-math.pi, math.pi),
+    kappa0=st.floats(-1.0, 1.0),
+    rate=st.floats(0.01, 0.5) | st.floats(-0.5, -0.01),
     length=st.floats(0.1, 60.0),
 )
 @settings(max_examples=60, deadline=None)
 def test_positions_equal_pyclothoids(heading, kappa0, rate, length):
+    # Its Fresnel form loses digits as the rate goes to 0 (see the 25-digit test): rates of 0.01 1/m² and more.
     ref = pyclothoids.Clothoid.StandardParams(1.0, 2.0, heading, kappa0, rate, length)
     cl = Clothoid((1.0, 2.0), heading, kappa0, rate, length)
     u = np.linspace(0.0, length, 17)
