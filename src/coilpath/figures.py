@@ -194,27 +194,12 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     sp = results.get("speed_profile")
     if sp is not None:  # the schedule, the binding agents' limit curves, the constant-speed answer
         sch = sp.schedule
-        fig = partial(
-            plot.speed_profile_figure,
-            sch.s,
-            sch.v,
-            sp.constant_speed_mps,
-            limit_speed=sp.limit_speed,
-            limit_agents=sp.limit_agents,
-        )
-        save(fig, "speed_profile")
+        limits = {"limit_speed": sp.limit_speed, "limit_agents": sp.limit_agents}
+        save(partial(plot.speed_profile_figure, sch.s, sch.v, sp.constant_speed_mps, **limits), "speed_profile")
     cp = results.get("collision_probability")
     if cp is not None:  # the bound over its window (log scale), the limit, the Monte Carlo at the peak
-        fig = partial(
-            probability_figure,
-            cp.t,
-            cp.bound,
-            cp.at_time_s,
-            cp.mc_probability,
-            cp.mc_ci95,
-            p_max=cp.p_max,
-            sigma_m=cp.sigma_m,
-        )
+        mc = (cp.at_time_s, cp.mc_probability, cp.mc_ci95)
+        fig = partial(probability_figure, cp.t, cp.bound, *mc, p_max=cp.p_max, sigma_m=cp.sigma_m)
         save(fig, "collision_probability")
     spc = results.get("space_clearance")
     if spc is not None:  # the site under the formation at its first exit or tightest moment, the clearances
