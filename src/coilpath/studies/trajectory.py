@@ -121,9 +121,10 @@ def default_spiral_path(
     return path
 
 
-#: The vectorised follower solver's time per handle-step over the compiled kernel's, on paths the kernel does not
-#: know (routes with clothoids): measured in benchmarks/run.py (docs/performance.md, "Routes").
-VECTORISED_PLACEMENT_FACTOR = 10.0
+#: The vectorised follower solver's time per handle-step over the compiled kernel's estimate, on paths the kernel
+#: does not know (routes with clothoids, one C¹ segment for the solver): 1.9 µs per handle-step measured for the
+#: 20-waypoint route of benchmarks/run.py at load 9 against the kernel's 0.6 µs (docs/performance.md, "Routes").
+VECTORISED_PLACEMENT_FACTOR = 3.0
 
 
 def path_placement_cost(path: CompositePath, n_times: float, n_handles: float, *, field: str = "") -> Cost:
@@ -136,7 +137,7 @@ def path_placement_cost(path: CompositePath, n_times: float, n_handles: float, *
     >>> line = route_path({"segments": [{"kind": "line", "length": 5.0}]})
     >>> bend = route_path({"segments": [{"kind": "clothoid", "length": 5.0, "curvature_rate": 0.01}]})
     >>> round(path_placement_cost(bend, 100, 10).seconds / path_placement_cost(line, 100, 10).seconds, 6)
-    10.0
+    3.0
     """
     cost = placement_cost(n_times, n_handles, field=field)
     if path.table.polar:
