@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from ..checks import check_finite
 from ..errors import InputError
-from .segments import CircularArc, LineSegment, Segment, check_length
+from .segments import CircularArc, FrameSegment, LineSegment, Segment, check_length
 
 __all__ = [
     "GAUSS_NODES",
@@ -200,7 +200,7 @@ def clothoid_family(segments: Sequence[Segment]) -> ClothoidTable:
 
 
 @dataclass(frozen=True)
-class Clothoid(Segment):
+class Clothoid(FrameSegment):
     """A clothoid: curvature ``κ0 + c u`` over arc length ``u`` in ``[0, length]``.
 
     Parameters
@@ -260,14 +260,6 @@ class Clothoid(Segment):
     def frame_q(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         q = np.asarray(q, dtype=float)
         return self.table.frame(self._seg(q), q)
-
-    def point_q(self, q: FloatArray) -> FloatArray:
-        x, y, _, _ = self.frame_q(q)
-        return np.stack((x, y), axis=-1)
-
-    def deriv_q(self, q: FloatArray) -> FloatArray:
-        _, _, dx, dy = self.frame_q(q)
-        return np.stack((dx, dy), axis=-1)
 
     def speed_q(self, q: FloatArray) -> FloatArray:
         return np.ones(np.shape(q))

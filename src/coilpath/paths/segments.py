@@ -24,6 +24,7 @@ __all__ = [
     "LENGTH_RANGE",
     "STEP_BACK_F_MAX",
     "CircularArc",
+    "FrameSegment",
     "LineSegment",
     "PolarSegment",
     "Segment",
@@ -169,8 +170,24 @@ class Segment(ABC):
         return d / np.linalg.norm(d)
 
 
+class FrameSegment(Segment):
+    """A segment evaluated through :meth:`frame_q`: points and derivatives are its columns."""
+
+    @abstractmethod
+    def frame_q(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(x, y, dx/dq, dy/dq)`` at native parameter ``q``."""
+
+    def point_q(self, q: FloatArray) -> FloatArray:
+        x, y, _, _ = self.frame_q(q)
+        return np.stack((x, y), axis=-1)
+
+    def deriv_q(self, q: FloatArray) -> FloatArray:
+        _, _, dx, dy = self.frame_q(q)
+        return np.stack((dx, dy), axis=-1)
+
+
 @dataclass(frozen=True)
-class PolarSegment(Segment):
+class PolarSegment(FrameSegment):
     """A segment of the family ``Γ(q) = C + (ρ0 + βq)(cos(ωq + a0), sin(ωq + a0))``.
 
     Spirals (``C = 0, ρ0 = 0``), circular arcs (``β = 0``) and lines (``ω = 0``) all
@@ -193,14 +210,6 @@ class PolarSegment(Segment):
 
     def frame_q(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         return polar_frame(self.coef, np.asarray(q, dtype=float))
-
-    def point_q(self, q: FloatArray) -> FloatArray:
-        x, y, _, _ = self.frame_q(q)
-        return np.stack((x, y), axis=-1)
-
-    def deriv_q(self, q: FloatArray) -> FloatArray:
-        _, _, dx, dy = self.frame_q(q)
-        return np.stack((dx, dy), axis=-1)
 
     def speed_q(self, q: FloatArray) -> FloatArray:
         return polar_speed(self.coef, np.asarray(q, dtype=float))
