@@ -124,3 +124,24 @@ def test_the_shipped_sites_run(tmp_path, name, t_end):
     got = np.array([[float(r[3]), float(r[4])] for r in lead])
     assert np.abs(got - want).max() <= 5e-7  # written to 6 decimals
     assert (out / "route_clearance.csv").is_file()
+
+
+def test_a_line_arc_clothoid_arc_line_route_runs(tmp_path):
+    table = """start = {x = 2.0, y = -1.0, heading = 30.0}
+segments = [
+    {kind = "line", length = 20.0},
+    {kind = "arc", radius = 10.0, angle = 60.0},
+    {kind = "clothoid", length = 15.0, curvature_rate = -0.013333333333333334},
+    {kind = "arc", radius = 10.0, angle = -45.0},
+    {kind = "line", length = 20.0},
+]"""
+    f = tmp_path / "segments.toml"
+    f.write_text(SMALL + table, encoding="utf-8")
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    # 20 + 10·π/3 + 15 + 10·π/4 + 20 m; the clothoid from 1/10 to −1/10 1/m turns by 0.
+    assert summary["route"]["length_m"] == pytest.approx(55 + 10 * np.pi * (1 / 3 + 1 / 4), abs=1e-9)
+    assert summary["route"]["segments"] == {"LineSegment": 2, "CircularArc": 2, "Clothoid": 1}
+    assert {"trajectory", "route_contact", "route_max_speed"} <= set(summary)
+    assert "first_contact" not in summary and "max_lead_speed" not in summary
