@@ -167,3 +167,21 @@ def test_figures_are_drawn_here_while_other_threads_run(tmp_path, monkeypatch):
         stop.set()
         t.join()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png"]
+
+
+def test_the_formation_views_are_handed_out_first(tmp_path, monkeypatch):
+    from functools import partial
+
+    from coilpath import figures
+
+    seen = []
+    monkeypatch.setattr(figures, "_draw_forked", lambda draw, order, n: seen.append(order))
+    monkeypatch.setattr(figures, "_may_fork", lambda: True)
+    jobs = [
+        ("a", _tiny("a")),
+        ("f", partial(plot.formation_figure)),
+        ("b", _tiny("b")),
+        ("g", partial(plot.formation_figure)),
+    ]
+    figures.draw_figures(tmp_path, jobs, ("png",), workers=2)
+    assert seen == [[1, 3, 0, 2]]  # the two formation figures, then the rest in their order

@@ -280,7 +280,14 @@ def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str
         for k in range(len(jobs)):
             draw(k)
         return
-    _draw_forked(draw, len(jobs), n)
+    # The plan views of the formation take 2–3 times the other figures: handed out first, so that
+    # no process is left with one of them while the others have finished.
+    heavy = [getattr(make, "func", make).__name__ in _HEAVY for _, make in jobs]
+    _draw_forked(draw, sorted(range(len(jobs)), key=lambda k: not heavy[k]), n)
+
+
+#: The figure functions handed out first by :func:`draw_figures` (the slowest to draw).
+_HEAVY = frozenset({"formation_figure", "_turn_situations"})
 
 
 def _may_fork() -> bool:
@@ -291,8 +298,8 @@ def _may_fork() -> bool:
     return sys.platform.startswith("linux") and alone and not multiprocessing.current_process().daemon
 
 
-def _draw_forked(draw: Callable[[int], None], n_jobs: int, n_procs: int) -> None:
-    """``draw(k)`` for every k < ``n_jobs`` over this process and ``n_procs - 1`` forked children.
+def _draw_forked(draw: Callable[[int], None], order: list[int], n_procs: int) -> None:
+    """``draw(k)`` for every k of ``order``, in that order, over this process and ``n_procs - 1`` forked children.
 
     The job numbers wait in a pipe; each process reads the next one (a read of 4 bytes from a pipe is
     atomic, so no job is taken twice) until the pipe is empty. The children are multiprocessing's
@@ -302,7 +309,7 @@ def _draw_forked(draw: Callable[[int], None], n_jobs: int, n_procs: int) -> None
     import multiprocessing
 
     tokens_r, tokens_w = os.pipe()
-    os.write(tokens_w, b"".join(k.to_bytes(4, "little") for k in range(n_jobs)))  # ~100 B: fits the pipe
+    os.write(tokens_w, b"".join(k.to_bytes(4, "little") for k in order))  # ~100 B: fits the pipe
     os.close(tokens_w)
 
     def take_all() -> None:
