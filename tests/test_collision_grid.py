@@ -128,3 +128,23 @@ def test_the_compiled_candidates_are_the_kd_trees_with_the_same_separations(seed
         k for k in set(got) | set(want) if min(got.get(k, 9.9), want.get(k, 9.9)) >= horizon
     }
     assert all(got[k] == want[k] for k in set(got) & set(want))
+
+
+def test_clearance_chunked_estimates_a_100000_body_run_and_refuses_it_over_the_budget():
+    from coilpath.budget import BudgetError, limit
+
+    f = Formation.uniform(100_000, 2.2, 0.3, 0.275)
+    path = default_spiral_path(f, 0.55)
+    t = np.arange(1000.0)
+    # One chunk of 41 times × 100,001 handles in memory (0.82 GiB measured, benchmarks/large.py); the time
+    # is all of them (105 s of CPU measured): refused before anything is placed, naming the formation.
+    with limit(max_bytes=0.5 * 2**30), pytest.raises(BudgetError) as memory:
+        C.clearance_chunked(path, f, t)
+    assert memory.value.field == "formation" and 0.6 * 2**30 < memory.value.cost.bytes < 1.2 * 2**30
+    with limit(max_seconds=30.0), pytest.raises(BudgetError) as time_:
+        C.clearance_chunked(path, f, t)
+    assert 50.0 < time_.value.cost.seconds < 300.0
+    longer = np.arange(200_000.0)  # more times than handles: the times are named
+    with limit(max_seconds=30.0), pytest.raises(BudgetError) as times:
+        C.clearance_chunked(path, f, longer)
+    assert times.value.field == "t"
