@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from coilpath.cli import main
+from coilpath.errors import InputError
 from coilpath.paths import route_path
-from coilpath.runner import planned_studies, preflight
+from coilpath.runner import planned_studies, preflight, run_study
 from coilpath.scenario import ScenarioError, load_scenario, parse_scenario
 from coilpath.studies import route_max_speed
 from coilpath.studies.route import lead_in
@@ -145,3 +146,20 @@ segments = [
     assert summary["route"]["segments"] == {"LineSegment": 2, "CircularArc": 2, "Clothoid": 1}
     assert {"trajectory", "route_contact", "route_max_speed"} <= set(summary)
     assert "first_contact" not in summary and "max_lead_speed" not in summary
+
+
+@pytest.mark.parametrize("name", ["first_contact", "max_speed", "min_pitch", "turn_motion", "speed_profile"])
+def test_a_study_of_the_spiral_or_the_turn_is_refused_on_a_route(name):
+    sc = parse_scenario(SMALL + 'segments = [{kind = "line", length = 40}]')
+    with pytest.raises(InputError, match=rf"^route = '{name}' is out of range: allowed a study of any path"):
+        run_study(sc, sc.build_formation(), name)
+    assert run_study(sc, sc.build_formation(), "route_contact").found is False
+
+
+def test_the_contact_command_on_a_route_scenario_runs_the_routes_contact(tmp_path):
+    f = tmp_path / "r.toml"
+    f.write_text(SMALL + 'segments = [{kind = "line", length = 40}]', encoding="utf-8")
+    out = tmp_path / "o"
+    assert main(["contact", str(f), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert "route_contact" in summary and "first_contact" not in summary

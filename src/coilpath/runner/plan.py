@@ -13,7 +13,7 @@ from .. import figures
 from ..budget import BudgetError, Cost, require
 from ..errors import CoilpathError, InputError
 from ..scenario import Scenario
-from .route import ROUTE_PATH_STUDIES, ROUTE_STUDY_FIELDS, route_cost, route_of, route_studies
+from .route import ROUTE_PATH_STUDIES, ROUTE_STUDY_FIELDS, check_on_route, route_cost, route_of, route_studies
 
 __all__ = [
     "STUDY_FIELDS",
@@ -242,6 +242,7 @@ def run_study(sc: Scenario, formation, name: str, state=None):
     }
     if name not in study:
         raise ValueError(f"unknown study {name!r}")
+    check_on_route(sc, name)  # the spiral's and the S-curve's studies are not a route's
     try:
         return study[name](formation, **study_arguments(sc, name))
     except CoilpathError as e:

@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import io
 from ..budget import Cost
+from ..errors import InputError
 from ..scenario import Scenario
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "ROUTE_STAGES",
     "ROUTE_STUDY_FIELDS",
     "SKIPPED_ON_A_ROUTE",
+    "check_on_route",
     "route_cost",
     "route_of",
     "route_studies",
@@ -66,6 +68,25 @@ def route_of(sc: Scenario, formation=None):
     """The path of ``sc.route`` with its lead-in (:func:`coilpath.paths.route_path`); errors name ``route.*``."""
     formation = sc.build_formation() if formation is None else formation
     return _path(sc.route.model_dump_json(), formation)
+
+
+def check_on_route(sc: Scenario, name: str) -> None:
+    """Refuse a study of the spiral or the S-curve on a scenario with a route (a sweep's or a command's).
+
+    Examples
+    --------
+    >>> sc = Scenario.model_validate({"route": {"segments": [{"kind": "line", "length": 5}]}})
+    >>> check_on_route(sc, "trajectory")
+    >>> check_on_route(sc, "first_contact")
+    Traceback (most recent call last):
+    ...
+    coilpath.errors.InputError: route = 'first_contact' is out of range: allowed a study of any path ...
+    """
+    if sc.route is None or name == "collision_probability" or name not in {*_REPLACED, *SKIPPED_ON_A_ROUTE}:
+        return
+    instead = f" ({_REPLACED[name]} is its form on a route)" if name in _REPLACED else ""
+    allowed = f"a study of any path (trajectory, route_contact, route_max_speed), not {name}{instead}"
+    raise InputError("route", allowed, name)
 
 
 def route_studies(sc: Scenario, names: list[str]) -> list[str]:
