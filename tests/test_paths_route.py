@@ -189,6 +189,10 @@ def test_chain_invariants_on_random_routes(data):
     f = Formation([Body(L + 0.4, 0.3, 0.2) for L in links])
     # One link of room beyond the formation: on the straight lead-in the chord is the arc.
     path = route_path(route, lead_in=f.total_link_length + f.links.max())
+    if route.get("method") == "clothoid":  # G2 everywhere (the lead-in line included) and never tighter than R
+        check_g2(path.segments)
+        s = np.linspace(path.s_min, path.s_max, 2001)
+        assert np.abs(path.curvature(s)).max() <= 1 / route["min_turn_radius"] + 1e-12
     t = np.array(data.draw(st.lists(st.floats(0.0, 0.999), min_size=1, max_size=6))) * path.s_max
     v = data.draw(st.floats(0.3, 3.0))
     state = simulate(path, f, t / v, lead_speed=v)
@@ -217,3 +221,21 @@ def test_a_route_path_evaluates_like_its_segments():
     assert np.abs(path.tangent(s) - plain.tangent(s)).max() <= 1e-13
     assert np.abs(path.curvature(s) - plain.curvature(s)).max() <= 1e-15
     assert isinstance(path.segments[3], Clothoid)
+
+
+def test_a_route_with_a_spiral_and_a_clothoid_places_the_chain_exactly():
+    # Neither all polar (the kernel) nor all of arc-length parameter (RoutePath): the generic CompositePath.
+    route = {"segments": [
+        {"kind": "line", "length": 12.0},
+        {"kind": "spiral", "pitch": 2.0, "turns": 1.5, "start_radius": 8.0},
+        {"kind": "clothoid", "length": 6.0, "curvature_rate": 0.02},
+        {"kind": "line", "length": 10.0},
+    ]}  # fmt: skip
+    f = Formation.uniform(8, 2.0, 0.3, 0.2)
+    path = route_path(route, lead_in=f.total_link_length + 2.0)
+    assert type(path) is CompositePath and not path.table.polar
+    state = place_chain(path, f, np.linspace(0.0, path.s_max, 40))
+    chord = np.linalg.norm(state.xy[:, 1:] - state.xy[:, :-1], axis=-1)
+    np.testing.assert_allclose(chord, np.broadcast_to(f.links, chord.shape), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(state.xy, path.point(state.s), rtol=0, atol=1e-10)
+    assert np.all(np.diff(state.s, axis=1) < 0)
