@@ -486,7 +486,12 @@ class Clearance:
         value = np.full(n_times, horizon)
         pair = np.full((n_times, 2), -1, dtype=np.intp)
         if pairs.sep.size:
-            np.minimum.at(value, pairs.t_index, pairs.sep)
+            tt = pairs.t_index
+            if np.all(tt[1:] >= tt[:-1]):  # in time order (the compiled broad phase's): a reduction per time
+                first = np.flatnonzero(np.concatenate(([True], tt[1:] != tt[:-1])))
+                value[tt[first]] = np.minimum(horizon, np.minimum.reduceat(pairs.sep, first))
+            else:
+                np.minimum.at(value, tt, pairs.sep)
             hit = np.flatnonzero((pairs.sep == value[pairs.t_index]) & (pairs.sep < horizon))
             # Ties go to the smallest (i, j).
             order = np.lexsort((pairs.j[hit], pairs.i[hit], pairs.t_index[hit]))
