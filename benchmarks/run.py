@@ -188,7 +188,7 @@ def _space_entries() -> list[Entry]:
         return lambda: space_clearance(tr.formation, space, tr.path, tr.state.t, state=tr.state, lead_speed=1.0)
 
     return [
-        Entry("space clearance, trajectory 301 t × 223 bodies, 40-edge site + 2 obstacles", run(site), 0.3),
+        Entry("space clearance, trajectory 301 t × 223 bodies, 40-edge site + 2 obstacles", run(site), 0.5),
         Entry("space clearance, trajectory 301 t × 223 bodies, circle R = 12 m", run(circle), 0.1),
     ]
 

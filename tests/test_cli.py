@@ -476,7 +476,7 @@ def test_design_command_tiny_budget(tmp_path, capsys):
     assert round(base["admissible_lead_speed_mps"], 6) == 1.246266
     files = sorted(os.listdir(out))
     stems = ("ga_history", "ga_curves", "design_formation")
-    assert files == sorted([MANIFEST, "design.json", *(f"{s}.{x}" for s in stems for x in ("png", "svg"))])
+    assert files == sorted([MANIFEST, "design.json", *(f"{s}.png" for s in stems)])  # SVG only when asked
     assert json.loads((out / "design.json").read_text(encoding="utf-8"))["design"] == res
 
 

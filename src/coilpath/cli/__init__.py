@@ -13,7 +13,7 @@ import signal
 import sys
 
 from ..errors import CoilpathError
-from . import design, studies, tools  # noqa: F401  (each registers its commands on the app)
+from . import agility, design, export, studies, tools  # noqa: F401  (each registers its commands on the app)
 from .common import app
 
 try:  # recent typer ships its own copy of click

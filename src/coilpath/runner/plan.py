@@ -29,6 +29,9 @@ __all__ = [
     "window_size",
 ]
 
+#: The ``[limits]`` fields, each a study parameter of the same name (max_speed, agility).
+_VEHICLE_LIMITS = ("speed_limit", "max_accel", "max_lateral_accel", "max_yaw_rate", "min_turn_radius")
+
 #: For each study, its parameters and the scenario field each one comes from. The one
 #: place where scenario fields become study arguments (``run``, ``validate`` and
 #: ``sweep`` all go through :func:`study_arguments`), and so also the place that turns
@@ -80,7 +83,17 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "turn_radius": "turn.radius",
         "ratio": "turn.arc_ratio",
         "entry_radius": "turn.entry_radius",
-        "speed_limit": "limits.speed_limit",
+        **{k: f"limits.{k}" for k in _VEHICLE_LIMITS},
+    },
+    # Every agent's peaks over the turnaround window at the constant lead speed, against [limits].
+    "agility": {
+        "pitch": "turn.pitch",
+        "turn_radius": "turn.radius",
+        "ratio": "turn.arc_ratio",
+        "entry_radius": "turn.entry_radius",
+        "lead_speed": "motion.lead_speed",
+        **{p: f"studies.agility.{p}" for p in ("t_start", "t_end", "dt")},
+        **{k: f"limits.{k}" for k in _VEHICLE_LIMITS},
     },
     "entry_radius": {
         "pitch": "turn.pitch",
@@ -94,8 +107,11 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
         "turn_radius": "turn.radius",
         "ratio": "turn.arc_ratio",
         "entry_radius": "turn.entry_radius",
-        "speed_limit": "limits.speed_limit",
+        **{k: f"limits.{k}" for k in _VEHICLE_LIMITS},
         "lead_speed": "motion.lead_speed",
+        "clearance_margin": "safety.margin",
+        "sigma": "uncertainty.sigma",
+        "p_max": "uncertainty.probability_bound",
         **{p: f"design.{p}" for p in ("objective", "algorithm", "population", "generations", "seed")},
     },
     "speed_profile": {
@@ -122,10 +138,10 @@ STUDY_FIELDS: dict[str, dict[str, str]] = {
 
 
 #: The studies that take the S-curve as one ``turn`` argument, built from these parameters.
-_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius", "design", "speed_profile")
+_TURN_STUDIES = ("turn_motion", "max_speed", "entry_radius", "design", "speed_profile", "agility")
 _TURN_FIELDS = ("pitch", "turn_radius", "ratio", "entry_radius")
 #: The designer's constraints, one ``constraints`` argument (DesignConstraints) built from these.
-_CONSTRAINT_FIELDS = ("speed_limit", "lead_speed")
+_CONSTRAINT_FIELDS = (*_VEHICLE_LIMITS, "lead_speed", "clearance_margin", "sigma", "p_max")
 
 
 def study_arguments(sc: Scenario, name: str) -> dict:
@@ -152,6 +168,9 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "limits.speed_limit": sc.limits.speed_limit,
         "limits.max_accel": sc.limits.max_accel,
         "limits.max_lateral_accel": sc.limits.max_lateral_accel,
+        "limits.max_yaw_rate": sc.limits.max_yaw_rate,
+        "limits.min_turn_radius": sc.limits.min_turn_radius,
+        **{f"studies.agility.{k}": getattr(w.agility, k) for k in ("t_start", "t_end", "dt")},
         **{f"studies.speed_profile.{k}": v for k, v in w.speed_profile.model_dump(exclude={"enabled"}).items()},
         "studies.trajectory.t_start": w.trajectory.t_start,
         "studies.trajectory.t_end": w.trajectory.t_end,
@@ -234,6 +253,7 @@ def run_study(sc: Scenario, formation, name: str, state=None):
         "max_speed": studies.max_lead_speed,
         "entry_radius": studies.entry_radius_study,
         "speed_profile": studies.speed_profile,
+        "agility": studies.agility,
         "route_contact": studies.route_contact,
         "route_max_speed": studies.route_max_speed,
         "collision_probability": lambda _formation, **kw: studies.collision_probability_peak(
@@ -274,6 +294,10 @@ def planned_studies(sc: Scenario) -> list[str]:
         names.append("entry_radius")
     if w.speed_profile.enabled:
         names.append("speed_profile")
+    if w.agility.enabled:
+        names.append("agility")
+    if sc.space is not None:  # after the motions it checks
+        names.append("space_clearance")
     if sc.route is not None:  # the route's studies in place of the spiral's and the turn's
         names = route_studies(sc, names)
     return names
@@ -351,6 +375,7 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         "max_speed": studies.max_lead_speed_cost,
         "entry_radius": studies.entry_radius_study_cost,
         "speed_profile": studies.speed_profile_cost,
+        "agility": studies.agility_cost,
         "route_contact": studies.route_contact_cost,
         "route_max_speed": studies.route_max_speed_cost,
     }
@@ -358,9 +383,7 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
     names = planned_studies(sc)
     for name in names:
         try:
-            if name == "route":  # the route's geometry, built: its errors before any work
-                cost = route_cost(sc, formation)
-            elif name == "collision_probability":
+            if name == "collision_probability":
                 kw = study_arguments(sc, name)
                 motion, _, motion_cost, mkw = probability_motion(sc)
                 try:
@@ -375,6 +398,12 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
                 except CoilpathError as e:
                     raise in_window_terms(e, name) from None
                 cost = cost + pc
+            elif name == "route":  # the route's geometry, built: its errors before any work
+                cost = route_cost(sc, formation)
+            elif name == "space_clearance":  # over a motion's states: no study parameters of its own
+                from .space import space_cost
+
+                cost = space_cost(sc, formation, names)
             else:
                 cost = cost_of[name](formation, **study_arguments(sc, name))
             require(cost, cost.field)
@@ -402,6 +431,17 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
         cost = viewer_cost(formation, n + 120, approach={"trajectory", "first_contact"} <= shown)
         require(cost, "formation")
         plan.append(("viewer", cost))
+    if sc.outputs.export:  # [outputs] export: the trajectory's and the turnaround's motions (coilpath.export)
+        from ..export import export_cost
+
+        w, o = sc.studies, sc.outputs
+        n = window_size(w.trajectory) * ("trajectory" in names) + window_size(w.turnaround) * ("turn_motion" in names)
+        if n == 0:  # (a route has no turnaround)
+            raise InputError("outputs.export", "a run with studies.trajectory or studies.turnaround enabled", o.export)
+        n_points = formation.n_bodies + (o.export_of == "handles")
+        cost = export_cost(n * n_points, o.export, geodetic=sc.geodetic is not None, n_points=n_points)
+        require(cost)
+        plan.append(("export", cost))
     if plan:
         total = plan[0][1]
         for _, c in plan[1:]:

@@ -17,8 +17,9 @@ from ..errors import CoilpathError
 from ..scenario import Scenario
 from .plan import in_scenario_terms, in_window_terms, probability_motion, run_study, study_arguments, video_studies
 from .route import ROUTE_STAGES
+from .space import space_stage
 
-__all__ = ["REFERENCES", "STUDY_STAGES", "Run", "RunReport"]
+__all__ = ["EXPORT_MOTIONS", "REFERENCES", "STUDY_STAGES", "Run", "RunReport"]
 
 # Published reference numbers (docs/validation.md#validation) shown beside ours for the contest geometry.
 REFERENCES = {
@@ -177,12 +178,16 @@ def _max_speed(r: Run) -> None:
     ms = r.study("max_speed")
     r.results["max_lead_speed"] = ms
     r.report.summary["max_lead_speed"] = ms.summary()
-    r.headline(
-        f"maximum lead speed (limit {r.sc.limits.speed_limit:g} m/s)", f"{ms.speed_mps:.6f} m/s", r.ref("max_speed")
-    )
+    others = len(ms.caps) > 1 or not ms.feasible  # vehicle limits besides the speed limit: no published reference
+    what = "every limit" if others else f"limit {r.sc.limits.speed_limit:g} m/s"
+    r.headline(f"maximum lead speed ({what})", f"{ms.speed_mps:.6f} m/s", "" if others else r.ref("max_speed"))
     r.headline(
         "peak speed ratio", f"{ms.peak_ratio:.6f} at handle {ms.handle}, t ≈ {ms.at_time_s:.2f} s", r.ref("peak")
     )
+    if others:  # which limit binds, and where
+        top = min(ms.caps, key=lambda c: c.speed_mps)
+        where = f"{top.name} of agent {top.agent} at lead s = {top.at_lead_s_m:.3f} m"
+        r.headline("binding limit", where if ms.feasible else f"path radius {ms.min_radius_m:.6f} m < min_turn_radius")
     if r.sc.outputs.figures and "turn_motion" in r.results:  # the formation at the peak (the paper's Fig. 5)
         from ..studies import turn_motion
 
@@ -226,6 +231,19 @@ def _speed_profile(r: Run) -> None:
     r.headline("binding limits (longest first)", top)
 
 
+def _agility(r: Run) -> None:
+    ag = r.study("agility")
+    r.report.summary["agility"] = ag.summary()
+    if r.sc.outputs.csv:
+        io.write_rows_csv(r.stage / "agility.csv", ag.rows())
+    for name, p in ag.peaks.items():
+        verdict = "" if p.holds is None else f" (limit {p.limit:g}: {'holds' if p.holds else 'exceeded'})"
+        r.headline(
+            f"peak {name.replace('_', ' ')}",
+            f"{p.peak:.6f} {p.unit}, {p.of} {p.agent} at t = {p.overall[2]:.2f} s{verdict}",
+        )
+
+
 def _animation_motion(r: Run) -> None:
     """The motions the videos show (:func:`video_studies`, after the studies they start from) and their paths."""
     fc, mp = r.results.get("first_contact"), r.results.get("min_pitch")
@@ -259,6 +277,24 @@ def _viewer(r: Run) -> None:
     viewer.write_viewer(r.stage / viewer.VIEWER_FILE, data)
 
 
+#: The motions an export writes: (file name, result key).
+EXPORT_MOTIONS = (("trajectory", "trajectory"), ("turnaround", "turn_motion"))
+
+
+def _export(r: Run) -> None:
+    """export/: the exact motion of every handle (the store ``coilpath export`` reads) and ``[outputs] export``."""
+    from .. import export
+
+    labels, g = r.formation.labels("en"), r.sc.geodetic  # ASCII labels for vehicle and GIS tools
+    found = [(name, r.results[key]) for name, key in EXPORT_MOTIONS if key in r.results]
+    handles = [export.handle_motion(name, res.path, res.state, labels) for name, res in found]
+    frame = None if g is None else export.GeoFrame(**g.model_dump())
+    o = r.sc.outputs
+    r.report.summary["export"] = export.write_run_exports(r.stage, handles, o.export, of=o.export_of, frame=frame)
+    motions = ", ".join(h.name for h in handles)
+    r.headline("exports in export/", f"{', '.join(o.export)} of the {o.export_of} ({motions})")
+
+
 #: The study stages of a run, in order: (planned study, progress stage, stage function).
 STUDY_STAGES = (
     ROUTE_STAGES[0],  # with [route]: its geometry first
@@ -271,6 +307,9 @@ STUDY_STAGES = (
     *ROUTE_STAGES[1:],  # first contact and the maximum lead speed along a route
     ("entry_radius", "entry radii", _entry_radius),
     ("speed_profile", "speed profile", _speed_profile),
+    ("agility", "agility", _agility),
+    ("space_clearance", "space clearance", space_stage),
     ("animation", "animation", _animation_motion),
     ("viewer", "viewer", _viewer),
+    ("export", "export", _export),
 )

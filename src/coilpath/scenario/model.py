@@ -39,6 +39,7 @@ from .fields import is_leaf_path, is_number_field, resolve
 from .geodetic import ExportFormat, GeodeticSpec
 from .messages import ScenarioError, problem_lines, quoted_key
 from .route import RouteSpec
+from .space import SpaceSpec
 
 __all__ = [
     "MAX_BODIES",
@@ -47,6 +48,7 @@ __all__ = [
     "MAX_SWEEP_POINTS",
     "RENAMED_FIELDS",
     "SWEEP_STUDIES",
+    "AgilityStudy",
     "BodyRun",
     "BudgetSpec",
     "EntryRadiusStudy",
@@ -332,6 +334,15 @@ class ProbabilityStudy(_Window):
     dt: PosFloat = 0.1
 
 
+class AgilityStudy(_Window):
+    """Every agent's peak speed, accelerations and yaw rate over the turnaround window, against ``[limits]``."""
+
+    enabled: bool = False
+    t_start: Finite = -100.0
+    t_end: Finite = 100.0
+    dt: PosFloat = 0.1
+
+
 class EntryRadiusStudy(_Model):
     """Shorter turns: the S-curve started at entry radii ``R' <= turn.radius``, with their clearance."""
 
@@ -374,6 +385,7 @@ class StudiesSpec(_Model):
     collision_probability: ProbabilityStudy = ProbabilityStudy()
     entry_radius: EntryRadiusStudy = EntryRadiusStudy()
     speed_profile: SpeedProfileStudy = SpeedProfileStudy()
+    agility: AgilityStudy = AgilityStudy()
 
 
 class OutputsSpec(_Model):
@@ -382,7 +394,7 @@ class OutputsSpec(_Model):
         "auto", description="contest workbooks: auto = only for the contest geometry"
     )
     figures: bool = True
-    figure_formats: list[Literal["png", "svg", "pdf"]] = Field(default_factory=lambda: ["png", "svg"], min_length=1)
+    figure_formats: list[Literal["png", "svg", "pdf"]] = Field(default_factory=lambda: ["png"], min_length=1)
     animation: bool = False
     viewer: bool = Field(True, description="viewer.html, the interactive page (written with the figures)")
     export: list[ExportFormat] = Field(default_factory=list, description="export formats (docs/exports.md)")
@@ -532,6 +544,7 @@ class Scenario(_Model):
     budget: BudgetSpec = BudgetSpec()
     sweep: SweepSpec | None = None
     route: RouteSpec | None = None  # [route]: the formation's own path (coilpath.scenario.route)
+    space: SpaceSpec | None = None  # [space]: the site's boundary and obstacles (coilpath.scenario.space)
     geodetic: GeodeticSpec | None = None
 
     @field_validator("name")

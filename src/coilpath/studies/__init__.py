@@ -14,9 +14,12 @@ Modules: :mod:`~coilpath.studies.trajectory` (and the helpers every spiral study
 shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pitch`
 (both on the contact scan of :mod:`~coilpath.studies.contact_scan`),
 :mod:`~coilpath.studies.probability`, the turn studies and the time-optimal lead speed
-(:mod:`~coilpath.studies.speed_profile`).
+(:mod:`~coilpath.studies.speed_profile`), the agility of every agent against the vehicle limits
+(:mod:`~coilpath.studies.agility`, on :mod:`~coilpath.studies.limits`), the clearance to
+the site's boundary and obstacles (:mod:`~coilpath.studies.space`).
 """
 
+from .agility import AgilityResult, agility, agility_cost, agility_of_motion
 from .first_contact import FirstContactResult, first_contact, first_contact_cost
 from .min_pitch import MinPitchResult, min_pitch, min_pitch_cost, time_to_radius
 from .probability import ProbabilityPeakResult, collision_probability_peak, collision_probability_peak_cost
@@ -28,6 +31,7 @@ from .route import (
     route_max_speed,
     route_max_speed_cost,
 )
+from .space import SpaceClearanceResult, space_clearance, space_clearance_cost
 from .speed_profile import SpeedProfileResult, speed_profile, speed_profile_cost, time_optimal_profile
 from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
 from .turn import TurnMotionResult, turn_motion, turn_motion_cost, turnaround_geometry
@@ -42,6 +46,7 @@ from .turn_clearance import (
 from .turn_speed import MaxLeadSpeedResult, max_lead_speed, max_lead_speed_cost
 
 __all__ = [
+    "AgilityResult",
     "EntryRadiusStudy",
     "FirstContactResult",
     "MaxLeadSpeedResult",
@@ -49,10 +54,14 @@ __all__ = [
     "ProbabilityPeakResult",
     "RouteContactResult",
     "RouteSpeedResult",
+    "SpaceClearanceResult",
     "SpeedProfileResult",
     "TrajectoryResult",
     "TurnClearanceResult",
     "TurnMotionResult",
+    "agility",
+    "agility_cost",
+    "agility_of_motion",
     "collision_probability_peak",
     "collision_probability_peak_cost",
     "default_spiral_path",
@@ -68,6 +77,8 @@ __all__ = [
     "route_contact_cost",
     "route_max_speed",
     "route_max_speed_cost",
+    "space_clearance",
+    "space_clearance_cost",
     "speed_profile",
     "speed_profile_cost",
     "time_optimal_profile",
