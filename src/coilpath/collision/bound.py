@@ -26,6 +26,7 @@ from ..formation import Formation
 from ..geometry import body_frames, sat_separation
 from ..kinematics import ChainState
 from . import _bound_kernel
+from . import _grid as broad_phase
 from .exact import FloatArray, IntArray, candidate_pairs, check_state
 from .probability import check_margin, check_sigma
 
@@ -402,8 +403,11 @@ def collision_probability_bound(
     )
     c, u, a, hw = body_frames(xy, formation)
     a, hw = a + 0.5 * margin, hw + 0.5 * margin
-    tt, i, j = candidate_pairs(c, np.sqrt(a * a + hw * hw), _SQRT2 * reach)
-    sep = sat_separation(c[tt, i], u[tt, i], a[tt, i], hw[i], c[tt, j], u[tt, j], a[tt, j], hw[j])
+    if broad_phase.AVAILABLE and not _FORCE_NUMPY:  # the same pairs and separations, compiled (collision._grid)
+        tt, i, j, sep = broad_phase.candidate_separations(c, u, a, hw, _SQRT2 * reach)
+    else:
+        tt, i, j = candidate_pairs(c, np.sqrt(a * a + hw * hw), _SQRT2 * reach)
+        sep = sat_separation(c[tt, i], u[tt, i], a[tt, i], hw[i], c[tt, j], u[tt, j], a[tt, j], hw[j])
     keep = sep < reach if sigma > 0 else sep <= 0.0
     tt, i, j, sep = tt[keep], i[keep], j[keep], sep[keep]
     pair = np.full((T, 2), -1, dtype=np.intp)
