@@ -73,6 +73,33 @@ def _step_back(coef, j, q, L):
     return L * ((1.0 + f) if f <= _STEP_BACK_F_MAX else 1.0) / math.sqrt(v2)
 
 
+def _chord_newton(coef, j, far, near, px, py, L, tol):
+    """Safeguarded Newton on the chord ``|Γ(q) − P| = L`` on segment ``j``, from the ``far`` end of its bracket.
+
+    ``far`` is the end where the chord is at least ``L``, ``near`` where it is shorter
+    (behind or ahead of ``P``: either order); a step that leaves the bracket bisects it.
+    """
+    r = far
+    for _ in range(100):
+        x, y, dx, dy = _frame(coef, j, r)
+        ex, ey = x - px, y - py
+        d = math.sqrt(ex * ex + ey * ey)
+        if d >= L:
+            far = r
+        else:
+            near = r
+        lo, hi = min(far, near), max(far, near)
+        den = ex * dx + ey * dy
+        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= nr <= hi):
+            nr = 0.5 * (lo + hi)
+        done = abs(nr - r) <= tol or d == L or hi - lo <= tol
+        r = nr
+        if done:
+            break
+    return r
+
+
 def _next(coef, q_start, q_end, j, q, px, py, L, tol):
     """The handle a chord ``L`` behind the one at ``(j, q)`` (position ``px, py``).
 
@@ -109,24 +136,7 @@ def _next(coef, q_start, q_end, j, q, px, py, L, tol):
             lo = lo - _STEP_FRACTION * L / _speed(coef, cs, lo)
             if not lo < hi:
                 return STALLED, cs, lo, x, y, 0.0, 0.0
-    # Safeguarded Newton on the chord, from the far end of the bracket.
-    r = lo
-    for _ in range(100):
-        x, y, dx, dy = _frame(coef, cs, r)
-        ex, ey = x - px, y - py
-        d = math.sqrt(ex * ex + ey * ey)
-        if d >= L:
-            lo = r
-        else:
-            hi = r
-        den = ex * dx + ey * dy
-        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
-        if not (lo <= nr <= hi):
-            nr = 0.5 * (lo + hi)
-        done = abs(nr - r) <= tol or d == L or hi - lo <= tol
-        r = nr
-        if done:
-            break
+    r = _chord_newton(coef, cs, lo, hi, px, py, L, tol)
     x, y, dx, dy = _frame(coef, cs, r)
     return 0, cs, r, x, y, dx, dy
 
@@ -202,7 +212,7 @@ def _ahead(coef, j, q, q_end, px, py, L, tol):
     """The point ``L`` of chord *ahead* of ``(j, q)`` on segment ``j`` alone: ``(ok, q', x, y, dx, dy)``.
 
     Bracketed by steps of ``L/4`` of arc forward (the chord grows with the arc on a spiral
-    arc shorter than half a turn), then the safeguarded Newton of :func:`_next` mirrored.
+    arc shorter than half a turn), then :func:`_chord_newton` from the far end.
     ``ok`` is False when the segment ends first.
     """
     lo = q
@@ -217,23 +227,7 @@ def _ahead(coef, j, q, q_end, px, py, L, tol):
             return False, hi, x, y, 0.0, 0.0
         lo = hi
         hi = hi + _STEP_FRACTION * L / _speed(coef, j, hi)
-    r = hi
-    for _ in range(100):
-        x, y, dx, dy = _frame(coef, j, r)
-        ex, ey = x - px, y - py
-        d = math.sqrt(ex * ex + ey * ey)
-        if d >= L:
-            hi = r
-        else:
-            lo = r
-        den = ex * dx + ey * dy
-        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (lo + hi)
-        if not (lo <= nr <= hi):
-            nr = 0.5 * (lo + hi)
-        done = abs(nr - r) <= tol or d == L or hi - lo <= tol
-        r = nr
-        if done:
-            break
+    r = _chord_newton(coef, j, hi, lo, px, py, L, tol)
     x, y, dx, dy = _frame(coef, j, r)
     return True, r, x, y, dx, dy
 
@@ -294,6 +288,7 @@ if AVAILABLE:
     _frame = njit(cache=True, inline="always")(_frame)
     _speed = njit(cache=True, inline="always")(_speed)
     _step_back = njit(cache=True, inline="always")(_step_back)
+    _chord_newton = njit(cache=True, inline="always")(_chord_newton)
     _next = njit(cache=True, inline="always")(_next)
     _place = njit(cache=True)(_place)
     _envelope = njit(cache=True, parallel=True)(_envelope)
