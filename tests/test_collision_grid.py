@@ -21,8 +21,6 @@ from coilpath.formation import Body, Formation
 from coilpath.kinematics import simulate
 from coilpath.studies.trajectory import default_spiral_path
 
-pytestmark = pytest.mark.skipif(not _grid.AVAILABLE, reason="the compiled clearance needs numba")
-
 
 def _kdtree(xy, f, horizon, monkeypatch):
     with monkeypatch.context() as m:

@@ -27,17 +27,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-try:
-    from numba import njit, prange
-except ImportError:  # pragma: no cover - exercised where numba is absent
-    njit, prange = None, range
+from numba import njit, prange  # a dependency; the k-d tree path of collision.exact is its reference
 
 from ..geometry import sat_separation_scalar
 
-__all__ = ["AVAILABLE", "PARALLEL_BODY_TIMES", "candidate_separations", "clearance_min"]
+__all__ = ["PARALLEL_BODY_TIMES", "candidate_separations", "clearance_min"]
 
-AVAILABLE = njit is not None
 #: Bodies × times from which the times are spread over the cores (below, one thread:
 #: starting the pool costs more than it saves).
 PARALLEL_BODY_TIMES = 1 << 16
@@ -174,15 +169,14 @@ def _all_times_parallel(cx, cy, ux, uy, a, h, big, cell, q_big, horizon, out_v, 
         _one_time(cx, cy, ux, uy, a, h, big, cell, q_big, horizon, out_v, out_p, t)
 
 
-if AVAILABLE:
-    _sep = njit(cache=True, inline="always")(_sep)
-    _cells = njit(cache=True)(_cells)
-    _span = njit(cache=True, inline="always")(_span)
-    _scan = njit(cache=True)(_scan)
-    _one_time = njit(cache=True)(_one_time)
-    _candidates = njit(cache=True, parallel=True)(_candidates)
-    _all_times_serial = njit(cache=True)(_all_times_serial)
-    _all_times_parallel = njit(cache=True, parallel=True)(_all_times_parallel)
+_sep = njit(cache=True, inline="always")(_sep)
+_cells = njit(cache=True)(_cells)
+_span = njit(cache=True, inline="always")(_span)
+_scan = njit(cache=True)(_scan)
+_one_time = njit(cache=True)(_one_time)
+_candidates = njit(cache=True, parallel=True)(_candidates)
+_all_times_serial = njit(cache=True)(_all_times_serial)
+_all_times_parallel = njit(cache=True, parallel=True)(_all_times_parallel)
 
 
 def clearance_min(c, u, a, h, horizon):

@@ -22,9 +22,9 @@ Broad phase
     and hence at separation ``>= horizon``. :func:`clearance` and
     :func:`pair_separations` find the candidate pairs on a uniform grid per time and
     evaluate the exact separation only on them, compiled on all cores
-    (:mod:`coilpath.collision._grid`); without numba, with one k-d tree over the
-    points ``(t_index·BIG, x, y)`` of a batch of times (about 2¹⁵ bodies × times, so
-    the tree and its pairs stay cache-sized). Either way the clearance *saturated at
+    (:mod:`coilpath.collision._grid`); their reference (tests) is one k-d tree over
+    the points ``(t_index·BIG, x, y)`` of a batch of times (about 2¹⁵ bodies × times,
+    so the tree and its pairs stay cache-sized). Either way the clearance *saturated at
     the horizon* is exact: ``value = min(horizon, min over all non-neighbour pairs of
     sep)``. :func:`clearance_chunked` also simulates in time chunks, so memory stays
     bounded for large formations, and can send the chunks to a Dask cluster.
@@ -84,15 +84,8 @@ _KINEMATIC_HANDLE_TIMES = 1 << 22
 _FRAME_BODY_TIMES = 1 << 20
 # Tests set this to compare the compiled clearance with the k-d tree one.
 _FORCE_NUMPY = False
-# Throughput of clearance(), measured (wall time, tracemalloc) on the 2-core Xeon of
-# docs/performance.md for 301 × 223, 100 × 2,000 and 20 × 10,000 bodies × times at
-# horizons 0.5 and 2 m (1.9–5.1 µs and 330–1,430 B per body-time of a batch), and
-# all pairs (86 ns per pair-time), rounded up:
-_CLEARANCE_SECONDS_PER_BODY_TIME = 2e-6  # plus the next, per metre of horizon
-_CLEARANCE_SECONDS_PER_BODY_TIME_M = 1.5e-6
+# All pairs (horizon inf) measured on the 2-core Xeon of docs/performance.md: 86 ns per pair-time, rounded up.
 _CLEARANCE_SECONDS_PER_PAIR_TIME = 1e-7  # exact separation of one pair at one time
-_CLEARANCE_BYTES_PER_BODY_TIME = 400.0  # plus the next, per metre of horizon (up to 10 m)
-_CLEARANCE_BYTES_PER_BODY_TIME_M = 600.0
 # The compiled clearance (one thread, CPU time, same machine and sizes): 170–540 ns per body-time at
 # horizon 0.05–0.5 m, 270–1,300 ns at 2 m; 88 B per body-time of its frame batch (tracemalloc).
 _COMPILED_SECONDS_PER_BODY_TIME = 2.5e-7  # plus the next, per metre of horizon
@@ -361,7 +354,7 @@ def _separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSe
     """:func:`pair_separations` of validated positions ``xy (T, H, 2)``."""
     c, u, a, h = body_frames(xy, formation)
     T, N = a.shape
-    if math.isfinite(horizon) and _grid.AVAILABLE and not _FORCE_NUMPY:  # the same candidates, compiled
+    if math.isfinite(horizon) and not _FORCE_NUMPY:  # the same candidates, compiled
         return PairSeparations(*_grid.candidate_separations(c, u, a, h, _SQRT2 * horizon))
     if math.isfinite(horizon):
         lo, hi = _candidates_flat(c, np.sqrt(a * a + h * h), _SQRT2 * horizon, 2)
@@ -538,7 +531,7 @@ def _batch_times(formation: Formation, horizon: float, chunk: int | None) -> int
 def _clearance_batched(xy: FloatArray, formation: Formation, horizon: float, chunk: int | None) -> Clearance:
     """Clearance of ``xy (T, H, 2)`` in time batches (bounded memory, cache-sized broad and narrow phase)."""
     T = xy.shape[0]
-    if math.isfinite(horizon) and _grid.AVAILABLE and not _FORCE_NUMPY:
+    if math.isfinite(horizon) and not _FORCE_NUMPY:
         # Compiled grid and SAT per time: no pair arrays, only the frames of a batch of times.
         step = max(1, _FRAME_BODY_TIMES // formation.n_bodies) if chunk is None else check_int("chunk", chunk, 1)
         value = np.empty(T)
@@ -562,11 +555,10 @@ def _clearance_batched(xy: FloatArray, formation: Formation, horizon: float, chu
 def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HORIZON, *, field: str = "") -> Cost:
     """Time and peak memory of :func:`clearance` on ``n_times × n_bodies`` (measured constants, no allocation).
 
-    A finite horizon costs about ``0.25 + 0.45·horizon`` µs per body and time with the
-    compiled grid (``2 + 1.5·horizon`` µs with the k-d tree where numba is absent; the
-    broad phase finds more candidates further out), never more than all pairs; ``inf``
-    costs every pair at every time. Memory is one batch of about 2²⁰ body-times
-    (2¹⁵ with the k-d tree).
+    A finite horizon costs about ``0.25 + 0.45·horizon`` µs per body and time on the
+    compiled grid (the broad phase finds more candidates further out; the k-d tree
+    reference path took ``2 + 1.5·horizon``), never more than all pairs; ``inf`` costs
+    every pair at every time. Memory is one batch of about 2²⁰ body-times.
 
     Parameters
     ----------
@@ -594,16 +586,10 @@ def clearance_cost(n_times: float, n_bodies: float, horizon: float = DEFAULT_HOR
     horizon = check_horizon(horizon)
     pairs = max(0.0, (N - 1.0) * (N - 2.0) / 2.0)
     all_pairs = _CLEARANCE_SECONDS_PER_PAIR_TIME * pairs * T
-    if math.isfinite(horizon) and _grid.AVAILABLE:
+    if math.isfinite(horizon):  # the compiled grid
         per = _COMPILED_SECONDS_PER_BODY_TIME + _COMPILED_SECONDS_PER_BODY_TIME_M * horizon
         seconds = min(per * T * N, all_pairs + _COMPILED_SECONDS_PER_BODY_TIME * T * N)
         nbytes = min(float(_FRAME_BODY_TIMES), T * N) * _COMPILED_BYTES_PER_BODY_TIME + 24.0 * T
-    elif math.isfinite(horizon):
-        per = _CLEARANCE_SECONDS_PER_BODY_TIME + _CLEARANCE_SECONDS_PER_BODY_TIME_M * horizon
-        seconds = min(per * T * N, all_pairs + _CLEARANCE_SECONDS_PER_BODY_TIME * T * N)
-        batch = max(1.0, float(_BATCH_BODY_TIMES // max(1, int(min(N, 2**62))))) * N
-        per_b = _CLEARANCE_BYTES_PER_BODY_TIME + _CLEARANCE_BYTES_PER_BODY_TIME_M * min(horizon, 10.0)
-        nbytes = min(batch, T * N) * per_b + 24.0 * T
     else:
         seconds = all_pairs
         nbytes = 64.0 * min(T * pairs, float(_BATCH_BODY_TIMES)) + 24.0 * T + 100.0 * N
