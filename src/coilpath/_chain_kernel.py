@@ -298,6 +298,20 @@ if AVAILABLE:
     _place_blocks = njit(cache=True, parallel=True)(_place_blocks)
 
 
+def _chain_args(path, seg0, q0, links):
+    """The kernels' first arguments: the path's table, the lead's segments and parameters, the links."""
+    table = path.table
+    return (
+        np.ascontiguousarray(table.coef, dtype=np.float64),
+        np.ascontiguousarray(table.q_start, dtype=np.float64),
+        np.ascontiguousarray(table.q_end, dtype=np.float64),
+        np.ascontiguousarray(seg0, dtype=np.int64),
+        np.ascontiguousarray(q0, dtype=np.float64),
+        np.ascontiguousarray(links, dtype=np.float64),
+        float(table.q_scale),
+    )
+
+
 def place_followers(path, seg0, q0, links):
     """Compiled placement of every handle; see :func:`_place`.
 
@@ -324,21 +338,7 @@ def place_followers(path, seg0, q0, links):
     x = np.empty((H, T))
     y = np.empty((H, T))
     why = np.zeros(T, dtype=np.int64)
-    table = path.table
-    args = (
-        np.ascontiguousarray(table.coef, dtype=np.float64),
-        np.ascontiguousarray(table.q_start, dtype=np.float64),
-        np.ascontiguousarray(table.q_end, dtype=np.float64),
-        np.ascontiguousarray(seg0, dtype=np.int64),
-        np.ascontiguousarray(q0, dtype=np.float64),
-        np.ascontiguousarray(links, dtype=np.float64),
-        float(table.q_scale),
-        seg,
-        q,
-        x,
-        y,
-        why,
-    )
+    args = (*_chain_args(path, seg0, q0, links), seg, q, x, y, why)
     if T * H >= PARALLEL_HANDLE_TIMES and T > 1:
         # A few blocks per thread, so a thread slowed by the machine's other work holds up little.
         fail = _place_blocks(*args, min(T, 4 * get_num_threads()))
@@ -374,20 +374,8 @@ def envelope_followers(path, seg0, q0, links, n_links):
     env = np.empty(T)
     arg = np.zeros(T, dtype=np.int64)
     why = np.zeros(T, dtype=np.int64)
-    table = path.table
-    fail = _envelope(
-        np.ascontiguousarray(table.coef, dtype=np.float64),
-        np.ascontiguousarray(table.q_start, dtype=np.float64),
-        np.ascontiguousarray(table.q_end, dtype=np.float64),
-        np.ascontiguousarray(seg0, dtype=np.int64),
-        np.ascontiguousarray(q0, dtype=np.float64),
-        np.ascontiguousarray(links, dtype=np.float64),
-        float(table.q_scale),
-        np.ascontiguousarray(np.minimum(n_links, links.shape[0]), dtype=np.int64),
-        env,
-        arg,
-        why,
-    )
+    n = np.ascontiguousarray(np.minimum(n_links, links.shape[0]), dtype=np.int64)
+    fail = _envelope(*_chain_args(path, seg0, q0, links), n, env, arg, why)
     return env, arg, fail, why
 
 
