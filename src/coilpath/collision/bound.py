@@ -403,7 +403,7 @@ def collision_probability_bound(
     )
     c, u, a, hw = body_frames(xy, formation)
     a, hw = a + 0.5 * margin, hw + 0.5 * margin
-    if broad_phase.AVAILABLE and not _FORCE_NUMPY:  # the same pairs and separations, compiled (collision._grid)
+    if not _FORCE_NUMPY:  # the same pairs and separations, compiled (collision._grid)
         tt, i, j, sep = broad_phase.candidate_separations(c, u, a, hw, _SQRT2 * reach)
     else:
         tt, i, j = candidate_pairs(c, np.sqrt(a * a + hw * hw), _SQRT2 * reach)
