@@ -43,7 +43,7 @@ from ..paths import CompositePath
 from ..turn.geometry import Turnaround
 from ..turn.traversal import PeakSearch, check_search
 from .limits import QUANTITIES, Envelope, VehicleLimits, check_limits, min_path_radius, refine_peaks
-from .trajectory import check_formation
+from .trajectory import VECTORISED_PLACEMENT_FACTOR, check_formation, trajectory, trajectory_cost
 from .turn import turn_motion, turn_motion_cost
 
 __all__ = ["AgentPeaks", "AgilityResult", "agility", "agility_cost", "agility_of_motion"]
@@ -360,8 +360,13 @@ def agility(
     max_lateral_accel: float | None = None,
     max_yaw_rate: float | None = None,
     min_turn_radius: float | None = None,
+    path: CompositePath | None = None,
 ) -> AgilityResult:
-    """The agility study over the turnaround window at a constant lead speed (:func:`agility_of_motion`).
+    """The agility study over the turnaround window (or along ``path``) at a constant lead speed.
+
+    The motion is :func:`~coilpath.studies.turn.turn_motion` on the S-curve, or
+    :func:`~coilpath.studies.trajectory.trajectory` with ``path=`` (a route); its peaks are
+    :func:`agility_of_motion`'s.
 
     Parameters
     ----------
@@ -375,6 +380,9 @@ def agility(
         The time grid (s), ``t = 0`` when the lead reaches the entry; default −100 … 100 s at 0.1 s.
     speed_limit, max_accel, max_lateral_accel, max_yaw_rate, min_turn_radius : float, optional
         The limits checked (m/s, m/s², m/s², rad/s, m), each > 0; the speed limit 2 m/s by default.
+    path : CompositePath, optional
+        The lead's path instead of the S-curve (``turn`` then None): ``s = lead_speed · t``, a
+        route of :func:`coilpath.paths.route_path` with its lead-in (``t = 0`` at the route's start).
 
     Returns
     -------
@@ -387,6 +395,14 @@ def agility(
     >>> sp = r.peaks["speed"]
     >>> round(sp.peak, 6), sp.agent, sp.holds  # the peak speed ratio, refined between instants
     (1.604793, 3, True)
+
+    Along a route: a quarter circle of radius 3 m, where the lead turns at ``v / R``.
+
+    >>> from coilpath.paths import route_path
+    >>> bend = route_path({"segments": [{"kind": "arc", "radius": 3, "angle": 90}]}, lead_in=8.0)
+    >>> r = agility(Formation.uniform(3, 2.0, 0.3, 0.2), path=bend, t_start=0.0, t_end=4.0, dt=0.5)
+    >>> round(float(r.peaks["yaw_rate"].value[0]), 6), round(r.min_radius_m, 6)
+    (0.333333, 3.0)
     """
     state_kw, limits, cost = _agility_plan(
         formation,
@@ -395,6 +411,7 @@ def agility(
         t_start,
         t_end,
         dt,
+        path,
         speed_limit=speed_limit,
         max_accel=max_accel,
         max_lateral_accel=max_lateral_accel,
@@ -402,22 +419,30 @@ def agility(
         min_turn_radius=min_turn_radius,
     )
     require(cost)
-    tm = turn_motion(**state_kw)
+    tm = turn_motion(**state_kw) if path is None else trajectory(**state_kw)  # one motion, the S-curve's or path's
     return agility_of_motion(tm.path, tm.state, **limits.given(), formation=tm.formation)
 
 
-def _agility_plan(formation, turn, lead_speed, t_start, t_end, dt, **limit_kw):
+def _agility_plan(formation, turn, lead_speed, t_start, t_end, dt, path=None, **limit_kw):
     """The motion's arguments, the limits checked and the cost: the same validation as the study."""
     formation = check_formation(formation)
-    state_kw = {"formation": formation, "turn": turn, "lead_speed": lead_speed, "t_start": t_start, "t_end": t_end}
-    state_kw["dt"] = dt
+    state_kw = {"formation": formation, "lead_speed": lead_speed, "t_start": t_start, "t_end": t_end, "dt": dt}
     limits = check_limits(**limit_kw)
-    motion = turn_motion_cost(**state_kw)  # validates the motion's parameters as turn_motion does
+    if path is None:
+        state_kw["turn"] = turn
+        motion = turn_motion_cost(**state_kw)  # validates the motion's parameters as turn_motion does
+    elif turn is not None:
+        raise InputError("turn", "None when path is given (the lead follows path)", type(turn).__name__)
+    else:
+        state_kw["path"] = path
+        motion = trajectory_cost(**state_kw)  # validates the window on the path as trajectory does
     _, _, n_times = time_grid_size(t_start, t_end, dt)
     H = formation.n_handles
     steps = float(n_times) * H
     search = PeakSearch()
     refine = len(QUANTITIES) * search.n_candidates * _REFINE_CALLS * H * _REFINE_SECONDS_PER_HANDLE_STEP
+    if path is not None and not path.table.polar:  # a route the compiled kernel cannot place
+        refine *= VECTORISED_PLACEMENT_FACTOR
     derivs = Cost(
         bytes=_BYTES_PER_HANDLE_STEP * min(steps, _CHUNK_HANDLE_STEPS + H),
         seconds=_SECONDS_PER_HANDLE_STEP * steps + refine,

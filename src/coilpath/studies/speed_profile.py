@@ -55,7 +55,7 @@ from ..kinematics import (
     speed_ratios,
     time_grid,
 )
-from ..paths import CompositePath
+from ..paths import CompositePath, with_leads
 from ..topp import METHODS, time_optimal
 from ..turn.geometry import Turnaround, check_turn
 from ..turn.sizing import check_path_resolution
@@ -66,7 +66,7 @@ from ..turn.traversal import (
     place_on_turn,
     turn_paths,
 )
-from .trajectory import blame, check_formation
+from .trajectory import VECTORISED_PLACEMENT_FACTOR, blame, check_formation
 
 __all__ = ["BINDING_KINDS", "SpeedProfileResult", "speed_profile", "speed_profile_cost", "time_optimal_profile"]
 
@@ -93,6 +93,11 @@ _BYTES_PER_KNOT_HANDLE = 520.0
 # Time per knot and handle beyond placement (derivatives, rows, the LP of toppra): 0.35 µs
 # measured on the contest window (2,001 knots × 224 handles, 0.16 s), rounded up.
 _SECONDS_PER_KNOT_HANDLE = 5e-7
+# On a path: the bounded-Brent refinement's one-position placements, 4 candidates × about 10 calls per
+# quantity, each at about 80 µs a handle (0.18 s for 35 calls × 21 handles on the clothoid-cornered
+# square_route.toml, three times slower than the kernel's paths, at load 7 on 2 cores).
+_REFINE_CALLS = 40
+_SECONDS_PER_HANDLE_CALL = 8e-5
 
 
 @dataclass(frozen=True)
@@ -551,10 +556,27 @@ class _Plan:
 
 
 def _plan(
-    formation, turn, speed_limit, max_accel, max_lateral_accel, s_start, s_end, start_speed, end_speed, ds, dt, method
+    formation,
+    turn,
+    speed_limit,
+    max_accel,
+    max_lateral_accel,
+    s_start,
+    s_end,
+    start_speed,
+    end_speed,
+    ds,
+    dt,
+    method,
+    path=None,
 ) -> _Plan:
     formation = check_formation(formation)
-    turn = check_turn(turn, link=formation.longest_link)
+    if path is None:
+        turn = check_turn(turn, link=formation.longest_link)
+    elif turn is not None:
+        raise InputError("turn", "None when path is given (the lead follows path)", type(turn).__name__)
+    elif not isinstance(path, CompositePath):
+        raise InputError("path", "a CompositePath (coilpath.paths.route_path) or None", type(path).__name__)
     _limits(speed_limit, max_accel, max_lateral_accel)
     for name, v in (("start_speed", start_speed), ("end_speed", end_speed)):
         if v is not None and not check_finite(name, v) >= 0:
@@ -568,10 +590,13 @@ def _plan(
     if method not in METHODS:
         raise InputError("method", " or ".join(METHODS), method)
     chain = chain_extent(formation)
-    before = max(0.0, -s_a) + chain
-    after = max(0.0, s_b - turn.length) + 5.0
-    field = "s_start" if before - chain > after else "s_end"
-    check_path_resolution(formation, turn, max(before, after), field, s_a if field == "s_start" else s_b)
+    if path is None:
+        before = max(0.0, -s_a) + chain
+        after = max(0.0, s_b - turn.length) + 5.0
+        field = "s_start" if before - chain > after else "s_end"
+        check_path_resolution(formation, turn, max(before, after), field, s_a if field == "s_start" else s_b)
+    else:  # straight lines beyond the path's ends, as far as the window's chain reaches
+        before, after = max(0.0, path.s_min - s_a + chain), max(0.0, s_b - path.s_max) + 5.0
     with np.errstate(over="ignore"):
         n = math.ceil((s_b - s_a) / step) + 1.0 if math.isfinite((s_b - s_a) / step) else math.inf
     if n > _MAX_GRID:
@@ -584,9 +609,15 @@ def _plan(
     steps = (3.0 * n + (_KINK_NEWTON + 2.0) * crossings + n_out) * H
     rows = _BYTES_PER_KNOT_HANDLE * n * H
     field = blame(formation=H / 224.0, ds=0.1 / step, s_start=-s_a / 100.0, s_end=s_b / 100.0)
+    # A route the compiled kernel cannot place: the vectorised solver's pace.
+    slow = 1.0 if path is None or path.table.polar else VECTORISED_PLACEMENT_FACTOR
+    refine = 0.0
+    if path is not None:  # the constant-speed reference's peaks, refined by one-position placements
+        wanted = 1 + (max_accel is not None) + (max_lateral_accel is not None)
+        refine = wanted * _REFINE_CALLS * H * _SECONDS_PER_HANDLE_CALL * slow
     cost = Cost(
         bytes=rows + PLACEMENT_BYTES_PER_HANDLE_STEP * _CHUNK * H,
-        seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * steps + _SECONDS_PER_KNOT_HANDLE * n * H,
+        seconds=slow * PLACEMENT_SECONDS_PER_HANDLE_STEP * steps + _SECONDS_PER_KNOT_HANDLE * n * H + refine,
         what=f"a speed profile of {format_count(n)} knots × {H:,} handles",
         field=field,
     )
@@ -607,8 +638,9 @@ def speed_profile(
     ds: float = 0.1,
     dt: float | None = 1.0,
     method: str = "passes",
+    path: CompositePath | None = None,
 ) -> SpeedProfileResult:
-    """The fastest lead motion through a window of the turnaround under every agent's limits.
+    """The fastest lead motion through a window of the turnaround (or of ``path``) under every agent's limits.
 
     Parameters
     ----------
@@ -627,6 +659,10 @@ def speed_profile(
     dt : float or None, default 1
         Output time step of the agents' motion (s).
     method : {"toppra", "passes"}
+    path : CompositePath, optional
+        The lead's path instead of the S-curve (``turn`` then None; a route of
+        :func:`coilpath.paths.route_path`, ``s = 0`` at its start): the window is of its lead
+        positions, continued by straight lines past its ends where the window or the chain runs off them.
 
     Returns
     -------
@@ -638,11 +674,24 @@ def speed_profile(
     >>> r = speed_profile(Formation(bench_dragon().bodies[:4]), max_accel=0.5, s_start=0.0, s_end=20.0, ds=0.5)
     >>> r.max_agent_accel_mps2 <= 0.5 + 1e-9, r.speed_excess_mps <= 1e-9
     (True, True)
+
+    Along a route (a line, a half circle of 4 m, a line), no slower than the constant speed:
+
+    >>> from coilpath.paths import route_path
+    >>> hairpin = route_path({"segments": [{"kind": "line", "length": 5}, {"kind": "arc", "radius": 4,
+    ...                       "angle": 180}, {"kind": "line", "length": 5}]}, lead_in=7.0)
+    >>> r = speed_profile(Formation.uniform(3, 2.0, 0.3, 0.2), path=hairpin, max_lateral_accel=0.5, s_start=0.0,
+    ...                   s_end=hairpin.s_max, ds=0.5, dt=None)
+    >>> r.time_s <= r.constant_speed_time_s, r.speed_excess_mps <= 1e-9, r.max_agent_lateral_accel_mps2 <= 0.5 + 1e-9
+    (True, True, True)
     """
     kw = {"speed_limit": speed_limit, "max_accel": max_accel, "max_lateral_accel": max_lateral_accel}
     kw |= {"start_speed": start_speed, "end_speed": end_speed, "ds": ds, "dt": dt, "method": method}
-    plan = _plan(formation, turn, s_start=s_start, s_end=s_end, **kw)
+    plan = _plan(formation, turn, s_start=s_start, s_end=s_end, **kw, path=path)
     require(plan.cost)
+    if path is not None:  # the one solver on any path; its own refined peaks give the constant-speed reference
+        full = with_leads(path, plan.before, plan.after)
+        return time_optimal_profile(full, plan.formation, *plan.window, **kw)
     paths = turn_paths(plan.turn, plan.before, plan.after)
     s_a, s_b = plan.window
     peak, _, _ = peak_speed_ratio(paths, plan.formation, s_a, s_b)  # as max_lead_speed: the default PeakSearch
