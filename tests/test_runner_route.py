@@ -60,9 +60,11 @@ def test_a_route_plans_the_studies_of_any_path_and_skips_the_spirals():
     assert [name for name, _ in preflight(sc)] == planned_studies(sc)
     assert not sc.is_contest_geometry()
     sc = sc.with_overrides({"studies.collision_probability.enabled": True, "uncertainty.sigma": 0.01})
-    assert "collision_probability" not in planned_studies(sc)  # its default window is the turnaround's
+    assert "collision_probability" in planned_studies(sc)  # a route has no turnaround: its motion either way
     sc = sc.with_overrides({"studies.collision_probability.window": "trajectory"})
     assert "collision_probability" in planned_studies(sc)
+    sc = sc.with_overrides({"studies.agility.enabled": True, "studies.speed_profile.enabled": True})
+    assert planned_studies(sc)[-2:] == ["speed_profile", "agility"]
 
 
 @pytest.mark.parametrize(
@@ -148,7 +150,7 @@ segments = [
     assert "first_contact" not in summary and "max_lead_speed" not in summary
 
 
-@pytest.mark.parametrize("name", ["first_contact", "max_speed", "min_pitch", "turn_motion", "speed_profile"])
+@pytest.mark.parametrize("name", ["first_contact", "max_speed", "min_pitch", "turn_motion", "entry_radius"])
 def test_a_study_of_the_spiral_or_the_turn_is_refused_on_a_route(name):
     sc = parse_scenario(SMALL + 'segments = [{kind = "line", length = 40}]')
     with pytest.raises(InputError, match=rf"^route = '{name}' is out of range: allowed a study of any path"):

@@ -199,6 +199,7 @@ def study_arguments(sc: Scenario, name: str) -> dict:
 
         kwargs["constraints"] = DesignConstraints(**{p: kwargs.pop(p) for p in _CONSTRAINT_FIELDS})
     if name in ROUTE_PATH_STUDIES and sc.route is not None:
+        kwargs.pop("turn", None)  # agility, speed_profile: the route instead of the S-curve
         kwargs["path"] = route_of(sc)  # the lead follows the route (errors name route.*)
     if name == "max_speed" and not sc.outputs.figures:
         kwargs["n_profile"] = 0  # the speed-ratio profile is only drawn, never printed
@@ -300,6 +301,8 @@ def planned_studies(sc: Scenario) -> list[str]:
         names.append("space_clearance")
     if sc.route is not None:  # the route's studies in place of the spiral's and the turn's
         names = route_studies(sc, names)
+    if sc.space is not None and sc.space.motion == "auto" and not {"trajectory", "turn_motion"} & {*names}:
+        names.remove("space_clearance")  # "the motion this run computes": none (a study command's run)
     return names
 
 
@@ -456,7 +459,8 @@ def probability_motion(sc: Scenario):
     from .. import studies
 
     w = sc.studies.collision_probability
-    name = "turn_motion" if w.window == "turnaround" else "trajectory"
+    # A route has no turnaround: its motion (the trajectory along it) in the window, either way.
+    name = "turn_motion" if w.window == "turnaround" and sc.route is None else "trajectory"
     fn, cost = getattr(studies, name), getattr(studies, f"{name}_cost")
     return name, fn, cost, {**study_arguments(sc, name), "t_start": w.t_start, "t_end": w.t_end, "dt": w.dt}
 

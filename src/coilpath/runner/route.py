@@ -1,10 +1,12 @@
 """A run on a ``[route]``: its path, which studies make sense on it, and the stages of the route's own studies.
 
 With ``[route]`` the lead follows the route instead of the paper's manoeuvre. The studies that
-take any path run on it — the trajectory (``path=``), first contact and clearance along the route
-(``route_contact``), the maximum lead speed (``route_max_speed``), the collision probability over
-the trajectory's window — and the spiral- and turn-only ones are skipped, each with a note in
-summary.json (``route.skipped``).
+take any path run on it — the trajectory, the agility and the time-optimal speed profile (each
+with ``path=``), first contact and clearance along the route (``route_contact``), the maximum
+lead speed (``route_max_speed``), the collision probability over the route's motion in its own
+window (whichever ``window`` is asked: a route has no turnaround) — and the spiral- and turn-only
+ones are skipped, each with a note in summary.json (``route.skipped``). On a route ``t = 0`` and
+``s = 0`` are where the lead starts it.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ ROUTE_STUDY_FIELDS: dict[str, dict[str, str]] = {
     "route_max_speed": {"speed_limit": "limits.speed_limit"},
 }
 #: The studies that take the route's path as their ``path`` argument when ``[route]`` is given.
-ROUTE_PATH_STUDIES = ("trajectory", "route_contact", "route_max_speed")
+ROUTE_PATH_STUDIES = ("trajectory", "route_contact", "route_max_speed", "agility", "speed_profile")
 #: The planned studies a route replaces by its own.
 _REPLACED = {"first_contact": "route_contact", "max_speed": "route_max_speed"}
 #: Why each spiral- or turn-only study does not run on a route (summary.json, ``route.skipped``).
@@ -49,10 +51,6 @@ SKIPPED_ON_A_ROUTE = {
     "turnaround": "the paper's S-curve turnaround: a route has its own turns",
     "turn_motion": "the motion through the S-curve turnaround: not on a route",
     "entry_radius": "shorter S-curve turns: not on a route",
-    "speed_profile": "the time-optimal speed through the S-curve: its study takes the turn, not a path",
-    "agility": "peaks over the S-curve turnaround's window: its study takes the turn, not a path",
-    "collision_probability": "over the turnaround's window (studies.collision_probability.window = 'trajectory' "
-    "runs it on the route)",
     "animation": "the videos show the spiral and the S-curve",
 }
 
@@ -82,10 +80,10 @@ def check_on_route(sc: Scenario, name: str) -> None:
     ...
     coilpath.errors.InputError: route = 'first_contact' is out of range: allowed a study of any path ...
     """
-    if sc.route is None or name == "collision_probability" or name not in {*_REPLACED, *SKIPPED_ON_A_ROUTE}:
+    if sc.route is None or name not in {*_REPLACED, *SKIPPED_ON_A_ROUTE}:
         return
     instead = f" ({_REPLACED[name]} is its form on a route)" if name in _REPLACED else ""
-    allowed = f"a study of any path (trajectory, route_contact, route_max_speed), not {name}{instead}"
+    allowed = f"a study of any path ({', '.join(ROUTE_PATH_STUDIES)}, collision_probability), not {name}{instead}"
     raise InputError("route", allowed, name)
 
 
@@ -97,14 +95,13 @@ def route_studies(sc: Scenario, names: list[str]) -> list[str]:
     Examples
     --------
     >>> sc = Scenario.model_validate({"route": {"segments": [{"kind": "line", "length": 5}]}})
-    >>> route_studies(sc, ["trajectory", "first_contact", "min_pitch", "turnaround", "turn_motion", "max_speed"])
-    ['route', 'trajectory', 'route_contact', 'route_max_speed']
+    >>> route_studies(sc, ["trajectory", "first_contact", "min_pitch", "turnaround", "turn_motion", "max_speed",
+    ...                    "speed_profile", "agility"])
+    ['route', 'trajectory', 'route_contact', 'route_max_speed', 'speed_profile', 'agility']
     """
     keep = ["route"]
     for name in names:
-        if name == "collision_probability" and sc.studies.collision_probability.window == "trajectory":
-            keep.append(name)
-        elif name not in SKIPPED_ON_A_ROUTE:
+        if name not in SKIPPED_ON_A_ROUTE:
             keep.append(_REPLACED.get(name, name))
     return keep
 
@@ -115,9 +112,6 @@ def skipped(sc: Scenario) -> dict[str, str]:
     for name, why in SKIPPED_ON_A_ROUTE.items():
         if name == "animation":
             on = sc.outputs.animation
-        elif name == "collision_probability":
-            w = sc.studies.collision_probability
-            on = w.enabled and w.window != "trajectory"
         else:  # turn_motion has no table of its own: it is the turnaround's
             on = getattr(getattr(sc.studies, name, None), "enabled", False)
         if on:
