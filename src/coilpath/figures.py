@@ -195,6 +195,8 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     if sp is not None:  # the schedule, the binding agents' limit curves, the constant-speed answer
         sch = sp.schedule
         limits = {"limit_speed": sp.limit_speed, "limit_agents": sp.limit_agents}
+        if sc.route is not None:  # s = 0 where the lead starts the route
+            limits |= {"title": "time-optimal lead speed along the route", "origin": "the route's start"}
         save(partial(plot.speed_profile_figure, sch.s, sch.v, sp.constant_speed_mps, **limits), "speed_profile")
     cp = results.get("collision_probability")
     if cp is not None:  # the bound over its window (log scale), the limit, the Monte Carlo at the peak
@@ -213,7 +215,8 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
             units={k: q.unit for k, q in p.items()},
             limits={k: q.limit for k, q in p.items()},
             overall={k: (q.peak, q.agent) for k, q in p.items()},
-            title=f"peak of every agent over {ag.window_s[0]:g} … {ag.window_s[1]:g} s of the turn",
+            title=f"peak of every agent over {ag.window_s[0]:g} … {ag.window_s[1]:g} s of the "
+            + ("route" if sc.route is not None else "turn"),
         )
         save(fig, "agility")
     ms = results.get("max_lead_speed")

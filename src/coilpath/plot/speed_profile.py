@@ -38,6 +38,7 @@ def speed_profile_figure(
     limit_agents: Sequence[int] = (),
     title: str = "time-optimal lead speed through the turn",
     ax: Axes | None = None,
+    origin: str = "the entry",
 ) -> Figure:
     """Lead speed along the path (m/s against the lead's arc position, m), the limit curves and the constant speed.
 
@@ -54,6 +55,8 @@ def speed_profile_figure(
     title : str
     ax : Axes, optional
         Draw into this axes instead of a new figure.
+    origin : str, default "the entry"
+        Where ``s = 0`` is, for the axis label ("the route's start" on a route).
 
     Returns
     -------
@@ -77,7 +80,7 @@ def speed_profile_figure(
             ax.plot(s, np.minimum(lim[:, j], 2.0 * top), lw=0.8, alpha=0.8, label=f"allowed by handle {k}")
     ax.set_ylim(0.0, top)
     ax.set_xlim(float(s[0]), float(s[-1]))
-    ax.set_xlabel("lead arc position s (m), 0 at the entry")
+    ax.set_xlabel(f"lead arc position s (m), 0 at {origin}")
     ax.set_ylabel("lead speed (m/s)")
     ax.set_title(title)
     ax.grid(True, lw=0.3, alpha=0.5)

@@ -273,7 +273,11 @@ def _viewer(r: Run) -> None:
     res, sc, f = r.results, r.sc, r.formation
     kw = {"trajectory": res.get("trajectory"), "first_contact": res.get("first_contact"), "title": sc.name}
     turn = res.get("turn_motion", res.get("animation"))
-    data = viewer.viewer_data(f, f.labels("en"), **kw, turn=turn, turn_radius=sc.turn.radius)  # the page's language
+    space = None if sc.space is None else sc.space.build()
+    radius = sc.turn.radius if sc.route is None else None if space is None else space.circle  # no turn on a route
+    site = [] if space is None else [o for o in (space.boundary, *space.obstacles) if o is not None]
+    kw |= {"route": sc.route is not None, "outlines": site, "turn_radius": radius}
+    data = viewer.viewer_data(f, f.labels("en"), **kw, turn=turn)  # labels in the page's language
     viewer.write_viewer(r.stage / viewer.VIEWER_FILE, data)
 
 

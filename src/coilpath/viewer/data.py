@@ -76,12 +76,14 @@ class ViewerScene:
         ``nearest_sep`` (F, N) float32, its separation (m).
     path_xy : ndarray, shape (P, 2)
         The path polyline (m).
-    turn_radius : float
-        Radius of the turning area (m), centred on the origin.
+    turn_radius : float or None
+        Radius of the turning area (m), centred on the origin; None: no turning area (a route's).
     contact : dict or None
         ``{"time_s", "bodies", "frame"}`` of the first contact when this timeline holds it.
     phase : tuple of str or None
         The lead's situation per frame (turn scenes).
+    outlines : tuple of ndarray, shapes (P_k, 2)
+        Closed polylines of the site (m): the ``[space]`` boundary polygon and obstacles.
     """
 
     name: str
@@ -95,9 +97,10 @@ class ViewerScene:
     nearest: NDArray[np.int32] = field(repr=False)
     nearest_sep: NDArray[np.float32] = field(repr=False)
     path_xy: FloatArray = field(repr=False)
-    turn_radius: float
+    turn_radius: float | None
     contact: dict | None = None
     phase: tuple[str, ...] | None = None
+    outlines: tuple[FloatArray, ...] = field(default=(), repr=False)
 
     @property
     def n_frames(self) -> int:
@@ -195,11 +198,12 @@ def scene_from_state(
     state: ChainState,
     formation: Formation,
     path_xy: FloatArray,
-    turn_radius: float,
+    turn_radius: float | None,
     *,
     contact: dict | None = None,
     phase: tuple[str, ...] | None = None,
     horizon: float = VIEWER_HORIZON,
+    outlines=(),
 ) -> ViewerScene:
     """A scene of every frame of ``state``: corners, body speeds, exact clearance and nearest bodies.
 
@@ -211,14 +215,16 @@ def scene_from_state(
     formation : Formation
     path_xy : ndarray, shape (P, 2)
         Path polyline (m).
-    turn_radius : float
-        m.
+    turn_radius : float or None
+        m; None: no turning area.
     contact : dict, optional
         ``{"time_s", "bodies"}``; the frame at that time is looked up.
     phase : tuple of str, optional
         One label per frame.
     horizon : float, default :data:`VIEWER_HORIZON`
         m.
+    outlines : sequence of array_like, shapes (P_k, 2)
+        The site's polylines (m), drawn as they are.
 
     Returns
     -------
@@ -255,9 +261,10 @@ def scene_from_state(
         nearest=near,
         nearest_sep=np.minimum(near_sep, horizon).astype(np.float32),
         path_xy=np.asarray(path_xy, dtype=float),
-        turn_radius=float(turn_radius),
+        turn_radius=None if turn_radius is None else float(turn_radius),
         contact=contact,
         phase=phase,
+        outlines=tuple(np.asarray(o, dtype=float).reshape(-1, 2) for o in outlines),
     )
 
 
@@ -299,8 +306,10 @@ def viewer_data(
     trajectory=None,
     first_contact=None,
     turn=None,
-    turn_radius: float,
+    turn_radius: float | None,
     title: str = "",
+    route: bool = False,
+    outlines=(),
 ) -> ViewerData:
     """The viewer's scenes from a run's result objects.
 
@@ -315,9 +324,13 @@ def viewer_data(
         Marked on the coil-in timeline when a contact was found.
     turn : TurnMotionResult, optional
         The turn scene (coil-in, the two arcs, coil-out).
-    turn_radius : float
-        Radius of the turning area (m).
+    turn_radius : float or None
+        Radius of the turning area (m); None: none drawn (a route's, unless its space is that circle).
     title : str
+    route : bool, default False
+        ``trajectory`` follows a ``[route]``: its scene is ``"route"``, not the coil-in.
+    outlines : sequence of array_like, shapes (P_k, 2)
+        The site's closed polylines (m; the ``[space]`` boundary and obstacles), drawn in every scene.
 
     Returns
     -------
@@ -345,15 +358,17 @@ def viewer_data(
         fc = first_contact if first_contact is not None and first_contact.found else None
         path = trajectory.path if trajectory is not None else None
         pitch = trajectory.pitch if trajectory is not None else first_contact.pitch
+        coiling = f"coiling in on the {pitch:g} m spiral" + (" to the first contact" if fc is not None else "")
         scenes.append(
             scene_from_state(
-                "coil-in",
-                f"coiling in on the {pitch:g} m spiral" + (" to the first contact" if fc is not None else ""),
+                "route" if route else "coil-in",
+                "along the route" if route else coiling,
                 coil,
                 formation,
                 _path_polyline(path, coil) if path is not None else coil.xy[0],
                 turn_radius,
                 contact=None if fc is None else {"time_s": fc.time_s, "bodies": fc.bodies},
+                outlines=outlines,
             )
         )
     if turn is not None:
@@ -368,6 +383,7 @@ def viewer_data(
                 _path_polyline(turn.path, st),
                 turn.turn.turn_radius,
                 phase=tuple(PHASES[min(int(g), 3)] for g in st.segment[:, 0]),
+                outlines=outlines,
             )
         )
     return ViewerData(title=title, labels=labels[:N], scenes=tuple(scenes))
@@ -396,7 +412,7 @@ def viewer_cost(formation: Formation, n_frames: int, *, approach: bool = False, 
     --------
     >>> from coilpath.formation import bench_dragon
     >>> c = viewer_cost(bench_dragon(), 502, approach=True)
-    >>> 0.5 < c.seconds < 10, c.bytes < 2**30, c.field
+    >>> 0.05 < c.seconds < 10, c.bytes < 2**30, c.field  # 0.18 s: the compiled clearance
     (True, True, 'formation')
     """
     n = check_int("n_frames", n_frames, 0)

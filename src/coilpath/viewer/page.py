@@ -68,10 +68,11 @@ def _colours(n: int = 11) -> list[str]:
 
 def _scene_document(s: ViewerScene) -> dict:
     corners = s.corners.reshape(-1, 2)
-    ext = np.concatenate((corners, s.path_xy.reshape(-1, 2)))
+    ext = np.concatenate((corners, s.path_xy.reshape(-1, 2), *s.outlines))
     r = s.turn_radius
-    extent = [min(float(ext[:, 0].min()), -r), max(float(ext[:, 0].max()), r)]
-    extent += [min(float(ext[:, 1].min()), -r), max(float(ext[:, 1].max()), r)]
+    if r is not None:  # the turning area about the origin (none on a route)
+        ext = np.concatenate((ext, [[-r, -r], [r, r]]))
+    extent = [float(ext[:, 0].min()), float(ext[:, 0].max()), float(ext[:, 1].min()), float(ext[:, 1].max())]
     lo, hi = float(s.speed.min()), float(s.speed.max())
     return {
         "name": s.name,
@@ -90,6 +91,7 @@ def _scene_document(s: ViewerScene) -> dict:
         "speed_max": hi if hi > lo else lo + 1e-6,
         "contact": s.contact,
         "phase": list(s.phase) if s.phase is not None else None,
+        "outlines": [np.round(o, 4).tolist() for o in s.outlines],  # the site's boundary and obstacles (m)
         "corners": _b64(s.corners, "f4"),
         "speed": _b64(s.speed, "f4"),
         "nearest": _b64(s.nearest, "i4"),
