@@ -13,6 +13,7 @@ from coilpath.errors import InputError
 from coilpath.formation import Formation
 from coilpath.kinematics import place_chain, simulate
 from coilpath.paths import route_path, with_leads
+from coilpath.runner.stages import STUDY_STAGES, Run, RunReport
 from coilpath.scenario import load_scenario
 from coilpath.studies import agility, collision_probability_peak, speed_profile, speed_profile_cost, trajectory
 from coilpath.studies.route import lead_in, route_with_lead_in
@@ -131,53 +132,32 @@ def test_the_probability_bound_on_a_route_is_at_least_its_monte_carlo():
     assert peak.bodies[0] == 0
 
 
-def _square_run(tmp_path: Path, *, figures: bool) -> Path:
+def _square_run(tmp_path: Path) -> Path:
+    """The shipped site as shipped (agility, speed profile and probability enabled) over shorter windows."""
     text = re.sub(r"(?m)^t_end = .*$", "t_end = 12.0", SQUARE.read_text(encoding="utf-8"))
-    text += """
-[studies.agility]
-enabled = true
-t_start = 30.0
-t_end = 40.0
-dt = 0.5
-
-[studies.speed_profile]
-enabled = true
-s_start = 45.0
-s_end = 60.0
-ds = 0.5
-dt = 2.0
-
-[studies.collision_probability]
-enabled = true
-t_start = 30.0
-t_end = 36.0
-dt = 1.0
-
-[uncertainty]
-sigma = 0.05
-samples = 500
-"""
-    text += f"\n[outputs]\nfigures = {str(figures).lower()}\nviewer = {str(figures).lower()}\n"
+    text = text.replace("s_end = 180.0", "s_end = 20.0").replace("sigma = 0.05", "sigma = 0.05\nsamples = 500")
     f = tmp_path / "square.toml"
-    f.write_text(text, encoding="utf-8")
+    f.write_text(text + "\n[outputs]\nfigures = false\nviewer = false\n", encoding="utf-8")
     out = tmp_path / "out"
     assert main(["run", str(f), "--out", str(out), "--quiet"]) == 0
     return out
 
 
 def test_the_square_site_runs_agility_speed_profile_and_probability(tmp_path):
-    out = _square_run(tmp_path, figures=False)
+    out = _square_run(tmp_path)
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     assert set(summary["route"]["skipped"]) == {"min_pitch", "turnaround"}
     sc = load_scenario(SQUARE)
     formation = sc.build_formation()
     path = route_path(sc.route, lead_in=lead_in(formation))
-    ag = agility(formation, path=path, lead_speed=1.5, t_start=30.0, t_end=40.0, dt=0.5, speed_limit=2.0)
-    assert summary["agility"]["peaks"]["speed"]["peak"] == pytest.approx(ag.peaks["speed"].peak, rel=1e-12)
-    assert summary["agility"]["window_s"] == [30.0, 40.0]
-    sp = speed_profile(formation, path=path, speed_limit=2.0, s_start=45.0, s_end=60.0, ds=0.5, dt=2.0)
+    limits = {"speed_limit": 2.0, "max_accel": 0.3, "max_lateral_accel": 0.5}
+    ag = agility(formation, path=path, lead_speed=1.5, t_start=0.0, t_end=12.0, dt=0.5, **limits)
+    assert summary["agility"]["window_s"] == [0.0, 12.0]
+    for name, p in ag.peaks.items():
+        assert summary["agility"]["peaks"][name]["peak"] == pytest.approx(p.peak, rel=1e-12)
+    sp = speed_profile(formation, path=path, **limits, s_start=0.0, s_end=20.0, ds=0.5, dt=1.0)
     assert summary["speed_profile"]["time_s"] == pytest.approx(sp.time_s, rel=1e-12)
-    st = trajectory(formation, path=path, lead_speed=1.5, t_start=30.0, t_end=36.0, dt=1.0).state
+    st = trajectory(formation, path=path, lead_speed=1.5, t_start=0.0, t_end=12.0, dt=0.5).state
     cp = collision_probability_peak(st, formation, 0.05, n_samples=500)
     assert summary["collision_probability"]["peak_bound"] == pytest.approx(cp.peak_bound, rel=1e-12)
     for name in ("agility.csv", "speed_profile.csv", "collision_probability.csv"):
@@ -185,15 +165,18 @@ def test_the_square_site_runs_agility_speed_profile_and_probability(tmp_path):
 
 
 def test_the_viewer_of_a_route_is_labelled_the_route_and_draws_its_site_not_the_turning_circle(tmp_path):
-    text = re.sub(r"(?m)^t_end = .*$", "t_end = 6.0", SQUARE.read_text(encoding="utf-8"))
-    f = tmp_path / "square.toml"
-    f.write_text(text + '\n[outputs]\nfigures = true\nfigure_formats = ["png"]\n', encoding="utf-8")
-    out = tmp_path / "out"
-    assert main(["run", str(f), "--out", str(out), "--quiet"]) == 0
-    (scene,) = read_viewer_document(out / "viewer.html")["scenes"]
-    assert scene["name"] == "route" and "coil" not in scene["title"] and scene["turn_radius"] is None
     sc = load_scenario(SQUARE)
+    formation = sc.build_formation()
+    path = route_path(sc.route, lead_in=lead_in(formation))
+    results = {"trajectory": trajectory(formation, path=path, lead_speed=1.5, t_start=0.0, t_end=6.0, dt=0.5)}
+    stage = dict((name, fn) for name, _, fn in STUDY_STAGES)["viewer"]  # the run's viewer stage, without figures
+    stage(Run(sc, formation, tmp_path, RunReport(), results))
+    (scene,) = read_viewer_document(tmp_path / "viewer.html")["scenes"]
+    assert scene["name"] == "route" and "coil" not in scene["title"] and scene["turn_radius"] is None
     boundary, obstacle = scene["outlines"]
     assert len(boundary) == len(sc.space.boundary) and len(obstacle) == len(sc.space.obstacles[0])
-    x0, x1, y0, y1 = scene["extent"]
-    assert (x0, x1, y0, y1) == (-42.0, 56.0, -6.0, 56.0)  # the site, no 4.5 m circle about the origin
+    assert scene["extent"] == [-42.0, 56.0, -6.0, 56.0]  # the site, no 4.5 m circle about the origin
+    # With a circular [space] the circle is drawn, as the turning area is on the paper's manoeuvre.
+    stage(Run(sc.with_overrides({"space": {"circle": 80.0}}), formation, tmp_path, RunReport(), results))
+    (scene,) = read_viewer_document(tmp_path / "viewer.html")["scenes"]
+    assert scene["turn_radius"] == 80.0 and scene["outlines"] == [] and scene["extent"][0] == -80.0
