@@ -64,7 +64,7 @@ def test_agility_on_a_random_route_matches_finite_differences_of_positions(seed)
         np.testing.assert_allclose(p.value, fd[name].max(axis=0), rtol=1e-5, atol=1e-6, err_msg=name)
         # The overall peak, refined between instants: the dense grid's peak to its resolution, never below it.
         top = dense[name].max()
-        assert top - 1e-5 <= p.peak <= top * (1 + 2e-3) + 1e-6, (name, p.peak, top)
+        assert top - 1e-6 <= p.peak <= top * (1 + 1e-4), (name, p.peak, top)  # 0 … 6e-6 measured
     lat = res.peaks["lateral_accel"]
     assert lat.holds == (lat.peak <= 0.3)
     assert res.min_radius_m >= 4.0 - 1e-9  # the smoothing's minimum turn radius, honoured
@@ -119,17 +119,17 @@ def test_the_speed_profile_on_a_straight_route_is_the_speed_limit():
 
 
 def test_the_probability_bound_on_a_route_is_at_least_its_monte_carlo():
-    # Wide bodies round a hairpin of radius 1.6 m: the lead's corner passes body 2 within centimetres
-    # (the hairpin of 1.5 m is the route_contact example's contact).
+    # Wide bodies round a hairpin of radius 2.6 m: the chain's inner corners pass within 0.13 m (tighter,
+    # the bound saturates at 1; the hairpin of 1.5 m is the route_contact example's contact).
     f = Formation.uniform(10, 2.0, 1.9, 0.2)
-    hairpin = {"segments": [{"kind": "line", "length": 5}, {"kind": "arc", "radius": 1.6, "angle": 180},
+    hairpin = {"segments": [{"kind": "line", "length": 5}, {"kind": "arc", "radius": 2.6, "angle": 180},
                {"kind": "line", "length": 30}]}  # fmt: skip
     path = route_path(hairpin, lead_in=17.0)
-    st = trajectory(f, path=path, t_start=6.0, t_end=12.0, dt=0.1).state
+    st = trajectory(f, path=path, t_start=6.0, t_end=16.0, dt=0.1).state
     peak = collision_probability_peak(st, f, 0.05, n_samples=4000, seed=1)
-    lo, _ = peak.mc_ci95  # the bound holds for the true probability: at least the estimate's lower 95 % end
-    assert 0.0 < peak.mc_probability and peak.peak_bound >= lo
-    assert peak.bodies[0] == 0
+    _, hi = peak.mc_ci95  # the bound holds for the true probability: above the estimate's whole 95 % interval
+    assert 0.0 < peak.mc_probability and hi <= peak.peak_bound < 1.0  # 0.005 (CI 0.003-0.008) <= 0.593 measured
+    assert 6.0 <= peak.at_time_s <= 16.0 and peak.bodies[1] - peak.bodies[0] >= 2  # non-neighbours, in the window
 
 
 def _square_run(tmp_path: Path) -> Path:
