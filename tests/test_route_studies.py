@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from coilpath.cli import main
 from coilpath.errors import InputError
@@ -23,15 +25,26 @@ SQUARE = Path(__file__).resolve().parents[1] / "scenarios" / "square_route.toml"
 FORMATION = Formation.uniform(4, 2.0, 0.3, 0.25)
 
 
-def _random_route(seed: int) -> dict:
-    """Waypoints of a random-ish zigzag, smoothed by clothoid fillets (G2: every quantity continuous)."""
-    rng = np.random.default_rng(seed)
+def _route(legs) -> dict:
+    """Waypoints of a zigzag — each leg ``(turn (rad), sense ±1, length (m))`` — smoothed by clothoid fillets
+    (G2: every quantity continuous)."""
     pts, heading, p = [[0.0, 0.0]], 0.0, np.zeros(2)
-    for _ in range(4):
-        heading += rng.uniform(0.4, 1.2) * rng.choice([-1.0, 1.0])
-        p = p + rng.uniform(18.0, 26.0) * np.array([np.cos(heading), np.sin(heading)])
+    for turn, sense, length in legs:
+        heading += turn * sense
+        p = p + length * np.array([np.cos(heading), np.sin(heading)])
         pts.append(p.tolist())
     return {"waypoints": pts, "method": "clothoid", "min_turn_radius": 4.0, "transition_length": 3.0}
+
+
+def _random_route(seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    return _route([(rng.uniform(0.4, 1.2), rng.choice([-1.0, 1.0]), rng.uniform(18.0, 26.0)) for _ in range(4)])
+
+
+#: Random zigzags of 2-4 legs (hypothesis).
+LEGS = st.lists(
+    st.tuples(st.floats(0.4, 1.2), st.sampled_from([-1.0, 1.0]), st.floats(18.0, 26.0)), min_size=2, max_size=4
+)
 
 
 def _fd_quantities(path, formation, t, v, h=1e-3):
@@ -49,9 +62,10 @@ def _fd_quantities(path, formation, t, v, h=1e-3):
     return {"speed": speed, "accel": tangential, "lateral_accel": lateral, "yaw_rate": yaw}
 
 
-@pytest.mark.parametrize("seed", [3, 11])
-def test_agility_on_a_random_route_matches_finite_differences_of_positions(seed):
-    path = route_with_lead_in(_random_route(seed), FORMATION)
+@settings(max_examples=6, deadline=None)
+@given(legs=LEGS)
+def test_agility_on_a_random_route_matches_finite_differences_of_positions(legs):
+    path = route_with_lead_in(_route(legs), FORMATION)
     v, dt = 1.3, 0.25
     t_end = float(np.floor(0.8 * path.s_max / v))
     res = agility(FORMATION, path=path, lead_speed=v, t_start=0.0, t_end=t_end, dt=dt, max_lateral_accel=0.3)
@@ -62,9 +76,12 @@ def test_agility_on_a_random_route_matches_finite_differences_of_positions(seed)
     for name, p in res.peaks.items():
         # Each agent's peak at the instants: the finite differences' largest there (h² ~ 1e-6; positions to ~1e-14 m).
         np.testing.assert_allclose(p.value, fd[name].max(axis=0), rtol=1e-5, atol=1e-6, err_msg=name)
-        # The overall peak, refined between instants: the dense grid's peak to its resolution, never below it.
-        top = dense[name].max()
-        assert top - 1e-6 <= p.peak <= top * (1 + 1e-4), (name, p.peak, top)  # 0 … 6e-6 measured
+        # The overall peak, refined between instants: never below a dense grid's (0 … 8e-4 above the 0.01 s grid
+        # on 40 random routes), and the finite differences' value at its time for its agent (to 1.5e-4 measured:
+        # at a peak on a clothoid's end, where dκ/ds jumps, the differences average over ±h).
+        assert p.peak >= dense[name].max() * (1 - 1e-9), (name, p.peak, dense[name].max())
+        at = _fd_quantities(path, FORMATION, [p.overall[2]], v)[name][0, p.agent]
+        assert p.peak == pytest.approx(at, rel=1e-3, abs=1e-6), name
     lat = res.peaks["lateral_accel"]
     assert lat.holds == (lat.peak <= 0.3)
     assert res.min_radius_m >= 4.0 - 1e-9  # the smoothing's minimum turn radius, honoured
@@ -108,6 +125,18 @@ def test_the_speed_profile_on_a_route_beats_constant_speed_and_meets_its_limits_
     assert speed.max() <= 2.0 * (1 + 1e-9)  # 3e-12 measured
     assert lateral.max() <= 0.5 * (1 + 1e-6)
     assert tangential.max() <= 0.4 * (1 + 1e-6)  # 7e-8 measured: the differences' truncation at h = 1 ms
+    assert res.speed_excess_mps <= 1e-9 and res.accel_excess_mps2 <= 1e-9
+
+
+@settings(max_examples=4, deadline=None)
+@given(legs=LEGS, v_max=st.floats(1.0, 3.0), a_lat=st.floats(0.2, 1.0))
+def test_the_speed_profile_on_random_routes_is_no_slower_than_constant_speed_and_keeps_its_limits(legs, v_max, a_lat):
+    path = route_with_lead_in(_route(legs), FORMATION)
+    res = speed_profile(
+        FORMATION, path=path, speed_limit=v_max, max_lateral_accel=a_lat, s_start=0.0, s_end=path.s_max, ds=1.0, dt=None
+    )
+    assert res.time_s <= res.constant_speed_time_s * (1 + 1e-9)
+    assert res.max_agent_speed_mps <= v_max * (1 + 1e-9) and res.max_agent_lateral_accel_mps2 <= a_lat * (1 + 1e-9)
     assert res.speed_excess_mps <= 1e-9 and res.accel_excess_mps2 <= 1e-9
 
 
