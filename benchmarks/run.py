@@ -124,8 +124,16 @@ def _route_entries() -> list[Entry]:
     def speed():
         return studies.route_max_speed(f, path=path)
 
+    def agility():
+        return studies.agility(f, path=path, t_start=0.0, t_end=200.0, dt=0.5, max_lateral_accel=0.5)
+
+    def profile():
+        return studies.speed_profile(f, path=path, s_start=0.0, s_end=200.0, ds=0.5, max_lateral_accel=0.5, dt=None)
+
     out.append(Entry("first contact and clearance along that clothoid route", contact, 5.0, 3))
     out.append(Entry("maximum lead speed along that clothoid route", speed, 10.0, 3))
+    out.append(Entry("agility along that clothoid route, 0-200 s at 0.5 s", agility, 5.0, 3))
+    out.append(Entry("time-optimal speed profile along that clothoid route, 0-200 m at 0.5 m", profile, 10.0, 3))
     return out
 
 
