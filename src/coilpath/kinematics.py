@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _chain_kernel as _kernel
 from .budget import Cost, require
 from .checks import check_array, check_finite, check_positive
 from .errors import InputError, PlacementError
@@ -37,6 +37,8 @@ from .motion import LeadSchedule, SpeedRatios, ratio_derivatives
 from .paths import CompositePath, polar_frame, polar_step_back
 
 __all__ = [
+    "NUMPY_HANDLE_TIMES",
+    "NUMPY_MIN",
     "PLACEMENT_BYTES_PER_HANDLE_STEP",
     "PLACEMENT_SECONDS_PER_HANDLE_STEP",
     "RESOLUTION_FRACTION",
@@ -76,6 +78,26 @@ _STEP_FRACTION = 0.25
 _MAX_NEWTON = 100
 # Tests set this to compare the vectorised solver with the compiled one.
 _FORCE_NUMPY = False
+#: A study's table of >= NUMPY_MIN handles at >= NUMPY_MIN times, up to NUMPY_HANDLE_TIMES, is placed vectorised:
+#: numba's import and kernel load cost a command ~0.6 s, more than the vectorised solver (301 × 224 in ~0.08 s,
+#: docs/performance.md); short chains and few times (repeated calls) stay compiled. Both agree to 1e-11 m.
+NUMPY_HANDLE_TIMES = 1 << 17
+NUMPY_MIN = 128
+_KERNEL_CONSTANTS = {"MAX_BRACKET_STEPS": 1_000_000, "PATH_ENDS": 1, "STALLED": 2, "TOO_MANY_STEPS": 3}
+
+
+class _Kernel:
+    """:mod:`coilpath._chain_kernel` on first use; its constants (``_KERNEL_CONSTANTS``) without importing numba."""
+
+    def __getattr__(self, name: str):
+        if f"{__package__}._chain_kernel" not in sys.modules and name in _KERNEL_CONSTANTS:
+            return _KERNEL_CONSTANTS[name]
+        from . import _chain_kernel
+
+        return getattr(_chain_kernel, name)
+
+
+_kernel = _Kernel()
 # The ufunc reductions directly: ndarray.min() adds wrapper overhead in the hot loop.
 _min = np.minimum.reduce
 _max = np.maximum.reduce
@@ -619,7 +641,8 @@ def place_chain(
         )
     seg0, q0 = path.locate(s_lead)
     where, label = (times, "t = {:.6g} s") if t is not None else (s_lead, "lead s = {:.6g} m")
-    if _kernel.AVAILABLE and path.table.polar and not _FORCE_NUMPY:
+    small = min(T, H) >= NUMPY_MIN and T * H <= NUMPY_HANDLE_TIMES  # before _kernel: it imports numba
+    if not small and not _FORCE_NUMPY and path.table.polar and _kernel.AVAILABLE:
         # Compiled per-time loop over handles (same algorithm, scalar code).
         seg, q, x, y, fail, why = _kernel.place_followers(path, seg0, q0, formation.links)
         if fail.any():

@@ -30,32 +30,39 @@ Examples
 ([-0.35], [True])
 """
 
-from ..geometry import body_corners, body_frames, rectangle_params, separation
-from .exact import (
-    DEFAULT_HORIZON,
-    Clearance,
-    PairSeparations,
-    candidate_pairs,
-    check_horizon,
-    check_state,
-    clearance,
-    clearance_all_pairs,
-    clearance_chunked,
-    clearance_cost,
-    pair_separation,
-    pair_separations,
-)
-from .pointset import (
-    PointsetContact,
-    PointsetGrid,
-    body_points,
-    pointset_contact,
-    pointset_grid,
-    pointset_overlap,
-    quaternion_z_rotation,
-)
-from .probability import PROBABILITY_BATCH, check_sigma, collision_probability, collision_probability_mc
-from .space import Space, body_space_clearance, check_polygon, make_space, polygon_clearance_cost
+import importlib
+
+#: Every public name and the module that defines it, loaded on first use: a command that
+#: needs one clearance does not pay for the probability's scipy.special or the space's kernels.
+_LAZY = {
+    "..geometry": ("body_corners", "body_frames", "rectangle_params", "separation"),
+    ".exact": (
+        "DEFAULT_HORIZON",
+        "Clearance",
+        "PairSeparations",
+        "candidate_pairs",
+        "check_horizon",
+        "check_state",
+        "clearance",
+        "clearance_all_pairs",
+        "clearance_chunked",
+        "clearance_cost",
+        "pair_separation",
+        "pair_separations",
+    ),
+    ".pointset": (
+        "PointsetContact",
+        "PointsetGrid",
+        "body_points",
+        "pointset_contact",
+        "pointset_grid",
+        "pointset_overlap",
+        "quaternion_z_rotation",
+    ),
+    ".probability": ("PROBABILITY_BATCH", "check_sigma", "collision_probability", "collision_probability_mc"),
+    ".space": ("Space", "body_space_clearance", "check_polygon", "make_space", "polygon_clearance_cost"),
+}
+_WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -91,3 +98,16 @@ __all__ = [
     "rectangle_params",
     "separation",
 ]
+
+
+def __getattr__(name: str) -> object:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # later accesses skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -16,7 +16,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import ndtr, owens_t
 
 from ..budget import Cost, require
 from ..checks import check_finite, check_int, check_positive
@@ -321,6 +320,8 @@ def _features(hd: FloatArray, e: FloatArray, h: FloatArray) -> tuple[FloatArray,
 
 def _bvn_lower(hh: FloatArray, kk: FloatArray, rho: FloatArray) -> FloatArray:
     """``P(X <= h, Y <= k)`` for standard bivariate normal with correlation ``rho`` (Owen's T)."""
+    from scipy.special import ndtr, owens_t  # ~0.2 s to import: only where a probability is computed
+
     rho = np.clip(rho, -0.999999, 0.999999)
     # Owen's-T formula is singular at h = 0 or k = 0; the CDF is continuous there.
     hh = np.where(hh == 0.0, 1e-12, hh)
@@ -348,6 +349,8 @@ def _pair_probability(hd: FloatArray, e: FloatArray, h: FloatArray, sigma: float
 
 
 def _pair_probability_batch(hd, e, h, sigma, sep, step):
+    from scipy.special import ndtr  # ~0.2 s to import: only where a probability is computed
+
     M = hd.shape[0]
     d0, s0, el = _features(hd, e, h)
     # Gradients of the 32 vertex–face distances w.r.t. the 8 handle coordinates (central differences).

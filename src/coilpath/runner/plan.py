@@ -245,18 +245,19 @@ def run_study(sc: Scenario, formation, name: str, state=None):
     """
     from .. import studies
 
+    # Names, not functions: only the study run is imported (coilpath.studies loads each on first use).
     study = {
-        "trajectory": studies.trajectory,
-        "first_contact": studies.first_contact,
-        "min_pitch": studies.min_pitch,
+        "trajectory": "trajectory",
+        "first_contact": "first_contact",
+        "min_pitch": "min_pitch",
         "turnaround": lambda _formation, **kw: studies.turnaround_geometry(**kw),
-        "turn_motion": studies.turn_motion,
-        "max_speed": studies.max_lead_speed,
-        "entry_radius": studies.entry_radius_study,
-        "speed_profile": studies.speed_profile,
-        "agility": studies.agility,
-        "route_contact": studies.route_contact,
-        "route_max_speed": studies.route_max_speed,
+        "turn_motion": "turn_motion",
+        "max_speed": "max_lead_speed",
+        "entry_radius": "entry_radius_study",
+        "speed_profile": "speed_profile",
+        "agility": "agility",
+        "route_contact": "route_contact",
+        "route_max_speed": "route_max_speed",
         "collision_probability": lambda _formation, **kw: studies.collision_probability_peak(
             state, _formation, kw.pop("sigma"), **kw
         ),
@@ -264,8 +265,9 @@ def run_study(sc: Scenario, formation, name: str, state=None):
     if name not in study:
         raise ValueError(f"unknown study {name!r}")
     check_on_route(sc, name)  # the spiral's and the S-curve's studies are not a route's
+    fn = getattr(studies, study[name]) if isinstance(study[name], str) else study[name]
     try:
-        return study[name](formation, **study_arguments(sc, name))
+        return fn(formation, **study_arguments(sc, name))
     except CoilpathError as e:
         raise in_scenario_terms(e, name) from None
 
@@ -369,18 +371,19 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
     from .. import studies
 
     formation = sc.build_formation() if formation is None else formation
+    # Names of the cost functions, imported only for the studies planned (see run_study).
     cost_of = {
-        "trajectory": studies.trajectory_cost,
-        "first_contact": studies.first_contact_cost,
-        "min_pitch": studies.min_pitch_cost,
+        "trajectory": "trajectory_cost",
+        "first_contact": "first_contact_cost",
+        "min_pitch": "min_pitch_cost",
         "turnaround": lambda _formation, **kw: Cost(what="the S-curve geometry"),
-        "turn_motion": studies.turn_motion_cost,
-        "max_speed": studies.max_lead_speed_cost,
-        "entry_radius": studies.entry_radius_study_cost,
-        "speed_profile": studies.speed_profile_cost,
-        "agility": studies.agility_cost,
-        "route_contact": studies.route_contact_cost,
-        "route_max_speed": studies.route_max_speed_cost,
+        "turn_motion": "turn_motion_cost",
+        "max_speed": "max_lead_speed_cost",
+        "entry_radius": "entry_radius_study_cost",
+        "speed_profile": "speed_profile_cost",
+        "agility": "agility_cost",
+        "route_contact": "route_contact_cost",
+        "route_max_speed": "route_max_speed_cost",
     }
     plan = []
     names = planned_studies(sc)
@@ -408,7 +411,8 @@ def preflight(sc: Scenario, formation=None, *, animate: bool | None = None) -> l
 
                 cost = space_cost(sc, formation, names)
             else:
-                cost = cost_of[name](formation, **study_arguments(sc, name))
+                fn = getattr(studies, cost_of[name]) if isinstance(cost_of[name], str) else cost_of[name]
+                cost = fn(formation, **study_arguments(sc, name))
             require(cost, cost.field)
         except CoilpathError as e:
             raise in_scenario_terms(e, name) from None

@@ -19,31 +19,40 @@ shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pit
 the site's boundary and obstacles (:mod:`~coilpath.studies.space`).
 """
 
-from .agility import AgilityResult, agility, agility_cost, agility_of_motion
-from .first_contact import FirstContactResult, first_contact, first_contact_cost
-from .min_pitch import MinPitchResult, min_pitch, min_pitch_cost, time_to_radius
-from .probability import ProbabilityPeakResult, collision_probability_peak, collision_probability_peak_cost
-from .route import (
-    RouteContactResult,
-    RouteSpeedResult,
-    route_contact,
-    route_contact_cost,
-    route_max_speed,
-    route_max_speed_cost,
-)
-from .space import SpaceClearanceResult, space_clearance, space_clearance_cost
-from .speed_profile import SpeedProfileResult, speed_profile, speed_profile_cost, time_optimal_profile
-from .trajectory import TrajectoryResult, default_spiral_path, trajectory, trajectory_cost
-from .turn import TurnMotionResult, turn_motion, turn_motion_cost, turnaround_geometry
-from .turn_clearance import (
-    EntryRadiusStudy,
-    TurnClearanceResult,
-    entry_radius_study,
-    entry_radius_study_cost,
-    turn_clearance,
-    turn_clearance_cost,
-)
-from .turn_speed import MaxLeadSpeedResult, max_lead_speed, max_lead_speed_cost
+import importlib
+import sys
+import types
+
+#: Every public name and the module that defines it, loaded on first use: `coilpath trajectory`
+#: does not import the collision, turn and probability studies it never runs.
+_LAZY = {
+    ".agility": ("AgilityResult", "agility", "agility_cost", "agility_of_motion"),
+    ".first_contact": ("FirstContactResult", "first_contact", "first_contact_cost"),
+    ".min_pitch": ("MinPitchResult", "min_pitch", "min_pitch_cost", "time_to_radius"),
+    ".probability": ("ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"),
+    ".route": (
+        "RouteContactResult",
+        "RouteSpeedResult",
+        "route_contact",
+        "route_contact_cost",
+        "route_max_speed",
+        "route_max_speed_cost",
+    ),
+    ".space": ("SpaceClearanceResult", "space_clearance", "space_clearance_cost"),
+    ".speed_profile": ("SpeedProfileResult", "speed_profile", "speed_profile_cost", "time_optimal_profile"),
+    ".trajectory": ("TrajectoryResult", "default_spiral_path", "trajectory", "trajectory_cost"),
+    ".turn": ("TurnMotionResult", "turn_motion", "turn_motion_cost", "turnaround_geometry"),
+    ".turn_clearance": (
+        "EntryRadiusStudy",
+        "TurnClearanceResult",
+        "entry_radius_study",
+        "entry_radius_study_cost",
+        "turn_clearance",
+        "turn_clearance_cost",
+    ),
+    ".turn_speed": ("MaxLeadSpeedResult", "max_lead_speed", "max_lead_speed_cost"),
+}
+_WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
     "AgilityResult",
@@ -91,3 +100,31 @@ __all__ = [
     "turn_motion_cost",
     "turnaround_geometry",
 ]
+
+
+def __getattr__(name: str) -> object:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # later accesses skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Studies(types.ModuleType):
+    """This package: a study keeps its name when its submodule of the same name is imported."""
+
+    def __setattr__(self, name: str, value: object) -> None:
+        # The import system binds a submodule on its package when it is first loaded; where a
+        # submodule shares its name with its study (trajectory, first_contact, min_pitch, agility,
+        # speed_profile) the package keeps the study, as the eager `from .trajectory import trajectory` did.
+        if name in _WHERE and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Studies

@@ -19,7 +19,6 @@ import numpy as np
 
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_finite, check_int
-from ..collision.bound import collision_probability_bound
 from ..collision.probability import check_margin, check_sigma, collision_probability_mc, mc_interval
 from ..errors import InputError
 from ..formation import Formation
@@ -246,6 +245,9 @@ def collision_probability_peak(
         state, formation, sigma, margin, n_samples, seed, p_max
     )
     require(cost)
+    # The bound's module imports scipy (~0.3 s): loaded here, not by the spiral studies' safety_envelope.
+    from ..collision.bound import collision_probability_bound
+
     b = collision_probability_bound(state, formation, sigma, margin=margin)
     k = int(np.argmax(b.bound))
     # The Monte Carlo tests the pairs within 12σ of the margin (z_max = 4 of 3σ): further pairs add less

@@ -1,0 +1,124 @@
+"""Start-up of the study commands: what a command imports, and the small placements' solver.
+
+A small placement (:data:`coilpath.kinematics.NUMPY_HANDLE_TIMES`) is vectorised instead
+of compiled, so ``coilpath trajectory`` never imports numba, scipy.special or the collision
+studies; the files it writes are the same byte for byte as with the compiled kernel.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coilpath import kinematics
+from coilpath.cli import main
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+def _modules_after(code: str, tmp_path: Path) -> set[str]:
+    """The modules a fresh interpreter has loaded after running ``code`` (in ``tmp_path``)."""
+    script = f"import json, sys\n{code}\nprint(json.dumps(sorted(sys.modules)))"
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    out = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120, check=True
+    )
+    return set(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def test_the_trajectory_command_loads_no_compiled_kernel_scipy_or_collision(tmp_path):
+    mods = _modules_after("from coilpath.cli import main\nmain(['trajectory', '-q', '-o', 'out'])", tmp_path)
+    assert (tmp_path / "out" / "result1.xlsx").is_file()
+    heavy = {"numba", "scipy.special", "coilpath._chain_kernel", "coilpath.collision", "coilpath.turn", "matplotlib"}
+    assert mods & heavy == set()
+    # Only the study it runs: the other study modules stay unloaded.
+    assert {m for m in mods if m.startswith("coilpath.studies.")} == {"coilpath.studies.trajectory"}
+
+
+def test_help_loads_no_numpy(tmp_path):
+    mods = _modules_after(
+        "from coilpath.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass", tmp_path
+    )
+    assert "numpy" not in mods and "pydantic" not in mods and "coilpath.cli" in mods
+
+
+def test_a_placement_past_the_threshold_is_compiled(tmp_path):
+    code = (
+        "from coilpath.studies import trajectory\n"
+        "trajectory(t_end=300.0, dt=300.0)\n"  # 2 lead positions: compiled (too few for the vectorised loop)
+    )
+    assert "coilpath._chain_kernel" in _modules_after(code, tmp_path)
+    code = "from coilpath.studies import trajectory\ntrajectory()\n"  # 301 × 224: vectorised
+    assert "numba" not in _modules_after(code, tmp_path)
+
+
+def test_the_kernel_constants_read_before_it_loads_are_the_kernels():
+    from coilpath import _chain_kernel
+
+    for name, value in kinematics._KERNEL_CONSTANTS.items():
+        assert getattr(_chain_kernel, name) == value, name
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    """Every file a command wrote, workbooks member by member (bar their creation time)."""
+    out = {}
+    for p in sorted(folder.iterdir()):
+        if p.name == ".coilpath-manifest.json":
+            continue  # names the run's time
+        if p.suffix == ".xlsx":
+            with zipfile.ZipFile(p) as z:
+                out |= {f"{p.name}:{n}": z.read(n) for n in z.namelist() if n != "docProps/core.xml"}
+        else:
+            out[p.name] = p.read_bytes()
+    return out
+
+
+@pytest.mark.parametrize(("command", "workbook"), [("trajectory", "result1.xlsx"), ("turnaround", "result4.xlsx")])
+def test_vectorised_and_compiled_placements_write_the_same_files(command, workbook, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main([command, "-q", "-o", "vectorised"]) == 0
+    monkeypatch.setattr(kinematics, "NUMPY_HANDLE_TIMES", 0)  # every placement compiled
+    assert main([command, "-q", "-o", "compiled"]) == 0
+    a, b = _files(tmp_path / "vectorised"), _files(tmp_path / "compiled")
+    assert any(k.startswith(f"{workbook}:xl/worksheets/") for k in a)
+    assert a.keys() == b.keys()
+    assert [k for k in a if a[k] != b[k]] == []
+
+
+def test_the_default_trajectory_is_vectorised_and_agrees_with_the_compiled_one(monkeypatch):
+    from coilpath.studies import trajectory
+
+    n_times, n_handles = 301, 224  # the default table: under the threshold, enough times
+    assert min(n_times, n_handles) >= kinematics.NUMPY_MIN and n_times * n_handles <= kinematics.NUMPY_HANDLE_TIMES
+    v = trajectory().state
+    monkeypatch.setattr(kinematics, "NUMPY_HANDLE_TIMES", 0)
+    c = trajectory().state
+    assert v.xy.shape == (n_times, n_handles, 2)
+    np.testing.assert_allclose(v.xy, c.xy, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(v.speed, c.speed, rtol=0, atol=1e-11)
+    np.testing.assert_array_equal(v.segment, c.segment)
+
+
+def test_lazy_packages_keep_their_names(tmp_path):
+    # A study's submodule of the same name imported first: the package still gives the study.
+    code = (
+        "from coilpath.studies.first_contact import first_contact as f\n"
+        "import coilpath.studies.trajectory\n"
+        "from coilpath import collision, studies\n"
+        "assert studies.first_contact is f and callable(studies.trajectory), studies.trajectory\n"
+        "assert studies.trajectory.__module__ == 'coilpath.studies.trajectory'\n"
+        "assert set(studies.__all__) <= set(dir(studies)) and set(collision.__all__) <= set(dir(collision))\n"
+        "assert all(callable(getattr(studies, n)) for n in studies.__all__)\n"
+        "assert collision.clearance.__module__ == 'coilpath.collision.exact'\n"
+    )
+    assert "coilpath.studies.probability" in _modules_after(code, tmp_path)
+    # A clearance alone loads neither the probability's scipy.special nor its module.
+    mods = _modules_after("from coilpath.collision import clearance", tmp_path)
+    assert mods & {"scipy.special", "coilpath.collision.probability"} == set()
