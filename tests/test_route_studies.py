@@ -161,19 +161,18 @@ def test_the_probability_bound_on_a_route_is_at_least_its_monte_carlo():
     assert 6.0 <= peak.at_time_s <= 16.0 and peak.bodies[1] - peak.bodies[0] >= 2  # non-neighbours, in the window
 
 
-def _square_run(tmp_path: Path) -> Path:
+def _small_square(tmp_path: Path) -> Path:
     """The shipped site as shipped (agility, speed profile and probability enabled) over shorter windows."""
     text = re.sub(r"(?m)^t_end = .*$", "t_end = 12.0", SQUARE.read_text(encoding="utf-8"))
     text = text.replace("s_end = 180.0", "s_end = 20.0").replace("sigma = 0.05", "sigma = 0.05\nsamples = 500")
     f = tmp_path / "square.toml"
     f.write_text(text + "\n[outputs]\nfigures = false\nviewer = false\n", encoding="utf-8")
-    out = tmp_path / "out"
-    assert main(["run", str(f), "--out", str(out), "--quiet"]) == 0
-    return out
+    return f
 
 
 def test_the_square_site_runs_agility_speed_profile_and_probability(tmp_path):
-    out = _square_run(tmp_path)
+    out = tmp_path / "out"
+    assert main(["run", str(_small_square(tmp_path)), "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     assert set(summary["route"]["skipped"]) == {"min_pitch", "turnaround"}
     sc = load_scenario(SQUARE)
@@ -191,6 +190,15 @@ def test_the_square_site_runs_agility_speed_profile_and_probability(tmp_path):
     assert summary["collision_probability"]["peak_bound"] == pytest.approx(cp.peak_bound, rel=1e-12)
     for name in ("agility.csv", "speed_profile.csv", "collision_probability.csv"):
         assert (out / name).is_file()
+
+
+@pytest.mark.parametrize(("command", "key"), [("agility", "agility"), ("speed-profile", "speed_profile")])
+def test_the_study_commands_run_on_the_route(tmp_path, command, key):
+    out = tmp_path / "out"
+    assert main([command, str(_small_square(tmp_path)), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    # The study alone on the route: [space] (motion auto) is not checked, the command computes no motion.
+    assert {"route", key} <= set(summary) and "trajectory" not in summary and "space_clearance" not in summary
 
 
 def test_the_viewer_of_a_route_is_labelled_the_route_and_draws_its_site_not_the_turning_circle(tmp_path):
