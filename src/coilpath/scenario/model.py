@@ -327,7 +327,8 @@ class ProbabilityStudy(_Window):
 
     enabled: bool = False
     window: Literal["turnaround", "trajectory"] = Field(
-        "turnaround", description="the motion: coil-in, turn and coil-out (t = 0 at the entry), or the spiral"
+        "turnaround",
+        description="the motion: coil-in, turn and coil-out (t = 0 at the entry), or the spiral; a [route]: its motion",
     )
     t_start: Finite = -100.0
     t_end: Finite = 100.0
