@@ -31,7 +31,9 @@ separation in the default run (see docs/validation.md, "The first-contact scan")
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -42,14 +44,19 @@ from ..formation import Formation
 from ..kinematics import ChainState, format_count, place_chain
 from ..paths import CompositePath
 
+MapFn = Callable[[Callable[[Any], Any], Sequence[Any]], Sequence[Any]]
+
 __all__ = [
+    "CHUNK_HANDLE_SAMPLES",
     "CONTACT_BYTES_PER_HANDLE_SAMPLE",
     "CONTACT_SECONDS_PER_HANDLE_SAMPLE",
     "DS_SCAN",
     "LEVELS",
     "ScanOutcome",
     "check_scan",
+    "chunk_samples",
     "contact_scan",
+    "contact_scans",
     "front",
     "scan_cost",
 ]
@@ -63,6 +70,11 @@ _ZOOM = 10
 _VERIFY_DT = 1e-6
 _RATE_MAX = 100.0  # m per m: no separation falls faster than a few times the lead speed
 _CHUNK = 512  # level-0 samples placed at once by the contact scan
+_MIN_CHUNK = 16  # fewest level-0 samples of a chunk
+#: Most handle-samples of one chunk of a scan: 512 samples up to 1,024 handles (the
+#: default run's chunks are unchanged), fewer beyond, so memory stays bounded and an early
+#: contact stops the scan after a small chunk.
+CHUNK_HANDLE_SAMPLES = 1 << 19
 
 #: Time of the contact scan per handle and level-0 sample (s), zoom, refinement and
 #: verification included: first_contact measured on the 2-core Xeon of docs/performance.md
@@ -71,7 +83,8 @@ _CHUNK = 512  # level-0 samples placed at once by the contact scan
 CONTACT_SECONDS_PER_HANDLE_SAMPLE = 3e-6
 #: Peak memory of the contact scan per handle and level-0 sample of one chunk (bytes):
 #: placement (176 B) plus the broad phase and pair separations, measured with
-#: tracemalloc on the same runs and min_pitch (≤ 850 B), rounded up; at most 513 samples are held.
+#: tracemalloc on the same runs and min_pitch (≤ 850 B), rounded up; one chunk is held
+#: (:func:`chunk_samples`, at most 513 samples).
 CONTACT_BYTES_PER_HANDLE_SAMPLE = 1000.0
 
 
@@ -95,7 +108,7 @@ def scan_cost(
     Returns
     -------
     Cost
-        Memory of one chunk of samples (at most 513), time of every sample of every scan.
+        Memory of one chunk of samples (:func:`chunk_samples` + 1), time of every sample of every scan.
 
     Examples
     --------
@@ -107,7 +120,7 @@ def scan_cost(
         samples = float(np.ceil(window / dt - 1e-9)) + 1.0
     H = float(n_handles)
     return Cost(
-        bytes=CONTACT_BYTES_PER_HANDLE_SAMPLE * min(samples, _CHUNK + 1.0) * H,
+        bytes=CONTACT_BYTES_PER_HANDLE_SAMPLE * min(samples, chunk_samples(n_handles) + 1.0) * H,
         seconds=rate * samples * H * scans,
         what=f"{format_count(scans)} contact scan(s) of {format_count(samples)} samples × {n_handles:,} handles",
         field=field,
@@ -170,6 +183,7 @@ def contact_scan(
     levels: int = LEVELS,
     chunk: int = _CHUNK,
     verify: bool = True,
+    map_fn: MapFn | None = None,
 ) -> ScanOutcome:
     """Earliest contact in ``[t_start, t_end]`` with the lead at constant speed; see the module docstring.
 
@@ -191,9 +205,14 @@ def contact_scan(
     zoom, levels : int
         Refinement per level and number of levels (0: level-0 samples only).
     chunk : int
-        Level-0 samples placed at once.
+        Level-0 samples placed at once (at most; fewer for a large formation, :func:`chunk_samples`).
     verify : bool
         Check the whole formation at ``t* ± 1e-6 s``.
+    map_fn : callable, optional
+        ``map_fn(fn, chunks)`` returning ``[fn(c) for c in chunks]`` in order, e.g. a
+        :class:`coilpath.parallel.DaskPool`: every chunk of samples is then one task (all
+        sent at once, so chunks after the first contact are computed too); the outcome is
+        the one of this process, bit for bit. Default: the chunks in turn, here.
 
     Returns
     -------
@@ -208,33 +227,131 @@ def contact_scan(
     >>> round(out.time_s, 6), out.pair, out.verified
     (412.473838, (0, 8), True)
     """
-    v = lead_speed
+    t_grid, horizon, tasks = _chunks(path, formation, lead_speed, t_start, t_end, dt_scan, rate, zoom, levels, chunk)
+    # In this process the chunks run one by one (builtin map is lazy): the scan stops at the first contact.
+    parts = map(_scan_chunk, tasks) if map_fn is None else map_fn(_scan_chunk, tasks)
+    return _outcome(path, formation, lead_speed, t_start, t_end, t_grid, horizon, parts, verify)
+
+
+def contact_scans(scans: Sequence[dict], map_fn: MapFn | None = None) -> list[ScanOutcome]:
+    """Several contact scans, each ``contact_scan(**kwargs)``; with ``map_fn`` all their chunks in one map.
+
+    Parameters
+    ----------
+    scans : sequence of dict
+        Keyword arguments of :func:`contact_scan` (without ``map_fn``), one scan each.
+    map_fn : callable, optional
+        As in :func:`contact_scan`: every chunk of every scan is one task, sent together (e.g.
+        the grid of pitches of the minimum-pitch study); the outcomes are those of this process.
+
+    Returns
+    -------
+    list of ScanOutcome
+        In the order of ``scans``.
+
+    Examples
+    --------
+    >>> from coilpath.formation import bench_dragon
+    >>> from coilpath.studies.trajectory import default_spiral_path
+    >>> f = bench_dragon()
+    >>> kw = dict(formation=f, lead_speed=1.0, t_start=400.0, t_end=420.0, dt_scan=2.0, rate=0.1)
+    >>> a, b = contact_scans([{**kw, "path": default_spiral_path(f, p)} for p in (0.55, 0.6)], map_fn=map)
+    >>> round(a.time_s, 6), a.pair, b.time_s
+    (412.473838, (0, 8), None)
+    """
+    if map_fn is None:
+        return [contact_scan(**kw) for kw in scans]
+    plans = []
+    for kw in scans:
+        kw = {"zoom": _ZOOM, "levels": LEVELS, "chunk": _CHUNK, "verify": True, **kw}
+        args = [kw[k] for k in ("path", "formation", "lead_speed", "t_start", "t_end", "dt_scan", "rate")]
+        plans.append((kw, *_chunks(*args, kw["zoom"], kw["levels"], kw["chunk"])))
+    parts = list(map_fn(_scan_chunk, [task for *_, tasks in plans for task in tasks]))
+    out, at = [], 0
+    for kw, t_grid, horizon, tasks in plans:
+        mine, at = parts[at : at + len(tasks)], at + len(tasks)
+        out.append(
+            _outcome(
+                kw["path"], kw["formation"], kw["lead_speed"], kw["t_start"], kw["t_end"], t_grid, horizon, mine,
+                kw["verify"],
+            )
+        )  # fmt: skip
+    return out
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """One task of a scan: level 0 and the zoom on the samples ``tc`` (the first chunk: ``first``)."""
+
+    path: CompositePath
+    formation: Formation
+    v: float
+    tc: np.ndarray
+    horizon: float
+    K: float
+    zoom: int
+    levels: int
+    first: bool
+
+
+def chunk_samples(n_handles: int, chunk: int = _CHUNK) -> int:
+    """Level-0 samples a scan places at once: ``chunk``, fewer for a large formation (bounded memory).
+
+    At most :data:`CHUNK_HANDLE_SAMPLES` handle-samples (at least 16 samples): 512 for up to
+    1,024 handles, 52 for 10,001. A formation in contact early then stops after one small chunk.
+
+    Examples
+    --------
+    >>> chunk_samples(224), chunk_samples(10_001), chunk_samples(100_001)
+    (512, 52, 16)
+    """
+    return int(min(int(chunk), max(_MIN_CHUNK, CHUNK_HANDLE_SAMPLES // max(1, int(n_handles)))))
+
+
+def _chunks(path, formation, v, t_start, t_end, dt_scan, rate, zoom, levels, chunk):
+    """The level-0 grid, the horizon and the chunk tasks of a scan (consecutive chunks share one sample)."""
     K = rate * v
     n = max(1, math.ceil((t_end - t_start) / dt_scan - 1e-9))
     t_grid = np.linspace(t_start, t_end, n + 1)
     dt0 = (t_end - t_start) / n
     horizon = max(0.5 * K * dt0, 1e-3)
-    values, pairs = [], []
-    found = None
-    k0 = 0
-    while k0 < t_grid.size - 1 or (k0 == 0 and t_grid.size == 1):
-        k1 = min(t_grid.size, k0 + chunk + 1)
-        tc = t_grid[k0:k1]
-        st = place_chain(path, formation, v * tc, lead_speed=v, t=tc)
-        ps = pair_separations(st.xy, formation, horizon)
-        cl = Clearance.from_pairs(tc.size, ps, horizon)
-        values.append(cl.value if k0 == 0 else cl.value[1:])
-        pairs.append(cl.pair if k0 == 0 else cl.pair[1:])
-        if (k0 == 0 and cl.value[0] <= 0.0) or (levels == 0 and np.any(cl.value <= 0.0)):
-            k = int(np.argmax(cl.value <= 0.0))
-            found = (float(tc[k]), (int(cl.pair[k, 0]), int(cl.pair[k, 1])))
-            break
-        hit = None if levels == 0 else _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels)
+    step = chunk_samples(formation.n_handles, chunk)
+    tasks, k0 = [], 0
+    while True:
+        k1 = min(t_grid.size, k0 + step + 1)
+        tasks.append(_Chunk(path, formation, v, t_grid[k0:k1], horizon, K, zoom, levels, k0 == 0))
+        if k1 >= t_grid.size:
+            return t_grid, horizon, tasks
+        k0 = k1 - 1
+
+
+def _scan_chunk(c: _Chunk):
+    """Level 0 and the zoom of one chunk: ``(value, pair, found)``; ``found`` is ``(t*, (i, j))`` or None.
+
+    ``value`` and ``pair`` are the chunk's level-0 clearance without its first sample (it is the
+    previous chunk's last), except for the first chunk. Each chunk depends on nothing else, so
+    the chunks may run anywhere (Dask tasks) with the same result.
+    """
+    tc, v = c.tc, c.v
+    st = place_chain(c.path, c.formation, v * tc, lead_speed=v, t=tc)
+    ps = pair_separations(st.xy, c.formation, c.horizon)
+    cl = Clearance.from_pairs(tc.size, ps, c.horizon)
+    value, pair = (cl.value, cl.pair) if c.first else (cl.value[1:], cl.pair[1:])
+    if (c.first and cl.value[0] <= 0.0) or (c.levels == 0 and np.any(cl.value <= 0.0)):
+        k = int(np.argmax(cl.value <= 0.0))
+        return value, pair, (float(tc[k]), (int(cl.pair[k, 0]), int(cl.pair[k, 1])))
+    hit = None if c.levels == 0 else _zoom(c.path, c.formation, v, tc, ps, c.horizon, c.K, c.zoom, c.levels)
+    return value, pair, hit
+
+
+def _outcome(path, formation, v, t_start, t_end, t_grid, horizon, parts, verify) -> ScanOutcome:
+    """The scan's outcome from its chunks' results in time order: the first chunk with a contact decides."""
+    values, pairs, found = [], [], None
+    for value, pair, hit in parts:
+        values.append(value)
+        pairs.append(pair)
         if hit is not None:
             found = hit
-            break
-        k0 = k1 - 1
-        if k1 == t_grid.size:
             break
     value = np.concatenate(values)
     pair = np.concatenate(pairs)

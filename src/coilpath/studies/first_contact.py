@@ -18,7 +18,7 @@ from ..collision import body_corners, body_frames, body_points, pointset_grid
 from ..formation import Formation
 from ..kinematics import ChainState
 from ..paths import CompositePath, check_length
-from .contact_scan import DS_SCAN, check_scan, contact_scan, scan_cost
+from .contact_scan import DS_SCAN, MapFn, check_scan, contact_scan, scan_cost
 from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
@@ -117,7 +117,7 @@ class _ContactPlan:
 
 
 def _first_contact_plan(
-    formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise, margin=0.0
+    formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise, margin=0.0, map_fn=None
 ) -> _ContactPlan:
     formation = safety_envelope(check_formation(formation), margin)  # margin 0: the formation itself
     pitch = check_length("pitch", pitch)
@@ -148,6 +148,7 @@ def first_contact(
     rate: float | None = None,
     clockwise: bool = True,
     margin: float = 0.0,
+    map_fn: MapFn | None = None,
 ) -> FirstContactResult:
     """Earliest time at which any non-neighbour bodies touch on the inward spiral.
 
@@ -171,6 +172,9 @@ def first_contact(
         i.e. their envelopes grown by ``margin/2`` touch
         (:func:`coilpath.studies.probability.safety_envelope`; exactly the SAT clearance
         for a corner against a face, earlier for corner against corner).
+    map_fn : callable, optional
+        ``map_fn(fn, chunks)`` in order (e.g. a :class:`coilpath.parallel.DaskPool`): the scan's
+        chunks of samples as tasks, with the same result (:func:`~coilpath.studies.contact_scan.contact_scan`).
 
     Returns
     -------
@@ -188,7 +192,7 @@ def first_contact(
     plan = _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise, margin)
     require(plan.cost)
     path, v, t_end = plan.path, plan.v, plan.t_end
-    out = contact_scan(path, plan.formation, v, 0.0, t_end, dt_scan=plan.dt, rate=plan.rate)
+    out = contact_scan(path, plan.formation, v, 0.0, t_end, dt_scan=plan.dt, rate=plan.rate, map_fn=map_fn)
     run = {"t_window_s": (0.0, t_end), "pitch": plan.pitch, "lead_speed": v, "theta_lead": plan.theta_lead}
     scan = {"scan_t": out.t_grid, "scan_clearance": out.clearance.value, "scan_horizon_m": out.clearance.horizon}
     if out.time_s is None:

@@ -20,7 +20,7 @@ from ..errors import CoilpathError, InputError
 from ..formation import Formation
 from ..kinematics import place_chain
 from ..paths import check_length, spiral_arc_length
-from .contact_scan import LEVELS, check_scan, contact_scan, front, scan_cost
+from .contact_scan import LEVELS, MapFn, check_scan, contact_scan, contact_scans, front, scan_cost
 from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
@@ -118,16 +118,24 @@ def time_to_radius(pitch: float, theta_lead: float, radius: float, lead_speed: f
     return max(s, 0.0) / v
 
 
-def _way_in(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS):
+def _way_in_scan(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS) -> dict:
+    """The arguments of the contact scan of the way in at one pitch (see :func:`_way_in`)."""
+    path = default_spiral_path(formation, pitch, theta_lead)
+    t_r = time_to_radius(pitch, theta_lead, radius, v)
+    return dict(
+        path=path, formation=formation, lead_speed=v, t_start=0.0, t_end=t_r, dt_scan=dt, rate=r, levels=levels,
+        verify=False,
+    )  # fmt: skip
+
+
+def _way_in(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS, map_fn=None):
     """Contact scan of the way in at one pitch: ``(feasible, margin, outcome)``.
 
     ``levels = 0``: level-0 samples only (the grid always contains the end, where
     the lead's radius is ``radius``); otherwise the full zoom of the contact scan.
     ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon.
     """
-    path = default_spiral_path(formation, pitch, theta_lead)
-    t_r = time_to_radius(pitch, theta_lead, radius, v)
-    out = contact_scan(path, formation, v, 0.0, t_r, dt_scan=dt, rate=r, levels=levels, verify=False)
+    out = contact_scan(**_way_in_scan(formation, pitch, theta_lead, radius, v, dt, r, levels), map_fn=map_fn)
     return out.time_s is None, float(out.clearance.value.min()), out
 
 
@@ -147,7 +155,18 @@ class _PitchPlan:
 
 
 def _min_pitch_plan(
-    formation, turn_radius, pitch_lo, pitch_hi, n_scan, tol, lead_speed, theta_lead, dt_scan, rate, margin=0.0
+    formation,
+    turn_radius,
+    pitch_lo,
+    pitch_hi,
+    n_scan,
+    tol,
+    lead_speed,
+    theta_lead,
+    dt_scan,
+    rate,
+    margin=0.0,
+    map_fn=None,
 ):
     formation = safety_envelope(check_formation(formation), margin)  # margin 0: the formation itself
     R = check_length("turn_radius", turn_radius)
@@ -212,6 +231,7 @@ def min_pitch(
     dt_scan: float | None = None,
     rate: float | None = None,
     margin: float = 0.0,
+    map_fn: MapFn | None = None,
 ) -> MinPitchResult:
     """Smallest spiral pitch for which the lead reaches the turning circle without contact.
 
@@ -240,6 +260,10 @@ def min_pitch(
     lead_speed, theta_lead, dt_scan, rate, margin
         As in :func:`coilpath.studies.first_contact.first_contact` (``margin``: the way in
         keeps every clearance above it, m, >= 0).
+    map_fn : callable, optional
+        ``map_fn(fn, chunks)`` in order (e.g. a :class:`coilpath.parallel.DaskPool`): the chunks
+        of samples of every scan as tasks (the ``n_scan`` grid's all at once), with the same
+        result (:func:`~coilpath.studies.contact_scan.contact_scans`).
 
     Returns
     -------
@@ -271,10 +295,13 @@ def min_pitch(
     v, dt, r, theta_lead = plan.v, plan.dt, plan.rate, plan.theta_lead
     probes: list[tuple[float, float, float]] = []  # (pitch, margin, horizon) of every scan, for the figure
 
-    def way_in(p: float):
-        ok, m, out = _way_in(formation, p, theta_lead, R, v, dt, r)
+    def probe(p: float, out):
+        ok, m = out.time_s is None, float(out.clearance.value.min())
         probes.append((p, m, out.clearance.horizon))
         return ok, m, out
+
+    def way_in(p: float):
+        return probe(p, _way_in(formation, p, theta_lead, R, v, dt, r, map_fn=map_fn)[2])
 
     def result(pitch: float, infeasible: float, out_a) -> MinPitchResult:
         pr = np.array(probes)
@@ -286,10 +313,10 @@ def min_pitch(
     grid = np.linspace(lo, hi, int(n_scan))
     feas = np.zeros(grid.size, dtype=bool)
     margin = np.zeros(grid.size)
-    outs = []
-    for k, p in enumerate(grid):
-        feas[k], margin[k], out = way_in(float(p))
-        outs.append(out)
+    # The grid's scans are independent: with map_fn all their chunks are tasks at once.
+    outs = contact_scans([_way_in_scan(formation, float(p), theta_lead, R, v, dt, r) for p in grid], map_fn)
+    for k, (p, out) in enumerate(zip(grid, outs, strict=True)):
+        feas[k], margin[k], _ = probe(float(p), out)
     if not feas.any():
         raise CoilpathError(
             f"no pitch in [{lo:g}, {hi:g}] m lets the lead reach the turning circle R = {R:g} m without contact; "
