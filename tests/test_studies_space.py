@@ -22,7 +22,7 @@ from coilpath.formation import Formation
 from coilpath.geometry import body_corners
 from coilpath.kinematics import simulate
 from coilpath.paths import CircularArc, CompositePath, LineSegment
-from coilpath.studies.space import space_clearance, space_clearance_cost
+from coilpath.studies.space import space_clearance, space_clearance_cost, space_clearance_estimate
 
 F = Formation.uniform(8, 1.0, 0.4, 0.1)
 PATH = CompositePath(
@@ -140,10 +140,10 @@ def test_errors_name_the_parameter():
 
 
 def test_the_cost_is_checked_first():
-    big = space_clearance_cost(1e7, F, make_space(circle=50.0))
+    big = space_clearance_estimate(1e7, F, make_space(circle=50.0))
     assert big.field == "t" and big.seconds > 60
     t = np.arange(0.0, 1000.0)
-    need = space_clearance_cost(t.size, F, make_space(circle=50.0)).seconds
+    need = space_clearance_estimate(t.size, F, make_space(circle=50.0)).seconds
     with limit(max_seconds=need / 2), pytest.raises(BudgetError):
         space_clearance(F, make_space(circle=50.0), PATH, t)
 
@@ -190,3 +190,17 @@ def test_a_touch_between_two_samples_is_found_by_the_speed_bound():
     wide = space_clearance(f, make_space(circle=100.0), path, np.arange(0.0, 20.0, 3.0))
     assert wide.feasible and wide.missed_depth_m == 0.0
     assert wide.speed_bound_mps == pytest.approx(1.25 * (1 + (0.2 + 0.4) / 1.0))
+
+
+def test_the_cost_twin_takes_the_studys_arguments_and_counts_the_placement_only_without_states():
+    path = CompositePath([LineSegment((-30.0, 0.0), (60.0, 0.0))], s_start=-30.0)
+    t = np.linspace(0.0, 10.0, 11)
+    site = make_space(circle=50.0)
+    assert space_clearance_cost(F, site, path, t) == space_clearance_estimate(t.size, F, site)
+    state = simulate(path, F, t)
+    given = space_clearance_cost(F, site, path, t, state=state)
+    assert given == space_clearance_estimate(t.size, F, site, simulated=False)
+    assert given.seconds < space_clearance_cost(F, site, path, t).seconds
+    with pytest.raises(InputError) as e:
+        space_clearance_cost(F, site, path, [])
+    assert e.value.field == "t"

@@ -51,14 +51,14 @@ def _window(sc: Scenario, motion: str):
 
 def space_cost(sc: Scenario, formation, planned: list[str]) -> Cost:
     """The pre-flight estimate of the stage: the clearance over the motion's window (its states are given)."""
-    from ..studies import space_clearance_cost
+    from ..studies.space import space_clearance_estimate
 
     try:
         space = sc.space.build()
     except InputError as e:
         raise InputError(f"space.{e.field}", e.allowed, e.value) from None
     motion, _ = space_motion(sc, planned)
-    cost = space_clearance_cost(window_size(_window(sc, motion)), formation, space, simulated=False)
+    cost = space_clearance_estimate(window_size(_window(sc, motion)), formation, space, simulated=False)
     times = "studies.turnaround.dt" if motion == "turnaround" else "studies.trajectory.dt"
     return Cost(cost.bytes, cost.seconds, cost.what, times if cost.field == "t" else "formation.bodies")
 

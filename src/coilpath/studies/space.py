@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from ..budget import Cost, require
+from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_array, check_positive
 from ..collision import Space, body_space_clearance, polygon_clearance_cost
 from ..errors import InputError
@@ -53,6 +53,7 @@ __all__ = [
     "point_speed_bound",
     "space_clearance",
     "space_clearance_cost",
+    "space_clearance_estimate",
     "zoom_budget",
 ]
 
@@ -209,8 +210,8 @@ def zoom_budget(n_times: float) -> int:
     return int(min(_ZOOM_MAX, max(_ZOOM_MIN, n_times)))
 
 
-def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, simulated: bool = True) -> Cost:
-    """What :func:`space_clearance` over ``n_times`` times would cost, without doing it.
+def space_clearance_estimate(n_times: float, formation: Formation, space: Space, *, simulated: bool = True) -> Cost:
+    """What :func:`space_clearance` over ``n_times`` times would cost, without doing it (or its motion).
 
     The kernel over every body, time and edge
     (:func:`coilpath.collision.space.polygon_clearance_cost`), the placement of the
@@ -223,7 +224,7 @@ def space_clearance_cost(n_times: float, formation: Formation, space: Space, *, 
     --------
     >>> from coilpath.collision import make_space
     >>> from coilpath.formation import bench_dragon
-    >>> c = space_clearance_cost(301, bench_dragon(), make_space(circle=20.0))
+    >>> c = space_clearance_estimate(301, bench_dragon(), make_space(circle=20.0))
     >>> round(c.seconds, 3), c.field
     (0.277, 't')
     """
@@ -409,7 +410,7 @@ def space_clearance(
         check_positive("lead_speed", lead.get("lead_speed", 1.0), "m/s")
     if state is not None and (not isinstance(state, ChainState) or state.xy.shape[:2] != (t.size, formation.n_handles)):
         raise InputError("state", f"a ChainState of {t.size} times × {formation.n_handles} handles", type(state))
-    require(space_clearance_cost(t.size, formation, space, simulated=state is None))
+    require(space_clearance_estimate(t.size, formation, space, simulated=state is None))
 
     def place(times):
         return simulate(path, formation, times, **lead)
@@ -465,3 +466,28 @@ def space_clearance(
         missed_depth_m=max(exit_missed, contact_missed),
         speed_bound_mps=speed,
     )
+
+
+@same_parameters(space_clearance)
+def space_clearance_cost(*args, **kwargs) -> Cost:
+    """What :func:`space_clearance` with the same arguments would cost, without doing it.
+
+    The times and the space as the study checks them, then :func:`space_clearance_estimate`
+    (the placement counted only when no ``state`` is given).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coilpath.collision import make_space
+    >>> from coilpath.formation import bench_dragon
+    >>> from coilpath.studies import default_spiral_path
+    >>> f = bench_dragon()
+    >>> c = space_clearance_cost(f, make_space(circle=20.0), default_spiral_path(f), np.arange(301.0))
+    >>> round(c.seconds, 3), c.field
+    (0.277, 't')
+    """
+    kw = arguments(space_clearance, args, kwargs)
+    t = np.atleast_1d(np.asarray(kw["t"], dtype=float))
+    if t.ndim != 1 or t.size == 0 or not np.all(np.isfinite(t)):
+        raise InputError("t", "at least one finite time (s)", f"shape {t.shape}")
+    return space_clearance_estimate(t.size, kw["formation"], kw["space"], simulated=kw["state"] is None)
