@@ -362,3 +362,19 @@ def test_lead_schedule_bad_input():
     path = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
     with pytest.raises(InputError, match="schedule"):
         simulate(path, Formation.uniform(1, 2.0, 0.3, 0.2), [0.0], schedule="fast")
+
+
+@pytest.mark.parametrize("n_times", [1, 200])  # the vectorised and (for larger work) the compiled placement
+def test_a_lead_speed_whose_follower_speeds_overflow_is_refused_naming_it(n_times):
+    from coilpath.paths import CircularArc
+
+    hairpin = [LineSegment((-40.0, -5.0), (0.0, -5.0)), CircularArc((0.0, 0.0), 5.0, -np.pi / 2, np.pi)]
+    path = CompositePath([*hairpin, LineSegment((0.0, 5.0), (-40.0, 5.0))], s_start=-40.0)
+    f = Formation.uniform(3, 3.0, 0.3, 0.1)
+    s = np.linspace(5.0, 20.0, n_times)  # the chain through the arc: some followers faster than the lead
+    fast = place_chain(path, f, s, lead_speed=1.0).speed.max()
+    assert fast > 1.0
+    assert np.isfinite(place_chain(path, f, s, lead_speed=1e300).speed).all()
+    with pytest.raises(InputError) as e:
+        place_chain(path, f, s, lead_speed=np.finfo(float).max * (0.5 + 0.5 / fast))  # × fast: past the range
+    assert e.value.field == "lead_speed"

@@ -678,7 +678,11 @@ def place_chain(
     speed = np.empty((T, H))
     speed[:, 0] = 1.0
     np.cumprod(ratio, axis=1, out=speed[:, 1:])
-    speed *= v
+    try:  # a lead speed near the float range overflows the followers' speeds: bad input, not inf
+        with np.errstate(over="raise"):
+            speed *= v
+    except FloatingPointError:
+        raise InputError("lead_speed", "a speed whose agents' speeds are finite floats (m/s)", v) from None
     tan = np.stack((tx, ty), axis=-1)
     xy = np.stack((x, y), axis=-1)
     seg = np.ascontiguousarray(seg)
