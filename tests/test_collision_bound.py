@@ -185,3 +185,68 @@ def test_compiled_upper_sums_equal_the_numpy_ones(monkeypatch):
     for got, ref in zip(compiled, refs, strict=True):
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0.0)
     assert max(r.max() for r in refs) > 1e-3  # cases where the refined sums matter
+
+
+@pytest.mark.skipif(not _bound_kernel.AVAILABLE, reason="numba is not installed")
+def test_compiled_bound_equals_the_numpy_one_on_the_default_turn(monkeypatch):
+    # The compiled features, per-pair sums and their early stop (a pair's sum stops once past its cheap bound)
+    # change only the speed: the bound, its pair and that pair's term at the published peaks (σ = 0.05 m at
+    # 99.7 s, 0.1 m at 21.3 s: docs/validation.md), with a margin, against the numpy code, to rounding.
+    import coilpath.collision.bound as B
+    from coilpath.studies import turn_motion
+
+    late, early = (turn_motion(t_start=t, t_end=t + 0.3, dt=0.1) for t in (99.5, 21.1))
+    cases = [(late, 0.05, 0.0), (late, 0.05, 0.02), (early, 0.1, 0.0), (early, 0.03, 0.01)]
+    compiled = [collision_probability_bound(tm.state, tm.formation, sg, margin=mg) for tm, sg, mg in cases]
+    monkeypatch.setattr(B, "_FORCE_NUMPY", True)
+    refs = [collision_probability_bound(tm.state, tm.formation, sg, margin=mg) for tm, sg, mg in cases]
+    for got, ref in zip(compiled, refs, strict=True):
+        np.testing.assert_allclose(got.bound, ref.bound, rtol=1e-12, atol=0.0)
+        np.testing.assert_allclose(got.pair_bound, ref.pair_bound, rtol=1e-12, atol=0.0)
+        np.testing.assert_array_equal(got.pair, ref.pair)
+    assert f"{compiled[0].bound.max():.2e}" == "2.88e-04"  # docs/validation.md's peak at 99.7 s
+    assert compiled[2].bound.max() == 1.0  # and 1 at σ = 0.1 m
+
+
+def _test_grids():
+    """Three tiers of upper-sum grids made here from scipy.stats (independent of the module's own)."""
+
+    def grid(v, s):
+        v, s = np.asarray(v, dtype=float), np.asarray(s, dtype=float)
+        # P(|v| in a cell) of a standard normal v, through |v|² ~ χ²₁; the mass beyond both grids.
+        tail = chi2.sf(v[-1] ** 2, 1) + chi2.sf(s[-1], 3)
+        return v, s, np.diff(chi2.cdf(v * v, 1)), np.diff(chi2.cdf(s, 3)), tail
+
+    return (
+        grid([0, 0.5, 1, 2, 3, 5, 10], [0, 1, 2, 4, 8, 16, 40, 110]),
+        grid([0, 2, 5, 10], [0, 5, 20, 110]),
+        grid([0, 10], [0, 110]),
+    )
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    g0=st.lists(st.floats(-0.05, 1.0), min_size=4, max_size=4),
+    gamma=st.lists(st.floats(0.0, 2.0), min_size=4, max_size=4),
+    c=st.lists(st.floats(0.0, 3.0), min_size=4, max_size=4),
+    sigma=st.floats(0.005, 0.2),
+    cheap=st.floats(0.0, 1.0),
+)
+@pytest.mark.skipif(not _bound_kernel.AVAILABLE, reason="numba is not installed")
+def test_pair_sums_stop_early_only_above_the_cheap_bound(g0, gamma, c, sigma, cheap):
+    # min(cheap, pair sum) is what the bound keeps: equal with and without the early stop, and a stopped
+    # sum is above the cheap bound (it only ever skips cells that add >= 0).
+    grids = _test_grids()
+    g0, gamma, c = (np.array([x]) for x in (g0, gamma, c))
+    z = g0 / (sigma * np.sqrt(1.0 + 2.0 * gamma * gamma))
+    tier = (z >= 6.0).astype(int) + (z >= 10.0)
+    full = sum(
+        _bound_kernel.upper_sum(g0[:, k], gamma[:, k], c[:, k], sigma, 0.5, grids[tier[0, k]])[0] for k in range(4)
+    )
+    packed = _bound_kernel.pack_grids(grids)
+    got = _bound_kernel.pair_sums(g0, gamma, c, z, np.array([cheap]), sigma, 0.5, 6.0, 10.0, packed)[0]
+    unstopped = _bound_kernel.pair_sums(g0, gamma, c, z, np.array([np.inf]), sigma, 0.5, 6.0, 10.0, packed)[0]
+    assert unstopped == pytest.approx(full, rel=1e-14, abs=0.0)
+    assert min(cheap, got) == pytest.approx(min(cheap, full), rel=1e-14, abs=0.0)
+    if got != unstopped:
+        assert got > cheap

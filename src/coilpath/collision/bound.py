@@ -56,6 +56,7 @@ _FINE = _grid(
 )
 _COARSE = _grid([0.0, 1.0, 2.0, 3.0, 4.0, 5.5, 7.0, 10.0], [0, 2, 4, 7, 12, 20, 35, 60, 110])
 _ROUGH = _grid([0.0, 2.0, 4.0, 5.5, 7.0, 10.0], [0, 4, 10, 25, 50, 110])
+_PACKED = _bound_kernel.pack_grids((_FINE, _COARSE, _ROUGH))  # the three tiers, as the compiled sums take them
 # The cheap bound's grid: χ²₄ cells (upper edges used) and the mass beyond.
 _C4_EDGES = np.array([0.0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 40, 55, 80, 120])
 _C4_P = np.diff(chdtr(4, _C4_EDGES))
@@ -304,6 +305,13 @@ def _pair_bounds(xy, tt, i, j, e, h, kappa, sigma, r_b, sep):
         return best
     A = (mA[sel], DA[sel], LA[sel], uA[sel], jA[sel], e[i[sel]], h[i[sel]], kappa[i[sel]])
     B = (mB[sel], DB[sel], LB[sel], uB[sel], jB[sel], e[j[sel]], h[j[sel]], kappa[j[sel]])
+    if _bound_kernel.AVAILABLE and not _FORCE_NUMPY:
+        # The same terms and sums, compiled per pair; a pair whose partial sum passes its cheap bound stops
+        # there (the min below is the cheap bound either way).
+        g0, gamma, c, z = _bound_kernel.corner_terms(A, B, r_b, sigma)
+        out = _bound_kernel.pair_sums(g0, gamma, c, z, best[sel], sigma, _ETA, _FINE_Z, _COARSE_Z, _PACKED)
+        best[sel] = np.minimum(best[sel], out)
+        return best
     # One face of each body: the one facing the other body best (any face gives a valid bound).
     fB, fA = np.argmax(_facing(A, B), axis=1), np.argmax(_facing(B, A), axis=1)
     g0, gamma, c = (
