@@ -68,3 +68,38 @@ def test_min_pitch_bad_inputs():
 def test_min_pitch_never_feasible_range():
     with pytest.raises(CoilpathError, match="no pitch"):
         min_pitch(pitch_lo=0.30, pitch_hi=0.40, n_scan=3)
+
+
+def _echelon(n_followers: int):
+    from coilpath.formation import Formation
+
+    return Formation.from_runs([(1, 3.41, 0.30, 0.275), (n_followers, 2.20, 0.30, 0.275)])
+
+
+def test_split_scans_decide_as_the_full_scan(monkeypatch):
+    """A long chain of equal followers scanned split (the lead's front + a short end window of the chain
+    lengthened) finds the full scan's minimum pitch, first contact and feasibility at every probe."""
+    import importlib
+
+    mp_mod = importlib.import_module("coilpath.studies.min_pitch")  # the module (the package exports the function)
+    f = _echelon(1199)  # long enough that the lead's front (~500 bodies) is under half the chain
+    kw = {"pitch_lo": 0.38, "pitch_hi": 0.5, "n_scan": 3, "tol": 2e-3, "theta_lead": 24 * math.pi}  # 12 turns in
+    monkeypatch.setattr(mp_mod, "SPLIT_BODIES", 10**9)
+    full = min_pitch(f, **kw)
+    monkeypatch.setattr(mp_mod, "SPLIT_BODIES", 1000)
+    calls = []
+    real = mp_mod._split_scans
+    monkeypatch.setattr(mp_mod, "_split_scans", lambda *a, **k: calls.append(real(*a, **k)) or calls[-1])
+    split = min_pitch(f, **kw)
+    assert calls and all(c is not None for c in calls)  # the split was used at every probe
+    assert split.pitch_m == pytest.approx(full.pitch_m, abs=1e-9)
+    assert split.infeasible_pitch_m == pytest.approx(full.infeasible_pitch_m, abs=1e-9)
+    assert split.contact_bodies == full.contact_bodies
+    assert split.contact_time_s == pytest.approx(full.contact_time_s, abs=1e-6)
+    np.testing.assert_array_equal(split.scan_feasible, full.scan_feasible)
+    np.testing.assert_allclose(split.probe_pitch_m, full.probe_pitch_m, rtol=0, atol=1e-9)
+    ok = split.probe_margin_m > 0
+    np.testing.assert_array_equal(ok, full.probe_margin_m > 0)
+    # Feasible margins: the split samples the followers' states elsewhere, never above the horizon
+    # and within a few zoom budgets of the full scan's.
+    assert np.all(np.abs(split.probe_margin_m[ok] - full.probe_margin_m[ok]) <= 0.01)

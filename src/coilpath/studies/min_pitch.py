@@ -9,18 +9,18 @@ touch in that window.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_finite, check_int, check_positive, check_range
-from ..collision import pair_separation
+from ..collision import clearance, pair_separation
 from ..errors import CoilpathError, InputError
 from ..formation import Formation
-from ..kinematics import place_chain
+from ..kinematics import format_count, place_chain
 from ..paths import check_length, spiral_arc_length
-from .contact_scan import LEVELS, MapFn, check_scan, contact_scan, contact_scans, front, scan_cost
+from .contact_scan import LEVELS, MapFn, ScanOutcome, check_scan, chunk_samples, contact_scans, front, scan_cost
 from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
@@ -29,6 +29,9 @@ __all__ = ["WAY_IN_SECONDS_PER_HANDLE_SAMPLE", "MinPitchResult", "min_pitch", "m
 _PITCH_BISECT = 4e-3  # m: bracket width where min_pitch switches from bisection to root finding
 _MIN_TOL = 1e-12  # m: smallest pitch bracket of min_pitch
 _MAX_SCAN = 100_000  # most scan pitches of min_pitch
+#: Bodies from which a way in of equal followers is scanned as its lead's front and a short end
+#: window of the lengthened chain (see ``_split_scans``); shorter chains: the full scan.
+SPLIT_BODIES = 2_000
 #: Time of the way-in scans of min_pitch per handle and level-0 sample (s; 1 s steps, no
 #: verification): 1.7 µs measured on the default min_pitch (about 14 scans of 300 samples ×
 #: 224 handles), rounded up.
@@ -128,15 +131,156 @@ def _way_in_scan(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS) 
     )  # fmt: skip
 
 
-def _way_in(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS, map_fn=None):
-    """Contact scan of the way in at one pitch: ``(feasible, margin, outcome)``.
+def _splits(formation) -> bool:
+    """A chain the way in is scanned split for: >= :data:`SPLIT_BODIES` bodies, its followers all equal."""
+    runs = formation.runs
+    return formation.n_bodies >= SPLIT_BODIES and len(runs) - (runs[0][0] == 1) == 1
 
-    ``levels = 0``: level-0 samples only (the grid always contains the end, where
-    the lead's radius is ``radius``); otherwise the full zoom of the contact scan.
-    ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon.
+
+def _split_cost(full: Cost, formation, window, dt, scans, v, r_start, r) -> Cost:
+    """The split scans' cost: per scan the lead's front over the window and the lengthened chain over
+    its end window; two full scans' first chunks for contacts at the start (memory: a full chunk)."""
+    H = formation.n_handles
+    L_f = float(formation.links[-1])
+    corner = np.hypot(formation.lengths[:2] - formation.holes[:2], 0.5 * formation.widths[:2])
+    Q = float(corner.sum()) + 1.0 + 2.0 * r * v * dt
+    pitch = 2 * math.pi * r_start / DEFAULT_THETA_LEAD if r_start > 0 else 1.0
+    # The front: an arc over which the radius grows by Q (Q / pitch turns from the start radius out).
+    front_n = 2 * math.pi * (r_start + 0.5 * Q) * (Q / max(pitch, 1e-9)) / L_f
+    samples = math.ceil(window / dt - 1e-9) + 1.0
+    extra = window * v / L_f + 2.0
+    end_samples = math.ceil(3.0 * L_f / v / dt) + 1.0
+    handle_samples = scans * (front_n * samples + (H + extra) * end_samples) + 2.0 * chunk_samples(H) * H
+    return replace(
+        full,
+        seconds=WAY_IN_SECONDS_PER_HANDLE_SAMPLE * handle_samples,
+        what=f"{format_count(scans)} split contact scan(s): ~{format_count(front_n)} front handles × "
+        f"{format_count(samples)} samples, {H:,} handles × {format_count(end_samples)}",
+    )
+
+
+def _split_scans(formation, pitch, theta_lead, radius, v, dt, r, t_end=None) -> list[dict] | None:
+    """The way in at one pitch as two small scans whose clearance covers every pair's, or None.
+
+    For a long chain (>= :data:`SPLIT_BODIES` bodies) whose followers are all equal, on the
+    spiral (its radius falls monotonically along ``s``):
+
+    * a pair ``(i, j)`` with ``i >= 1`` is a function of where handle ``i`` is (the handles
+      behind it follow on the fixed path, links equal): its states over the way in are those
+      of the chain lengthened by ``E`` bodies over a short end window ``[t_r − τ, t_r]`` in
+      which every handle passes the place of the one behind it, and whose last handle at
+      ``t_r`` is behind the original last handle at 0 (both checked on placed chains);
+    * a pair ``(0, j)`` is further than the clearance budget apart once handle ``j + 1`` is
+      an arc ``A`` behind the lead (arcs exceed chords) with ``r(s₀ − A) − r(s₀) >= Q``,
+      ``Q`` the farthest corners from the handles plus a metre (the radius only grows
+      outwards): the front of ``J`` bodies over the whole window holds all of them.
+
+    The extra bodies only add pairs, so no contact in both scans proves none in the chain's;
+    a contact in either sends the caller to the full scan (for the first contact in time).
+    ``t_end`` (s, default: the lead at ``radius``) ends the window (the end window's scan then
+    covers the followers' pairs up to then).
     """
-    out = contact_scan(**_way_in_scan(formation, pitch, theta_lead, radius, v, dt, r, levels), map_fn=map_fn)
-    return out.time_s is None, float(out.clearance.value.min()), out
+    if not _splits(formation):
+        return None
+    runs = formation.runs
+    tail = runs[1:] if runs[0][0] == 1 else ((runs[0][0] - 1, *runs[0][1:]),)
+    t_r = time_to_radius(pitch, theta_lead, radius, v) if t_end is None else t_end
+    path = default_spiral_path(formation, pitch, theta_lead)
+    links = formation.links
+    L_f = float(links[-1])
+    ends = place_chain(path, formation, np.array([0.0, v * t_r]), lead_speed=v)
+    # Extra bodies: handle N travels s_N(t_r) − s_N(0); each extra handle steps back at least one link.
+    n_extra = math.ceil((ends.s[1, -1] - ends.s[0, -1]) / L_f) + 2
+    tau = math.ceil(3.0 * L_f / v / dt) * dt  # whole level-0 steps: the same horizon as the full window's
+    for _ in range(6):  # bounded: each try doubles the window and adds bodies
+        longer = Formation.from_runs([(1, *runs[0][1:]), (tail[0][0] + n_extra, *tail[0][1:])])
+        lpath = default_spiral_path(longer, pitch, theta_lead)
+        t0 = max(0.0, t_r - tau)
+        lst = place_chain(lpath, longer, np.array([v * t0, v * t_r]), lead_speed=v)
+        swept = bool(np.all(lst.s[0, 1:-1] <= lst.s[1, 2:]))  # each handle reaches where the next one ends
+        behind = bool(lst.s[1, -1] <= ends.s[0, -1])
+        if swept and behind:
+            break
+        tau, n_extra = 2.0 * tau, 2 * n_extra
+    else:
+        return None
+    # The lead's pairs: the front whose handles are within an arc A of the lead, over the whole window.
+    corner = np.hypot(formation.lengths - formation.holes, 0.5 * formation.widths)
+    # A metre beyond the farthest corners, and twice the zoom's budget: such pairs are never flagged.
+    Q = float(corner[0] + corner[1:].max()) + 1.0 + 2.0 * r * v * dt
+    s0 = v * np.linspace(0.0, t_r, max(2, math.ceil(t_r / dt) + 1))
+    r0 = np.hypot(*path.point(s0).T)
+    arc = np.concatenate(([0.0], np.cumsum(links)))  # arc >= chord: handle k is at least arc[k] behind
+    J = None
+    for k in range(2, formation.n_bodies):
+        sk = s0 - arc[k + 1]
+        if sk.min() < path.s_min:
+            return None
+        if np.all(np.hypot(*path.point(sk).T) - r0 >= Q):
+            J = k
+            break
+        if k > formation.n_bodies // 2:  # the front would be most of the chain: nothing to save
+            return None
+    if J is None:
+        return None
+    lead_pairs = _way_in_scan(front(formation, J + 1), pitch, theta_lead, radius, v, dt, r)
+    end = {**_way_in_scan(longer, pitch, theta_lead, radius, v, dt, r), "t_start": t0, "t_end": t_r}
+    return [lead_pairs, end]
+
+
+def _contact_at_start(formation, path, v, lead):
+    """``(False, margin, outcome)`` of a way in whose lead front touches at ``t = 0``: the whole chain then.
+
+    What the full scan finds when its first sample is in contact: that time and the pair of
+    the chain's smallest clearance then; the margin is also the front's smallest over its samples.
+    """
+    st = place_chain(path, formation, np.array([0.0]), lead_speed=v, t=np.array([0.0]))
+    cl = clearance(st, formation, horizon=lead.clearance.horizon)
+    pair = (int(cl.pair[0, 0]), int(cl.pair[0, 1]))
+    out = ScanOutcome(0.0, pair, lead.t_grid, lead.clearance, False, st.at(0))
+    return False, min(float(lead.clearance.value.min()), float(cl.value[0])), out
+
+
+def _way_in(formation, pitches, theta_lead, radius, v, dt, r, map_fn=None):
+    """Contact scans of the way in at each pitch: ``[(feasible, margin, outcome), ...]``.
+
+    ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon. A long
+    chain of equal followers is first scanned split (``_split_scans``: its lead's front and a
+    short end window of the lengthened chain); a pitch with a contact there, or one that
+    cannot be split, gets the full scan, which finds the first contact in time.
+    With ``map_fn`` the chunks of all the pitches' scans are tasks at once.
+    """
+    split = [_split_scans(formation, p, theta_lead, radius, v, dt, r) for p in pitches]
+    flat = [kw for parts in split if parts is not None for kw in parts]
+    outs = iter(contact_scans(flat, map_fn))
+    res: list = [None] * len(pitches)
+    lead_hits = []  # (k, the lead front's outcome): a real contact; the first one if the followers' are clear
+    for k, parts in enumerate(split):
+        if parts is None:
+            continue
+        lead, end = next(outs), next(outs)
+        if lead.time_s is None and end.time_s is None:  # no contact in either: none in the chain
+            h = lead.clearance.horizon
+            m = float(end.clearance.value.min())
+            res[k] = (True, min(float(lead.clearance.value.min()), m if m < end.clearance.horizon else h), lead)
+        elif lead.time_s is not None and lead.time_s > 0.0:
+            lead_hits.append((k, lead))
+        elif lead.time_s is not None:  # in contact at the start: the chain's deepest pair then is the first contact
+            res[k] = _contact_at_start(formation, default_spiral_path(formation, pitches[k], theta_lead), v, lead)
+    # The followers' pairs up to the lead's contact: clear there, the lead's contact is the first one.
+    ends = [
+        (k, _split_scans(formation, pitches[k], theta_lead, radius, v, dt, r, t_end=o.time_s)) for k, o in lead_hits
+    ]
+    ends = [(k, parts[1]) for k, parts in ends if parts is not None]
+    lead_of = dict(lead_hits)
+    for (k, _), out in zip(ends, contact_scans([kw for _, kw in ends], map_fn), strict=True):
+        if out.time_s is None:
+            res[k] = (False, float(lead_of[k].clearance.value.min()), lead_of[k])
+    full = [k for k in range(len(pitches)) if res[k] is None]
+    scans = [_way_in_scan(formation, pitches[k], theta_lead, radius, v, dt, r) for k in full]
+    for k, out in zip(full, contact_scans(scans, map_fn), strict=True):
+        res[k] = (out.time_s is None, float(out.clearance.value.min()), out)
+    return res
 
 
 @dataclass(frozen=True)
@@ -215,6 +359,8 @@ def _min_pitch_plan(
         **{"dt_scan" if dt_scan is not None else ("pitch_hi" if hi > 0.55 else "theta_lead"): window / dt / 300.0},
     )
     cost = scan_cost(H, window, dt, scans, field, WAY_IN_SECONDS_PER_HANDLE_SAMPLE)
+    if _splits(formation):  # the split scans (see _split_scans): the lead's front and a short end window
+        cost = _split_cost(cost, formation, window, dt, scans, v, hi * theta_lead / (2 * math.pi), r)
     return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_lead, cost)
 
 
@@ -295,13 +441,13 @@ def min_pitch(
     v, dt, r, theta_lead = plan.v, plan.dt, plan.rate, plan.theta_lead
     probes: list[tuple[float, float, float]] = []  # (pitch, margin, horizon) of every scan, for the figure
 
-    def probe(p: float, out):
-        ok, m = out.time_s is None, float(out.clearance.value.min())
-        probes.append((p, m, out.clearance.horizon))
-        return ok, m, out
-
     def way_in(p: float):
-        return probe(p, _way_in(formation, p, theta_lead, R, v, dt, r, map_fn=map_fn)[2])
+        return probe_all([p])[0]
+
+    def probe_all(ps):
+        res = _way_in(formation, ps, theta_lead, R, v, dt, r, map_fn=map_fn)
+        probes.extend((p, m, out.clearance.horizon) for p, (_, m, out) in zip(ps, res, strict=True))
+        return res
 
     def result(pitch: float, infeasible: float, out_a) -> MinPitchResult:
         pr = np.array(probes)
@@ -314,9 +460,10 @@ def min_pitch(
     feas = np.zeros(grid.size, dtype=bool)
     margin = np.zeros(grid.size)
     # The grid's scans are independent: with map_fn all their chunks are tasks at once.
-    outs = contact_scans([_way_in_scan(formation, float(p), theta_lead, R, v, dt, r) for p in grid], map_fn)
-    for k, (p, out) in enumerate(zip(grid, outs, strict=True)):
-        feas[k], margin[k], _ = probe(float(p), out)
+    outs = []
+    for k, (ok, m, out) in enumerate(probe_all([float(p) for p in grid])):
+        feas[k], margin[k] = ok, m
+        outs.append(out)
     if not feas.any():
         raise CoilpathError(
             f"no pitch in [{lo:g}, {hi:g}] m lets the lead reach the turning circle R = {R:g} m without contact; "
