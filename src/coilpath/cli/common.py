@@ -260,8 +260,9 @@ def run_command(
     as_json: bool,
     animate: bool = False,
     command: str = "run",
+    map_fn=None,
 ) -> None:
-    """scenario → pre-flight → studies → files: ``coilpath run`` and every study command."""
+    """scenario → pre-flight → studies → files: ``coilpath run`` and every study command (``map_fn``: a DaskPool)."""
     from ..runner import STAGES, run_scenario
 
     flags = {**flags, **BUDGET_FLAGS}
@@ -270,7 +271,7 @@ def run_command(
     stages = STAGES if animate or sc.outputs.animation else tuple(s for s in STAGES if s != "animation")
     try:
         with Stages(stages, not quiet and not as_json) as bar:
-            report = run_scenario(sc, target, step=bar.step, animate=animate or None, command=command)
+            report = run_scenario(sc, target, step=bar.step, animate=animate or None, command=command, map_fn=map_fn)
     except CoilpathError as e:
         raise in_flag_terms(e, flags, given) from None
     if as_json:

@@ -45,18 +45,29 @@ def run(
     max_seconds: MaxSecondsOpt = None,
     quiet: QuietOpt = False,
     as_json: JsonOpt = False,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="Send the time chunks of the contact scans (first contact, minimum pitch) as tasks to the Dask "
+            "scheduler at this address (e.g. tcp://127.0.0.1:8786); the same results. Exit status 3 if tasks are lost.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run every study of a scenario; write tables, workbooks and figures (default: results/)."""
-    run_command(
-        scenario,
-        {},
-        {"--max-memory": max_memory, "--max-seconds": max_seconds},
-        only=None,
-        out_dir=out_dir,
-        quiet=quiet,
-        as_json=as_json,
-        animate=animate,
-    )
+    values = {"--max-memory": max_memory, "--max-seconds": max_seconds}
+    kw = {"only": None, "out_dir": out_dir, "quiet": quiet, "as_json": as_json, "animate": animate}
+    if scheduler is None:
+        run_command(scenario, {}, values, **kw)
+        return
+    from ..parallel import WorkersLost, dask_pool
+
+    try:
+        with dask_pool(scheduler=scheduler) as pool:
+            run_command(scenario, {}, values, **kw, map_fn=pool)
+    except WorkersLost as e:  # the cluster failed, not the run: one line, exit 3, nothing published (as sweeps)
+        print(f"coilpath: error: {e}; nothing was written", file=sys.stderr)
+        raise typer.Exit(3) from None
 
 
 @app.command()

@@ -16,6 +16,7 @@ from ..scenario import Scenario
 from .route import ROUTE_PATH_STUDIES, ROUTE_STUDY_FIELDS, check_on_route, route_cost, route_of, route_studies
 
 __all__ = [
+    "CHUNKED_STUDIES",
     "STUDY_FIELDS",
     "in_scenario_terms",
     "in_window_terms",
@@ -234,14 +235,20 @@ def in_scenario_terms(err: CoilpathError, name: str) -> CoilpathError:
     return new
 
 
-def run_study(sc: Scenario, formation, name: str, state=None):
+#: The studies whose work is chunks of time that may run as tasks (``map_fn``, e.g. on a Dask cluster).
+CHUNKED_STUDIES = ("first_contact", "min_pitch")
+
+
+def run_study(sc: Scenario, formation, name: str, state=None, map_fn=None):
     """Run one study with its parameters taken from the scenario; returns the study's result object.
 
     ``name`` is a key of :data:`STUDY_FIELDS`: ``"trajectory"``, ``"first_contact"``,
     ``"min_pitch"``, ``"turnaround"`` (the S-curve geometry), ``"turn_motion"``,
     ``"max_speed"``, ``"entry_radius"`` or ``"collision_probability"`` (over
     ``state``, a :class:`~coilpath.kinematics.ChainState`: :func:`probability_motion`). Errors
-    name the scenario field that caused them (:func:`in_scenario_terms`).
+    name the scenario field that caused them (:func:`in_scenario_terms`). ``map_fn`` (e.g. a
+    :class:`coilpath.parallel.DaskPool`) runs the time chunks of :data:`CHUNKED_STUDIES` as tasks,
+    with the same result; the other studies ignore it.
     """
     from .. import studies
 
@@ -266,9 +273,15 @@ def run_study(sc: Scenario, formation, name: str, state=None):
         raise ValueError(f"unknown study {name!r}")
     check_on_route(sc, name)  # the spiral's and the S-curve's studies are not a route's
     fn = getattr(studies, study[name]) if isinstance(study[name], str) else study[name]
+    extra = {"map_fn": map_fn} if map_fn is not None and name in CHUNKED_STUDIES else {}
     try:
-        return fn(formation, **study_arguments(sc, name))
+        return fn(formation, **study_arguments(sc, name), **extra)
     except CoilpathError as e:
+        if extra:
+            from ..parallel import WorkersLost
+
+            if isinstance(e, WorkersLost):  # the cluster failed, not the study: as it is, for exit status 3
+                raise
         raise in_scenario_terms(e, name) from None
 
 

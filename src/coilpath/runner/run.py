@@ -41,6 +41,7 @@ def run_scenario(
     step: Callable[[str], None] | None = None,
     animate: bool | None = None,
     command: str = "run",
+    map_fn=None,
 ) -> RunReport:
     """Run every enabled study of ``scenario`` and publish the outputs into ``out_dir``.
 
@@ -59,6 +60,10 @@ def run_scenario(
         Write the animation; default ``scenario.outputs.animation``.
     command : str, default "run"
         The command named in the output folder's manifest.
+    map_fn : callable, optional
+        ``map_fn(fn, chunks)`` in order, e.g. a :class:`coilpath.parallel.DaskPool`: the time
+        chunks of the chunked studies (:data:`~coilpath.runner.plan.CHUNKED_STUDIES`) run as
+        its tasks, with the same results; an error it raises (e.g. lost tasks) publishes nothing.
     """
     from ..budget import limit
 
@@ -70,7 +75,7 @@ def run_scenario(
         planned = {name for name, _ in preflight(sc, formation, animate=animate)}
         report = RunReport()
         with output.staged_output(out_dir, command=command) as stage:
-            r = Run(sc, formation, stage, report)
+            r = Run(sc, formation, stage, report, map_fn=map_fn)
             for name, label, stage_fn in STUDY_STAGES:
                 if name in planned:
                     step(label)

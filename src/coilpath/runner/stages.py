@@ -57,6 +57,7 @@ class Run:
     stage: Path
     report: RunReport
     results: dict = field(default_factory=dict)
+    map_fn: object = None  # runs the chunked studies' time chunks as tasks (a DaskPool), or None: here
 
     # Computed once per run: every stage asks, and the labels of a large formation are many.
     @cached_property
@@ -77,7 +78,7 @@ class Run:
         return REFERENCES[key] if self.contest else ""
 
     def study(self, name: str):
-        res = run_study(self.sc, self.formation, name, self.results.get("trajectory_state"))
+        res = run_study(self.sc, self.formation, name, self.results.get("trajectory_state"), self.map_fn)
         self.results[name] = res
         return res
 
