@@ -122,3 +122,30 @@ def test_lazy_packages_keep_their_names(tmp_path):
     # A clearance alone loads neither the probability's scipy.special nor its module.
     mods = _modules_after("from coilpath.collision import clearance", tmp_path)
     assert mods & {"scipy.special", "coilpath.collision.probability"} == set()
+
+
+def test_a_figure_laid_out_once_is_savefigs_picture_pixel_for_pixel(tmp_path):
+    from matplotlib.image import imread
+
+    from coilpath.plot.base import FIGURE_DPI, new_figure, save_figure
+
+    def make():
+        fig = new_figure((6.0, 3.5))
+        a, b = fig.subplots(1, 2)
+        im = a.imshow(np.arange(48.0).reshape(6, 8), aspect="auto")
+        fig.colorbar(im, ax=a, label="speed ratio v_k / v_1")
+        b.plot(np.linspace(0, 300, 50), np.sin(np.linspace(0, 6, 50)) * 1e4, label="clearance")
+        b.set_xlabel("time t (s)")
+        b.set_ylabel("a long label in metres (m)")
+        b.tick_params(axis="x", labelrotation=30)
+        b.legend(loc="upper right")
+        fig.suptitle("laid out once: the same picture")
+        return fig
+
+    (written,) = save_figure(make(), tmp_path / "once", ("png",))
+    fig = make()
+    assert fig.get_layout_engine() is not None
+    fig.savefig(tmp_path / "savefig.png", dpi=FIGURE_DPI)  # matplotlib's own layout pass, then the drawing
+    a, b = imread(written), imread(tmp_path / "savefig.png")
+    assert a.shape == b.shape and a.shape[0] == round(3.5 * FIGURE_DPI)
+    assert (a == b).all()

@@ -22,6 +22,7 @@ Everything is vectorised over time; the only Python loop is over handles.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 import sys
 from dataclasses import dataclass
@@ -78,9 +79,8 @@ _STEP_FRACTION = 0.25
 _MAX_NEWTON = 100
 # Tests set this to compare the vectorised solver with the compiled one.
 _FORCE_NUMPY = False
-#: A study's table of >= NUMPY_MIN handles at >= NUMPY_MIN times, up to NUMPY_HANDLE_TIMES, is placed vectorised:
-#: numba's import and kernel load cost a command ~0.6 s, more than the vectorised solver (301 × 224 in ~0.08 s,
-#: docs/performance.md); short chains and few times (repeated calls) stay compiled. Both agree to 1e-11 m.
+#: >= NUMPY_MIN handles at >= NUMPY_MIN times, up to NUMPY_HANDLE_TIMES, are placed vectorised: numba's import and
+#: kernel load cost a command ~0.6 s, the vectorised 301 × 224 ~0.08 s (docs/performance.md). They agree to 1e-11 m.
 NUMPY_HANDLE_TIMES = 1 << 17
 NUMPY_MIN = 128
 _KERNEL_CONSTANTS = {"MAX_BRACKET_STEPS": 1_000_000, "PATH_ENDS": 1, "STALLED": 2, "TOO_MANY_STEPS": 3}
@@ -92,9 +92,7 @@ class _Kernel:
     def __getattr__(self, name: str):
         if f"{__package__}._chain_kernel" not in sys.modules and name in _KERNEL_CONSTANTS:
             return _KERNEL_CONSTANTS[name]
-        from . import _chain_kernel
-
-        return getattr(_chain_kernel, name)
+        return getattr(importlib.import_module(f"{__package__}._chain_kernel"), name)
 
 
 _kernel = _Kernel()

@@ -221,6 +221,8 @@ def save_figure(
     engine = fig.get_layout_engine()
     # Deterministic SVG ids and no timestamps, so reruns give identical files.
     try:
+        if engine is not None and formats and formats[0] == "png":
+            _lay_out(fig, engine, dpi)
         with matplotlib.rc_context({"svg.hashsalt": "coilpath", "svg.fonttype": "path"}):
             for i, fmt in enumerate(formats):
                 out = stem.parent / f"{stem.name}.{fmt}"
@@ -235,3 +237,20 @@ def save_figure(
         if engine is not None and fig.get_layout_engine() is not engine:
             fig.set_layout_engine(engine)  # the caller's figure as it was
     return written
+
+
+def _lay_out(fig: Figure, engine, dpi: int) -> None:
+    """Lay ``fig`` out as ``savefig`` of a PNG at ``dpi`` would, then turn its layout engine off.
+
+    ``savefig`` lays a figure with a layout engine out in a first pass that draws every artist
+    with rendering disabled, then draws the picture: the engine run alone, on the same Agg
+    canvas at the same resolution, is the same layout without that pass's drawing (the PNGs
+    are pixel for pixel the same, tests/test_cli_startup.py), about a third of a figure's time.
+    """
+    saved = fig.dpi
+    fig.dpi = dpi
+    try:
+        engine.execute(fig)
+    finally:
+        fig.dpi = saved
+    fig.set_layout_engine("none")
