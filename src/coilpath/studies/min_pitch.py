@@ -211,18 +211,19 @@ def _split_scans(formation, pitch, theta_lead, radius, v, dt, r, t_end=None) -> 
     s0 = v * np.linspace(0.0, t_r, max(2, math.ceil(t_r / dt) + 1))
     r0 = np.hypot(*path.point(s0).T)
     arc = np.concatenate(([0.0], np.cumsum(links)))  # arc >= chord: handle k is at least arc[k] behind
-    J = None
-    for k in range(2, formation.n_bodies):
+
+    def far(k: int) -> bool:  # every body from k on is beyond Q of the lead at every sample
         sk = s0 - arc[k + 1]
-        if sk.min() < path.s_min:
-            return None
-        if np.all(np.hypot(*path.point(sk).T) - r0 >= Q):
-            J = k
-            break
-        if k > formation.n_bodies // 2:  # the front would be most of the chain: nothing to save
-            return None
-    if J is None:
+        return bool(sk.min() >= path.s_min and np.all(np.hypot(*path.point(sk).T) - r0 >= Q))
+
+    # far(k) only turns true as k grows (the arc behind, hence the radius, grows): bisect for the first.
+    lo_k, hi_k = 2, formation.n_bodies // 2  # a front of most of the chain would save nothing
+    if not far(hi_k):
         return None
+    while hi_k - lo_k > 1:
+        mid = (lo_k + hi_k) // 2
+        lo_k, hi_k = (lo_k, mid) if far(mid) else (mid, hi_k)
+    J = lo_k if far(lo_k) else hi_k
     lead_pairs = _way_in_scan(front(formation, J + 1), pitch, theta_lead, radius, v, dt, r)
     end = {**_way_in_scan(longer, pitch, theta_lead, radius, v, dt, r), "t_start": t0, "t_end": t_r}
     return [lead_pairs, end]
