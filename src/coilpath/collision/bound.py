@@ -256,11 +256,9 @@ def _upper_sum(g0, gamma, c, sigma, grid):
     ``{β z − κ z² <= R}`` with ``κ = k(1 + η) b²/β²`` and ``R = a + k s + k(1 + 1/η) v²/β²``:
     ``z <= z₁`` or ``z >= z₂`` (the roots), probability ``Φ(z₁) + Φ(−z₂)``, which grows
     with ``R``. Summed over cells of ``|v|`` and ``s`` at their upper edges, plus the
-    mass beyond the grid. Compiled (:mod:`coilpath.collision._bound_kernel`, the same sums
-    to rounding) where numba is installed.
+    mass beyond the grid. Where numba is installed the compiled per-pair sums
+    (:func:`coilpath.collision._bound_kernel.pair_sums`, the same sums to rounding) run instead.
     """
-    if _bound_kernel.AVAILABLE and not _FORCE_NUMPY:
-        return _bound_kernel.upper_sum(g0, gamma, c, sigma, _ETA, grid)
     v_edges, s_edges, v_p, s_p, tail = grid
     b2 = 2.0 * gamma * gamma
     beta2 = 1.0 + b2
