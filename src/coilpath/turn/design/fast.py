@@ -56,6 +56,8 @@ from ...geometry import rectangle_frames, sat_separation
 from ...kinematics import place_chain
 from ...paths import ArchimedeanSpiral, CompositePath, spiral_arc_length, spiral_arc_length_inverse
 from ..geometry import Turnaround, check_turn
+from ._fast_kernel import AVAILABLE as KERNEL
+from ._fast_kernel import OK, UNFOLLOWABLE, clearance, peak_tables
 from .constraints import DesignConstraints, check_constraints
 from .envelope import lead_probability, sampled_agility, steady_probability
 from .genes import Design, decode
@@ -132,6 +134,7 @@ class DesignContext:
     limits: DesignConstraints = field(repr=False, default_factory=DesignConstraints)
     bodies: tuple = field(repr=False, default=())
     probability_floor: float = 0.0
+    compiled: bool = True
 
     @property
     def region_radius(self) -> float:
@@ -177,6 +180,10 @@ class FastModel:
     n_steady : int, default 32
         Chain configurations per period of the steady phase (lead-phase resolution
         ``≈ 1.65 m / n_steady`` of lead travel), >= 4.
+    compiled : bool, default True
+        Follower maps, chains, peak and contacts in compiled loops
+        (:mod:`coilpath.turn.design._fast_kernel`, numba) instead of numpy calls; the same
+        numbers to rounding, ~5x faster. Ignored where numba is not installed.
 
     Examples
     --------
@@ -192,6 +199,7 @@ class FastModel:
     screen: bool = True
     table_step: float = 0.1
     n_steady: int = 32
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         for name, unit in (("margin", "m"), ("region_margin", "m"), ("horizon", "m"), ("table_step", "m")):
@@ -200,6 +208,7 @@ class FastModel:
             raise InputError("n_steady", "an integer >= 4", self.n_steady)
         object.__setattr__(self, "n_steady", int(self.n_steady))
         object.__setattr__(self, "screen", bool(self.screen))
+        object.__setattr__(self, "compiled", bool(self.compiled))
 
 
 def make_context(
@@ -307,6 +316,7 @@ def make_context(
         limits=c,
         bodies=(b0, b1),
         probability_floor=float(check_finite("probability_floor", probability_floor)),
+        compiled=model.compiled,
     )
 
 
@@ -391,7 +401,7 @@ def _link_ratio(pf, tf, pr, tr):
         return (tf[..., 0] * ux + tf[..., 1] * uy) / (tr[..., 0] * ux + tr[..., 1] * uy)
 
 
-def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
+def fast_evaluate(design: Design, ctx: DesignContext, *, compiled: bool | None = None) -> FastEvaluation:
     """Evaluate one design with the tabulated follower maps (see the module notes).
 
     The state of the chain depends only on where its handles are along the path, and
@@ -407,6 +417,10 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
     locally. Contacts: exact SAT on all non-neighbour pairs in the region (broad phase on
     centre distance).
 
+    With ``compiled`` (default: ``ctx.compiled``; numba installed) the follower maps, the chain and the peak are
+    computed by :func:`coilpath.turn.design._fast_kernel.peak_tables` (scalar loops, the
+    same operations in the same order: equal to rounding), otherwise with numpy.
+
     Examples
     --------
     >>> from coilpath.turn.design.genes import s_curve_design
@@ -415,6 +429,7 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
     (True, 1.60479, 0.27905)
     """
     R = ctx.turn_radius
+    compiled = (ctx.compiled if compiled is None else bool(compiled)) and KERNEL
     length, rmax = design.length, design.max_radius
     if ctx.screen and rmax > R * (1.0 + 1e-12):
         return FastEvaluation(length, rmax, math.inf, math.nan, -1, math.nan, math.nan, False)
@@ -427,14 +442,48 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
     hi = X0 + ctx.delta + 2.2 * L0 + 2.0
     path = design.path(-lo + 1.0, hi - length + 1.0)
     ct = CurveTable.build(path, lo, hi, h)
+    ranges = (-E - h, X0 + ctx.delta + h, -ctx.margin - h, X0 + 1.5 * L0 + h)
+    peak_fn = peak_tables if compiled else _peak_numpy
+    status, min_rho, S, xy, tan, rho, C, steady, s_lead, lead_ok, p_lead, t_lead, rho0, best = peak_fn(
+        ct, *ranges, x_ref, E, X0, ctx
+    )
+    if status != OK:
+        return FastEvaluation(length, rmax, math.inf, math.nan, -1, math.nan, min_rho, False)
+    peak, peak_s, peak_h = best
+    if compiled:
+        clear = clearance(S, xy, p_lead, lead_ok, E, length, ctx)
+    else:
+        clear = _clearance_numpy(S, xy, ct, s_lead, lead_ok, E, length, ctx)
+    clear = min(clear, ctx.horizon)
+    lim = ctx.limits
+    lateral = yaw = math.nan
+    if lim.agile:
+        kap = np.abs(path.curvature(S))
+        lead = (lead_ok, np.abs(path.curvature(s_lead)), p_lead, t_lead, rho0)
+        lateral, yaw = sampled_agility(kap, xy, tan, C, rho, steady, lead)
+    bound = math.nan
+    if lim.probabilistic:
+        bound = 1.0  # a design that does not clear the margin is not bounded: it fails the constraint anyway
+        if clear > ctx.clearance_margin:
+            b0, b1 = ctx.bodies
+            bound = steady_probability(xy, b1, lim.sigma, lim.clearance_margin)
+            if bound + ctx.probability_floor <= lim.p_max:  # staged: the lead chains only when the steady ones pass
+                bound = max(bound, lead_probability(lead_ok, p_lead, xy, b0, b1, lim.sigma, lim.clearance_margin))
+            bound = bound + ctx.probability_floor
+    r_min = 1.0 / max(max(1.0 / a.radius for a in design.segments), _spiral_curvature(design.entry_radius, b))
+    return FastEvaluation(length, rmax, peak, peak_s, peak_h, clear, min_rho, True, lateral, yaw, r_min, bound)
+
+
+def _peak_numpy(ct: CurveTable, lo1: float, hi1: float, lo0: float, hi0: float, x_ref, E: float, X0: float, ctx):
+    """Follower maps, virtual chain and peak of one design, numpy path (the compiled one: ``peak_tables``)."""
     try:
-        f1 = follower_map(ct, -E - h, X0 + ctx.delta + h, L1)
-        f0 = follower_map(ct, -ctx.margin - h, X0 + 1.5 * L0 + h, L0)
+        f1 = follower_map(ct, lo1, hi1, ctx.link1)
+        f0 = follower_map(ct, lo0, hi0, ctx.link0)
     except (CoilpathError, IndexError, ValueError):  # pragma: no cover - defensive
         f1 = f0 = None
     if f1 is None or not (f1.ok and f0.ok):
         mr = -math.inf if f1 is None else min(f1.min_rho, f0.min_rho)
-        return FastEvaluation(length, rmax, math.inf, math.nan, -1, math.nan, mr, False)
+        return (UNFOLLOWABLE, mr) + (None,) * 12
     min_rho = min(f1.min_rho, f0.min_rho)
     # Virtual chain of identical links behind x (handle 0 at x), until all are behind the region.
     rows = [x_ref]
@@ -538,7 +587,12 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
             if hi_x - lo_x <= 2e-4:
                 break
             lo_x, hi_x = xx[max(q - 1, 0)], xx[min(q + 1, xx.size - 1)]
-    peak, peak_s, peak_h = best
+    return OK, min_rho, S, xy, tan, rho, C, steady, s_lead, lead_ok, p_lead, t_lead, rho0, best
+
+
+def _clearance_numpy(S, xy, ct: CurveTable, s_lead, lead_ok, E: float, length: float, ctx: DesignContext) -> float:
+    """Smallest separation of non-neighbour bodies around the turn, numpy path (compiled: ``clearance``)."""
+    J = S.shape[0]
     # Contacts, steady phase: non-neighbour pairs of region bodies. Pairs of bodies that
     # stay on the same spiral are skipped (their clearance does not depend on the design:
     # consecutive turns are a pitch apart); the rest pass a bounding-box test over the
@@ -580,24 +634,7 @@ def fast_evaluate(design: Design, ctx: DesignContext) -> FastEvaluation:
                 sat_separation(c0[q0], u0[q0], a0[q0], 0.5 * ctx.width0, c[bq, iq], u[bq, iq], a[bq, iq], hw).min()
             )
             clear = min(clear, cl)
-    clear = min(clear, ctx.horizon)
-    lim = ctx.limits
-    lateral = yaw = math.nan
-    if lim.agile:
-        kap = np.abs(path.curvature(S))
-        lead = (lead_ok, np.abs(path.curvature(s_lead)), p_lead, t_lead, rho0)
-        lateral, yaw = sampled_agility(kap, xy, tan, C, rho, steady, lead)
-    bound = math.nan
-    if lim.probabilistic:
-        bound = 1.0  # a design that does not clear the margin is not bounded: it fails the constraint anyway
-        if clear > ctx.clearance_margin:
-            b0, b1 = ctx.bodies
-            bound = steady_probability(xy, b1, lim.sigma, lim.clearance_margin)
-            if bound + ctx.probability_floor <= lim.p_max:  # staged: the lead chains only when the steady ones pass
-                bound = max(bound, lead_probability(lead_ok, p_lead, xy, b0, b1, lim.sigma, lim.clearance_margin))
-            bound = bound + ctx.probability_floor
-    r_min = 1.0 / max(max(1.0 / a.radius for a in design.segments), _spiral_curvature(design.entry_radius, b))
-    return FastEvaluation(length, rmax, peak, peak_s, peak_h, clear, min_rho, True, lateral, yaw, r_min, bound)
+    return clear
 
 
 def _spiral_curvature(r: float, b: float) -> float:

@@ -167,7 +167,7 @@ def _rear(ct: CurveTable, sf: FloatArray, pf: FloatArray, L: float):
     h, s0 = ct.h, ct.s0
     jf = np.ceil((sf - L - s0) / h - 1e-12).astype(np.intp)  # arc <= L: certainly short
     K = math.ceil(L / h) + 2
-    j = np.empty(sf.size, dtype=np.intp)
+    j = jf - K  # deterministic where no knot is far enough (the map is then not ok)
     found = np.zeros(sf.size, dtype=bool)
     rows = np.arange(sf.size)
     for lo_t, hi_t in ((1, min(4, K)), (1, K)):  # most roots are within a few knots
@@ -270,6 +270,7 @@ def follower_map(ct: CurveTable, lo: float, hi: float, L: float) -> FollowerMap:
         inc = np.diff(sr)
         pred = 0.5 * (rho[:-1] + rho[1:]) * ds
         ok = bool(np.all(np.abs(inc - pred) <= 0.05 * ds + 1e-9)) and bool(np.all(inc >= 0))
-    min_rho = float(np.min(rho)) if np.all(np.isfinite(rho)) else -math.inf
+    # Unknown (-inf) where a knot found no rear hinge: its ratio would come from no root at all.
+    min_rho = float(np.min(rho)) if found.all() and np.all(np.isfinite(rho)) else -math.inf
     rho = np.where(np.isfinite(rho), rho, 1e6)
     return FollowerMap(sf, sr, rho, ok, min_rho)
