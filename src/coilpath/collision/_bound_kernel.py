@@ -344,16 +344,17 @@ def pair_sums(g0, gamma, c, z, cheap, sigma: float, eta: float, fine_z: float, c
 
     Examples
     --------
-    >>> from scipy.special import ndtr
-    >>> from scipy.stats import chi2
-    >>> v, s = np.array([0.0, 1.0, 10.0]), np.array([0.0, 3.0, 110.0])
-    >>> grid = (v, s, 2.0 * np.diff(ndtr(v)), np.diff(chi2.cdf(s, 3)), 2.0 * ndtr(-10.0) + chi2.sf(110.0, 3))
-    >>> g0, gamma, c = np.full((1, 4), 0.2), np.full((1, 4), 0.5), np.full((1, 4), 0.3)
-    >>> args = (g0, gamma, c, np.full((1, 4), 3.0))
+    Four equal corner terms on a 2 × 2 grid (cell masses rounded, nothing beyond):
+
+    >>> edges_v, edges_s = np.array([0.0, 1.0, 10.0]), np.array([0.0, 3.0, 110.0])
+    >>> grid = (edges_v, edges_s, np.array([0.68, 0.32]), np.array([0.6, 0.4]), 0.0)
+    >>> g0, gamma, c, z = (np.full((1, 4), x) for x in (0.2, 0.5, 0.3, 3.0))
     >>> rest = (0.05, 0.5, 6.0, 10.0, pack_grids((grid, grid, grid)))
-    >>> round(float(pair_sums(*args, np.array([2.0]), *rest)[0]), 6)  # 4 × upper_sum's term below
-    1.562658
-    >>> bool(pair_sums(*args, np.array([0.5]), *rest)[0] > 0.5)  # stopped early, above the cheap bound
+    >>> whole = pair_sums(g0, gamma, c, z, np.array([2.0]), *rest)[0]
+    >>> one = upper_sum(g0[0, :1], gamma[0, :1], c[0, :1], 0.05, 0.5, grid)[0]
+    >>> round(float(whole), 6), bool(np.isclose(whole, 4 * one, rtol=1e-15))
+    (1.579153, True)
+    >>> bool(pair_sums(g0, gamma, c, z, np.array([0.5]), *rest)[0] > 0.5)  # stopped early, above the cheap bound
     True
     """
     g0, gamma, c, z = (np.ascontiguousarray(x, dtype=float).reshape(-1, 4) for x in (g0, gamma, c, z))
