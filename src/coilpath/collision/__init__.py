@@ -30,84 +30,31 @@ Examples
 ([-0.35], [True])
 """
 
-import importlib
+import sys
+
+from ..lazy import lazy_exports
 
 #: Every public name and the module that defines it, loaded on first use: a command that
 #: needs one clearance does not pay for the probability's scipy.special or the space's kernels.
-_LAZY = {
-    "..geometry": ("body_corners", "body_frames", "rectangle_params", "separation"),
-    ".exact": (
-        "DEFAULT_HORIZON",
-        "Clearance",
-        "PairSeparations",
-        "candidate_pairs",
-        "check_horizon",
-        "check_state",
-        "clearance",
-        "clearance_all_pairs",
-        "clearance_chunked",
-        "clearance_cost",
-        "pair_separation",
-        "pair_separations",
-    ),
-    ".pointset": (
-        "PointsetContact",
-        "PointsetGrid",
-        "body_points",
-        "pointset_contact",
-        "pointset_grid",
-        "pointset_overlap",
-        "quaternion_z_rotation",
-    ),
-    ".probability": ("PROBABILITY_BATCH", "check_sigma", "collision_probability", "collision_probability_mc"),
-    ".space": ("Space", "body_space_clearance", "check_polygon", "make_space", "polygon_clearance_cost"),
-}
-_WHERE = {name: module for module, names in _LAZY.items() for name in names}
-
-__all__ = [
-    "DEFAULT_HORIZON",
-    "PROBABILITY_BATCH",
-    "Clearance",
-    "PairSeparations",
-    "PointsetContact",
-    "PointsetGrid",
-    "Space",
-    "body_corners",
-    "body_frames",
-    "body_points",
-    "body_space_clearance",
-    "candidate_pairs",
-    "check_horizon",
-    "check_polygon",
-    "check_sigma",
-    "check_state",
-    "clearance",
-    "clearance_all_pairs",
-    "clearance_chunked",
-    "clearance_cost",
-    "collision_probability",
-    "collision_probability_mc",
-    "make_space",
-    "pair_separation",
-    "pair_separations",
-    "pointset_contact",
-    "pointset_grid",
-    "pointset_overlap",
-    "polygon_clearance_cost",
-    "quaternion_z_rotation",
-    "rectangle_params",
-    "separation",
-]
+_EXPORTS = lazy_exports(
+    sys.modules[__name__],
+    {
+        "..geometry": "body_corners body_frames rectangle_params separation",
+        ".exact": (
+            "DEFAULT_HORIZON Clearance PairSeparations candidate_pairs check_horizon check_state clearance "
+            "clearance_all_pairs clearance_chunked clearance_cost pair_separation pair_separations"
+        ),
+        ".pointset": (
+            "PointsetContact PointsetGrid body_points pointset_contact pointset_grid pointset_overlap "
+            "quaternion_z_rotation"
+        ),
+        ".probability": "PROBABILITY_BATCH check_sigma collision_probability collision_probability_mc",
+        ".space": "Space body_space_clearance check_polygon make_space polygon_clearance_cost",
+    },
+)
+__all__ = _EXPORTS.names
+__dir__ = _EXPORTS.dir
 
 
-def __getattr__(name: str) -> object:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value  # later accesses skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+def __getattr__(name: str) -> object:  # a def: readers of the source see the names are lazy
+    return _EXPORTS.load(name)

@@ -19,100 +19,40 @@ shares), :mod:`~coilpath.studies.first_contact`, :mod:`~coilpath.studies.min_pit
 the site's boundary and obstacles (:mod:`~coilpath.studies.space`).
 """
 
-import importlib
 import sys
 import types
 
+from ..lazy import lazy_exports
+
 #: Every public name and the module that defines it, loaded on first use: `coilpath trajectory`
 #: does not import the collision, turn and probability studies it never runs.
-_LAZY = {
-    ".agility": ("AgilityResult", "agility", "agility_cost", "agility_of_motion"),
-    ".first_contact": ("FirstContactResult", "first_contact", "first_contact_cost"),
-    ".min_pitch": ("MinPitchResult", "min_pitch", "min_pitch_cost", "time_to_radius"),
-    ".probability": ("ProbabilityPeakResult", "collision_probability_peak", "collision_probability_peak_cost"),
-    ".route": (
-        "RouteContactResult",
-        "RouteSpeedResult",
-        "route_contact",
-        "route_contact_cost",
-        "route_max_speed",
-        "route_max_speed_cost",
-    ),
-    ".space": ("SpaceClearanceResult", "space_clearance", "space_clearance_cost"),
-    ".speed_profile": ("SpeedProfileResult", "speed_profile", "speed_profile_cost", "time_optimal_profile"),
-    ".trajectory": ("TrajectoryResult", "default_spiral_path", "trajectory", "trajectory_cost"),
-    ".turn": ("TurnMotionResult", "turn_motion", "turn_motion_cost", "turnaround_geometry"),
-    ".turn_clearance": (
-        "EntryRadiusStudy",
-        "TurnClearanceResult",
-        "entry_radius_study",
-        "entry_radius_study_cost",
-        "turn_clearance",
-        "turn_clearance_cost",
-    ),
-    ".turn_speed": ("MaxLeadSpeedResult", "max_lead_speed", "max_lead_speed_cost"),
-}
-_WHERE = {name: module for module, names in _LAZY.items() for name in names}
-
-__all__ = [
-    "AgilityResult",
-    "EntryRadiusStudy",
-    "FirstContactResult",
-    "MaxLeadSpeedResult",
-    "MinPitchResult",
-    "ProbabilityPeakResult",
-    "RouteContactResult",
-    "RouteSpeedResult",
-    "SpaceClearanceResult",
-    "SpeedProfileResult",
-    "TrajectoryResult",
-    "TurnClearanceResult",
-    "TurnMotionResult",
-    "agility",
-    "agility_cost",
-    "agility_of_motion",
-    "collision_probability_peak",
-    "collision_probability_peak_cost",
-    "default_spiral_path",
-    "entry_radius_study",
-    "entry_radius_study_cost",
-    "first_contact",
-    "first_contact_cost",
-    "max_lead_speed",
-    "max_lead_speed_cost",
-    "min_pitch",
-    "min_pitch_cost",
-    "route_contact",
-    "route_contact_cost",
-    "route_max_speed",
-    "route_max_speed_cost",
-    "space_clearance",
-    "space_clearance_cost",
-    "speed_profile",
-    "speed_profile_cost",
-    "time_optimal_profile",
-    "time_to_radius",
-    "trajectory",
-    "trajectory_cost",
-    "turn_clearance",
-    "turn_clearance_cost",
-    "turn_motion",
-    "turn_motion_cost",
-    "turnaround_geometry",
-]
+_EXPORTS = lazy_exports(
+    sys.modules[__name__],
+    {
+        ".agility": "AgilityResult agility agility_cost agility_of_motion",
+        ".first_contact": "FirstContactResult first_contact first_contact_cost",
+        ".min_pitch": "MinPitchResult min_pitch min_pitch_cost time_to_radius",
+        ".probability": "ProbabilityPeakResult collision_probability_peak collision_probability_peak_cost",
+        ".route": (
+            "RouteContactResult RouteSpeedResult route_contact route_contact_cost route_max_speed route_max_speed_cost"
+        ),
+        ".space": "SpaceClearanceResult space_clearance space_clearance_cost",
+        ".speed_profile": "SpeedProfileResult speed_profile speed_profile_cost time_optimal_profile",
+        ".trajectory": "TrajectoryResult default_spiral_path trajectory trajectory_cost",
+        ".turn": "TurnMotionResult turn_motion turn_motion_cost turnaround_geometry",
+        ".turn_clearance": (
+            "EntryRadiusStudy TurnClearanceResult entry_radius_study entry_radius_study_cost turn_clearance "
+            "turn_clearance_cost"
+        ),
+        ".turn_speed": "MaxLeadSpeedResult max_lead_speed max_lead_speed_cost",
+    },
+)
+__all__ = _EXPORTS.names
+__dir__ = _EXPORTS.dir
 
 
-def __getattr__(name: str) -> object:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value  # later accesses skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+def __getattr__(name: str) -> object:  # a def: readers of the source see the names are lazy
+    return _EXPORTS.load(name)
 
 
 class _Studies(types.ModuleType):
@@ -122,7 +62,7 @@ class _Studies(types.ModuleType):
         # The import system binds a submodule on its package when it is first loaded; where a
         # submodule shares its name with its study (trajectory, first_contact, min_pitch, agility,
         # speed_profile) the package keeps the study, as the eager `from .trajectory import trajectory` did.
-        if name in _WHERE and isinstance(value, types.ModuleType):
+        if name in _EXPORTS.where and isinstance(value, types.ModuleType):
             return
         super().__setattr__(name, value)
 
