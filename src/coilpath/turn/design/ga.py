@@ -376,14 +376,18 @@ def _verify_all(designs, turn, formation, constraints, scan_step, map_fn):
 # `design_turnaround(population=50 | 200, generations=1 | 2 | 5)` in one process, other work
 # running): 0.014–0.023 s per fast evaluation and about 6 s for the tables, the verified
 # baseline and the exact verification of the winners; the docs' 1000 × 50 run on two
-# workers (489 s) gives 0.02 s per evaluation and core. Both grow with the formation.
-_SECONDS_PER_EVALUATION = 0.02
+# workers (489 s) gave 0.02 s per evaluation and core with the numpy fitness. Compiled
+# (turn/design/_fast_kernel.py): `coilpath design` 1000 x 50 in one process used 183 s of CPU
+# (556 s wall at load 5), 3.7 ms per evaluation with everything; 6 ms keeps a loaded machine in
+# range. Both grow with the formation.
+_SECONDS_PER_EVALUATION = 0.006
 _SECONDS_FIXED = 6.0
 _REFERENCE_HANDLES = 224
 # With sigma > 0 (measured at load ~5 on the 2 cores, 2026-12-15, rounded): a fast evaluation
-# costs ~6x more (the bound on the sampled chains), and the exact bound over a default traversal
-# (3,933 instants, ~460 near pairs each) with its Monte Carlo ~40 s per verified design.
-_PROBABILITY_EVALUATION_FACTOR = 6.0
+# costs ~0.12 s more (the bound on the sampled chains, numpy: 20x the compiled fitness), and the
+# exact bound over a default traversal (3,933 instants, ~460 near pairs each) with its Monte
+# Carlo ~40 s per verified design.
+_PROBABILITY_EVALUATION_FACTOR = 20.0
 _PROBABILITY_VERIFY_SECONDS = 40.0
 # Genes, objectives, constraints and the copies pymoo keeps of them, per individual.
 _BYTES_PER_INDIVIDUAL = 4096.0
@@ -541,7 +545,7 @@ def design_cost(*args, **kwargs) -> Cost:
     --------
     >>> c = design_cost(population=1000, generations=50, workers=2)
     >>> round(c.seconds), c.field
-    (506, 'population')
+    (156, 'population')
     """
     kw = arguments(design_turnaround, args, kwargs)
     pop = _check_int("population", kw["population"], 2)
