@@ -6,6 +6,7 @@ Usage::
     python benchmarks/large.py --bodies 10000   # one size
     python benchmarks/large.py --no-dask
     python benchmarks/large.py --dask-only --bodies 20000
+    python benchmarks/large.py --run 10000      # `coilpath run` of a 10,000-body echelon, median of 3
 
 Each one-process case runs in a fresh subprocess (``benchmarks/run.py --large-child``:
 path, kinematics and exact collision, :func:`coilpath.collision.clearance_chunked`), so its
@@ -146,6 +147,37 @@ def on_dask(n_bodies: int, n_times: int, reference: Path) -> dict:
     return {"wall_s": wall, "workers": n_workers, "identical": same, "min_clearance_m": float(cl.value.min())}
 
 
+def run_command(n_bodies: int, repeat: int, scheduler: str | None = None) -> dict:
+    """``coilpath run`` of the default scenario with ``n_bodies`` (lead + equal followers), ``repeat`` times.
+
+    Each run is a fresh process (``python -m coilpath run``, every study, CSVs, figures and the
+    viewer as the default scenario asks) into a new folder; returns the wall and CPU times (the
+    process and its children) and the median wall time.
+    """
+    toml = (HERE.parent / "scenarios" / "default.toml").read_text(encoding="utf-8")
+    toml = toml.replace("{ count = 222, length = 2.20", f"{{ count = {n_bodies - 1}, length = 2.20")
+    toml = toml.replace('name = "default"', f'name = "echelon-{n_bodies}"')
+    import resource
+
+    walls, cpus = [], []
+    with tempfile.TemporaryDirectory() as d:
+        sc = Path(d) / "large.toml"
+        sc.write_text(toml, encoding="utf-8")
+        for k in range(repeat):
+            out = str(Path(d) / f"out{k}")
+            # The estimates of the other studies at 10,000 bodies exceed the default 5-minute budget.
+            args = [sys.executable, "-m", "coilpath", "run", str(sc), "--out", out, "--quiet", "--max-seconds", "3600"]
+            args += ["--scheduler", scheduler] if scheduler else []
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run(args, check=True, env=_env())
+            walls.append(time.perf_counter() - t0)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime))
+        summary = json.loads((Path(d) / "out0" / "summary.json").read_text(encoding="utf-8"))
+    return {"walls": walls, "cpus": cpus, "median_s": float(np.median(walls)), "summary": summary}
+
+
 def machine() -> str:
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average {load}"
@@ -158,10 +190,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-dask", action="store_true", help="skip the run on a real Dask cluster")
     ap.add_argument("--dask-only", action="store_true", help="only the Dask run (and its one-process reference)")
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--run", type=int, metavar="BODIES", help="time `coilpath run` of a BODIES-body echelon instead")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of --run (median)")
     a = ap.parse_args(argv)
     if a.child:
         child(int(a.child[0]), int(a.child[1]), a.child[2])
         return 0
+    if a.run:
+        print(f"machine: {machine()}")
+        r = run_command(a.run, a.repeat)
+        walls = ", ".join(f"{w:.1f} s (CPU {c:.1f} s)" for w, c in zip(r["walls"], r["cpus"], strict=True))
+        mp, fc = r["summary"].get("min_pitch", {}), r["summary"].get("first_contact", {})
+        print(f"coilpath run, {a.run:,} bodies: median {r['median_s']:.1f} s ({walls}); min pitch {mp}; contact {fc}")
+        print(f"machine after: {machine()}")
+        return 0 if a.run != 10_000 or r["median_s"] <= 60.0 else 1
     sizes = a.bodies or [10_000, 100_000]
     print(f"machine: {machine()}\n")
     print("| run | wall time | CPU time (process) | µs per body-step | peak RSS | target | |")
