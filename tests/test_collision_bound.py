@@ -250,3 +250,17 @@ def test_pair_sums_stop_early_only_above_the_cheap_bound(g0, gamma, c, sigma, ch
     assert min(cheap, got) == pytest.approx(min(cheap, full), rel=1e-14, abs=0.0)
     if got != unstopped:
         assert got > cheap
+
+
+@settings(max_examples=300, deadline=None)
+@given(z1=st.floats(-40.0, 12.0), gap=st.floats(0.0, 60.0))
+def test_skipped_far_root_terms_change_no_bit(z1, gap):
+    # The upper sums skip Φ(−z₂) where it is certainly below half an ulp of Φ(z₁) (z₂ >= z₁ there):
+    # wherever that is claimed, adding it (scipy's ndtr, independent of the kernel's erfc) changes nothing.
+    from scipy.special import ndtr
+
+    z2 = max(z1, 0.0) + gap
+    if _bound_kernel._below_half_ulp(z1, z2):
+        p = ndtr(z1)
+        assert p + ndtr(-z2) == p
+        assert ndtr(-z2) < p * 2.0**-54

@@ -35,6 +35,23 @@ def _phi(x: float) -> float:
     return 0.5 * math.erfc(-x * _INV_SQRT2)
 
 
+def _below_half_ulp(z1: float, z2: float) -> bool:
+    """Whether ``Φ(−z₂) < 2⁻⁵⁴ Φ(z₁)`` is certain, so that ``Φ(z₁) + Φ(−z₂)`` rounds to ``Φ(z₁)``.
+
+    From ``Φ(−t) <= φ(t)/t`` and ``Φ(−t) >= φ(t) t/(1 + t²)`` (t > 0, Mills' ratio): for
+    ``z₁ >= 0`` (``Φ(z₁) >= 1/2``) ``z₂ > 8.5`` suffices (``φ(8.5)/8.5 < 1e-17``), for
+    ``−1 < z₁ < 0`` (``Φ(z₁) > 0.158``) ``z₂ > 9``, and for ``−37 < z₁ <= −1`` (``Φ(z₁)``
+    a normal float) ``(z₂² − z₁²)/2 > 37.5 + |z₁|`` (``ln 2⁵⁴ < 37.5``, ``ln(|z₁| + 1/|z₁|) <= |z₁|``),
+    each with room for the rounding of both ``Φ``. Skipping that addition changes no bit
+    of the sum and saves half the ``erfc`` calls of the default turn's bound.
+    """
+    if z1 >= 0.0:
+        return z2 > 8.5
+    if z1 > -1.0:
+        return z2 > 9.0
+    return z1 > -37.0 and 0.5 * (z2 * z2 - z1 * z1) > 37.5 - z1
+
+
 def _one(g0, gamma, c, sigma, eta, v_edges, s_edges, v_p, s_p, tail, stop=math.inf):
     """The upper sum of one corner term (see :func:`coilpath.collision.bound.collision_probability_bound`).
 
@@ -58,9 +75,12 @@ def _one(g0, gamma, c, sigma, eta, v_edges, s_edges, v_p, s_p, tail, stop=math.i
             disc = beta2 - 4.0 * kap * R
             if disc > 0.0:
                 root = math.sqrt(disc)
-                p = _phi(2.0 * R / (beta + root))
+                z1 = 2.0 * R / (beta + root)
+                p = _phi(z1)
                 if far:
-                    p += _phi(-(beta + root) / (2.0 * kap))
+                    z2 = (beta + root) / (2.0 * kap)
+                    if not _below_half_ulp(z1, z2):
+                        p += _phi(-z2)
                 if p > 1.0:
                     p = 1.0
             else:
@@ -252,6 +272,7 @@ def _cheap_all_serial(sep, beta, sigma, sqrt_edges, p, tail, out):
 
 if AVAILABLE:  # pragma: no branch
     _phi = njit(cache=True, inline="always")(_phi)
+    _below_half_ulp = njit(cache=True, inline="always")(_below_half_ulp)
     _one = njit(cache=True)(_one)
     _all = njit(cache=True, parallel=True)(_all)
     _all_serial = njit(cache=True)(_all_serial)
