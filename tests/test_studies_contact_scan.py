@@ -5,10 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
-from coilpath.studies.contact_scan import DS_SCAN, check_scan, contact_scan, front
+from coilpath.studies.contact_scan import (
+    CHUNK_HANDLE_SAMPLES,
+    DS_SCAN,
+    check_scan,
+    chunk_samples,
+    contact_scan,
+    contact_scans,
+    front,
+)
 from coilpath.studies.trajectory import default_spiral_path
 
 F = bench_dragon()
@@ -59,3 +69,34 @@ def test_check_scan_defaults_and_errors():
     for rate in (0.0, 101.0, float("nan")):
         with pytest.raises(InputError, match="rate"):
             check_scan(1.0, None, rate)
+
+
+_DRAGON = bench_dragon()
+_PATH = default_spiral_path(_DRAGON, 0.55)
+_WHOLE = contact_scan(_PATH, _DRAGON, 1.0, 380.0, 420.0, dt_scan=1.0, rate=0.1)
+
+
+@settings(max_examples=5, deadline=None)
+@given(chunk=st.integers(1, 45))
+def test_the_outcome_does_not_depend_on_the_chunks_or_where_they_run(chunk):
+    """Chunks of any size, run here one by one or all at once through a map (as on Dask), give the
+    level-0 clearance bit for bit and the same first contact (the zoom's brackets follow the chunks)."""
+    eager = lambda fn, chunks: [fn(c) for c in chunks]  # noqa: E731  (every chunk computed, then used in order)
+    for map_fn in (None, eager):
+        out = contact_scan(_PATH, _DRAGON, 1.0, 380.0, 420.0, dt_scan=1.0, rate=0.1, chunk=chunk, map_fn=map_fn)
+        n = out.clearance.value.size
+        assert 0 < n <= _WHOLE.clearance.value.size
+        np.testing.assert_array_equal(out.clearance.value, _WHOLE.clearance.value[:n])
+        np.testing.assert_array_equal(out.clearance.pair, _WHOLE.clearance.pair[:n])
+        assert out.pair == _WHOLE.pair == (0, 8) and out.verified
+        assert out.time_s == pytest.approx(_WHOLE.time_s, abs=1e-9)
+    assert contact_scans([{"path": _PATH, "formation": _DRAGON, "lead_speed": 1.0, "t_start": 380.0, "t_end": 420.0,
+                           "dt_scan": 1.0, "rate": 0.1, "chunk": chunk}], eager)[0].time_s == out.time_s  # fmt: skip
+
+
+def test_chunk_samples_bound_the_handle_samples():
+    assert chunk_samples(224) == chunk_samples(1024) == 512  # the default run's chunks
+    for h in (1025, 10_001, 100_001):
+        c = chunk_samples(h)
+        assert 16 <= c < 512 and (c * h <= CHUNK_HANDLE_SAMPLES or c == 16)
+    assert chunk_samples(10_001, chunk=8) == 8
