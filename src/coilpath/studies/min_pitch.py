@@ -24,7 +24,14 @@ from .contact_scan import LEVELS, MapFn, ScanOutcome, check_scan, chunk_samples,
 from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
-__all__ = ["WAY_IN_SECONDS_PER_HANDLE_SAMPLE", "MinPitchResult", "min_pitch", "min_pitch_cost", "time_to_radius"]
+__all__ = [
+    "SPLIT_BODIES",
+    "WAY_IN_SECONDS_PER_HANDLE_SAMPLE",
+    "MinPitchResult",
+    "min_pitch",
+    "min_pitch_cost",
+    "time_to_radius",
+]
 
 _PITCH_BISECT = 4e-3  # m: bracket width where min_pitch switches from bisection to root finding
 _MIN_TOL = 1e-12  # m: smallest pitch bracket of min_pitch
@@ -53,7 +60,8 @@ class MinPitchResult:
     scan_pitch_m, scan_margin_m : ndarray
         Pitch samples of the scan and their clearance margin (m): the minimum level-0
         clearance on the way in, saturated at the scan horizon; negative (or 0) when
-        infeasible.
+        infeasible. A chain scanned split (>= :data:`SPLIT_BODIES` equal followers) takes the
+        minimum over both scans' samples (its followers' states at other instants than the full scan's).
     scan_feasible : ndarray of bool
     contact_time_s : float or None
         First contact time just below ``pitch_m`` (at ``infeasible_pitch_m``).
