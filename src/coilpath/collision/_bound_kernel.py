@@ -152,88 +152,88 @@ _FACE_U = (0.0, 0.0, 1.0, -1.0)
 _FACE_JU = (1.0, -1.0, 0.0, 0.0)
 
 
-def _corner(k, m, D, u, ju, e, h):
-    """Corner k of a body and its offset from its axis point: ``a0, a1, o0, o1`` (bound.py's ``_corners``)."""
+def _corner(k, i, m, D, u, ju, e, h):
+    """Corner k of body row i and its offset from its axis point: ``a0, a1, o0, o1`` (bound.py's ``_corners``)."""
     sk, tk = _S[k], _T[k]
-    o0, o1 = sk * e * u[0] + tk * h * ju[0], sk * e * u[1] + tk * h * ju[1]
-    return m[0] + 0.5 * sk * D[0] + o0, m[1] + 0.5 * sk * D[1] + o1, o0, o1
+    o0, o1 = sk * e[i] * u[i, 0] + tk * h[i] * ju[i, 0], sk * e[i] * u[i, 1] + tk * h[i] * ju[i, 1]
+    return m[i, 0] + 0.5 * sk * D[i, 0] + o0, m[i, 1] + 0.5 * sk * D[i, 1] + o1, o0, o1
 
 
-def _best_face(mX, DX, uX, jX, eX, hX, mY, LY, uY, jY, eY, hY):
+def _best_face(i, mX, DX, uX, jX, eX, hX, mY, LY, uY, jY, eY, hY):
     """The face of Y (+Ju, −Ju, +u, −u) with the largest nominal gap to X's nearest corner (bound.py's ``_facing``)."""
     lo_al, hi_al, lo_ac, hi_ac = math.inf, -math.inf, math.inf, -math.inf
     for k in range(4):
-        a0, a1, _, _ = _corner(k, mX, DX, uX, jX, eX, hX)
-        r0, r1 = a0 - mY[0], a1 - mY[1]
-        along, across = uY[0] * r0 + uY[1] * r1, jY[0] * r0 + jY[1] * r1
+        a0, a1, _, _ = _corner(k, i, mX, DX, uX, jX, eX, hX)
+        r0, r1 = a0 - mY[i, 0], a1 - mY[i, 1]
+        along, across = uY[i, 0] * r0 + uY[i, 1] * r1, jY[i, 0] * r0 + jY[i, 1] * r1
         lo_al, hi_al = min(lo_al, along), max(hi_al, along)
         lo_ac, hi_ac = min(lo_ac, across), max(hi_ac, across)
-    end = 0.5 * LY + eY
-    best, gap = 0, lo_ac - hY
-    for f, g in ((1, -hi_ac - hY), (2, lo_al - end), (3, -hi_al - end)):
+    end = 0.5 * LY[i] + eY[i]
+    best, gap = 0, lo_ac - hY[i]
+    for f, g in ((1, -hi_ac - hY[i]), (2, lo_al - end), (3, -hi_al - end)):
         if g > gap:  # the first of equal gaps, as numpy's argmax
             best, gap = f, g
     return best
 
 
-def _features(mX, DX, LX, uX, jX, eX, hX, kX, mY, DY, LY, uY, jY, eY, hY, r_b, sigma, g0, gamma, c, z):
-    """X's 4 corners against Y's best face line: ``g0, |Γ|, c, z`` into (4,) rows; returns ``Σ Φ(−z)``.
+def _features(i, X, Y, r_b, sigma, out):
+    """Row i's corners of body X against Y's best face line: ``g0, |Γ|, c, z`` into row i of ``out``.
 
-    The formulas of bound.py's ``_face_features``, term by term.
+    Returns ``Σ Φ(−z)``. The formulas of bound.py's ``_face_features``, term by term; the
+    arrays are indexed in place (no views: this runs ~10⁵ times a study).
     """
-    face = _best_face(mX, DX, uX, jX, eX, hX, mY, LY, uY, jY, eY, hY)
+    mX, DX, LX, uX, jX, eX, hX, kX = X
+    mY, DY, LY, uY, jY, eY, hY, _ = Y
+    g0, gamma, c, z = out
+    face = _best_face(i, mX, DX, uX, jX, eX, hX, mY, LY, uY, jY, eY, hY)
     fu, fj = _FACE_U[face], _FACE_JU[face]
-    n0, n1 = fu * uY[0] + fj * jY[0], fu * uY[1] + fj * jY[1]
-    off = eY if fu != 0 else hY
-    gX, gY = LX - r_b, LY - r_b
-    xiX = math.asin(r_b / LX) * LX / r_b
-    lever = 0.5 + kX * xiX / LX
+    n0, n1 = fu * uY[i, 0] + fj * jY[i, 0], fu * uY[i, 1] + fj * jY[i, 1]
+    off = eY[i] if fu != 0 else hY[i]
+    lx, ly, kx = LX[i], LY[i], kX[i]
+    gX, gY = lx - r_b, ly - r_b
+    xiX = math.asin(r_b / lx) * lx / r_b
+    lever = 0.5 + kx * xiX / lx
     side = 0.5 if fj != 0 else 1.0
     cross = 0.5 * lever / gY
-    cX = kX * math.sqrt(0.25 / gX**4 + 1.0 / (LX**2 * gX**2)) + cross
-    dmax = math.asin(r_b / LY)
+    cX = kx * math.sqrt(0.25 / gX**4 + 1.0 / (lx**2 * gX**2)) + cross
+    dmax = math.asin(r_b / ly)
     third = 0.5 * dmax * dmax / r_b
     cX = cX + third * 0.5 * lever
     first = 0.0
     for k in range(4):
-        a0, a1, o0, o1 = _corner(k, mX, DX, uX, jX, eX, hX)
-        r0, r1 = a0 - mY[0], a1 - mY[1]
-        mu = 0.5 * fu if fu != 0 else (uY[0] * r0 + uY[1] * r1) / LY
-        q0, q1 = r0 - mu * DY[0], r1 - mu * DY[1]
+        a0, a1, o0, o1 = _corner(k, i, mX, DX, uX, jX, eX, hX)
+        r0, r1 = a0 - mY[i, 0], a1 - mY[i, 1]
+        mu = 0.5 * fu if fu != 0 else (uY[i, 0] * r0 + uY[i, 1] * r1) / ly
+        q0, q1 = r0 - mu * DY[i, 0], r1 - mu * DY[i, 1]
         d = n0 * q0 + n1 * q1
         tau = -n1 * q0 + n0 * q1
-        g0[k] = d - off
+        g0[i, k] = d - off
         # Γ: the gradient in X's handle difference (gx) and in Y's (gy).
-        njo = (n0 * -o1 + n1 * o0) / LX
-        gx0, gx1 = 0.5 * _S[k] * n0 + njo * jX[0], 0.5 * _S[k] * n1 + njo * jX[1]
-        gy0, gy1 = (tau / LY) * jY[0] - mu * n0, (tau / LY) * jY[1] - mu * n1
-        gamma[k] = math.sqrt((gx0 * gx0 + gx1 * gx1) + (gy0 * gy0 + gy1 * gy1))
+        njo = (n0 * -o1 + n1 * o0) / lx
+        gx0, gx1 = 0.5 * _S[k] * n0 + njo * jX[i, 0], 0.5 * _S[k] * n1 + njo * jX[i, 1]
+        gy0, gy1 = (tau / ly) * jY[i, 0] - mu * n0, (tau / ly) * jY[i, 1] - mu * n1
+        gamma[i, k] = math.sqrt((gx0 * gx0 + gx1 * gx1) + (gy0 * gy0 + gy1 * gy1))
         cY = (
             abs(d) / (2.0 * gY * gY)
             + third * (0.5 * lever + abs(mu))
-            + abs(tau) / (LY * gY)
+            + abs(tau) / (ly * gY)
             + side * abs(mu) / gY
             + cross
         )
-        c[k] = max(cX, cY)
-        z[k] = g0[k] / (sigma * math.sqrt(1.0 + 2.0 * gamma[k] * gamma[k]))
-        first += _phi(-z[k])
+        c[i, k] = max(cX, cY)
+        z[i, k] = g0[i, k] / (sigma * math.sqrt(1.0 + 2.0 * gamma[i, k] * gamma[i, k]))
+        first += _phi(-z[i, k])
     return first
 
 
 def _terms_one(A, B, m, r_b, sigma, out, other):
     """Pair m's 4 corner terms on the better of its 2 faces (the smaller first-order sum) into row m of ``out``."""
-    mA, DA, LA, uA, jA, eA, hA, kA = A
-    mB, DB, LB, uB, jB, eB, hB, kB = B
-    g0, gamma, c, z = out
-    g1, gm1, c1, z1 = other  # scratch for the second face
-    first = _features(mA[m], DA[m], LA[m], uA[m], jA[m], eA[m], hA[m], kA[m], mB[m], DB[m], LB[m], uB[m], jB[m],
-                      eB[m], hB[m], r_b, sigma, g0[m], gamma[m], c[m], z[m])  # fmt: skip
-    second = _features(mB[m], DB[m], LB[m], uB[m], jB[m], eB[m], hB[m], kB[m], mA[m], DA[m], LA[m], uA[m], jA[m],
-                       eA[m], hA[m], r_b, sigma, g1[m], gm1[m], c1[m], z1[m])  # fmt: skip
+    first = _features(m, A, B, r_b, sigma, out)
+    second = _features(m, B, A, r_b, sigma, other)  # into scratch
     if second < first:  # the first of equal sums, as numpy's argmin
         for k in range(4):
-            g0[m, k], gamma[m, k], c[m, k], z[m, k] = g1[m, k], gm1[m, k], c1[m, k], z1[m, k]
+            for q in range(4):
+                out[q][m, k] = other[q][m, k]
 
 
 def _terms(
