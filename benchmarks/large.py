@@ -21,12 +21,10 @@ Prints a Markdown table and the machine with its load, for docs/performance.md.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import os
 import platform
-import signal
 import subprocess
 import sys
 import tempfile
@@ -39,6 +37,7 @@ HERE = Path(__file__).resolve().parent
 SRC = HERE.parent / "src"
 sys.path.insert(0, str(SRC))
 sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "tests"))  # dask_processes
 
 #: Targets of issue 16 on the 2-core machine: seconds and GiB, per body count.
 TARGETS = {10_000: (10.0, 4.0), 100_000: (150.0, 4.0)}
@@ -90,42 +89,6 @@ def child(n_bodies: int, n_times: int, save: str) -> None:
     print(json.dumps(r))
 
 
-@contextlib.contextmanager
-def _process(args: list[str], log: Path, **env: str):
-    with log.open("wb") as fh:
-        proc = subprocess.Popen(args, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True, env=_env(**env))
-    try:
-        yield proc
-    finally:
-        for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
-            if proc.poll() is not None:
-                break
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, sig)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                proc.wait(wait)
-
-
-@contextlib.contextmanager
-def dask_cluster(folder: Path, n_workers: int = 2):
-    """A real ``dask scheduler`` + ``n_workers`` ``dask worker`` processes (1 thread each); yields the address."""
-    sched_file = folder / "scheduler.json"
-    dask = [sys.executable, "-m", "dask"]
-    sched = [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address", "127.0.0.1:0"]
-    with _process([*sched, "--scheduler-file", str(sched_file)], folder / "scheduler.log") as s:
-        deadline = time.monotonic() + 60.0
-        while not sched_file.exists() or not sched_file.read_text().strip():
-            if s.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError((folder / "scheduler.log").read_text(errors="replace"))
-            time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
-        worker = [*dask, "worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--nworkers", str(n_workers)]
-        worker += ["--dashboard-address", "127.0.0.1:0", "--local-directory", str(folder / "workers")]
-        worker += ["--memory-limit", "0"]
-        with _process(worker, folder / "workers.log", NUMBA_NUM_THREADS="1"):
-            yield address
-
-
 def on_dask(n_bodies: int, n_times: int, reference: Path) -> dict:
     """The run's time chunks as tasks on a real scheduler + 2 workers; its wall time and whether it is the same."""
     import run
@@ -133,7 +96,14 @@ def on_dask(n_bodies: int, n_times: int, reference: Path) -> dict:
     from coilpath.parallel import dask_pool
 
     path, formation, t = _case(n_bodies, n_times)
-    with tempfile.TemporaryDirectory() as d, dask_cluster(Path(d)) as address, dask_pool(scheduler=address) as pool:
+    from dask_processes import dask_cluster  # the tests' real scheduler + workers (tests/dask_processes.py)
+
+    workers = {"n_workers": 2, "worker_args": ["--memory-limit", "0"], "NUMBA_NUM_THREADS": "1"}
+    with (
+        tempfile.TemporaryDirectory() as d,
+        dask_cluster(Path(d), **workers) as (address, _, _),
+        dask_pool(scheduler=address) as pool,
+    ):
         deadline = time.monotonic() + 120.0
         while pool.n_workers < 2 and time.monotonic() < deadline:
             time.sleep(0.2)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import functools
-import json
 import math
 import os
 import re
@@ -41,10 +40,10 @@ from coilpath.parallel import (
 )
 from coilpath.scenario import load_scenario, parse_scenario
 from coilpath.sweep import SweepIncomplete, SweepResult, evaluate_point, run_sweep, sweep_points
+from dask_processes import dask_cluster
 
 STUDIES = ("turnaround", "max_speed")
 #: This checkout's source, for the ``dask`` subprocesses.
-SRC = Path(__file__).resolve().parents[1] / "src"
 
 # Six points, two of which fail (R = 4.0 m: the 2.86 m lead link does not fit the tighter arc).
 SMALL_TOML = """
@@ -224,70 +223,10 @@ def test_a_local_cluster_starts_while_port_8787_is_taken():
 # ---------------------------------------------------------------------------
 
 
-@contextlib.contextmanager
-def _dask_process(args: list[str], log: Path):
-    """A ``python -m dask ...`` subprocess in its own process group, ended (group-wide, by its id) on exit.
-
-    It imports coilpath from this checkout's ``src`` (as the tests do), not from wherever it is installed.
-    """
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))}
-    with log.open("wb") as fh:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "dask", *args], stdout=fh, stderr=subprocess.STDOUT, start_new_session=True, env=env
-        )
-    try:
-        yield proc
-    finally:
-        _end(proc)
-
-
-def _end(proc: subprocess.Popen, signals=((signal.SIGTERM, 10), (signal.SIGKILL, 5))) -> None:
-    for sig, wait in signals:
-        if proc.poll() is not None:
-            return
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, sig)
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            proc.wait(wait)
-
-
-@contextlib.contextmanager
-def _dask_cluster(tmp_path: Path, *, nanny: bool = True, n_workers: int = 1):
-    """A real ``dask scheduler`` and ``n_workers`` ``dask worker`` processes (1 thread each) on 127.0.0.1, every
-    port chosen by the OS.
-
-    Yields ``(address, scheduler, worker)``; the address is read back from the
-    scheduler file. With ``nanny=False`` the worker process is the one that computes
-    (no nanny to restart it when it is killed).
-    """
-    sched_file = tmp_path / "scheduler.json"
-    sched_log, worker_log = tmp_path / "scheduler.log", tmp_path / "worker.log"
-    sched_args = ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"]
-    sched_args += ["--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(sched_file)]
-    with _dask_process(sched_args, sched_log) as sched:
-        deadline = time.monotonic() + 60.0
-        address = None
-        while address is None:
-            if sched.poll() is not None or time.monotonic() > deadline:
-                pytest.fail(f"dask scheduler did not start:\n{sched_log.read_text(errors='replace')}")
-            with contextlib.suppress(OSError, ValueError, KeyError):
-                address = json.loads(sched_file.read_text())["address"]
-            time.sleep(0.1)
-        worker_args = ["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard"]
-        worker_args += ["--local-directory", str(tmp_path / "worker-space")]
-        worker_args += ["--nworkers", str(n_workers)] if nanny else ["--no-nanny"]
-        with _dask_process(worker_args, worker_log) as worker:
-            try:
-                yield address, sched, worker
-            except BaseException:
-                print(sched_log.read_text(errors="replace"), worker_log.read_text(errors="replace"))
-                raise
-
-
 def test_real_dask_scheduler_and_worker(tmp_path):
     sc = parse_scenario(SMALL_TOML, "small")
     want = _in_process(sc)
-    with _dask_cluster(tmp_path) as (address, _, worker):
+    with dask_cluster(tmp_path) as (address, _, worker):
         assert address.startswith("tcp://127.0.0.1:")
         res = run_sweep(sc, scheduler=address)  # waits for the worker to register
         assert worker.poll() is None
@@ -305,7 +244,7 @@ def test_clearance_chunks_on_a_real_scheduler_and_two_workers_are_the_one_proces
     t = np.linspace(300.0, 430.0, 48)  # 6 chunks of 8; the lead meets the next turn out at ~412 s
     want = clearance_chunked(path, f, t, chunk=8)
     assert want.contact.any() and not want.contact.all()
-    with _dask_cluster(tmp_path, n_workers=2) as (address, _, _), dask_pool(scheduler=address) as pool:
+    with dask_cluster(tmp_path, n_workers=2) as (address, _, _), dask_pool(scheduler=address) as pool:
         deadline = time.monotonic() + 60.0
         while pool.n_workers < 2 and time.monotonic() < deadline:  # both workers registered, or fail below
             time.sleep(0.2)
@@ -369,7 +308,7 @@ def test_a_sweep_whose_worker_is_killed_exits_3_with_one_line(tmp_path, monkeypa
     monkeypatch.setattr(parallel, "WORKER_LOSS_WAIT", 2.0)  # no worker for 2 s: give up (10 s by default)
     seen: list = []
     out = tmp_path / "out"
-    with _dask_cluster(tmp_path, nanny=False) as (address, sched, worker):
+    with dask_cluster(tmp_path, nanny=False) as (address, sched, worker):
         _kill_at(monkeypatch, 2, worker, seen)
         t0 = time.perf_counter()
         code = cli.main(["sweep", str(sc_path), "--scheduler", address, "--out", str(out), "--quiet"])
@@ -406,7 +345,7 @@ def test_a_killed_worker_is_replaced_and_its_points_retried(tmp_path):
 
     sc = parse_scenario(SLOW_TOML.replace("0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85", "0.5, 0.6, 0.7, 0.8"), "retry")
     want = _in_process(sc, ["min_pitch"])
-    with _dask_cluster(tmp_path) as (address, _, _):
+    with dask_cluster(tmp_path) as (address, _, _):
         with Client(address, set_as_default=False) as c:
             c.wait_for_workers(1, timeout=30)
             (pid,) = c.run(os.getpid).values()
@@ -426,7 +365,7 @@ def test_a_killed_worker_is_replaced_and_its_points_retried(tmp_path):
 def test_a_sweep_whose_scheduler_dies_raises_sweep_incomplete(tmp_path, capfd):
     sc = parse_scenario(SLOW_TOML, "slow")
     seen = []
-    with _dask_cluster(tmp_path) as (address, sched, _):
+    with dask_cluster(tmp_path) as (address, sched, _):
 
         def kill_scheduler(done, total):
             seen.append(done)

@@ -8,13 +8,9 @@ run loses them: one line, exit status 3 and no results folder.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -22,8 +18,7 @@ import pytest
 pytest.importorskip("distributed")
 
 from coilpath import cli, parallel
-
-SRC = Path(__file__).resolve().parents[1] / "src"
+from dask_processes import dask_cluster
 
 # Only the chunked studies (first contact, minimum pitch), on a short echelon: a few seconds.
 SMALL_TOML = """
@@ -52,49 +47,6 @@ figures = false
 """
 
 
-@contextlib.contextmanager
-def _process(args: list[str], log: Path):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))}
-    with log.open("wb") as fh:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "dask", *args], stdout=fh, stderr=subprocess.STDOUT, start_new_session=True, env=env
-        )
-    try:
-        yield proc
-    finally:
-        for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
-            if proc.poll() is not None:
-                break
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, sig)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                proc.wait(wait)
-
-
-@contextlib.contextmanager
-def _cluster(tmp_path: Path, *, nanny: bool = True, n_workers: int = 2):
-    """``(address, worker process)`` of a real scheduler + workers on OS-chosen ports."""
-    sched_file = tmp_path / "scheduler.json"
-    args = ["scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address", "127.0.0.1:0"]
-    with _process([*args, "--scheduler-file", str(sched_file)], tmp_path / "scheduler.log") as sched:
-        deadline, address = time.monotonic() + 60.0, None
-        while address is None:
-            if sched.poll() is not None or time.monotonic() > deadline:
-                pytest.fail((tmp_path / "scheduler.log").read_text(errors="replace"))
-            with contextlib.suppress(OSError, ValueError, KeyError):
-                address = json.loads(sched_file.read_text())["address"]
-            time.sleep(0.1)
-        worker = ["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard"]
-        worker += ["--local-directory", str(tmp_path / "workers")]
-        worker += ["--nworkers", str(n_workers)] if nanny else ["--no-nanny"]
-        with _process(worker, tmp_path / "workers.log") as w:
-            from distributed import Client
-
-            with Client(address, set_as_default=False) as c:
-                c.wait_for_workers(n_workers if nanny else 1, timeout=60)
-            yield address, w
-
-
 def _summary(folder: Path) -> dict:
     return json.loads((folder / "summary.json").read_text(encoding="utf-8"))
 
@@ -111,7 +63,7 @@ def test_run_on_a_real_scheduler_and_two_workers_is_the_one_process_run(tmp_path
         return real(self, fn, args, **kw)
 
     monkeypatch.setattr(parallel.DaskPool, "run", counted)
-    with _cluster(tmp_path) as (address, _):
+    with dask_cluster(tmp_path, n_workers=2) as (address, _, _):
         code = cli.main(["run", str(sc), "--out", str(tmp_path / "there"), "--quiet", "--scheduler", address])
     assert code == 0
     assert seen and sum(seen) >= 3  # the chunks went to the cluster (first contact, the grid, the probes)
@@ -125,7 +77,7 @@ def test_lost_chunks_exit_3_with_one_line_and_publish_nothing(tmp_path, monkeypa
     sc.write_text(SMALL_TOML, encoding="utf-8")
     monkeypatch.setattr(parallel, "WORKER_LOSS_WAIT", 2.0)  # no worker for 2 s: give up
     out = tmp_path / "out"
-    with _cluster(tmp_path, nanny=False) as (address, worker):
+    with dask_cluster(tmp_path, nanny=False) as (address, _, worker):
         real = parallel.DaskPool.run
 
         def kill_first(self, fn, args, **kw):  # the only worker dies as the first chunks are sent
