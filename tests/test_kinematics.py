@@ -378,3 +378,19 @@ def test_a_lead_speed_whose_follower_speeds_overflow_is_refused_naming_it(n_time
     with pytest.raises(InputError) as e:
         place_chain(path, f, s, lead_speed=np.finfo(float).max * (0.5 + 0.5 / fast))  # × fast: past the range
     assert e.value.field == "lead_speed"
+
+
+def test_both_placement_solvers_on_request_agree_and_the_default_follows_the_size_rule():
+    from coilpath.kinematics import vectorised_placement
+    from coilpath.studies import default_spiral_path
+
+    f = Formation.uniform(140, 2.0, 0.3, 0.2)  # >= NUMPY_MIN handles
+    path = default_spiral_path(f, 0.55)
+    s = np.linspace(0.0, 60.0, 130)
+    assert vectorised_placement(s.size, f.n_handles)
+    auto, vec, comp = (place_chain(path, f, s, vectorised=v) for v in (None, True, False))
+    np.testing.assert_array_equal(auto.xy, vec.xy)
+    np.testing.assert_allclose(comp.xy, vec.xy, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(comp.speed, vec.speed, rtol=1e-10)
+    assert not vectorised_placement(3, f.n_handles)
+    np.testing.assert_array_equal(place_chain(path, f, s[:3]).xy, place_chain(path, f, s[:3], vectorised=False).xy)

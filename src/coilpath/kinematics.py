@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import math
 import sys
 from dataclasses import dataclass
 
@@ -36,6 +35,7 @@ from .errors import InputError, PlacementError
 from .formation import Formation
 from .motion import LeadSchedule, SpeedRatios, ratio_derivatives
 from .paths import CompositePath, polar_frame, polar_step_back
+from .timegrid import check_count, format_count, time_grid, time_grid_cost, time_grid_size
 
 __all__ = [
     "NUMPY_HANDLE_TIMES",
@@ -56,6 +56,7 @@ __all__ = [
     "time_grid",
     "time_grid_cost",
     "time_grid_size",
+    "vectorised_placement",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -71,8 +72,6 @@ PLACEMENT_BYTES_PER_HANDLE_STEP = 176.0
 #: 420–500 ns measured on the 2-core Xeon of docs/performance.md for the same four sizes
 #: (the vectorised fallback is about as fast on the default run), rounded up.
 PLACEMENT_SECONDS_PER_HANDLE_STEP = 6e-7
-# Per time of a time grid (s): filling t0 + i·dt.
-_SECONDS_PER_TIME = 2e-9
 
 # Arc step (as a fraction of the link) when stepping back to bracket the root.
 _STEP_FRACTION = 0.25
@@ -83,6 +82,17 @@ _FORCE_NUMPY = False
 #: kernel load cost a command ~0.6 s, the vectorised 301 × 224 ~0.08 s (docs/performance.md). They agree to 1e-11 m.
 NUMPY_HANDLE_TIMES = 1 << 17
 NUMPY_MIN = 128
+
+
+def vectorised_placement(n_times: int, n_handles: int) -> bool:
+    """Whether :func:`place_chain` of ``n_times`` × ``n_handles`` uses the numpy solver by default.
+
+    >>> vectorised_placement(301, 224), vectorised_placement(3, 224), vectorised_placement(10_000, 224)
+    (True, False, False)
+    """
+    return min(n_times, n_handles) >= NUMPY_MIN and n_times * n_handles <= NUMPY_HANDLE_TIMES
+
+
 _KERNEL_CONSTANTS = {"MAX_BRACKET_STEPS": 1_000_000, "PATH_ENDS": 1, "STALLED": 2, "TOO_MANY_STEPS": 3}
 
 
@@ -166,89 +176,6 @@ class ChainState:
             accel_tangential=None if self.accel_tangential is None else self.accel_tangential[sl],
             accel_lateral=None if self.accel_lateral is None else self.accel_lateral[sl],
         )
-
-
-def format_count(n: float) -> str:
-    """A count in words for messages: ``"301"``, ``"1,000,001"``, ``"3e+302"``.
-
-    Examples
-    --------
-    >>> format_count(301), format_count(1e6 + 1), format_count(3e302)
-    ('301', '1,000,001', '3e+302')
-    """
-    n = float(n)
-    return f"{int(n):,}" if math.isfinite(n) and abs(n) < 1e15 and n == int(n) else f"{n:.4g}"
-
-
-def check_count(field: str, value: float) -> float:
-    """A count for a cost estimate: a number >= 0 (inf allowed: the work is unbounded), else an InputError.
-
-    Examples
-    --------
-    >>> check_count("n_times", 301), check_count("n_times", float("inf"))
-    (301.0, inf)
-    """
-    x = check_finite(field, value) if not (isinstance(value, float) and value == math.inf) else math.inf
-    if x < 0:
-        raise InputError(field, ">= 0", value)
-    return x
-
-
-def time_grid_size(t_start: float, t_end: float, dt: float) -> tuple[float, float, float]:
-    """Validated ``(t_start, dt, n)`` of :func:`time_grid` without building it; ``n`` may be huge or inf.
-
-    Raises
-    ------
-    InputError
-        A time that is not a finite number, ``dt <= 0`` or ``t_end < t_start``.
-
-    Examples
-    --------
-    >>> time_grid_size(0.0, 300.0, 1.0), time_grid_size(0.0, 1e300, 1e-300)
-    ((0.0, 1.0, 301.0), (0.0, 1e-300, inf))
-    """
-    t0 = check_finite("t_start", t_start)
-    t1 = check_finite("t_end", t_end)
-    step = check_positive("dt", dt, "s")
-    if t1 < t0:
-        raise InputError("t_end", f">= t_start = {t0:g} s", t1)
-    with np.errstate(over="ignore"):
-        n = float(np.floor((t1 - t0) / step + 1e-9)) + 1.0  # inf when t_end − t_start overflows
-    return t0, step, n
-
-
-def time_grid_cost(t_start: float, t_end: float, dt: float) -> Cost:
-    """The :class:`~coilpath.budget.Cost` of :func:`time_grid` (8 bytes a time); ``field`` is ``dt``.
-
-    Examples
-    --------
-    >>> time_grid_cost(0.0, 300.0, 1e-9).what
-    'a grid of 300,000,000,001 times'
-    """
-    _, _, n = time_grid_size(t_start, t_end, dt)
-    return Cost(bytes=8.0 * n, seconds=_SECONDS_PER_TIME * n, what=f"a grid of {format_count(n)} times", field="dt")
-
-
-def time_grid(t_start: float, t_end: float, dt: float) -> FloatArray:
-    """Times ``t_start, t_start + dt, …`` up to ``t_end`` inclusive (s).
-
-    Computed as ``t_start + i·dt`` so that whole-second grids are exact.
-
-    Raises
-    ------
-    InputError
-        See :func:`time_grid_size`.
-    BudgetError
-        A grid over the compute budget (e.g. ``dt = 1e-9`` over minutes), before it is built.
-
-    Examples
-    --------
-    >>> time_grid(0.0, 1.0, 0.25).tolist()
-    [0.0, 0.25, 0.5, 0.75, 1.0]
-    """
-    t0, step, n = time_grid_size(t_start, t_end, dt)
-    require(time_grid_cost(t_start, t_end, dt))
-    return t0 + step * np.arange(int(n))
 
 
 def placement_cost(n_times: float, n_handles: float, *, field: str = "") -> Cost:
@@ -575,6 +502,8 @@ def place_chain(
     s_lead: ArrayLike,
     lead_speed: float | ArrayLike = 1.0,
     t: ArrayLike | None = None,
+    *,
+    vectorised: bool | None = None,
 ) -> ChainState:
     """Place the whole formation behind the lead at arc positions ``s_lead``.
 
@@ -589,6 +518,8 @@ def place_chain(
         Lead speed (m/s); all speeds scale with it.
     t : array_like, shape (T,), optional
         Times, carried along for error messages and the result.
+    vectorised : bool, optional
+        The numpy solver (True) or the compiled one; default by size (:func:`vectorised_placement`).
 
     Returns
     -------
@@ -639,7 +570,7 @@ def place_chain(
         )
     seg0, q0 = path.locate(s_lead)
     where, label = (times, "t = {:.6g} s") if t is not None else (s_lead, "lead s = {:.6g} m")
-    small = min(T, H) >= NUMPY_MIN and T * H <= NUMPY_HANDLE_TIMES  # before _kernel: it imports numba
+    small = vectorised_placement(T, H) if vectorised is None else bool(vectorised)  # before _kernel: imports numba
     if not small and not _FORCE_NUMPY and path.table.polar and _kernel.AVAILABLE:
         # Compiled per-time loop over handles (same algorithm, scalar code).
         seg, q, x, y, fail, why = _kernel.place_followers(path, seg0, q0, formation.links)
@@ -728,6 +659,7 @@ def simulate(
     s0: float = 0.0,
     *,
     schedule: LeadSchedule | None = None,
+    vectorised: bool | None = None,
 ) -> ChainState:
     """The formation at times ``t`` with the lead at constant speed, or following a schedule.
 
@@ -745,6 +677,8 @@ def simulate(
         The lead's motion instead (``lead_speed`` and ``s0`` are then not used): ``t``
         counts from its first knot and lies within its duration. The state then also
         carries the exact accelerations (``accel_tangential``, ``accel_lateral``).
+    vectorised : bool, optional
+        As :func:`place_chain`: a run split in chunks passes the whole run's choice to each.
 
     Returns
     -------
@@ -773,7 +707,7 @@ def simulate(
     ([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]], [[0.5, 0.5, 0.5], [0.5, 0.5, 0.5]])
     """
     if schedule is not None:
-        return _follow_schedule(path, formation, t, schedule)
+        return _follow_schedule(path, formation, t, schedule, vectorised)
     v = check_positive("lead_speed", lead_speed, "m/s")
     t = np.atleast_1d(check_array("t", t, ndim=(0, 1)))
     s0 = check_finite("s0", s0)
@@ -781,16 +715,18 @@ def simulate(
         s = s0 + v * t
     if s.size and not np.isfinite(s).all():
         raise InputError("t", f"times at which the lead's arc position s0 + {v:g}·t is a finite number", t)
-    return place_chain(path, formation, s, lead_speed=v, t=t)
+    return place_chain(path, formation, s, lead_speed=v, t=t, vectorised=vectorised)
 
 
-def _follow_schedule(path: CompositePath, formation: Formation, t: ArrayLike, schedule: LeadSchedule) -> ChainState:
+def _follow_schedule(
+    path: CompositePath, formation: Formation, t: ArrayLike, schedule: LeadSchedule, vec
+) -> ChainState:
     """:func:`simulate` along a :class:`LeadSchedule`: the chain at its positions, with speeds and accelerations."""
     if not isinstance(schedule, LeadSchedule):
         raise InputError("schedule", "a LeadSchedule", type(schedule).__name__)
     s, v, a = schedule.at(t)
     # Placed at unit lead speed (the speeds are then the ratios), so a lead at rest is allowed.
-    state = place_chain(path, formation, s, t=np.atleast_1d(np.asarray(t, dtype=float)))
+    state = place_chain(path, formation, s, t=np.atleast_1d(np.asarray(t, dtype=float)), vectorised=vec)
     r = speed_ratios(path, state)
     return dataclasses.replace(
         state,

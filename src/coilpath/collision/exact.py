@@ -46,7 +46,7 @@ from ..checks import check_array, check_finite, check_int, check_positive
 from ..errors import InputError
 from ..formation import Formation
 from ..geometry import body_frames, sat_separation
-from ..kinematics import ChainState, check_count, format_count, placement_cost, simulate
+from ..kinematics import ChainState, check_count, format_count, placement_cost, simulate, vectorised_placement
 from ..paths import CompositePath
 from . import _grid
 
@@ -769,6 +769,8 @@ def clearance_chunked(
             field="t" if T >= formation.n_handles else "formation",
         )
     )
+    # Every chunk placed by the solver the whole run would use: the chunking changes no bit.
+    motion = {"vectorised": vectorised_placement(T, formation.n_handles), **motion}
     chunks = [(path, formation, t[k : k + step], horizon, motion) for k in range(0, T, step)]
     parts = [_chunk_clearance(c) for c in chunks] if map_fn is None else map_fn(_chunk_clearance, chunks)
     value = np.concatenate([p[0] for p in parts]) if parts else np.empty(0)
