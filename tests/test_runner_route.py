@@ -138,16 +138,20 @@ segments = [
     {kind = "arc", radius = 10.0, angle = -45.0},
     {kind = "line", length = 20.0},
 ]"""
+    site = "\n[space]\nboundary = [[-100, -100], [100, -100], [100, 100], [-100, 100]]\n"
     f = tmp_path / "segments.toml"
-    f.write_text(SMALL + table, encoding="utf-8")
+    f.write_text(SMALL + table + site, encoding="utf-8")
     out = tmp_path / "out"
     assert main(["run", str(f), "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     # 20 + 10·π/3 + 15 + 10·π/4 + 20 m; the clothoid from 1/10 to −1/10 1/m turns by 0.
     assert summary["route"]["length_m"] == pytest.approx(55 + 10 * np.pi * (1 / 3 + 1 / 4), abs=1e-9)
     assert summary["route"]["segments"] == {"LineSegment": 2, "CircularArc": 2, "Clothoid": 1}
-    assert {"trajectory", "route_contact", "route_max_speed"} <= set(summary)
+    assert {"trajectory", "route_contact", "route_max_speed", "space_clearance"} <= set(summary)
     assert "first_contact" not in summary and "max_lead_speed" not in summary
+    space = summary["space_clearance"]  # the boundary clearance along the route: well inside the 200 m square
+    assert space["motion"] == "route" and space["feasible"] and space["first_exit"] is None
+    assert 0.0 < space["boundary"]["min_clearance_m"] < 100.0
 
 
 @pytest.mark.parametrize("name", ["first_contact", "max_speed", "min_pitch", "turn_motion", "entry_radius"])
