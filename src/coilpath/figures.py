@@ -266,11 +266,14 @@ def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str
     Examples
     --------
     >>> import pathlib, tempfile
-    >>> from coilpath.plot.base import new_figure
+    >>> from coilpath.plot.base import single_axes
+    >>> def job():  # a figure with one (empty) axes
+    ...     return single_axes(None, (2.0, 1.5))[0]
     >>> out = pathlib.Path(tempfile.mkdtemp())
-    >>> draw_figures(out, [("a", lambda: new_figure((2.0, 1.5))), ("b", lambda: new_figure((2.0, 1.5)))], ("png",))
+    >>> draw_figures(out, [("a", job), ("b", job)], ("png",))
+    >>> draw_figures(out, [("c", job)], ("png",), workers=1)  # one after another, in this process
     >>> sorted(p.name for p in out.iterdir())
-    ['a.png', 'b.png']
+    ['a.png', 'b.png', 'c.png']
     """
     from . import plot
 
