@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from .common import BUDGET_FLAGS, JsonOpt, MaxMemoryOpt, MaxSecondsOpt, QuietOpt, ScenarioArg, app, opt, run_command
+from .common import JsonOpt, MaxMemoryOpt, MaxSecondsOpt, QuietOpt, ScenarioArg, app, opt, study_command
 
 __all__ = ["AGILITY_FLAGS", "agility_cmd"]
 
@@ -48,10 +48,4 @@ def agility_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Peak speed, accelerations and yaw rate of every agent through the turn, and each limit's verdict: agility.csv."""
-    params = locals()
-    flags = {**AGILITY_FLAGS, **BUDGET_FLAGS}
-    values = {flag: params[flag[2:].replace("-", "_")] for flag in flags}
-    run_command(
-        scenario, AGILITY_FLAGS, values, only=("agility",), out_dir=out_dir, quiet=quiet, as_json=as_json,
-        command="agility",
-    )  # fmt: skip
+    study_command("agility", ("agility",), AGILITY_FLAGS, locals())

@@ -37,6 +37,7 @@ __all__ = [
     "opt",
     "out",
     "run_command",
+    "study_command",
 ]
 
 app = typer.Typer(
@@ -284,3 +285,22 @@ def run_command(
 
 def opt(help_text: str, *names: str):
     return typer.Option(*names, help=help_text, show_default=False)
+
+
+def study_command(command: str, only: tuple[str, ...], flags: dict[str, str], params: dict) -> None:
+    """A study command: ``run`` with the studies ``only``; ``params`` are the command's arguments by name.
+
+    A flag ``--t-max`` is the argument ``t_max``; an empty repeated option counts as not given.
+    """
+    values = {flag: params[flag[2:].replace("-", "_")] for flag in {**flags, **BUDGET_FLAGS}}
+    values = {flag: (None if v == [] else v) for flag, v in values.items()}
+    run_command(
+        params["scenario"],
+        flags,
+        values,
+        only=only,
+        out_dir=params["out_dir"],
+        quiet=params["quiet"],
+        as_json=params["as_json"],
+        command=command,
+    )

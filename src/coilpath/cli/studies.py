@@ -22,6 +22,7 @@ from .common import (
     in_flag_terms,
     opt,
     run_command,
+    study_command,
 )
 
 __all__ = [
@@ -170,25 +171,6 @@ _PROFILE = {"--start": "s_start", "--end": "s_end", "--start-speed": "start_spee
 _PROFILE_FLAGS = {**_LIMIT_FLAGS, **{f: f"studies.speed_profile.{k}" for f, k in _PROFILE.items()}}
 
 
-def _study_command(command: str, only: tuple[str, ...], flags: dict[str, str], params: dict) -> None:
-    """A study command: ``run`` with the studies ``only``; ``params`` are the command's arguments by name.
-
-    A flag ``--t-max`` is the argument ``t_max``; an empty repeated option counts as not given.
-    """
-    values = {flag: params[flag[2:].replace("-", "_")] for flag in {**flags, **BUDGET_FLAGS}}
-    values = {flag: (None if v == [] else v) for flag, v in values.items()}
-    run_command(
-        params["scenario"],
-        flags,
-        values,
-        only=only,
-        out_dir=params["out_dir"],
-        quiet=params["quiet"],
-        as_json=params["as_json"],
-        command=command,
-    )
-
-
 @app.command("trajectory")
 def trajectory_cmd(
     scenario: StudyScenarioArg = None,
@@ -205,7 +187,7 @@ def trajectory_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Positions and exact speeds of every handle on the inward spiral: trajectory.csv, result1.xlsx."""
-    _study_command("trajectory", ("trajectory",), _TRAJECTORY_FLAGS, locals())
+    study_command("trajectory", ("trajectory",), _TRAJECTORY_FLAGS, locals())
 
 
 @app.command("contact")
@@ -222,7 +204,7 @@ def contact_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """First contact between non-neighbour bodies on the inward spiral: result2.xlsx at that instant."""
-    _study_command("contact", ("first_contact",), _CONTACT_FLAGS, locals())
+    study_command("contact", ("first_contact",), _CONTACT_FLAGS, locals())
 
 
 @app.command("min-pitch")
@@ -239,7 +221,7 @@ def min_pitch_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Smallest spiral pitch that lets the lead reach the turning circle with no contact on the way in."""
-    _study_command("min-pitch", ("min_pitch",), _MIN_PITCH_FLAGS, locals())
+    study_command("min-pitch", ("min_pitch",), _MIN_PITCH_FLAGS, locals())
 
 
 @app.command("turnaround")
@@ -266,7 +248,7 @@ def turnaround_cmd(
 ) -> None:
     """The S-curve turnaround and the motion through it (result4.xlsx); with --entry-radius, shorter turns."""
     only = ("entry_radius",) if entry_radius else ("turnaround",)
-    _study_command("turnaround", only, _TURNAROUND_FLAGS, locals())
+    study_command("turnaround", only, _TURNAROUND_FLAGS, locals())
 
 
 @app.command("max-speed")
@@ -288,7 +270,7 @@ def max_speed_cmd(
 ) -> None:
     """Largest constant lead speed that keeps every handle under the speed limit (and every agent within every
     limit given) through the whole turn."""
-    _study_command("max-speed", ("max_speed",), _MAX_SPEED_FLAGS, locals())
+    study_command("max-speed", ("max_speed",), _MAX_SPEED_FLAGS, locals())
 
 
 @app.command("speed-profile")
@@ -308,4 +290,4 @@ def speed_profile_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Fastest lead motion through the turn under every agent's speed and acceleration limits: speed_profile.csv."""
-    _study_command("speed-profile", ("speed_profile",), _PROFILE_FLAGS, locals())
+    study_command("speed-profile", ("speed_profile",), _PROFILE_FLAGS, locals())

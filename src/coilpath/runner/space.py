@@ -89,10 +89,9 @@ def space_stage(r) -> None:
         **_lead_motion(res),
     )
     r.results["space_clearance"] = out
-    r.report.summary["space_clearance"] = out.summary()
+    r.report.summary["space_clearance"] = s = out.summary()
     if sc.outputs.csv:
         io.write_rows_csv(r.stage / "space_clearance.csv", out.rows())
-    s = out.summary()
     if s["boundary"] is not None:
         b = s["boundary"]
         r.headline(
