@@ -362,6 +362,9 @@ def time_commands(entries: list[CliEntry], repeats: int) -> dict[str, list[tuple
     import resource
 
     env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    # A user's Python caches bytecode; a sandbox that sets PYTHONDONTWRITEBYTECODE would have every timed
+    # process recompile each module edited since its last cached run. The warm-up round writes the caches.
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     times: dict[str, list[tuple[float, float]]] = {e.name: [] for e in entries}
     with tempfile.TemporaryDirectory() as d:
         for r in range(repeats + 1):
