@@ -48,7 +48,29 @@ def test_numpy_path_is_the_same_function(monkeypatch):
     env, arg = speed_envelope(PATHS.path, F, s)
     env_np, arg_np = _numpy(PATHS.path, F, s, None, monkeypatch)
     np.testing.assert_allclose(env, env_np, rtol=1e-13, atol=0)
-    assert env.max() > 1.5 and (arg == arg_np).mean() > 0.99  # a real peak, the handles agree
+    assert env.max() > 1.5  # a real peak
+    # The handles agree wherever the runner-up is not within rounding of the maximum: with the lead and
+    # its first handles on one arc their ratios are all 1 to rounding, and either solver's rounding picks one.
+    r = ratios.front_ratios(PATHS.path, F, s, np.full(s.size, F.n_bodies))
+    top2 = np.sort(r, axis=1)[:, -2:]
+    gap = top2[:, 1] - top2[:, 0]
+    assert (gap > 1e-12).sum() > 50 and (arg == arg_np).mean() > 0.5
+    assert np.all(gap[arg != arg_np] <= 1e-12)
+
+
+def test_the_vectorised_envelope_is_the_numpy_placement_bit_for_bit():
+    # The fronts placed handle by handle at the positions that follow each: place_chain's numpy solver exactly.
+    rng = np.random.default_rng(7)
+    s = rng.uniform(S_A, S_B, 200)
+    n = rng.integers(0, F.n_bodies + 1, s.size)
+    r = ratios.front_ratios(PATHS.path, F, s, n)
+    full = place_chain(PATHS.path, F, s, vectorised=True).speed
+    mask = np.arange(F.n_handles)[None, :] <= n[:, None]
+    np.testing.assert_array_equal(r[:, : F.n_handles][mask], full[: r.shape[0], : r.shape[1]][mask[:, : r.shape[1]]])
+    assert np.all(r[~mask[:, : r.shape[1]]] == -np.inf)
+    env, arg = speed_envelope(PATHS.path, F, s, n, vectorised=True)
+    np.testing.assert_array_equal(env, r.max(axis=1))
+    np.testing.assert_array_equal(arg, r.argmax(axis=1))
 
 
 def test_a_chain_off_its_path_is_the_placements_error(monkeypatch):

@@ -22,8 +22,6 @@ Everything is vectorised over time; the only Python loop is over handles.
 from __future__ import annotations
 
 import dataclasses
-import importlib
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,11 +31,13 @@ from .budget import Cost, require
 from .checks import check_array, check_finite, check_positive
 from .errors import InputError, PlacementError
 from .formation import Formation
+from .lazy import lazy_module
 from .motion import LeadSchedule, SpeedRatios, ratio_derivatives
 from .paths import CompositePath, polar_frame, polar_step_back
 from .timegrid import check_count, format_count, time_grid, time_grid_cost, time_grid_size
 
 __all__ = [
+    "NUMPY_FORMATION_HANDLES",
     "NUMPY_HANDLE_TIMES",
     "NUMPY_MIN",
     "PLACEMENT_BYTES_PER_HANDLE_STEP",
@@ -48,6 +48,7 @@ __all__ = [
     "SpeedRatios",
     "check_count",
     "check_resolution",
+    "follow_handles",
     "format_count",
     "place_chain",
     "placement_cost",
@@ -56,6 +57,7 @@ __all__ = [
     "time_grid",
     "time_grid_cost",
     "time_grid_size",
+    "vectorised_formation",
     "vectorised_placement",
 ]
 
@@ -84,6 +86,12 @@ NUMPY_HANDLE_TIMES = 1 << 17
 NUMPY_MIN = 128
 
 
+#: A formation of up to NUMPY_FORMATION_HANDLES handles is placed by the numpy solver in every placement of the turn
+#: studies and the contact scan (:func:`vectorised_formation`): numba's import and its CPU target's start cost a
+#: command ~0.8 s, more than the whole numpy study of the default formation (docs/performance.md, "Start-up").
+NUMPY_FORMATION_HANDLES = 512
+
+
 def vectorised_placement(n_times: int, n_handles: int) -> bool:
     """Whether :func:`place_chain` of ``n_times`` × ``n_handles`` uses the numpy solver by default.
 
@@ -93,19 +101,22 @@ def vectorised_placement(n_times: int, n_handles: int) -> bool:
     return min(n_times, n_handles) >= NUMPY_MIN and n_times * n_handles <= NUMPY_HANDLE_TIMES
 
 
+def vectorised_formation(n_handles: int) -> bool | None:
+    """The solver of every placement of a study of a formation of ``n_handles`` handles: True (numpy) or None.
+
+    True up to :data:`NUMPY_FORMATION_HANDLES` handles (the study then never imports numba); None
+    (each placement by its size, :func:`vectorised_placement`) beyond. A study decides once, from its
+    formation, so all its placements (and each chunk of it, wherever it runs) take the same solver.
+
+    >>> vectorised_formation(224), vectorised_formation(10_001)
+    (True, None)
+    """
+    return True if n_handles <= NUMPY_FORMATION_HANDLES else None
+
+
 _KERNEL_CONSTANTS = {"MAX_BRACKET_STEPS": 1_000_000, "PATH_ENDS": 1, "STALLED": 2, "TOO_MANY_STEPS": 3}
-
-
-class _Kernel:
-    """:mod:`coilpath._chain_kernel` on first use; its constants (``_KERNEL_CONSTANTS``) without importing numba."""
-
-    def __getattr__(self, name: str):
-        if f"{__package__}._chain_kernel" not in sys.modules and name in _KERNEL_CONSTANTS:
-            return _KERNEL_CONSTANTS[name]
-        return getattr(importlib.import_module(f"{__package__}._chain_kernel"), name)
-
-
-_kernel = _Kernel()
+#: :mod:`coilpath._chain_kernel` on first use; its constants (``_KERNEL_CONSTANTS``) without importing numba.
+_kernel = lazy_module(f"{__package__}._chain_kernel", _KERNEL_CONSTANTS)
 # The ufunc reductions directly: ndarray.min() adds wrapper overhead in the hot loop.
 _min = np.minimum.reduce
 _max = np.maximum.reduce
@@ -586,13 +597,8 @@ def place_chain(
         y = np.empty((H, T))
         seg[0], q[0] = seg0, q0
         x[0], y[0], _, _ = path.frame_q(seg0, q0)
-        # Degenerate Newton steps (a zero derivative) give NaN or inf, which _solve sends to
-        # the bracketing fallback: they are expected there, not warnings for the user.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for k, L in enumerate(formation.links):
-                seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = _follow(
-                    path, seg[k], q[k], x[k], y[k], float(L), k, where, label
-                )
+        for k, row in enumerate(follow_handles(path, formation.links, seg0, q0, x[0], y[0], where, label)):
+            seg[k + 1], q[k + 1], x[k + 1], y[k + 1] = row
     seg, q, x, y = seg.T, q.T, x.T, y.T
     # Arc length, tangents and speeds for all handles at once.
     s = path.arc_length(seg, q)
@@ -616,6 +622,35 @@ def place_chain(
     xy = np.stack((x, y), axis=-1)
     seg = np.ascontiguousarray(seg)
     return ChainState(t=times, s=s, xy=xy, tangent=tan, speed=speed, segment=seg)
+
+
+def follow_handles(path, links, seg, q, x, y, where, label="t = {:.6g} s", counts=None):
+    """Handles 1, 2, … behind a lead at (``seg``, ``q``) = (``x``, ``y``), placed by the numpy solver.
+
+    The vectorised solver of :func:`place_chain` as a generator: one ``(seg, q, x, y)`` row (arrays over
+    the positions) per link of ``links``. ``where`` (shape (T,)) and ``label`` name a position in errors.
+    With ``counts``, handle ``k + 1`` is placed at the first ``counts[k]`` positions only (non-increasing
+    counts: the positions that follow it); each position is placed on its own, so its values do not
+    depend on the others. No argument checks (see :func:`place_chain`).
+
+    Examples
+    --------
+    >>> from coilpath.paths import LineSegment
+    >>> line = CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))])
+    >>> seg, q = line.locate(np.array([9.0, 5.0]))
+    >>> rows = follow_handles(line, [2.0, 2.0], seg, q, q.copy(), np.zeros(2), q, counts=[2, 1])
+    >>> [x.round(9).tolist() for _, _, x, _ in rows]
+    [[7.0, 3.0], [5.0]]
+    """
+    # Degenerate Newton steps (a zero derivative) give NaN or inf, which _solve sends to
+    # the bracketing fallback: they are expected there, not warnings for the user.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, L in enumerate(links):
+            if counts is not None:
+                m = int(counts[k])
+                seg, q, x, y, where = seg[:m], q[:m], x[:m], y[:m], where[:m]
+            seg, q, x, y = _follow(path, seg, q, x, y, float(L), k, where, label)
+            yield seg, q, x, y
 
 
 def speed_ratios(path: CompositePath, state: ChainState) -> SpeedRatios:

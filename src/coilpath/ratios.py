@@ -4,8 +4,10 @@ The peak searches of the turn (:mod:`coilpath.turn.traversal`) scan this envelop
 tens of thousands of lead positions; for a large formation each position needs
 thousands of handles. :func:`speed_envelope` takes the maximum as the chain is placed,
 in compiled code on all cores (:mod:`coilpath._chain_kernel`), without storing the
-chain; without numba, or on a path the kernel does not cover, it places the chain with
-:func:`coilpath.kinematics.place_chain` and reduces it. Both form the ratios the same
+chain; for a small formation (:func:`coilpath.kinematics.vectorised_formation`: its
+command then never imports numba), without numba, or on a path the kernel does not
+cover, it places the fronts of the chain with the numpy solver (:func:`front_ratios`)
+and reduces them. Both form the ratios the same
 way (unit tangents, ``r_{k+1} = r_k (T_k·u)/(T_{k+1}·u)``); they agree to rounding
 (the compiled path evaluates its sines and cosines with the C library, numpy with its
 own vectorised ones), tested.
@@ -13,27 +15,43 @@ own vectorised ones), tested.
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _chain_kernel as _kernel
 from .budget import Cost, require
 from .checks import check_array
-from .errors import InputError
+from .errors import InputError, PlacementError
 from .formation import Formation
-from .kinematics import PLACEMENT_SECONDS_PER_HANDLE_STEP, check_resolution, format_count, place_chain
+from .kinematics import (
+    PLACEMENT_BYTES_PER_HANDLE_STEP,
+    PLACEMENT_SECONDS_PER_HANDLE_STEP,
+    check_resolution,
+    follow_handles,
+    format_count,
+    place_chain,
+)
+from .lazy import lazy_module
 from .paths import CompositePath
 
-__all__ = ["ORBITS_AVAILABLE", "chains_ahead", "speed_envelope"]
+__all__ = ["ORBITS_AVAILABLE", "chains_ahead", "front_ratios", "speed_envelope"]
 
 # Tests set this to compare the compiled envelope with the placed chain's.
 _FORCE_NUMPY = False
-#: :func:`chains_ahead` can run (it exists only compiled).
-ORBITS_AVAILABLE = _kernel.AVAILABLE
+# The compiled kernels, imported (with numba, ~0.8 s of a command's start-up) only when they run.
+_kernel = lazy_module(f"{__package__}._chain_kernel")
+#: :func:`chains_ahead` can run (it exists only compiled): numba is installed (found, not imported).
+ORBITS_AVAILABLE = importlib.util.find_spec("numba") is not None
 
 
 def speed_envelope(
-    path: CompositePath, formation: Formation, s_lead: ArrayLike, n_links: ArrayLike | None = None
+    path: CompositePath,
+    formation: Formation,
+    s_lead: ArrayLike,
+    n_links: ArrayLike | None = None,
+    *,
+    vectorised: bool | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """``max_k v_k / v_lead`` over handles ``0 … n_links[t]`` and the first handle attaining it.
 
@@ -46,6 +64,9 @@ def speed_envelope(
         Lead arc positions (m).
     n_links : array_like of int, shape (T,), optional
         Links followed at each position, ``0 … N`` (larger counts mean all); default all.
+    vectorised : bool, optional
+        The numpy solver (True, :func:`front_ratios`) or the compiled one
+        (default, where the kernel covers the path; see :func:`~coilpath.kinematics.vectorised_formation`).
 
     Returns
     -------
@@ -82,7 +103,9 @@ def speed_envelope(
         if n.shape != (T,) or n.dtype.kind not in "iu" or (T and n.min() < 0):
             raise InputError("n_links", f"one link count >= 0 per lead position, shape ({T},)", n_links)
         n = np.minimum(n, N).astype(np.int64)
-    if not isinstance(path, CompositePath) or not (_kernel.AVAILABLE and path.table.polar) or _FORCE_NUMPY:
+    if vectorised or _FORCE_NUMPY or not isinstance(path, CompositePath) or not path.table.polar:
+        return _placed(path, formation, s_lead, n)
+    if not _kernel.AVAILABLE:  # pragma: no cover - numba is a dependency
         return _placed(path, formation, s_lead, n)
     steps = float(n.sum()) + T  # handle-steps placed; nothing but three numbers per position is kept
     what = f"a speed envelope of {format_count(T)} lead positions × up to {format_count(N + 1)} handles"
@@ -99,13 +122,109 @@ def speed_envelope(
 
 
 def _placed(path: CompositePath, formation: Formation, s_lead: np.ndarray, n: np.ndarray):
-    """:func:`speed_envelope` from the placed chain (numpy): its speeds, handles beyond ``n`` left out."""
+    """:func:`speed_envelope` from the placed fronts of the chain (numpy, :func:`front_ratios`)."""
     if s_lead.size == 0:
         return np.empty(0), np.empty(0, dtype=np.intp)
-    top = max(1, int(n.max()))
-    r = place_chain(path, formation if top >= formation.n_bodies else formation.sub(0, top), s_lead).speed
-    r = np.where(np.arange(r.shape[1])[None, :] <= n[:, None], r, -np.inf)
+    r = front_ratios(path, formation, s_lead, n)
     return r.max(axis=1), r.argmax(axis=1).astype(np.intp)
+
+
+def front_ratios(
+    path: CompositePath, formation: Formation, s_lead: ArrayLike, n_links: ArrayLike
+) -> NDArray[np.float64]:
+    """Speed ratios ``v_k / v_lead`` of handles ``0 … n_links[t]`` at lead positions ``s_lead``, placed by numpy.
+
+    The fronts of a chain: at each position only the handles up to ``n_links[t]`` are placed
+    (the positions are taken in decreasing ``n_links``, so handle ``k`` is solved only where it
+    is followed). Each handle and position is placed as :func:`~coilpath.kinematics.place_chain`
+    places it with the vectorised solver (:func:`~coilpath.kinematics.follow_handles`), and its ratio
+    formed the same way (unit tangents, ``r_{k+1} = r_k (T_k·u)/(T_{k+1}·u)``): the reference of the
+    compiled envelope of :func:`speed_envelope`, and its solver for small formations (no numba).
+
+    Parameters
+    ----------
+    path : CompositePath
+    formation : Formation
+    s_lead : array_like, shape (T,)
+        Lead arc positions (m), on the path.
+    n_links : array_like of int, shape (T,)
+        Links followed at each position, ``0 … N``.
+
+    Returns
+    -------
+    ndarray, shape (T, K + 1)
+        ``K = max(n_links)``; ``-inf`` for the handles beyond ``n_links[t]``.
+
+    Raises
+    ------
+    PlacementError
+        As :func:`~coilpath.kinematics.place_chain`.
+
+    Examples
+    --------
+    On a straight line every handle moves at the lead's speed:
+
+    >>> from coilpath.paths import LineSegment
+    >>> line = CompositePath([LineSegment((0.0, 0.0), (20.0, 0.0))])
+    >>> front_ratios(line, Formation.uniform(3, 2.0, 0.3, 0.2), [10.0, 19.0], [1, 3]).tolist()
+    [[1.0, 1.0, -inf, -inf], [1.0, 1.0, 1.0, 1.0]]
+    """
+    if not isinstance(path, CompositePath):
+        raise InputError("path", "a CompositePath", type(path).__name__)
+    if not isinstance(formation, Formation):
+        raise InputError("formation", "a Formation", type(formation).__name__)
+    s_lead = np.atleast_1d(check_array("s_lead", s_lead, ndim=(0, 1)))
+    T = s_lead.size
+    n = np.atleast_1d(np.asarray(n_links))
+    if n.shape != (T,) or n.dtype.kind not in "iu" or (T and n.min() < 0):
+        raise InputError("n_links", f"one link count >= 0 per lead position, shape ({T},)", n_links)
+    n = np.minimum(n, formation.n_bodies).astype(np.intp)
+    K = int(n.max()) if T else 0
+    out = np.full((T, K + 1), -np.inf)
+    if T == 0:
+        return out
+    steps = float(n.sum()) + T
+    what = f"placing {format_count(T)} lead positions × up to {format_count(K + 1)} handles"
+    require(
+        Cost(
+            bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * steps,
+            seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * steps,
+            what=what,
+            field="s_lead",
+        )
+    )
+    check_resolution(path, formation)
+    off = ~((s_lead >= path.s_min) & (s_lead <= path.s_max))
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise PlacementError(
+            f"the lead is off the path at lead s = {s_lead[i]:.6g} m: its arc position {s_lead[i]:.6g} m is outside "
+            f"[{path.s_min:.6g}, {path.s_max:.6g}] m"
+        )
+    order = np.argsort(-n, kind="stable")
+    s_sorted = s_lead[order]
+    # counts[k]: the positions (a prefix of the sorted ones) that follow link k.
+    counts = np.searchsorted(-n[order], -np.arange(1, K + 1), side="right")
+    seg, q = path.locate(s_sorted)
+    x, y, dx, dy = path.frame_q(seg, q)
+    norm = np.sqrt(dx * dx + dy * dy)
+    tx, ty = dx / norm, dy / norm
+    r = np.ones(T)
+    ratios = out[order]
+    ratios[:, 0] = 1.0
+    rows = follow_handles(path, formation.links[:K], seg, q, x, y, s_sorted, "lead s = {:.6g} m", counts)
+    for k, (seg1, q1, x1, y1) in enumerate(rows):
+        m = seg1.size
+        _, _, dx, dy = path.frame_q(seg1, q1)
+        norm = np.sqrt(dx * dx + dy * dy)
+        tx1, ty1 = dx / norm, dy / norm
+        ux, uy = x[:m] - x1, y[:m] - y1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = r[:m] * ((tx[:m] * ux + ty[:m] * uy) / (tx1 * ux + ty1 * uy))
+        ratios[:m, k + 1] = r
+        x, y, tx, ty = x1, y1, tx1, ty1
+    out[order] = ratios
+    return out
 
 
 def chains_ahead(

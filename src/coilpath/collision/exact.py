@@ -47,8 +47,8 @@ from ..errors import InputError
 from ..formation import Formation
 from ..geometry import body_frames, sat_separation
 from ..kinematics import ChainState, check_count, format_count, placement_cost, simulate, vectorised_placement
+from ..lazy import lazy_module
 from ..paths import CompositePath
-from . import _grid
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -84,6 +84,8 @@ _KINEMATIC_HANDLE_TIMES = 1 << 22
 _FRAME_BODY_TIMES = 1 << 20
 # Tests set this to compare the compiled clearance with the k-d tree one.
 _FORCE_NUMPY = False
+# The compiled broad and narrow phase, imported (with numba, ~0.8 s of a command's start-up) when it runs.
+_grid = lazy_module(f"{__package__}._grid")
 # All pairs (horizon inf) measured on the 2-core Xeon of docs/performance.md: 86 ns per pair-time, rounded up.
 _CLEARANCE_SECONDS_PER_PAIR_TIME = 1e-7  # exact separation of one pair at one time
 # The compiled clearance (one thread, CPU time, same machine and sizes): 170–540 ns per body-time at

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike
 from ..checks import check_array, check_finite, check_int, check_positive
 from ..errors import CoilpathError, InputError
 from ..formation import Formation, bench_dragon
-from ..kinematics import ChainState, place_chain
+from ..kinematics import ChainState, place_chain, vectorised_formation
 from ..paths import CompositePath
 from ..ratios import ORBITS_AVAILABLE, chains_ahead, speed_envelope
 from .geometry import Turnaround, turnaround_path
@@ -297,11 +297,12 @@ def place_on_turn(
     formation = _formation(formation)
     s_lead = np.atleast_1d(check_array("s_lead", s_lead, ndim=(0, 1), min_size=1))
     k = _first_behind(formation, float(s_lead.max()))
+    vec = vectorised_formation(formation.n_handles)
     if k is None or k >= formation.n_bodies:
-        return place_chain(paths.path, formation, s_lead, lead_speed, t)
+        return place_chain(paths.path, formation, s_lead, lead_speed, t, vectorised=vec)
     k = max(k, 1)
-    front = place_chain(paths.path, formation.sub(0, k), s_lead, lead_speed, t)
-    back = place_chain(paths.inward, formation.sub(k), front.s[:, -1], 1.0, t)
+    front = place_chain(paths.path, formation.sub(0, k), s_lead, lead_speed, t, vectorised=vec)
+    back = place_chain(paths.inward, formation.sub(k), front.s[:, -1], 1.0, t, vectorised=vec)
     return _concat(front, back)
 
 
@@ -345,7 +346,7 @@ def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray) ->
     """
     k = _first_behind(formation, float(np.max(s_lead)))
     sub = formation if k is None or k >= formation.n_bodies else formation.sub(0, max(k, 1))
-    return place_chain(paths.path, sub, s_lead).speed
+    return place_chain(paths.path, sub, s_lead, vectorised=vectorised_formation(formation.n_handles)).speed
 
 
 def _front_links(formation: Formation, s_lead: np.ndarray) -> np.ndarray:
@@ -362,6 +363,9 @@ def _envelope(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, chunk:
     past the entry are followed (see :func:`_front_ratios`), and the maximum is taken
     as they are placed (:func:`coilpath.ratios.speed_envelope`, compiled on all cores).
     """
+    vec = vectorised_formation(formation.n_handles)
+    if vec:  # numpy: one call, each handle solved at every position that follows it (a small formation)
+        return speed_envelope(paths.path, formation, s_lead, _front_links(formation, s_lead), vectorised=vec)
     env = np.empty(s_lead.shape)
     arg = np.empty(s_lead.shape, dtype=np.intp)
     edges = np.searchsorted(s_lead, np.arange(s_lead[0], s_lead[-1] + chunk, chunk), side="left")
@@ -416,11 +420,12 @@ def traversal_window(paths: TurnPaths, formation: Formation, margin: float) -> t
     """
     target = paths.s_exit + margin
     s_b = target + 1.02 * formation.total_link_length
+    vec = vectorised_formation(formation.n_handles)
     for _ in range(_WINDOW_STEPS):
         try:
-            st = place_chain(paths.outward, formation, [s_b])
+            st = place_chain(paths.outward, formation, [s_b], vectorised=vec)
         except CoilpathError:  # the tail would still be in the turn: use the whole path
-            st = place_chain(paths.path, formation, [s_b])
+            st = place_chain(paths.path, formation, [s_b], vectorised=vec)
         step = (target - float(st.s[0, -1])) / float(st.speed[0, -1])
         s_b += step
         if abs(step) <= 1e-9 * (1.0 + abs(s_b)):
