@@ -84,7 +84,8 @@ def _files(folder: Path) -> dict[str, bytes]:
 def test_vectorised_and_compiled_placements_write_the_same_files(command, workbook, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main([command, "-q", "-o", "vectorised"]) == 0
-    monkeypatch.setattr(kinematics, "NUMPY_HANDLE_TIMES", 0)  # every placement compiled
+    monkeypatch.setattr(kinematics, "NUMPY_HANDLE_TIMES", 0)  # every placement compiled,
+    monkeypatch.setattr(kinematics, "NUMPY_FORMATION_HANDLES", 0)  # the small studies' too
     assert main([command, "-q", "-o", "compiled"]) == 0
     a, b = _files(tmp_path / "vectorised"), _files(tmp_path / "compiled")
     assert any(k.startswith(f"{workbook}:xl/worksheets/") for k in a)

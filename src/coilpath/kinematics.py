@@ -40,6 +40,7 @@ __all__ = [
     "NUMPY_FORMATION_HANDLES",
     "NUMPY_HANDLE_TIMES",
     "NUMPY_MIN",
+    "NUMPY_STUDY_SECONDS",
     "PLACEMENT_BYTES_PER_HANDLE_STEP",
     "PLACEMENT_SECONDS_PER_HANDLE_STEP",
     "RESOLUTION_FRACTION",
@@ -86,10 +87,11 @@ NUMPY_HANDLE_TIMES = 1 << 17
 NUMPY_MIN = 128
 
 
-#: A formation of up to NUMPY_FORMATION_HANDLES handles is placed by the numpy solver in every placement of the turn
-#: studies and the contact scan (:func:`vectorised_formation`): numba's import and its CPU target's start cost a
-#: command ~0.8 s, more than the whole numpy study of the default formation (docs/performance.md, "Start-up").
+#: A study of a formation of up to NUMPY_FORMATION_HANDLES handles whose estimated (compiled) time is at most
+#: NUMPY_STUDY_SECONDS places it with the numpy solver throughout (:func:`vectorised_formation`): numba's import and
+#: its CPU target's start cost a command ~0.8 s, more than the numpy study (docs/performance.md, "Start-up").
 NUMPY_FORMATION_HANDLES = 512
+NUMPY_STUDY_SECONDS = 1.0
 
 
 def vectorised_placement(n_times: int, n_handles: int) -> bool:
@@ -101,17 +103,18 @@ def vectorised_placement(n_times: int, n_handles: int) -> bool:
     return min(n_times, n_handles) >= NUMPY_MIN and n_times * n_handles <= NUMPY_HANDLE_TIMES
 
 
-def vectorised_formation(n_handles: int) -> bool | None:
-    """The solver of every placement of a study of a formation of ``n_handles`` handles: True (numpy) or None.
+def vectorised_formation(n_handles: int, seconds: float) -> bool | None:
+    """The solver of every placement of a study of ``n_handles`` handles estimated at ``seconds``: True (numpy) or None.
 
-    True up to :data:`NUMPY_FORMATION_HANDLES` handles (the study then never imports numba); None
-    (each placement by its size, :func:`vectorised_placement`) beyond. A study decides once, from its
-    formation, so all its placements (and each chunk of it, wherever it runs) take the same solver.
+    True for up to :data:`NUMPY_FORMATION_HANDLES` handles and :data:`NUMPY_STUDY_SECONDS` of estimated
+    work (the study then never imports numba); None (each placement by its size,
+    :func:`vectorised_placement`) beyond. A study decides once, from its size, so all its placements
+    (and each chunk of it, wherever it runs) take the same solver.
 
-    >>> vectorised_formation(224), vectorised_formation(10_001)
-    (True, None)
+    >>> vectorised_formation(224, 0.15), vectorised_formation(224, 3.0), vectorised_formation(10_001, 0.15)
+    (True, None, None)
     """
-    return True if n_handles <= NUMPY_FORMATION_HANDLES else None
+    return True if n_handles <= NUMPY_FORMATION_HANDLES and seconds <= NUMPY_STUDY_SECONDS else None
 
 
 _KERNEL_CONSTANTS = {"MAX_BRACKET_STEPS": 1_000_000, "PATH_ENDS": 1, "STALLED": 2, "TOO_MANY_STEPS": 3}

@@ -33,7 +33,7 @@ import numpy as np
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_positive
 from ..formation import Formation
-from ..kinematics import ChainState, placement_cost, time_grid, time_grid_size
+from ..kinematics import ChainState, placement_cost, time_grid, time_grid_size, vectorised_formation
 from ..paths import CompositePath
 from ..turn.geometry import Turnaround, check_turn, s_curve
 from ..turn.sizing import check_path_resolution
@@ -191,7 +191,8 @@ def turn_motion(
     before = max(0.0, -float(t[0]) * v) + chain_extent(formation)
     after = max(0.0, float(t[-1]) * v - turn.length) + 5.0
     paths = turn_paths(turn, before, after)
-    state = place_on_turn(paths, formation, v * t, lead_speed=v, t=t)
+    vec = vectorised_formation(formation.n_handles, cost.seconds)  # a small table: numpy, no numba
+    state = place_on_turn(paths, formation, v * t, lead_speed=v, t=t, vectorised=vec)
     return TurnMotionResult(state, formation, turn, paths.path, v)
 
 

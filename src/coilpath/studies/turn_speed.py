@@ -38,6 +38,7 @@ from ..kinematics import (
     PLACEMENT_SECONDS_PER_HANDLE_STEP,
     format_count,
     placement_cost,
+    vectorised_formation,
 )
 from ..turn.geometry import Turnaround, check_turn
 from ..turn.sizing import check_traversal_resolution, handles_within, traversal_estimate
@@ -268,13 +269,14 @@ def _max_speed_plan(
     return _SpeedPlan(formation, turn, limit, margin, search, n_profile, limits, cost)
 
 
-def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaround, s_a: float, s_b: float, n: int):
+def _speed_ratio_profile(paths: TurnPaths, formation: Formation, turn: Turnaround, s_a: float, s_b: float, n: int, vec):
     """``n`` lead positions on ``[−0.25, 3] × turn.length`` clipped to ``[s_a, s_b]`` and every handle's ratio there."""
     if n == 0:
         return np.empty(0), np.empty((0, formation.n_handles))
     s = np.linspace(max(-0.25 * turn.length, s_a), min(3.0 * turn.length, s_b), n)
     # Chunks of lead positions keep the placement's working memory small; the table is (n, H).
-    ratio = np.vstack([speed_profile(paths, formation, c) for c in np.array_split(s, math.ceil(n / _PROFILE_CHUNK))])
+    chunks = np.array_split(s, math.ceil(n / _PROFILE_CHUNK))
+    ratio = np.vstack([speed_profile(paths, formation, c, vectorised=vec) for c in chunks])
     return s, ratio
 
 
@@ -369,8 +371,10 @@ def max_lead_speed(
     )
     require(plan.cost)
     formation, turn, limit, margin, limits = plan.formation, plan.turn, plan.limit, plan.margin, plan.limits
-    paths, s_a, s_b = traversal(turn, formation, margin)
-    peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, plan.search)
+    # A small study places with numpy throughout: its command then never starts numba (~0.8 s).
+    vec = vectorised_formation(formation.n_handles, plan.cost.seconds)
+    paths, s_a, s_b = traversal(turn, formation, margin, vectorised=vec)
+    peak, x, handle = peak_speed_ratio(paths, formation, s_a, s_b, plan.search, vectorised=vec)
     caps = [LimitCap("speed", limit, float(peak), x, handle, limit / peak)]
     for name, (q, at, agent) in window_peaks(paths, formation, s_a, s_b, _extra(limits), plan.search).items():
         caps.append(LimitCap(name, getattr(limits, QUANTITIES[name].limit), q, at, agent, 0.0))
@@ -379,11 +383,11 @@ def max_lead_speed(
     speed, name, radius = binding.speed_mps, binding.name, (None, None)
     if limits.min_turn_radius is not None:
         # The path the chain covers: from its tail at the window's start to the lead at its end.
-        tail = float(place_on_turn(paths, formation, [s_a]).s[0, -1])
+        tail = float(place_on_turn(paths, formation, [s_a], vectorised=vec).s[0, -1])
         radius = min_path_radius(paths.path, tail, s_b)
         if radius[0] < limits.min_turn_radius:
             speed, name = 0.0, "min_turn_radius"
-    profile_s, profile_ratio = _speed_ratio_profile(paths, formation, turn, s_a, s_b, plan.n_profile)
+    profile_s, profile_ratio = _speed_ratio_profile(paths, formation, turn, s_a, s_b, plan.n_profile, vec)
     return MaxLeadSpeedResult(
         speed_mps=speed,
         peak_ratio=float(peak),

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike
 from ..checks import check_array, check_finite, check_int, check_positive
 from ..errors import CoilpathError, InputError
 from ..formation import Formation, bench_dragon
-from ..kinematics import ChainState, place_chain, vectorised_formation
+from ..kinematics import ChainState, place_chain
 from ..paths import CompositePath
 from ..ratios import ORBITS_AVAILABLE, chains_ahead, speed_envelope
 from .geometry import Turnaround, turnaround_path
@@ -260,6 +260,8 @@ def place_on_turn(
     s_lead: ArrayLike,
     lead_speed: float = 1.0,
     t: ArrayLike | None = None,
+    *,
+    vectorised: bool | None = None,
 ) -> ChainState:
     """:func:`~coilpath.kinematics.place_chain` on a turn path, split for speed.
 
@@ -279,6 +281,9 @@ def place_on_turn(
         Lead speed (m/s).
     t : array_like, shape (T,), optional
         Times (s) carried into the result.
+    vectorised : bool, optional
+        Every placement's solver, as :func:`~coilpath.kinematics.place_chain` (a study's choice:
+        :func:`~coilpath.kinematics.vectorised_formation`); default each by its size.
 
     Returns
     -------
@@ -297,7 +302,7 @@ def place_on_turn(
     formation = _formation(formation)
     s_lead = np.atleast_1d(check_array("s_lead", s_lead, ndim=(0, 1), min_size=1))
     k = _first_behind(formation, float(s_lead.max()))
-    vec = vectorised_formation(formation.n_handles)
+    vec = vectorised
     if k is None or k >= formation.n_bodies:
         return place_chain(paths.path, formation, s_lead, lead_speed, t, vectorised=vec)
     k = max(k, 1)
@@ -306,7 +311,9 @@ def place_on_turn(
     return _concat(front, back)
 
 
-def speed_profile(paths: TurnPaths, formation: Formation | None, s_lead: ArrayLike) -> np.ndarray:
+def speed_profile(
+    paths: TurnPaths, formation: Formation | None, s_lead: ArrayLike, *, vectorised: bool | None = None
+) -> np.ndarray:
     """Speed ratio ``v_k / v_lead`` of every handle at lead positions ``s_lead``.
 
     Parameters
@@ -315,6 +322,8 @@ def speed_profile(paths: TurnPaths, formation: Formation | None, s_lead: ArrayLi
     formation : Formation or None
     s_lead : array_like, shape (M,)
         Lead arc positions (m).
+    vectorised : bool, optional
+        The placements' solver, as :func:`place_on_turn`.
 
     Returns
     -------
@@ -328,10 +337,10 @@ def speed_profile(paths: TurnPaths, formation: Formation | None, s_lead: ArrayLi
     >>> r.shape, r[:, 0].tolist()
     ((2, 4), [1.0, 1.0])
     """
-    return place_on_turn(paths, formation, s_lead).speed
+    return place_on_turn(paths, formation, s_lead, vectorised=vectorised).speed
 
 
-def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray) -> np.ndarray:
+def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, vec: bool | None) -> np.ndarray:
     """Speed ratios of the handles that can hold the envelope ``max_k v_k/v_lead``.
 
     Behind the first handle that is certainly on the in-spiral, every link lies on
@@ -346,7 +355,7 @@ def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray) ->
     """
     k = _first_behind(formation, float(np.max(s_lead)))
     sub = formation if k is None or k >= formation.n_bodies else formation.sub(0, max(k, 1))
-    return place_chain(paths.path, sub, s_lead, vectorised=vectorised_formation(formation.n_handles)).speed
+    return place_chain(paths.path, sub, s_lead, vectorised=vec).speed
 
 
 def _front_links(formation: Formation, s_lead: np.ndarray) -> np.ndarray:
@@ -356,16 +365,17 @@ def _front_links(formation: Formation, s_lead: np.ndarray) -> np.ndarray:
     return np.where(k >= formation.n_bodies, formation.n_bodies, np.maximum(k, 1))
 
 
-def _envelope(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, chunk: float = ENVELOPE_CHUNK):
+def _envelope(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, vec: bool | None = None):
     """``max_k v_k/v_lead`` and its first arg-max handle at sorted lead positions ``s_lead``.
 
     Chunks of ``chunk`` m of lead travel; at each position only the handles that may be
     past the entry are followed (see :func:`_front_ratios`), and the maximum is taken
-    as they are placed (:func:`coilpath.ratios.speed_envelope`, compiled on all cores).
+    as they are placed (:func:`coilpath.ratios.speed_envelope`, compiled on all cores; with ``vec``
+    numpy, in one call: each handle is solved at every position that follows it).
     """
-    vec = vectorised_formation(formation.n_handles)
-    if vec:  # numpy: one call, each handle solved at every position that follows it (a small formation)
-        return speed_envelope(paths.path, formation, s_lead, _front_links(formation, s_lead), vectorised=vec)
+    if vec:
+        return speed_envelope(paths.path, formation, s_lead, _front_links(formation, s_lead), vectorised=True)
+    chunk = ENVELOPE_CHUNK
     env = np.empty(s_lead.shape)
     arg = np.empty(s_lead.shape, dtype=np.intp)
     edges = np.searchsorted(s_lead, np.arange(s_lead[0], s_lead[-1] + chunk, chunk), side="left")
@@ -395,13 +405,16 @@ def traversal_legs(formation: Formation, margin: float) -> tuple[float, float]:
     return margin + extent, margin + extent + 10.0
 
 
-def traversal_window(paths: TurnPaths, formation: Formation, margin: float) -> tuple[float, float]:
+def traversal_window(
+    paths: TurnPaths, formation: Formation, margin: float, *, vectorised: bool | None = None
+) -> tuple[float, float]:
     """The lead window ``[s_a, s_b]`` of a full traversal of a turn path (see the module notes).
 
     ``s_a = −margin``; ``s_b`` puts the last handle at ``paths.s_exit + margin``, found
     by Newton's method with the exact derivative ``ds_tail/ds_lead = v_tail/v_lead``.
     There every handle is on the out-spiral, so the chain is placed on it alone.
-    ``paths`` must reach that far (:func:`traversal_legs`).
+    ``paths`` must reach that far (:func:`traversal_legs`). ``vectorised``: the placements'
+    solver, as :func:`place_on_turn`.
 
     Returns
     -------
@@ -420,7 +433,7 @@ def traversal_window(paths: TurnPaths, formation: Formation, margin: float) -> t
     """
     target = paths.s_exit + margin
     s_b = target + 1.02 * formation.total_link_length
-    vec = vectorised_formation(formation.n_handles)
+    vec = vectorised
     for _ in range(_WINDOW_STEPS):
         try:
             st = place_chain(paths.outward, formation, [s_b], vectorised=vec)
@@ -433,7 +446,9 @@ def traversal_window(paths: TurnPaths, formation: Formation, margin: float) -> t
     return -margin, s_b
 
 
-def traversal(curve: TurnCurve, formation: Formation, margin: float) -> tuple[TurnPaths, float, float]:
+def traversal(
+    curve: TurnCurve, formation: Formation, margin: float, *, vectorised: bool | None = None
+) -> tuple[TurnPaths, float, float]:
     """Paths and lead window ``[s_a, s_b]`` of a full traversal of a turn curve.
 
     Parameters
@@ -443,6 +458,8 @@ def traversal(curve: TurnCurve, formation: Formation, margin: float) -> tuple[Tu
     formation : Formation
     margin : float
         Window margin before the entry and past the exit (m), > 0.
+    vectorised : bool, optional
+        The placements' solver, as :func:`place_on_turn`.
 
     Returns
     -------
@@ -459,7 +476,7 @@ def traversal(curve: TurnCurve, formation: Formation, margin: float) -> tuple[Tu
     (13.621245, -5.0)
     """
     paths = TurnPaths.along(curve.path(*traversal_legs(formation, margin)), curve.s_exit, curve)
-    return (paths, *traversal_window(paths, formation, margin))
+    return (paths, *traversal_window(paths, formation, margin, vectorised=vectorised))
 
 
 # ---------------------------------------------------------------------------
@@ -585,13 +602,17 @@ def peak_speed_ratio(
     s_a: float,
     s_b: float,
     search: PeakSearch | None = None,
+    *,
+    vectorised: bool | None = None,
 ) -> tuple[float, float, int]:
     """Largest speed ratio ``max_k v_k / v_lead`` for lead positions in ``[s_a, s_b]``.
 
     Coarse scan of the envelope over all handles every ``search.step`` m of lead travel,
     then bracket shrinking on the envelope around the ``search.n_candidates`` best local
     maxima (the peak may switch handles inside a bracket), to ``search.xtol`` in lead
-    position (:class:`PeakSearch`; its defaults when ``None``).
+    position (:class:`PeakSearch`; its defaults when ``None``). With ``vectorised`` (a study's
+    choice, :func:`~coilpath.kinematics.vectorised_formation`) every envelope is the numpy one
+    (:func:`~coilpath.ratios.front_ratios`; no numba), equal to the compiled one to rounding.
 
     Returns
     -------
@@ -614,10 +635,11 @@ def peak_speed_ratio(
     search = check_search(search)
     paths, formation, s_a, s_b, step = _check_scan(paths, formation, s_a, s_b, search.step)
     n_candidates, xtol = search.n_candidates, search.xtol
-    scan = _orbit_scan(paths, formation, s_a, s_b, step)
+    vec = vectorised
+    scan = None if vec else _orbit_scan(paths, formation, s_a, s_b, step)
     if scan is None:
         grid = np.linspace(s_a, s_b, max(3, math.ceil((s_b - s_a) / step) + 1))
-        env, _ = _envelope(paths, formation, grid)
+        env, _ = _envelope(paths, formation, grid, vec)
     else:  # a long chain: lead positions about a step apart, each from a chain followed forward
         grid, env = scan
     n = grid.size
@@ -634,10 +656,10 @@ def peak_speed_ratio(
         if env[i] + 2.0 * near < best_v:
             continue
         lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
-        x, v = _zoom_max(lambda x: _envelope(paths, formation, x)[0], lo, hi, xtol)
+        x, v = _zoom_max(lambda x: _envelope(paths, formation, x, vec)[0], lo, hi, xtol)
         if v > best_v:
             best_v, best_x = v, x
-    r = _front_ratios(paths, formation, np.array([best_x]))[0]
+    r = _front_ratios(paths, formation, np.array([best_x]), vec)[0]
     peak = float(r.max())
     handle = int(np.flatnonzero(r >= peak * (1.0 - 1e-9))[0])
     return peak, best_x, handle
