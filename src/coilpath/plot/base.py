@@ -34,6 +34,7 @@ __all__ = [
     "FIGURE_DPI",
     "FIGURE_FORMATS",
     "PATH_STYLE",
+    "PNG_COMPRESS_LEVEL",
     "SPEED_CMAP",
     "ColourScale",
     "FloatArray",
@@ -53,6 +54,8 @@ FloatArray = NDArray[np.float64]
 
 #: Resolution of saved raster figures (dots per inch).
 FIGURE_DPI = 150
+#: zlib level of saved PNGs (1: fastest; lossless, the pixels are those of any level).
+PNG_COMPRESS_LEVEL = 1
 #: Colour map for speeds.
 SPEED_CMAP = "viridis"
 #: The file formats :func:`save_figure` writes.
@@ -227,12 +230,14 @@ def save_figure(
             for i, fmt in enumerate(formats):
                 out = stem.parent / f"{stem.name}.{fmt}"
                 metadata = {"Date": None} if fmt == "svg" else ({"CreationDate": None} if fmt == "pdf" else None)
-                fig.savefig(out, format=fmt, dpi=dpi, metadata=metadata)
+                # zlib's fastest level: a third of the time of the default 6 for ~8 % larger files.
+                extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
+                fig.savefig(out, format=fmt, dpi=dpi, metadata=metadata, **extra)
                 written.append(out)
                 if i == 0 and engine is not None and len(formats) > 1:
                     # One layout for every format: computed on the first, kept for the others
                     # (constrained layout costs about two extra drawing passes per file).
-                    fig.set_layout_engine("none")
+                    _drop_engine(fig)
     finally:
         if engine is not None and fig.get_layout_engine() is not engine:
             fig.set_layout_engine(engine)  # the caller's figure as it was
@@ -240,7 +245,7 @@ def save_figure(
 
 
 def _lay_out(fig: Figure, engine, dpi: int) -> None:
-    """Lay ``fig`` out as ``savefig`` of a PNG at ``dpi`` would, then turn its layout engine off.
+    """Lay ``fig`` out as ``savefig`` of a PNG at ``dpi`` would, then take its layout engine off.
 
     ``savefig`` lays a figure with a layout engine out in a first pass that draws every artist
     with rendering disabled, then draws the picture: the engine run alone, on the same Agg
@@ -253,4 +258,15 @@ def _lay_out(fig: Figure, engine, dpi: int) -> None:
         engine.execute(fig)
     finally:
         fig.dpi = saved
-    fig.set_layout_engine("none")
+    _drop_engine(fig)
+
+
+def _drop_engine(fig: Figure) -> None:
+    """Take ``fig``'s layout engine off, keeping the layout it made.
+
+    Not ``set_layout_engine("none")``: its place-holder engine still makes ``savefig`` run its
+    disabled drawing pass (a tenth of a figure's time, for nothing once the layout is done).
+    With no engine at all (``None``, the rc defaults held off) ``savefig`` draws once.
+    """
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
