@@ -1,9 +1,10 @@
 """Figures and animation of an echelon, drawn from the numbers study results hold.
 
-One topic per module, every public name re-exported here:
+One topic per module, every public name re-exported here (each module imported on first use):
 
+- :mod:`coilpath.plot.bodies` — body rectangles and body speeds (no matplotlib);
 - :mod:`coilpath.plot.base` — the Agg figure (no pyplot), array checks, styles, :func:`save_figure`;
-- :mod:`coilpath.plot.formation` — body rectangles and the formation coloured by speed;
+- :mod:`coilpath.plot.formation` — the formation coloured by speed;
 - :mod:`coilpath.plot.studies` — the turnaround, clearance, speeds, speed ratio,
   minimum pitch, genetic planner and sweep heat-map figures;
 - :mod:`coilpath.plot.video` — the videos of a formation moving (MP4 through imageio-ffmpeg);
@@ -19,45 +20,28 @@ except :func:`save_figure` and :func:`write_video`.
 
 from __future__ import annotations
 
-from .base import FIGURE_DPI, SPEED_CMAP, ColourScale, save_figure
-from .formation import body_polygons, body_speeds, formation_figure
-from .paper import pointset_contact_figure
-from .space import draw_space, space_clearance_figure, space_figure
-from .speed_profile import speed_profile_figure
-from .studies import (
-    clearance_figure,
-    ga_curves_figure,
-    ga_history_figure,
-    pitch_margin_figure,
-    speed_heatmap,
-    speed_ratio_figure,
-    sweep_heatmap_figure,
-    turnaround_figure,
-)
-from .video import LiveCurve, SpeedProfile, write_video
+import sys
 
-__all__ = [
-    "FIGURE_DPI",
-    "SPEED_CMAP",
-    "ColourScale",
-    "LiveCurve",
-    "SpeedProfile",
-    "body_polygons",
-    "body_speeds",
-    "clearance_figure",
-    "draw_space",
-    "formation_figure",
-    "ga_curves_figure",
-    "ga_history_figure",
-    "pitch_margin_figure",
-    "pointset_contact_figure",
-    "save_figure",
-    "space_clearance_figure",
-    "space_figure",
-    "speed_heatmap",
-    "speed_profile_figure",
-    "speed_ratio_figure",
-    "sweep_heatmap_figure",
-    "turnaround_figure",
-    "write_video",
-]
+from ..lazy import lazy_exports
+
+# Lazily: the viewer reads body_speeds without loading matplotlib (~0.4 s), a figure loads what it draws.
+_EXPORTS = lazy_exports(
+    sys.modules[__name__],
+    {
+        ".base": "FIGURE_DPI SPEED_CMAP ColourScale save_figure",
+        ".bodies": "body_polygons body_speeds",
+        ".formation": "formation_figure",
+        ".paper": "pointset_contact_figure",
+        ".space": "draw_space space_clearance_figure space_figure",
+        ".speed_profile": "speed_profile_figure",
+        ".studies": "clearance_figure ga_curves_figure ga_history_figure pitch_margin_figure speed_heatmap "
+        "speed_ratio_figure sweep_heatmap_figure turnaround_figure",
+        ".video": "LiveCurve SpeedProfile write_video",
+    },
+)
+__all__ = _EXPORTS.names
+__dir__ = _EXPORTS.dir
+
+
+def __getattr__(name: str) -> object:  # a def: readers of the source see the names are lazy
+    return _EXPORTS.load(name)
