@@ -185,3 +185,108 @@ def test_the_formation_views_are_handed_out_first(tmp_path, monkeypatch):
     ]
     figures.draw_figures(tmp_path, jobs, ("png",), workers=2)
     assert seen == [[1, 3, 0, 2]]  # the two formation figures, then the rest in their order
+
+
+# FigureDrawer: a run's figures drawn in a forked process while its studies go on.
+
+
+def _heatmap(k):
+    from functools import partial
+
+    return partial(plot.speed_heatmap, np.arange(4.0), np.arange(12.0).reshape(4, 3) + k)  # k: the colour bar's ticks
+
+
+def _fails():  # picklable (by name): the figure process loads this module as the forked copy of this one
+    raise InputError("speed", "finite values", "nan")
+
+
+def _sleeps():
+    import time
+
+    time.sleep(30.0)
+
+
+def _drawer_leftovers():
+    import multiprocessing
+
+    return multiprocessing.active_children()
+
+
+def test_the_drawer_writes_what_draw_figures_writes_whenever_jobs_come(tmp_path):
+    from coilpath import figures
+
+    jobs = [(f"f{k}", _heatmap(k)) for k in range(5)]
+    figures.draw_figures(tmp_path / "all", jobs, ("png",), workers=1)
+    with figures.FigureDrawer(tmp_path / "drawn", ("png",)) as drawer:
+        assert drawer._child is not None  # this test forks: no other thread runs here
+        drawer.submit(jobs[:2])
+        drawer.submit(jobs[:4])  # f0 and f1 again: drawn once
+        drawer.submit([("f4", _heatmap(99)), jobs[4]])  # the first job of a name is the one drawn ...
+        drawer.finish()
+    names = sorted(p.name for p in (tmp_path / "all").iterdir())
+    assert sorted(p.name for p in (tmp_path / "drawn").iterdir()) == names
+    for n in names:
+        same = (tmp_path / "drawn" / n).read_bytes() == (tmp_path / "all" / n).read_bytes()
+        assert same == (not n.startswith("f4")), n  # ... so f4 is job 99's picture
+    assert _drawer_leftovers() == [] and drawer._child is None
+
+
+def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_path, monkeypatch):
+    import os
+
+    from coilpath import figures
+
+    monkeypatch.setattr(os, "fork", lambda: pytest.fail("forked"))
+    jobs = [(f"f{k}", _heatmap(k)) for k in range(3)]
+    with figures.FigureDrawer(tmp_path, ("png",), fork=False) as drawer:
+        drawer.submit(jobs)
+        assert list(tmp_path.iterdir()) == []  # nothing yet: drawn by finish, here
+        monkeypatch.setattr(figures, "_may_fork", lambda: False)  # draw_figures: one after another, here
+        drawer.finish()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f0.png", "f1.png", "f2.png"]
+
+
+def test_a_figure_that_fails_in_the_figure_process_is_raised_here_with_its_field(tmp_path):
+    from coilpath import figures
+
+    with pytest.raises(InputError, match="speed") as err, figures.FigureDrawer(tmp_path, ("png",)) as drawer:
+        drawer.submit([("ok", _heatmap(0)), ("bad", _fails), ("after", _heatmap(1))])
+        drawer.finish()
+    assert err.value.field == "speed" and (tmp_path / "ok.png").exists()
+    assert _drawer_leftovers() == []
+
+
+def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tmp_path):
+    import os
+    import signal
+    import time
+
+    from coilpath import figures
+    from coilpath.errors import CoilpathError
+
+    with pytest.raises(CoilpathError, match="ended with status -9"), figures.FigureDrawer(tmp_path, ("png",)) as d:
+        os.kill(d._child.pid, signal.SIGKILL)
+        d._child.join(5.0)
+        d.submit([("late", _heatmap(0))])  # the death is seen here, before the figures are waited for
+    assert _drawer_leftovers() == []
+    t0 = time.monotonic()
+    with pytest.raises(CoilpathError, match=r"drew nothing for 0\.5 s"):
+        with figures.FigureDrawer(tmp_path, ("png",), stall_s=0.5) as d:
+            d.submit([("slow", _sleeps)])
+            time.sleep(0.2)  # taken by the figure process before finish looks
+            d.finish()
+    assert time.monotonic() - t0 < 10.0 and _drawer_leftovers() == []
+
+
+def test_leaving_the_drawer_on_an_error_ends_its_process_and_draws_nothing_more(tmp_path):
+    import time
+
+    from coilpath import figures
+
+    with pytest.raises(KeyboardInterrupt), figures.FigureDrawer(tmp_path / "figs", ("png",)) as drawer:
+        folder = drawer._dir
+        drawer.submit([("slow", _sleeps), ("never", _heatmap(0))])
+        raise KeyboardInterrupt  # a study failed (or ^C) while the figure process draws
+    assert _drawer_leftovers() == [] and not folder.exists()
+    time.sleep(0.3)
+    assert not (tmp_path / "figs").exists()  # nothing written into a staging folder about to be removed

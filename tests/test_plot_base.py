@@ -147,6 +147,7 @@ def test_a_run_draws_its_figures_and_videos_from_the_results_only(tmp_path, monk
         def guarded(*args, **kwargs):
             if armed[0]:
                 calls.append(name)
+                raise AssertionError(f"{name} called while drawing")  # also from the figure process: its error
             return real(*args, **kwargs)
 
         return guarded
@@ -161,6 +162,13 @@ def test_a_run_draws_its_figures_and_videos_from_the_results_only(tmp_path, monk
     ):
         monkeypatch.setattr(owner, name, guard(name, getattr(owner, name)))
     monkeypatch.setattr(figures, "VIDEO_FRAMES", 7)  # the drawing is tested in test_plot_video: keep it short
+    real_draw = figures.FigureDrawer._draw_each
+
+    def draw_each(self, done):  # the figures, in the figure process (armed there from its start) and here
+        armed[0] = True
+        return real_draw(self, done)
+
+    monkeypatch.setattr(figures.FigureDrawer, "_draw_each", draw_each)
 
     def step(stage):
         if stage == "figures":  # the stages after it only draw (the videos' motions are a study stage before it)

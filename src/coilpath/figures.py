@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .budget import Cost, machine_cores
+from .errors import CoilpathError
 
 if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), the planner that imports this does not
     from .scenario import Scenario
@@ -25,8 +26,10 @@ if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), th
 __all__ = [
     "APPROACH_S",
     "VIDEO_FRAMES",
+    "FigureDrawer",
     "design_figures",
     "draw_figures",
+    "figure_jobs",
     "run_animation",
     "run_figures",
     "sweep_figures",
@@ -80,30 +83,35 @@ def sweep_figures(stage: Path, sc: Scenario, res) -> None:
 
 
 def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
-    """Every figure the results allow, PNG and/or SVG, into ``stage/figures``.
+    """Every figure the results allow (:func:`figure_jobs`), PNG and/or SVG, into ``stage/figures``.
 
-    Drawn from what the study stages put in ``results`` only: no placement, no path
-    is built or evaluated here. Besides the study figures, the paper's (docs/model.md,
-    "The paper's figures"): ``paper_fig2_velocities``, ``paper_fig4_pointsets``,
-    ``paper_fig5_turning_space``, ``paper_fig7_turn_situations``, ``paper_fig9_first_contact``.
+    Drawn in parallel (:func:`draw_figures`) from what the study stages put in ``results`` only.
+    A run draws them while its studies go on instead (:class:`FigureDrawer`), with the same files.
+    """
+    draw_figures(stage / "figures", figure_jobs(sc, formation, results), tuple(sc.outputs.figure_formats))
 
-    An entry ``save(partial(plot.some_figure, ...), name)`` is drawn later, with the others, in
-    parallel (:func:`draw_figures`): ``partial`` binds its arguments now (a lambda would see the
-    loop's last values); ``save(figure, name)`` writes a figure drawn already, here.
+
+def figure_jobs(sc: Scenario, formation, results: dict) -> list[tuple[str, Callable]]:
+    """The figures the results allow: ``(name, make)``, ``make()`` a Figure drawn from the results alone.
+
+    Each ``make`` is a :func:`functools.partial` of a figure function of :mod:`coilpath.plot`
+    and its arguments (arrays, labels, the formation): bound now (a lambda would see the loop's
+    last values), picklable (a figure process draws it, :class:`FigureDrawer`), and no placement
+    or path is built or evaluated here. A figure is listed as soon as every result it draws
+    is in ``results``, with the arguments it has once the run is over (the stages only add
+    results), so a run can draw each one as soon as its stage has run. Besides the study
+    figures, the paper's (docs/model.md, "The paper's figures"): ``paper_fig2_velocities``,
+    ``paper_fig4_pointsets``, ``paper_fig5_turning_space``, ``paper_fig7_turn_situations``,
+    ``paper_fig9_first_contact``.
     """
     from . import plot
     from .plot.agility import agility_figure
     from .plot.probability import probability_figure
 
-    out = stage / "figures"
-    fmts = tuple(sc.outputs.figure_formats)
     later: list[tuple[str, Callable]] = []
 
-    def save(fig, name):
-        if callable(fig):
-            later.append((name, fig))
-        else:
-            plot.save_figure(fig, out / name, fmts)
+    def save(make, name):
+        later.append((name, make))
 
     traj = results.get("trajectory")
     if traj is not None:
@@ -189,8 +197,10 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
         save(partial(plot.turnaround_figure, results["turnaround_polylines"]), "turnaround")
     tm = results.get("turn_motion")
     if tm is not None:
-        fig = partial(_turn_situations, tm, results.get("turn_motion_path_xy"), sc.turn.radius, formation)
-        save(fig, "paper_fig7_turn_situations")
+        save(
+            _turn_situations(tm, results.get("turn_motion_path_xy"), sc.turn.radius, formation),
+            "paper_fig7_turn_situations",
+        )
     sp = results.get("speed_profile")
     if sp is not None:  # the schedule, the binding agents' limit curves, the constant-speed answer
         sch = sp.schedule
@@ -251,7 +261,7 @@ def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
                 ),
                 "paper_fig5_turning_space",
             )  # fmt: skip
-    draw_figures(out, later, fmts)
+    return later
 
 
 def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str, ...], workers: int = 0) -> None:
@@ -293,7 +303,7 @@ def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str
 
 
 #: The figure functions handed out first by :func:`draw_figures` (the slowest to draw).
-_HEAVY = frozenset({"formation_figure", "_turn_situations"})
+_HEAVY = frozenset({"formation_figure"})
 
 
 def _may_fork() -> bool:
@@ -379,7 +389,7 @@ def _sent_error(sent: bytes, status: int) -> BaseException:
     import pickle
 
     if not sent:
-        return RuntimeError(f"a figure process ended with status {status}")
+        return CoilpathError(f"a figure process ended with status {status} before its figures were drawn")
     text, cls, args, attributes = pickle.loads(sent)  # written by this module's own child
     try:
         e = cls.__new__(cls)
@@ -390,15 +400,216 @@ def _sent_error(sent: bytes, status: int) -> BaseException:
     return e
 
 
+class FigureDrawer:
+    """A run's figures drawn while its studies go on, in a forked figure process.
+
+    Made before the first study (a fork of this process, with no study thread or pool yet):
+    the figure process loads matplotlib while this one computes, then draws each job
+    :meth:`submit` hands it (pickled into a private temporary folder, its number through a
+    pipe) as soon as it comes. :meth:`finish` draws the jobs it has not taken yet here, beside
+    it, and waits for it: the first error of a job, there or here, is raised by :meth:`finish`
+    (or by a later :meth:`submit`) as if it had been drawn here, and a process that ends
+    otherwise, or draws nothing for ``stall_s`` seconds, is an error too. Leaving the ``with``
+    block ends the figure process and removes its folder in any case, so nothing is written
+    into the run's staging folder once it is left (a failed run publishes nothing).
+    Without a figure process (not Linux, other threads running, ``fork=False``) the jobs wait
+    and :meth:`finish` draws them all (:func:`draw_figures`): the same files.
+
+    Parameters
+    ----------
+    out : Path
+        The figures' folder (``stage/figures``).
+    formats : tuple of str
+        As :func:`coilpath.plot.save_figure`'s.
+    fork : bool, optional
+        Use a figure process; default where forking is safe (:func:`draw_figures`).
+    stall_s : float, default 600
+        The longest wait for the figure process's next figure (s).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from functools import partial
+    >>> from coilpath.plot.studies import speed_heatmap
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> job = partial(speed_heatmap, np.arange(3.0), np.ones((3, 2)))
+    >>> with FigureDrawer(out, ("png",)) as drawer:
+    ...     drawer.submit([("a", job)])  # drawn from here on, while this process goes on
+    ...     drawer.submit([("a", job), ("b", job)])  # "a" is there already
+    ...     drawer.finish()
+    >>> sorted(p.name for p in out.iterdir())
+    ['a.png', 'b.png']
+    """
+
+    def __init__(self, out: Path, formats: tuple[str, ...], *, fork: bool | None = None, stall_s: float = 600.0):
+        self.out, self.formats, self.stall_s = Path(out), tuple(formats), float(stall_s)
+        self._names: set[str] = set()
+        self._here: list[tuple[str, Callable]] = []  # drawn by finish(), in this process
+        self._jobs = 0  # jobs handed to the figure process
+        self._child = None
+        if _may_fork() if fork is None else fork:
+            self._start()
+
+    def __enter__(self) -> FigureDrawer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _start(self) -> None:
+        import multiprocessing
+        import tempfile
+
+        self._dir = Path(tempfile.mkdtemp(prefix="coilpath-figures-"))
+        self._tokens_r, self._tokens_w = os.pipe()
+        self._done_r, done_w = os.pipe()
+        self._err_r, err_w = os.pipe()
+        ours = (self._tokens_w, self._done_r)  # the child closes this process's ends (and _child the error's)
+
+        def take_all() -> None:
+            for fd in ours:
+                os.close(fd)
+            self._draw_each(lambda: os.write(done_w, b"."))
+
+        ctx = multiprocessing.get_context("fork")
+        self._child = ctx.Process(target=_child, args=(take_all, self._err_r, err_w), daemon=True)
+        try:
+            self._child.start()
+        finally:
+            os.close(done_w)
+            os.close(err_w)
+
+    def _draw_each(self, drawn: Callable[[], object]) -> None:
+        """Draw the job of each number read from the pipe until it is closed and empty."""
+        import pickle
+
+        from . import plot  # in the figure process: matplotlib loads while the first study runs
+
+        while len(b := os.read(self._tokens_r, 4)) == 4:
+            with open(self._dir / f"{int.from_bytes(b, 'little')}.pickle", "rb") as fh:
+                name, make = pickle.load(fh)  # written by this object's submit
+            plot.save_figure(make(), self.out / name, self.formats)
+            drawn()
+
+    def submit(self, jobs: list[tuple[str, Callable]]) -> None:
+        """Draw every job ``(name, make)`` whose name is new (the formation's plan views first)."""
+        import pickle
+
+        self._check()
+        new = [(n, m) for n, m in jobs if n not in self._names]
+        self._names.update(n for n, _ in new)
+        new.sort(key=lambda job: getattr(job[1], "func", job[1]).__name__ not in _HEAVY)
+        for job in new:
+            if self._child is None:
+                self._here.append(job)
+                continue
+            try:
+                blob = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception:  # not picklable (a caller's closure): drawn here by finish()
+                self._here.append(job)
+                continue
+            (self._dir / f"{self._jobs}.pickle").write_bytes(blob)
+            os.write(self._tokens_w, self._jobs.to_bytes(4, "little"))  # 4 B: far below the pipe's 64 KiB
+            self._jobs += 1
+
+    def _check(self) -> None:
+        """Raise the figure process's error now if it has ended with one."""
+        if self._child is not None and self._child.exitcode not in (None, 0):
+            self._collect()
+
+    def finish(self) -> None:
+        """Draw what is left (here and there), wait for the figure process and raise its first error."""
+        if self._child is None:
+            jobs, self._here = self._here, []
+            draw_figures(self.out, jobs, self.formats)
+            return
+        os.close(self._tokens_w)
+        self._tokens_w = None
+        try:
+            if self._here or "matplotlib" in sys.modules or _waiting(self._tokens_r) >= _HELP_FROM:
+                self._draw_each(lambda: None)  # the jobs not taken yet, beside the figure process
+            for name, make in self._here:
+                from . import plot
+
+                plot.save_figure(make(), self.out / name, self.formats)
+            self._here = []
+        except BaseException:
+            self.close()
+            raise
+        self._collect()
+
+    def _collect(self) -> None:
+        """Wait (bounded) for the figure process to end; raise its error, or how it ended if not 0.
+
+        Its pipes are read as it writes (an error larger than a pipe would otherwise block it):
+        both closed, it is ending.
+        """
+        import select
+
+        child, sent, fds = self._child, b"", [self._done_r, self._err_r]
+        while fds:
+            ready, _, _ = select.select(fds, [], [], self.stall_s)
+            if not ready:
+                self.close()
+                raise CoilpathError(f"a figure process drew nothing for {self.stall_s:g} s; its figures are missing")
+            for fd in ready:
+                data = os.read(fd, 1 << 16)
+                if not data:
+                    fds.remove(fd)
+                elif fd == self._err_r:
+                    sent += data
+        child.join(self.stall_s)
+        status = child.exitcode
+        self.close()
+        if sent or status != 0:
+            raise _sent_error(sent, -1 if status is None else status)
+
+    def close(self) -> None:
+        """End the figure process (if still running) and remove its folder; nothing is drawn after this."""
+        import shutil
+
+        child, self._child = self._child, None
+        if child is None:
+            return
+        if child.exitcode is None:
+            child.terminate()
+            child.join(5.0)
+            if child.exitcode is None:
+                child.kill()
+                child.join(5.0)
+        for name in ("_tokens_w", "_tokens_r", "_done_r", "_err_r"):
+            fd = getattr(self, name)
+            if fd is not None:
+                os.close(fd)
+                setattr(self, name, None)
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+#: Jobs left for the figure process from which :meth:`FigureDrawer.finish` draws beside it even when this
+#: process has no matplotlib loaded yet (its import, ~0.4 s, costs about as much as a figure).
+_HELP_FROM = 3
+
+
+def _waiting(fd: int) -> int:
+    """How many job numbers (4 B each) wait in the pipe ``fd``."""
+    import array
+    import fcntl
+    import termios
+
+    n = array.array("i", [0])
+    fcntl.ioctl(fd, termios.FIONREAD, n, True)
+    return n[0] // 4
+
+
 #: The paper's four motion situations of the turn (its Fig. 7): the lead on each segment of the turn's path.
 _SITUATIONS = ("lead on the in-spiral", "lead on arc 1", "lead on arc 2", "lead on the out-spiral")
 
 
-def _turn_situations(tm, path_xy, radius: float, formation):
+def _turn_situations(tm, path_xy, radius: float, formation) -> partial:
     """Fig. 7: one panel per situation, at the sample nearest the middle of the lead's time on that segment.
 
     On the spirals, which the window may show for long, the middle of the last (in-spiral) or first
-    (out-spiral) stretch as long as the two arcs together.
+    (out-spiral) stretch as long as the two arcs together. The figure's job: the picked instants only.
     """
     from . import plot
 
@@ -417,9 +628,10 @@ def _turn_situations(tm, path_xy, radius: float, formation):
         labels.append(f"{name}, t = {float(t[i]):g} s")
     st = tm.state
     view = 1.8 * radius
-    return plot.formation_figure(
-        st.xy[picks], st.speed[picks], formation, path_xy=path_xy, times=labels, ncols=2, turn_radius=radius,
-        window=(-view, view, -view, view), title="the four motion situations through the turn (paper Fig. 7)",
+    return partial(
+        plot.formation_figure, st.xy[picks], st.speed[picks], formation, path_xy=path_xy, times=labels, ncols=2,
+        turn_radius=radius, window=(-view, view, -view, view),
+        title="the four motion situations through the turn (paper Fig. 7)",
     )  # fmt: skip
 
 

@@ -1,8 +1,9 @@
-"""A run and the other published results: scenario → pre-flight → stages → figures → one staged folder."""
+"""A run and the other published results: scenario → pre-flight → stages (figures drawn meanwhile) → one folder."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import nullcontext
 from pathlib import Path
 
 from .. import figures, io, output
@@ -74,21 +75,33 @@ def run_scenario(
         formation = sc.build_formation()
         planned = {name for name, _ in preflight(sc, formation, animate=animate)}
         report = RunReport()
-        with output.staged_output(out_dir, command=command) as stage:
+        with output.staged_output(out_dir, command=command) as stage, _drawer(sc, stage) as drawer:
             r = Run(sc, formation, stage, report, map_fn=map_fn)
             for name, label, stage_fn in STUDY_STAGES:
                 if name in planned:
                     step(label)
                     stage_fn(r)
-            if sc.outputs.figures:
+                    if drawer is not None:  # this stage's figures, drawn while the next stages run
+                        drawer.submit(figures.figure_jobs(sc, formation, r.results))
+            if drawer is not None:
                 step("figures")
-                figures.run_figures(stage, sc, formation, r.results)
+                drawer.finish()
             if animate:
                 step("animation")
                 figures.run_animation(stage, sc, formation, r.results)
             io.write_summary(stage / "summary.json", report.summary)
             report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     return report
+
+
+def _drawer(sc: Scenario, stage: Path):
+    """The run's figure drawer (:class:`coilpath.figures.FigureDrawer`), or a null context without figures.
+
+    Started before the first study, while this process has no study thread or pool to copy.
+    """
+    if not sc.outputs.figures:
+        return nullcontext()
+    return figures.FigureDrawer(stage / "figures", tuple(sc.outputs.figure_formats))
 
 
 def write_sweep(out_dir: Path | str, sc: Scenario, res) -> None:
