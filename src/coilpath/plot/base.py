@@ -66,9 +66,12 @@ PATH_STYLE = {"color": "0.55", "lw": 0.6, "zorder": 1}
 CIRCLE_STYLE = {"fill": False, "ec": "tab:red", "lw": 1.0, "ls": "--", "zorder": 1}
 
 
-def new_figure(figsize: tuple[float, float]) -> Figure:
-    """A figure of ``figsize`` inches on its own Agg canvas (no pyplot state), laid out "constrained"."""
-    fig = Figure(figsize=figsize, dpi=100, layout="constrained")
+def new_figure(figsize: tuple[float, float], layout: str | None = "constrained") -> Figure:
+    """A figure of ``figsize`` inches on its own Agg canvas (no pyplot state), laid out "constrained".
+
+    ``layout=None``: no layout engine, for a figure that places its axes itself.
+    """
+    fig = Figure(figsize=figsize, dpi=100, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 

@@ -147,9 +147,12 @@ def formation_figure(
     ncols = min(K, 3) if ncols is None else max(1, min(int(ncols), K))
     nrows = math.ceil(K / ncols)
     panel = 4.2 if K > 1 else 6.0
-    fig = new_figure((panel * ncols + 1.0, panel * nrows + (0.4 if title else 0.0)))
+    size = (panel * ncols + 1.0, panel * nrows + (0.4 if title else 0.0))
     share = focus is None
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=share, sharey=share)
+    title = title or f"Formation of {formation.n_bodies} bodies, coloured by speed"
+    grid = _Grid(size, nrows, ncols, share, title.count("\n") + 1, times is not None)
+    fig = new_figure(size, layout=None)  # placed by _Grid: a constrained layout was a third of this figure's time
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=share, sharey=share, gridspec_kw=grid.gridspec)
     used = []
     for i, ax in enumerate(axes.flat):
         if i >= K:
@@ -182,9 +185,49 @@ def formation_figure(
         ax.set_ylim(*limits[i][2:])
         if share:
             ax.label_outer()
-    cb = fig.colorbar(pc, ax=used, shrink=0.85 if nrows == 1 else 0.6, pad=0.02)
+    cb = fig.colorbar(pc, cax=fig.add_axes(grid.colorbar(0.85 if nrows == 1 else 0.6)))
     cb.set_label("speed (m/s)")
     cb.formatter.set_useOffset(False)
     cb.update_ticks()
-    fig.suptitle(title or f"Formation of {formation.n_bodies} bodies, coloured by speed")
+    fig.suptitle(title, y=1.0 - grid.pad / size[1], va="top")
     return fig
+
+
+class _Grid:
+    """Where the panels, the colour bar and the title of a formation figure go (inches, as figure fractions).
+
+    Fixed margins for what the figure holds: metre tick labels and axis labels on the outer
+    panels (every panel's with ``share=False``), a title of ``title_lines`` lines, a label
+    above each panel, the colour bar and its labels on the right. Equal-aspect panels then
+    shrink into their cells, centred, as a constrained layout leaves them.
+    """
+
+    pad = 0.12  # in: the figure's edge
+    left, bottom = 0.75, 0.5  # in: y / x tick labels and axis label ("−7.5", "y (m)")
+    bar, bar_pad, bar_labels = 0.2, 0.2, 0.8  # in: the colour bar, the gap to it, its tick labels and label
+
+    def __init__(self, size, nrows: int, ncols: int, share: bool, title_lines: int, panel_titles: bool):
+        W, H = size
+        self.W, self.H = W, H
+        label = 0.28 if panel_titles else 0.0  # in: a panel's title line
+        gap_x = 0.15 if share else self.left - 0.05  # in: between panels (each with its own tick labels unless shared)
+        gap_y = (0.12 if share else self.bottom) + label
+        top = self.pad + 0.24 * title_lines + 0.12 + label
+        right = self.pad + self.bar_labels + self.bar + self.bar_pad
+        cell_w = (W - self.left - self.pad - right - (ncols - 1) * gap_x) / ncols
+        cell_h = (H - self.bottom - self.pad - top - (nrows - 1) * gap_y) / nrows
+        self.gridspec = {
+            "left": (self.left + self.pad) / W,
+            "right": 1.0 - right / W,
+            "bottom": (self.bottom + self.pad) / H,
+            "top": 1.0 - top / H,
+            "wspace": gap_x / cell_w,
+            "hspace": gap_y / cell_h,
+        }
+
+    def colorbar(self, shrink: float) -> list[float]:
+        """``[x0, y0, width, height]`` of the colour bar: ``shrink`` of the panels' height, centred on them."""
+        g = self.gridspec
+        h = shrink * (g["top"] - g["bottom"])
+        x0 = g["right"] + self.bar_pad / self.W
+        return [x0, 0.5 * (g["top"] + g["bottom"] - h), self.bar / self.W, h]
