@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit, prange  # a dependency; the k-d tree path of collision.exact is its reference
 
 from ..geometry import sat_separation_scalar
+from .broad import SLACK, search_radii
 
 __all__ = ["PARALLEL_BODY_TIMES", "candidate_separations", "clearance_min"]
 
@@ -37,7 +38,7 @@ __all__ = ["PARALLEL_BODY_TIMES", "candidate_separations", "clearance_min"]
 #: starting the pool costs more than it saves).
 PARALLEL_BODY_TIMES = 1 << 16
 # Relative slack of the candidate test: a pair a rounding error beyond r_i + r_j + reach stays in.
-_SLACK = 1.0 + 1e-9
+_SLACK = SLACK
 
 
 def _sep(cx, cy, ux, uy, a, h, t, lo, hi):
@@ -227,11 +228,9 @@ def _frames(c, u, a, h, reach):
     """The kernels' arguments: frame columns, half-widths, big bodies, the cell and the big bodies' reach."""
     N = a.shape[1]
     h = np.ascontiguousarray(np.broadcast_to(h, (N,)), dtype=np.float64)
-    r = np.sqrt(a * a + h * h).max(axis=0)
-    big = r > 1.25 * float(np.median(r))
-    cell = 2.0 * float(r[~big].max()) + reach
+    r, big, cell, q_big = search_radii(a, h, reach)  # the numpy broad phase's radii (collision.broad)
     cols = [np.ascontiguousarray(v) for v in (c[..., 0], c[..., 1], u[..., 0], u[..., 1], a)]
-    return (*cols, h, big, cell, 2.0 * float(r.max()) + reach), r
+    return (*cols, h, big, cell, q_big), r
 
 
 def candidate_separations(c, u, a, h, reach):

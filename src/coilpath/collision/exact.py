@@ -49,6 +49,7 @@ from ..geometry import body_frames, sat_separation
 from ..kinematics import ChainState, check_count, format_count, placement_cost, simulate, vectorised_placement
 from ..lazy import lazy_module
 from ..paths import CompositePath
+from .broad import sweep_candidates
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -352,13 +353,16 @@ def _indices(field: str, value: ArrayLike, n: int) -> IntArray:
     return a
 
 
-def _separations(xy: FloatArray, formation: Formation, horizon: float) -> PairSeparations:
+def _separations(xy: FloatArray, formation: Formation, horizon: float, vectorised: bool | None) -> PairSeparations:
     """:func:`pair_separations` of validated positions ``xy (T, H, 2)``."""
     c, u, a, h = body_frames(xy, formation)
     T, N = a.shape
-    if math.isfinite(horizon) and not _FORCE_NUMPY:  # the same candidates, compiled
+    if math.isfinite(horizon) and not vectorised and not _FORCE_NUMPY:  # the same candidates, compiled
         return PairSeparations(*_grid.candidate_separations(c, u, a, h, _SQRT2 * horizon))
-    if math.isfinite(horizon):
+    if math.isfinite(horizon) and vectorised:  # the grid's candidates by sort and sweep (numpy)
+        tt, ii, jj = sweep_candidates(c, a, h, _SQRT2 * horizon)
+        lo, hi = tt * N + ii, tt * N + jj
+    elif math.isfinite(horizon):
         lo, hi = _candidates_flat(c, np.sqrt(a * a + h * h), _SQRT2 * horizon, 2)
     else:  # all pairs
         ii, jj = np.triu_indices(N, 2)
@@ -395,7 +399,11 @@ def _sep_gathered(flat: tuple[FloatArray, ...], lo: IntArray, hi: IntArray) -> F
 
 
 def pair_separations(
-    state: ChainState | ArrayLike, formation: Formation, horizon: float = DEFAULT_HORIZON
+    state: ChainState | ArrayLike,
+    formation: Formation,
+    horizon: float = DEFAULT_HORIZON,
+    *,
+    vectorised: bool | None = None,
 ) -> PairSeparations:
     """Exact separations of the broad-phase candidate pairs at every time.
 
@@ -407,6 +415,9 @@ def pair_separations(
     ----------
     state, formation, horizon
         As in :func:`clearance`.
+    vectorised : bool, optional
+        True: the broad phase by sort and sweep in numpy (:mod:`coilpath.collision.broad`, the same
+        pairs and separations; no numba), a small formation's; default the compiled grid.
 
     Returns
     -------
@@ -420,7 +431,7 @@ def pair_separations(
     ([0, 0, 0], [0, 0, 1], [2, 3, 3], [0.3, -0.35, 1.3])
     """
     horizon = check_horizon(horizon)
-    return _separations(check_state(state, formation), formation, horizon)
+    return _separations(check_state(state, formation), formation, horizon, vectorised)
 
 
 @dataclass(frozen=True)
@@ -514,7 +525,7 @@ class Clearance:
 
 def _near_below(xy: FloatArray, formation: Formation, horizon: float) -> PairSeparations:
     """The pairs with ``sep < horizon`` (all pairs when ``horizon`` is inf): all that a clearance uses."""
-    ps = _separations(xy, formation, horizon)
+    ps = _separations(xy, formation, horizon, None)
     if not math.isfinite(horizon):
         return ps
     keep = ps.sep < horizon

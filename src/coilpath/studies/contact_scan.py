@@ -19,7 +19,8 @@ the scan never bisects blindly. It works on the *separations of individual pairs
    intervals contact-free (given ``K``) and keeps both sign changes and near-zero
    local minima (short contact windows) for the next level.
 3. Refinement: the first sign change of any flagged pair at the finest level is
-   refined with :func:`scipy.optimize.brentq` (``xtol`` 1e-10 s) on that pair's
+   refined with Brent's method (:func:`coilpath.roots.brentq`, scipy's step for step;
+   ``xtol`` 1e-10 s) on that pair's
    exact separation; the earliest root wins. A contact window can only be missed
    if its penetration is below ``K·dt_min/2`` (1.25e-5 m with the defaults).
 4. Verification: the whole formation at ``t* ± 1e-6 s`` must be clear / in contact.
@@ -43,6 +44,7 @@ from ..collision import Clearance, pair_separation, pair_separations
 from ..formation import Formation
 from ..kinematics import ChainState, format_count, place_chain
 from ..paths import CompositePath
+from ..roots import RTOL_MIN, brentq
 
 MapFn = Callable[[Callable[[Any], Any], Sequence[Any]], Sequence[Any]]
 
@@ -184,6 +186,7 @@ def contact_scan(
     chunk: int = _CHUNK,
     verify: bool = True,
     map_fn: MapFn | None = None,
+    vectorised: bool | None = None,
 ) -> ScanOutcome:
     """Earliest contact in ``[t_start, t_end]`` with the lead at constant speed; see the module docstring.
 
@@ -213,6 +216,9 @@ def contact_scan(
         :class:`coilpath.parallel.DaskPool`: every chunk of samples is then one task (all
         sent at once, so chunks after the first contact are computed too); the outcome is
         the one of this process, bit for bit. Default: the chunks in turn, here.
+    vectorised : bool, optional
+        True: every placement and broad phase in numpy (a small scan's choice,
+        :func:`~coilpath.kinematics.vectorised_formation`; no numba); default each by its size.
 
     Returns
     -------
@@ -227,10 +233,12 @@ def contact_scan(
     >>> round(out.time_s, 6), out.pair, out.verified
     (412.473838, (0, 8), True)
     """
-    t_grid, horizon, tasks = _chunks(path, formation, lead_speed, t_start, t_end, dt_scan, rate, zoom, levels, chunk)
+    t_grid, horizon, tasks = _chunks(
+        path, formation, lead_speed, t_start, t_end, dt_scan, rate, zoom, levels, chunk, vectorised
+    )
     # In this process the chunks run one by one (builtin map is lazy): the scan stops at the first contact.
     parts = map(_scan_chunk, tasks) if map_fn is None else map_fn(_scan_chunk, tasks)
-    return _outcome(path, formation, lead_speed, t_start, t_end, t_grid, horizon, parts, verify)
+    return _outcome(path, formation, lead_speed, t_start, t_end, t_grid, horizon, parts, verify, vectorised)
 
 
 def contact_scans(scans: Sequence[dict], map_fn: MapFn | None = None) -> list[ScanOutcome]:
@@ -263,9 +271,9 @@ def contact_scans(scans: Sequence[dict], map_fn: MapFn | None = None) -> list[Sc
         return [contact_scan(**kw) for kw in scans]
     plans = []
     for kw in scans:
-        kw = {"zoom": _ZOOM, "levels": LEVELS, "chunk": _CHUNK, "verify": True, **kw}
+        kw = {"zoom": _ZOOM, "levels": LEVELS, "chunk": _CHUNK, "verify": True, "vectorised": None, **kw}
         args = [kw[k] for k in ("path", "formation", "lead_speed", "t_start", "t_end", "dt_scan", "rate")]
-        plans.append((kw, *_chunks(*args, kw["zoom"], kw["levels"], kw["chunk"])))
+        plans.append((kw, *_chunks(*args, kw["zoom"], kw["levels"], kw["chunk"], kw["vectorised"])))
     parts = list(map_fn(_scan_chunk, [task for *_, tasks in plans for task in tasks]))
     out, at = [], 0
     for kw, t_grid, horizon, tasks in plans:
@@ -273,7 +281,7 @@ def contact_scans(scans: Sequence[dict], map_fn: MapFn | None = None) -> list[Sc
         out.append(
             _outcome(
                 kw["path"], kw["formation"], kw["lead_speed"], kw["t_start"], kw["t_end"], t_grid, horizon, mine,
-                kw["verify"],
+                kw["verify"], kw["vectorised"],
             )
         )  # fmt: skip
     return out
@@ -292,6 +300,7 @@ class _Chunk:
     zoom: int
     levels: int
     first: bool
+    vectorised: bool | None = None
 
 
 def chunk_samples(n_handles: int, chunk: int = _CHUNK) -> int:
@@ -308,7 +317,7 @@ def chunk_samples(n_handles: int, chunk: int = _CHUNK) -> int:
     return int(min(int(chunk), max(_MIN_CHUNK, CHUNK_HANDLE_SAMPLES // max(1, int(n_handles)))))
 
 
-def _chunks(path, formation, v, t_start, t_end, dt_scan, rate, zoom, levels, chunk):
+def _chunks(path, formation, v, t_start, t_end, dt_scan, rate, zoom, levels, chunk, vec=None):
     """The level-0 grid, the horizon and the chunk tasks of a scan (consecutive chunks share one sample)."""
     K = rate * v
     n = max(1, math.ceil((t_end - t_start) / dt_scan - 1e-9))
@@ -319,7 +328,7 @@ def _chunks(path, formation, v, t_start, t_end, dt_scan, rate, zoom, levels, chu
     tasks, k0 = [], 0
     while True:
         k1 = min(t_grid.size, k0 + step + 1)
-        tasks.append(_Chunk(path, formation, v, t_grid[k0:k1], horizon, K, zoom, levels, k0 == 0))
+        tasks.append(_Chunk(path, formation, v, t_grid[k0:k1], horizon, K, zoom, levels, k0 == 0, vec))
         if k1 >= t_grid.size:
             return t_grid, horizon, tasks
         k0 = k1 - 1
@@ -332,19 +341,19 @@ def _scan_chunk(c: _Chunk):
     previous chunk's last), except for the first chunk. Each chunk depends on nothing else, so
     the chunks may run anywhere (Dask tasks) with the same result.
     """
-    tc, v = c.tc, c.v
-    st = place_chain(c.path, c.formation, v * tc, lead_speed=v, t=tc)
-    ps = pair_separations(st.xy, c.formation, c.horizon)
+    tc, v, vec = c.tc, c.v, c.vectorised
+    st = place_chain(c.path, c.formation, v * tc, lead_speed=v, t=tc, vectorised=vec)
+    ps = pair_separations(st.xy, c.formation, c.horizon, vectorised=vec)
     cl = Clearance.from_pairs(tc.size, ps, c.horizon)
     value, pair = (cl.value, cl.pair) if c.first else (cl.value[1:], cl.pair[1:])
     if (c.first and cl.value[0] <= 0.0) or (c.levels == 0 and np.any(cl.value <= 0.0)):
         k = int(np.argmax(cl.value <= 0.0))
         return value, pair, (float(tc[k]), (int(cl.pair[k, 0]), int(cl.pair[k, 1])))
-    hit = None if c.levels == 0 else _zoom(c.path, c.formation, v, tc, ps, c.horizon, c.K, c.zoom, c.levels)
+    hit = None if c.levels == 0 else _zoom(c.path, c.formation, v, tc, ps, c.horizon, c.K, c.zoom, c.levels, vec)
     return value, pair, hit
 
 
-def _outcome(path, formation, v, t_start, t_end, t_grid, horizon, parts, verify) -> ScanOutcome:
+def _outcome(path, formation, v, t_start, t_end, t_grid, horizon, parts, verify, vec=None) -> ScanOutcome:
     """The scan's outcome from its chunks' results in time order: the first chunk with a contact decides."""
     values, pairs, found = [], [], None
     for value, pair, hit in parts:
@@ -362,10 +371,10 @@ def _outcome(path, formation, v, t_start, t_end, t_grid, horizon, parts, verify)
     t_star, pr = found
     # Verify on the whole formation and keep the state at the contact time.
     tv = np.array([t_star, max(t_start, t_star - _VERIFY_DT), min(t_end, t_star + _VERIFY_DT)])
-    st = place_chain(path, formation, v * tv, lead_speed=v, t=tv)
+    st = place_chain(path, formation, v * tv, lead_speed=v, t=tv, vectorised=vec)
     ok = True
     if verify:
-        cv = Clearance.from_pairs(3, pair_separations(st.xy, formation, horizon), horizon)
+        cv = Clearance.from_pairs(3, pair_separations(st.xy, formation, horizon, vectorised=vec), horizon)
         ok = bool((cv.value[1] > 0 or tv[1] == t_start) and cv.value[2] <= 0)
     return ScanOutcome(float(t_star), pr, tg, clr, ok, st.at(0))
 
@@ -397,7 +406,7 @@ def _flag_level0(ps, T, N, horizon, budget):
     return p // N, p % N, k
 
 
-def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
+def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels, vec=None):
     """Zoom into the flagged pair intervals of one level-0 chunk; ``(t*, (i, j))`` or None."""
     T, N = tc.size, formation.n_bodies
     dt = (tc[-1] - tc[0]) / max(1, T - 1)
@@ -428,7 +437,7 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         times = ta_[owner] + (tb_ - ta_)[owner] * (kk / n[owner])
         tu, inv = np.unique(times, return_inverse=True)
         f = front(formation, int(pj_.max()) + 1)
-        st = place_chain(path, f, v * tu, lead_speed=v, t=tu)
+        st = place_chain(path, f, v * tu, lead_speed=v, t=tu, vectorised=vec)
         sep = pair_separation(st, f, pi_[owner], pj_[owner], inv)
         big = owner.size
         first_neg = np.minimum.reduceat(np.where(sep <= 0.0, np.arange(big), big), starts)
@@ -456,12 +465,10 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels):
         ii, jj = np.array([i]), np.array([j])
 
         def g_(t, f=f, ii=ii, jj=jj):
-            s = place_chain(path, f, np.array([v * t]), lead_speed=v)
+            s = place_chain(path, f, np.array([v * t]), lead_speed=v, vectorised=vec)
             return float(pair_separation(s, f, ii, jj)[0, 0])
 
-        from scipy.optimize import brentq  # here: scipy.optimize is ~0.2 s of start-up
-
-        root = brentq(g_, ta, tb, xtol=1e-10, rtol=4 * np.finfo(float).eps, maxiter=200)
+        root = brentq(g_, ta, tb, xtol=1e-10, rtol=RTOL_MIN, maxiter=200)
         if best is None or root < best[0]:
             best = (root, (i, j))
     return best

@@ -16,7 +16,7 @@ from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_bool, check_positive
 from ..collision import body_corners, body_frames, body_points, pointset_grid
 from ..formation import Formation
-from ..kinematics import ChainState
+from ..kinematics import ChainState, vectorised_formation
 from ..paths import CompositePath, check_length
 from .contact_scan import DS_SCAN, MapFn, check_scan, contact_scan, scan_cost
 from .probability import safety_envelope
@@ -192,7 +192,9 @@ def first_contact(
     plan = _first_contact_plan(formation, pitch, lead_speed, theta_lead, t_max, dt_scan, rate, clockwise, margin)
     require(plan.cost)
     path, v, t_end = plan.path, plan.v, plan.t_end
-    out = contact_scan(path, plan.formation, v, 0.0, t_end, dt_scan=plan.dt, rate=plan.rate, map_fn=map_fn)
+    vec = vectorised_formation(plan.formation.n_handles, plan.cost.seconds)  # a small scan: numpy, no numba
+    opts = {"dt_scan": plan.dt, "rate": plan.rate, "map_fn": map_fn, "vectorised": vec}
+    out = contact_scan(path, plan.formation, v, 0.0, t_end, **opts)
     run = {"t_window_s": (0.0, t_end), "pitch": plan.pitch, "lead_speed": v, "theta_lead": plan.theta_lead}
     scan = {"scan_t": out.t_grid, "scan_clearance": out.clearance.value, "scan_horizon_m": out.clearance.horizon}
     if out.time_s is None:

@@ -1,0 +1,111 @@
+"""The numpy broad phase: the compiled grid's candidate pairs by sort and sweep, for small formations.
+
+:mod:`coilpath.collision._grid` finds, per time, the body pairs ``j − i >= 2`` whose centres
+lie within ``cell = 2·r_small + reach`` (within ``q_big = 2·r_max + reach`` when a *big*
+body, much longer than the rest, is one of them) on a uniform grid, in compiled code.
+:func:`sweep_candidates` finds the same pairs with whole-array numpy: the centres of every
+time sorted by ``x``, then each body against the ``d``-th next one, ``d = 1, 2, …``, for
+all times at once, until no pair of neighbours ``d`` apart is within ``q_big`` in ``x``.
+The test is the grid's, written the same way (``dx·dx + dy·dy`` against the squared radius
+times the same relative slack), so the two give the same pairs; numba is never imported.
+Its work grows with the bodies within ``q_big`` of each other in ``x``, so it is the
+solver of small formations (:func:`coilpath.kinematics.vectorised_formation`).
+
+Examples
+--------
+>>> from coilpath.formation import Formation
+>>> from coilpath.geometry import body_frames
+>>> f = Formation.uniform(4, 2.0, 0.3, 0.2)
+>>> xy = np.array([[[0.0, 0.0], [1.6, 0.0], [1.6, 0.6], [0.0, 0.6], [0.0, -1.0]]])
+>>> c, u, a, h = body_frames(xy, f)
+>>> t, i, j = sweep_candidates(c, a, h, 0.7)
+>>> t.tolist(), sorted(zip(i.tolist(), j.tolist()))
+([0, 0, 0], [(0, 2), (0, 3), (1, 3)])
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["SLACK", "search_radii", "sweep_candidates"]
+
+#: Relative slack of the candidate test: a pair a rounding error beyond its radius stays in (the grid's).
+SLACK = 1.0 + 1e-9
+
+
+def search_radii(a: NDArray[np.float64], h: NDArray[np.float64], reach: float):
+    """Half-diagonals ``r (N,)``, the big bodies ``(N,)``, the cell ``2·r_small + reach`` and ``2·r_max + reach``.
+
+    A body is big when its half-diagonal (its largest over the times) exceeds 1.25 times the
+    median one; ``r_small`` is the largest of the others.
+
+    Examples
+    --------
+    >>> r, big, cell, q_big = search_radii(np.array([[3.0, 1.0, 1.0]]), np.zeros(3), 0.5)
+    >>> r.tolist(), big.tolist(), cell, q_big
+    ([3.0, 1.0, 1.0], [True, False, False], 2.5, 6.5)
+    """
+    r = np.sqrt(a * a + h * h).max(axis=0)
+    big = r > 1.25 * float(np.median(r))
+    return r, big, 2.0 * float(r[~big].max()) + reach, 2.0 * float(r.max()) + reach
+
+
+def sweep_candidates(c: NDArray[np.float64], a: NDArray[np.float64], h: NDArray[np.float64], reach: float):
+    """The grid's candidate pairs of every time, by sort and sweep (numpy).
+
+    Parameters
+    ----------
+    c : ndarray, shape (T, N, 2)
+        Body centres (m).
+    a : ndarray, shape (T, N)
+        Half-lengths (m).
+    h : ndarray, shape (N,)
+        Half-widths (m).
+    reach : float
+        Extra centre distance (m), >= 0.
+
+    Returns
+    -------
+    t_index, i, j : ndarray of int, shape (M,)
+        ``i < j``, ``j − i >= 2``, centres within ``cell`` (``q_big`` with a big body), in time order
+        (within a time in no particular order).
+    """
+    T, N = a.shape
+    empty = np.empty(0, dtype=np.intp)
+    if T == 0 or N < 3:
+        return empty, empty.copy(), empty.copy()
+    _, big, cell, q_big = search_radii(a, np.broadcast_to(h, (N,)), float(reach))
+    found = [_sweep(c[:, ~big], np.flatnonzero(~big), cell * cell * SLACK, cell * SLACK)]
+    big2 = q_big * q_big * SLACK
+    for b in np.flatnonzero(big):  # a big body against every other within q_big (each big pair once)
+        dx, dy = c[:, :, 0] - c[:, b : b + 1, 0], c[:, :, 1] - c[:, b : b + 1, 1]
+        ok = (dx * dx + dy * dy <= big2) & (np.abs(np.arange(N) - b) >= 2) & (~big | (np.arange(N) > b))[None, :]
+        t, j = np.nonzero(ok)
+        found.append((t, np.minimum(j, b), np.maximum(j, b)))
+    t, i, j = (np.concatenate(v).astype(np.intp, copy=False) for v in zip(*found, strict=True))
+    by_time = np.argsort(t, kind="stable")
+    return t[by_time], i[by_time], j[by_time]
+
+
+def _sweep(c, index, reach2, x_reach):
+    """Pairs of the bodies ``index`` (centres ``c (T, n, 2)``) within ``reach2`` (squared): ``(t, i, j)``, ``i < j``."""
+    order = np.argsort(c[..., 0], axis=1, kind="stable")
+    xs = np.take_along_axis(c[..., 0], order, axis=1)
+    ys = np.take_along_axis(c[..., 1], order, axis=1)
+    ids = index[order]
+    found_t, found_a, found_b = [], [], []
+    # Sorted in x: once no pair d apart is within x_reach in x, no pair further apart is.
+    for d in range(1, c.shape[1]):
+        dx = xs[:, d:] - xs[:, :-d]
+        dy = ys[:, d:] - ys[:, :-d]
+        i, j = ids[:, :-d], ids[:, d:]
+        hit = (dx * dx + dy * dy <= reach2) & (np.abs(j - i) >= 2)
+        if not (dx <= x_reach).any():
+            break
+        t, p = np.nonzero(hit)
+        found_t.append(t)
+        found_a.append(np.minimum(i[t, p], j[t, p]))
+        found_b.append(np.maximum(i[t, p], j[t, p]))
+    cat = (np.concatenate(v) if v else np.empty(0, dtype=np.intp) for v in (found_t, found_a, found_b))
+    return tuple(cat)
