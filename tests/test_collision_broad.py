@@ -74,8 +74,8 @@ def test_the_default_spiral_run_bit_for_bit():
 
 def test_too_few_bodies_or_times_give_no_pairs():
     f, xy = _chain(0, 2, 2, 2.0)
-    c, u, a, h = body_frames(xy, f)
+    c, _, a, h = body_frames(xy, f)
     assert all(v.size == 0 for v in sweep_candidates(c, a, h, 0.5))
     f, xy = _chain(0, 5, 1, 2.0)
-    c, u, a, h = body_frames(xy[:0], f)
+    c, _, a, h = body_frames(xy[:0], f)
     assert all(v.size == 0 for v in sweep_candidates(c, a, h, 0.5))
