@@ -42,6 +42,31 @@ def test_the_trajectory_command_loads_no_compiled_kernel_scipy_or_collision(tmp_
     assert {m for m in mods if m.startswith("coilpath.studies.")} == {"coilpath.studies.trajectory"}
 
 
+#: What a study command on the default scenario must not load: the compiled kernels and numba (~0.8 s with its
+#: CPU target), scipy.optimize and scipy.spatial (the numpy broad phase and coilpath.roots stand in), the figures.
+_HEAVY = {"numba", "scipy.optimize", "scipy.spatial", "coilpath._chain_kernel", "coilpath.collision._grid"}
+_HEAVY |= {"matplotlib", "dask", "distributed", "pymoo"}
+
+
+@pytest.mark.parametrize(
+    ("command", "written"),
+    [("trajectory", "result1.xlsx"), ("contact", "result2.xlsx"), ("turnaround", "result4.xlsx"), ("max-speed", None)],
+)
+def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, written, tmp_path):
+    mods = _modules_after(f"from coilpath.cli import main\nmain([{command!r}, '-q', '-o', 'out'])", tmp_path)
+    assert (tmp_path / "out" / (written or "summary.json")).is_file()
+    heavy = mods & _HEAVY
+    if command == "contact" and heavy == {"numba"} and _geometry_compiles_on_import():
+        pytest.xfail("coilpath.geometry compiles its scalar SAT with numba when imported (not yet lazy)")
+    assert heavy == set()
+
+
+def _geometry_compiles_on_import() -> bool:
+    import coilpath.geometry as g
+
+    return "njit" in vars(g)
+
+
 def test_help_loads_no_numpy(tmp_path):
     mods = _modules_after(
         "from coilpath.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass", tmp_path

@@ -79,3 +79,11 @@ def test_too_few_bodies_or_times_give_no_pairs():
     f, xy = _chain(0, 5, 1, 2.0)
     c, _, a, h = body_frames(xy[:0], f)
     assert all(v.size == 0 for v in sweep_candidates(c, a, h, 0.5))
+
+
+@settings(max_examples=200, deadline=None)
+@given(r=st.lists(st.floats(0.0, 1e6), min_size=1, max_size=40))
+def test_the_median_is_numpys(r):
+    from coilpath.collision.broad import _median
+
+    assert _median(np.array(r)) == float(np.median(np.array(r)))

@@ -47,8 +47,15 @@ def search_radii(a: NDArray[np.float64], h: NDArray[np.float64], reach: float):
     ([3.0, 1.0, 1.0], [True, False, False], 2.5, 6.5)
     """
     r = np.sqrt(a * a + h * h).max(axis=0)
-    big = r > 1.25 * float(np.median(r))
+    big = r > 1.25 * _median(r)
     return r, big, 2.0 * float(r[~big].max()) + reach, 2.0 * float(r.max()) + reach
+
+
+def _median(r: NDArray[np.float64]) -> float:
+    """``np.median(r)`` of a 1-D array, the same float (np.median imports numpy.ma, ~10 ms of start-up)."""
+    s = np.sort(r)
+    m = s.size // 2
+    return float(s[m]) if s.size % 2 else float((s[m - 1] + s[m]) / 2.0)
 
 
 def sweep_candidates(c: NDArray[np.float64], a: NDArray[np.float64], h: NDArray[np.float64], reach: float):
