@@ -13,14 +13,15 @@ solver of small formations (:func:`coilpath.kinematics.vectorised_formation`).
 
 Examples
 --------
+A chain folded into a U, 1.6 m across: each body faces the one across the U.
+
 >>> from coilpath.formation import Formation
 >>> from coilpath.geometry import body_frames
->>> f = Formation.uniform(4, 2.0, 0.3, 0.2)
->>> xy = np.array([[[0.0, 0.0], [1.6, 0.0], [1.6, 0.6], [0.0, 0.6], [0.0, -1.0]]])
->>> c, u, a, h = body_frames(xy, f)
->>> t, i, j = sweep_candidates(c, a, h, 0.7)
+>>> u_turn = np.array([[[0.0, 0.0], [1.6, 0.0], [3.2, 0.0], [3.2, 1.6], [1.6, 1.6], [0.0, 1.6]]])
+>>> c, _, a, h = body_frames(u_turn, Formation.uniform(5, 2.0, 0.3, 0.2))
+>>> t, i, j = sweep_candidates(c, a, h, 0.1)
 >>> t.tolist(), sorted(zip(i.tolist(), j.tolist()))
-([0, 0, 0], [(0, 2), (0, 3), (1, 3)])
+([0, 0], [(0, 4), (1, 3)])
 """
 
 from __future__ import annotations
