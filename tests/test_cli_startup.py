@@ -175,3 +175,30 @@ def test_a_figure_laid_out_once_is_savefigs_picture_pixel_for_pixel(tmp_path):
     a, b = imread(written), imread(tmp_path / "savefig.png")
     assert a.shape == b.shape and a.shape[0] == round(3.5 * FIGURE_DPI)
     assert (a == b).all()
+
+
+def test_the_small_studies_choose_numpy_by_their_size():
+    from coilpath.studies import first_contact_cost, max_lead_speed_cost, turn_motion_cost
+
+    H = 224
+    for cost in (first_contact_cost(), turn_motion_cost(), max_lead_speed_cost(n_profile=0)):
+        assert cost.seconds <= kinematics.NUMPY_STUDY_SECONDS and kinematics.vectorised_formation(H, cost.seconds)
+    # With the figures' speed-ratio profile the maximum-speed study is over the threshold: compiled, as in a run.
+    assert kinematics.vectorised_formation(H, max_lead_speed_cost().seconds) is None
+    assert kinematics.vectorised_formation(kinematics.NUMPY_FORMATION_HANDLES + 1, 0.0) is None
+
+
+def test_numpy_and_compiled_studies_agree_to_rounding_and_with_the_references(monkeypatch):
+    from coilpath.studies import first_contact, max_lead_speed
+
+    fc, ms = first_contact(), max_lead_speed(n_profile=0)  # the numpy solver (small studies)
+    monkeypatch.setattr(kinematics, "NUMPY_FORMATION_HANDLES", 0)  # now compiled
+    fc_c, ms_c = first_contact(), max_lead_speed(n_profile=0)
+    assert (round(fc.time_s, 6), fc.bodies) == (412.473838, (0, 8)) and fc.verified  # docs/validation.md
+    assert fc.bodies == fc_c.bodies and abs(fc.time_s - fc_c.time_s) <= 1e-9
+    np.testing.assert_allclose(fc.state.xy, fc_c.state.xy, rtol=0, atol=1e-9)
+    assert (round(ms.speed_mps, 6), round(ms.peak_ratio, 6), ms.handle) == (1.246266, 1.604793, 3)
+    assert abs(ms.speed_mps - ms_c.speed_mps) <= 1e-13 and abs(ms.peak_ratio - ms_c.peak_ratio) <= 1e-13
+    # The peak is flat in the lead's position: found to the search's 1e-9 m, either solver's rounding within a few.
+    assert ms.handle == ms_c.handle and abs(ms.at_lead_s_m - ms_c.at_lead_s_m) <= 1e-7
+    assert ms.window_m == pytest.approx(ms_c.window_m, rel=0, abs=1e-9)

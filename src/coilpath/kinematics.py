@@ -89,9 +89,12 @@ NUMPY_MIN = 128
 
 #: A study of a formation of up to NUMPY_FORMATION_HANDLES handles whose estimated (compiled) time is at most
 #: NUMPY_STUDY_SECONDS places it with the numpy solver throughout (:func:`vectorised_formation`): numba's import and
-#: its CPU target's start cost a command ~0.8 s, more than the numpy study (docs/performance.md, "Start-up").
+#: its CPU target's start cost a command ~0.8 s; the numpy first contact (estimated 0.15 s), turn table (0.03 s)
+#: and maximum speed without its profile (0.36 s) take 0.06, 0.04 and 0.15 s more CPU than compiled, the maximum
+#: speed with the figures' profile (0.56 s) 0.4 s more: in `coilpath run`, where other studies start numba anyway,
+#: that one stays compiled (docs/performance.md, "Start-up").
 NUMPY_FORMATION_HANDLES = 512
-NUMPY_STUDY_SECONDS = 1.0
+NUMPY_STUDY_SECONDS = 0.5
 
 
 def vectorised_placement(n_times: int, n_handles: int) -> bool:
