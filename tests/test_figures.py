@@ -176,7 +176,7 @@ def test_the_formation_views_are_handed_out_first(tmp_path, monkeypatch):
 
     seen = []
     monkeypatch.setattr(figures, "_draw_forked", lambda draw, order, n: seen.append(order))
-    monkeypatch.setattr(figures, "_may_fork", lambda: True)
+    monkeypatch.setattr(figures, "may_fork", lambda: True)
     jobs = [
         ("a", _tiny("a")),
         ("f", partial(plot.formation_figure)),
@@ -218,7 +218,7 @@ def test_the_drawer_writes_what_draw_figures_writes_whenever_jobs_come(tmp_path)
     jobs = [(f"f{k}", _heatmap(k)) for k in range(5)]
     figures.draw_figures(tmp_path / "all", jobs, ("png",), workers=1)
     with figures.FigureDrawer(tmp_path / "drawn", ("png",)) as drawer:
-        assert drawer._child is not None  # this test forks: no other thread runs here
+        assert drawer.pid is not None  # this test forks: no other thread runs here
         drawer.submit(jobs[:2])
         drawer.submit(jobs[:4])  # f0 and f1 again: drawn once
         drawer.submit([("f4", _heatmap(99)), jobs[4]])  # the first job of a name is the one drawn ...
@@ -228,7 +228,7 @@ def test_the_drawer_writes_what_draw_figures_writes_whenever_jobs_come(tmp_path)
     for n in names:
         same = (tmp_path / "drawn" / n).read_bytes() == (tmp_path / "all" / n).read_bytes()
         assert same == (not n.startswith("f4")), n  # ... so f4 is job 99's picture
-    assert _drawer_leftovers() == [] and drawer._child is None
+    assert _drawer_leftovers() == [] and drawer.pid is None
 
 
 def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_path, monkeypatch):
@@ -241,7 +241,7 @@ def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_pat
     with figures.FigureDrawer(tmp_path, ("png",), fork=False) as drawer:
         drawer.submit(jobs)
         assert list(tmp_path.iterdir()) == []  # nothing yet: drawn by finish, here
-        monkeypatch.setattr(figures, "_may_fork", lambda: False)  # draw_figures: one after another, here
+        monkeypatch.setattr(figures, "may_fork", lambda: False)  # draw_figures: one after another, here
         drawer.finish()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f0.png", "f1.png", "f2.png"]
 
@@ -265,12 +265,13 @@ def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tm
     from coilpath.errors import CoilpathError
 
     with pytest.raises(CoilpathError, match="ended with status -9"), figures.FigureDrawer(tmp_path, ("png",)) as d:
-        os.kill(d._child.pid, signal.SIGKILL)
-        d._child.join(5.0)
-        d.submit([("late", _heatmap(0))])  # the death is seen here, before the figures are waited for
+        os.kill(d.pid, signal.SIGKILL)
+        time.sleep(0.5)
+        d.submit([("late", _heatmap(0))])  # the death is seen here (or, at the latest, by finish)
+        d.finish()
     assert _drawer_leftovers() == []
     t0 = time.monotonic()
-    with pytest.raises(CoilpathError, match=r"drew nothing for 0\.5 s"):
+    with pytest.raises(CoilpathError, match=r"sent nothing for 0\.5 s"):
         with figures.FigureDrawer(tmp_path, ("png",), stall_s=0.5) as d:
             d.submit([("slow", _sleeps)])
             time.sleep(0.2)  # taken by the figure process before finish looks

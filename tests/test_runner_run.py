@@ -88,3 +88,84 @@ def test_a_figure_that_fails_in_the_figure_process_fails_the_run_and_publishes_n
         run_scenario(parse_scenario(TINY_RUN), tmp_path / "out")
     assert err.value.field == "speed"
     assert list(tmp_path.iterdir()) == [] and multiprocessing.active_children() == []
+
+
+# The minimum pitch computed in a forked copy of the run while the turn studies go on (FORKED_STUDIES).
+
+MIN_PITCH_RUN = """
+name = "forked-min-pitch"
+[formation]
+bodies = [
+    { count = 1, length = 3.41, width = 0.30, hole = 0.275 },
+    { count = 20, length = 2.20, width = 0.30, hole = 0.275 },
+]
+[studies.trajectory]
+t_end = 20.0
+[studies.min_pitch]
+pitch_lo = 0.44
+pitch_hi = 0.46
+[outputs]
+workbooks = "never"
+csv = false
+figures = false
+"""
+
+# In a fresh interpreter (numba's threads not started, so the run forks): the run's minimum pitch against the
+# study computed here afterwards, the report's order and whether it forked.
+_FORKED = """
+import json, sys
+import numpy as np
+from coilpath.runner import run_scenario, stages
+from coilpath.runner.plan import run_study
+from coilpath.scenario import parse_scenario
+
+forked = []
+real = stages.Run.fork
+stages.Run.fork = lambda self, name, cost: forked.append((name, real(self, name, cost))) or forked[-1][1]
+sc = parse_scenario(sys.argv[1])
+got = {}
+real_study = stages.Run.study
+stages.Run.study = lambda self, name: got.setdefault(name, real_study(self, name))
+report = run_scenario(sc, sys.argv[2])
+mp, here = got["min_pitch"], run_study(sc, sc.build_formation(), "min_pitch", None, None)
+same = all(np.array_equal(getattr(mp, k), getattr(here, k)) for k in vars(here))
+print(json.dumps({"forked": forked, "same": same, "pitch": mp.pitch_m, "summary": list(report.summary),
+                  "headlines": [h[0] for h in report.headlines]}))
+"""
+
+
+def _report_order(report) -> tuple[list[str], list[str]]:
+    return list(report.summary), [h[0] for h in report.headlines]
+
+
+def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reported_in_its_place(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _FORKED, MIN_PITCH_RUN, str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=300, check=True,
+    )  # fmt: skip
+    got = json.loads(done.stdout.splitlines()[-1])
+    assert got["forked"] == [["min_pitch", True]] and got["same"]
+    assert round(got["pitch"], 6) == 0.450337  # the front's minimum pitch is the echelon's (docs/validation.md)
+    # The stages' order, not the order they ran in: the minimum pitch's rows between first contact's and the turn's.
+    assert got["summary"][:4] == ["trajectory", "first_contact", "min_pitch", "turnaround"]
+    assert got["headlines"][3:5] == ["lead (x, y) at first contact", "minimum pitch to reach R = 4.5 m"]
+
+
+def test_where_forking_is_unsafe_the_deferred_stage_runs_here_with_the_same_report(tmp_path, monkeypatch):
+    import json
+
+    from coilpath import forked
+
+    monkeypatch.setattr(forked, "may_fork_compiled", lambda: False)
+    steps = []
+    report = run_scenario(parse_scenario(MIN_PITCH_RUN), tmp_path / "out", step=steps.append)
+    assert steps.index("minimum pitch") > steps.index("maximum lead speed")  # run after the turn studies ...
+    summary, headlines = _report_order(report)
+    assert summary[:4] == ["trajectory", "first_contact", "min_pitch", "turnaround"]  # ... reported in its place
+    assert headlines[3:5] == ["lead (x, y) at first contact", "minimum pitch to reach R = 4.5 m"]
+    saved = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert list(saved) == summary and round(saved["min_pitch"]["pitch_m"], 6) == 0.450337

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import sys
-import threading
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -18,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .budget import Cost, machine_cores
-from .errors import CoilpathError
+from .forked import child_main, may_fork, read_pipes, sent_error
 
 if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), the planner that imports this does not
     from .scenario import Scenario
@@ -292,7 +291,7 @@ def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str
         plot.save_figure(make(), out / name, formats)
 
     n = min(len(jobs), workers or machine_cores())
-    if n <= 1 or not _may_fork():
+    if n <= 1 or not may_fork():
         for k in range(len(jobs)):
             draw(k)
         return
@@ -304,14 +303,6 @@ def draw_figures(out: Path, jobs: list[tuple[str, Callable]], formats: tuple[str
 
 #: The figure functions handed out first by :func:`draw_figures` (the slowest to draw).
 _HEAVY = frozenset({"formation_figure"})
-
-
-def _may_fork() -> bool:
-    """Whether to fork: on Linux, with no other thread (a fork copies only the calling one), not from a daemon."""
-    import multiprocessing
-
-    alone = threading.active_count() == 1
-    return sys.platform.startswith("linux") and alone and not multiprocessing.current_process().daemon
 
 
 def _draw_forked(draw: Callable[[int], None], order: list[int], n_procs: int) -> None:
@@ -337,7 +328,7 @@ def _draw_forked(draw: Callable[[int], None], order: list[int], n_procs: int) ->
         ctx = multiprocessing.get_context("fork")
         for _ in range(n_procs - 1):
             err_r, err_w = os.pipe()
-            child = ctx.Process(target=_child, args=(take_all, err_r, err_w), daemon=True)
+            child = ctx.Process(target=child_main, args=(take_all, err_r, err_w), daemon=True)
             child.start()
             os.close(err_w)
             children.append((child, err_r))
@@ -354,50 +345,9 @@ def _draw_forked(draw: Callable[[int], None], order: list[int], n_procs: int) ->
                 sent = fh.read()
             child.join()
             if failure is None and (sent or child.exitcode != 0):
-                failure = _sent_error(sent, child.exitcode)
+                failure = sent_error(sent, child.exitcode)
     if failure is not None:
         raise failure
-
-
-def _child(take_all: Callable[[], None], err_r: int, err_w: int) -> None:
-    """A figure process: draw until no job is left; on an error, send it (:func:`_sent_error`) and exit 1."""
-    import pickle
-    import signal
-
-    os.close(err_r)
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the parent's handlers are not this process's
-        signal.signal(sig, signal.SIG_DFL)
-    try:
-        take_all()
-    except BaseException as e:  # everything goes back to the parent
-        try:  # its class, arguments and attributes: rebuilt there without calling its __init__
-            sent = pickle.dumps((f"{type(e).__name__}: {e}", type(e), e.args, vars(e)))
-        except Exception:
-            sent = pickle.dumps((f"{type(e).__name__}: {e}", RuntimeError, (), {}))
-        os.write(err_w, sent)
-        sys.exit(1)  # quietly: the parent raises it
-    finally:
-        os.close(err_w)
-
-
-def _sent_error(sent: bytes, status: int) -> BaseException:
-    """The exception a figure process sent (:func:`_draw_forked`), or one telling how it ended.
-
-    It is rebuilt from its class, ``args`` and attributes, as it was raised there: an InputError
-    keeps its field (the CLI's one line), whatever its ``__init__`` takes.
-    """
-    import pickle
-
-    if not sent:
-        return CoilpathError(f"a figure process ended with status {status} before its figures were drawn")
-    text, cls, args, attributes = pickle.loads(sent)  # written by this module's own child
-    try:
-        e = cls.__new__(cls)
-        e.args = args
-        e.__dict__.update(attributes)
-    except Exception:  # an exception type that cannot be rebuilt so: its text
-        return RuntimeError(text)
-    return e
 
 
 class FigureDrawer:
@@ -447,8 +397,13 @@ class FigureDrawer:
         self._here: list[tuple[str, Callable]] = []  # drawn by finish(), in this process
         self._jobs = 0  # jobs handed to the figure process
         self._child = None
-        if _may_fork() if fork is None else fork:
+        if may_fork() if fork is None else fork:
             self._start()
+
+    @property
+    def pid(self) -> int | None:
+        """The figure process's id, None without one (or once it has ended here)."""
+        return None if self._child is None else self._child.pid
 
     def __enter__(self) -> FigureDrawer:
         return self
@@ -464,7 +419,7 @@ class FigureDrawer:
         self._tokens_r, self._tokens_w = os.pipe()
         self._done_r, done_w = os.pipe()
         self._err_r, err_w = os.pipe()
-        ours = (self._tokens_w, self._done_r)  # the child closes this process's ends (and _child the error's)
+        ours = (self._tokens_w, self._done_r)  # the child closes this process's ends (and child_main the error's)
 
         def take_all() -> None:
             for fd in ours:
@@ -472,7 +427,7 @@ class FigureDrawer:
             self._draw_each(lambda: os.write(done_w, b"."))
 
         ctx = multiprocessing.get_context("fork")
-        self._child = ctx.Process(target=_child, args=(take_all, self._err_r, err_w), daemon=True)
+        self._child = ctx.Process(target=child_main, args=(take_all, self._err_r, err_w), daemon=True)
         try:
             self._child.start()
         finally:
@@ -496,8 +451,11 @@ class FigureDrawer:
         import pickle
 
         self._check()
-        new = [(n, m) for n, m in jobs if n not in self._names]
-        self._names.update(n for n, _ in new)
+        new = []
+        for name, make in jobs:  # the first job of a name is drawn, once
+            if name not in self._names:
+                self._names.add(name)
+                new.append((name, make))
         new.sort(key=lambda job: getattr(job[1], "func", job[1]).__name__ not in _HEAVY)
         for job in new:
             if self._child is None:
@@ -541,28 +499,20 @@ class FigureDrawer:
     def _collect(self) -> None:
         """Wait (bounded) for the figure process to end; raise its error, or how it ended if not 0.
 
-        Its pipes are read as it writes (an error larger than a pipe would otherwise block it):
-        both closed, it is ending.
+        Its pipes are read as it writes (a figure drawn: a byte; an error larger than a pipe would
+        otherwise block it); both closed, it is ending.
         """
-        import select
-
-        child, sent, fds = self._child, b"", [self._done_r, self._err_r]
-        while fds:
-            ready, _, _ = select.select(fds, [], [], self.stall_s)
-            if not ready:
-                self.close()
-                raise CoilpathError(f"a figure process drew nothing for {self.stall_s:g} s; its figures are missing")
-            for fd in ready:
-                data = os.read(fd, 1 << 16)
-                if not data:
-                    fds.remove(fd)
-                elif fd == self._err_r:
-                    sent += data
+        child, err_r = self._child, self._err_r
+        try:
+            sent = read_pipes([self._done_r, err_r], self.stall_s, "a figure process")[err_r]
+        except BaseException:
+            self.close()
+            raise
         child.join(self.stall_s)
         status = child.exitcode
         self.close()
         if sent or status != 0:
-            raise _sent_error(sent, -1 if status is None else status)
+            raise sent_error(sent, -1 if status is None else status)
 
     def close(self) -> None:
         """End the figure process (if still running) and remove its folder; nothing is drawn after this."""

@@ -11,7 +11,7 @@ from ..scenario import Scenario
 from .plan import preflight
 from .stages import STUDY_STAGES, Run, RunReport
 
-__all__ = ["STAGES", "run_default", "run_scenario", "write_design", "write_sweep"]
+__all__ = ["FORKED_STUDIES", "STAGES", "run_default", "run_scenario", "write_design", "write_sweep"]
 
 #: Stages of a run, for progress displays.
 STAGES = (
@@ -73,16 +73,14 @@ def run_scenario(
     animate = sc.outputs.animation if animate is None else animate
     with limit(**sc.budget_limits()):
         formation = sc.build_formation()
-        planned = {name for name, _ in preflight(sc, formation, animate=animate)}
+        planned = {name: cost.seconds for name, cost in preflight(sc, formation, animate=animate)}
         report = RunReport()
         with output.staged_output(out_dir, command=command) as stage, _drawer(sc, stage) as drawer:
             r = Run(sc, formation, stage, report, map_fn=map_fn)
-            for name, label, stage_fn in STUDY_STAGES:
-                if name in planned:
-                    step(label)
-                    stage_fn(r)
-                    if drawer is not None:  # this stage's figures, drawn while the next stages run
-                        drawer.submit(figures.figure_jobs(sc, formation, r.results))
+            try:
+                _run_stages(r, planned, step, drawer)
+            finally:
+                r.cancel()
             if drawer is not None:
                 step("figures")
                 drawer.finish()
@@ -92,6 +90,44 @@ def run_scenario(
             io.write_summary(stage / "summary.json", report.summary)
             report.files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     return report
+
+
+#: Studies computed in a forked copy of the run from the end of the stage named (when forking is safe:
+#: :meth:`Run.fork`) while the later stages go on here; their own stage runs after the other studies,
+#: before the videos' motions (which start from them), and its rows of the report stay in their place.
+FORKED_STUDIES = {"min_pitch": "first_contact"}
+
+
+def _run_stages(r: Run, planned: dict[str, float], step: Callable[[str], None], drawer) -> None:
+    """The planned study stages of ``r``, each stage's figures handed to ``drawer`` as soon as it has run.
+
+    Report order: the headlines and summary entries of every stage in :data:`STUDY_STAGES` order,
+    whichever order the stages ran in.
+    """
+    stages = list(enumerate(STUDY_STAGES))
+    late = [s for s in stages if s[1][0] in FORKED_STUDIES]
+    stages = [s for s in stages if s not in late]
+    at = next((k for k, (_, (name, _, _)) in enumerate(stages) if name == "animation" and name in planned), len(stages))
+    stages[at:at] = late
+    summary_rank: dict[str, int] = {}
+    for rank, (name, label, stage_fn) in stages:
+        if name not in planned:
+            continue
+        r.rank = rank
+        step(label)
+        before = set(r.report.summary)
+        stage_fn(r)
+        summary_rank |= {key: rank for key in r.report.summary if key not in before}
+        for study, after in FORKED_STUDIES.items():
+            if after == name and study in planned:
+                r.fork(study, planned[study])
+        if drawer is not None:  # this stage's figures, drawn while the next stages run
+            drawer.submit(figures.figure_jobs(r.sc, r.formation, r.results))
+    order = sorted(range(len(r.ranks)), key=r.ranks.__getitem__)  # stable: a stage's rows keep their order
+    r.report.headlines[:] = [r.report.headlines[k] for k in order]
+    summary = sorted(r.report.summary.items(), key=lambda kv: summary_rank.get(kv[0], -1))
+    r.report.summary.clear()
+    r.report.summary.update(summary)
 
 
 def _drawer(sc: Scenario, stage: Path):

@@ -7,7 +7,7 @@ far, the results the figures will draw); :data:`STUDY_STAGES` lists them in run 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +58,9 @@ class Run:
     report: RunReport
     results: dict = field(default_factory=dict)
     map_fn: object = None  # runs the chunked studies' time chunks as tasks (a DaskPool), or None: here
+    rank: int = 0  # the running stage's place in STUDY_STAGES: the report's rows are put in that order
+    forked: dict = field(default_factory=dict)  # study -> (ForkedCall, longest wait in s): computed meanwhile
+    ranks: list[int] = field(default_factory=list)  # the rank of each headline
 
     # Computed once per run: every stage asks, and the labels of a large formation are many.
     @cached_property
@@ -78,12 +81,41 @@ class Run:
         return REFERENCES[key] if self.contest else ""
 
     def study(self, name: str):
-        res = run_study(self.sc, self.formation, name, self.results.get("trajectory_state"), self.map_fn)
+        """Study ``name``'s result (computed here, or by the forked copy :meth:`fork` started), kept in results."""
+        if name in self.forked:
+            call, wait_s = self.forked.pop(name)
+            res = call.result(wait_s)
+        else:
+            res = run_study(self.sc, self.formation, name, self.results.get("trajectory_state"), self.map_fn)
         self.results[name] = res
         return res
 
+    def fork(self, name: str, cost_s: float) -> bool:
+        """Start study ``name`` in a forked copy of this process, to be taken by :meth:`study` later.
+
+        Only where that is safe with numba's parallel kernels (:func:`coilpath.forked.may_fork_compiled`)
+        and the chunks are not a cluster's tasks; the copy computes what this process would (the
+        same code on the same data). ``cost_s``: its estimate (s), which bounds the wait
+        (20 times it, at least 10 minutes). Returns whether it was started.
+        """
+        from ..forked import ForkedCall, may_fork_compiled
+
+        if self.map_fn is not None or not may_fork_compiled():
+            return False
+        state = self.results.get("trajectory_state")
+        call = ForkedCall(partial(run_study, self.sc, self.formation, name, state), what=f"the {name} study's process")
+        self.forked[name] = (call, max(600.0, 20.0 * cost_s))
+        return True
+
+    def cancel(self) -> None:
+        """End the forked studies not taken (a failed run)."""
+        for call, _ in self.forked.values():
+            call.cancel()
+        self.forked.clear()
+
     def headline(self, quantity: str, value: str, reference: str = "") -> None:
         self.report.headlines.append((quantity, value, reference))
+        self.ranks.append(self.rank)
 
 
 def _trajectory(r: Run) -> None:
