@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .budget import Cost, machine_cores
-from .forked import child_main, may_fork, read_pipes, sent_error
+from .forked import child_main, collect, end_process, may_fork, sent_error
 
 if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), the planner that imports this does not
     from .scenario import Scenario
@@ -502,17 +502,10 @@ class FigureDrawer:
         Its pipes are read as it writes (a figure drawn: a byte; an error larger than a pipe would
         otherwise block it); both closed, it is ending.
         """
-        child, err_r = self._child, self._err_r
         try:
-            sent = read_pipes([self._done_r, err_r], self.stall_s, "a figure process")[err_r]
-        except BaseException:
+            collect(self._child, [self._done_r, self._err_r], self._err_r, self.stall_s, "a figure process")
+        finally:
             self.close()
-            raise
-        child.join(self.stall_s)
-        status = child.exitcode
-        self.close()
-        if sent or status != 0:
-            raise sent_error(sent, -1 if status is None else status)
 
     def close(self) -> None:
         """End the figure process (if still running) and remove its folder; nothing is drawn after this."""
@@ -521,12 +514,7 @@ class FigureDrawer:
         child, self._child = self._child, None
         if child is None:
             return
-        if child.exitcode is None:
-            child.terminate()
-            child.join(5.0)
-            if child.exitcode is None:
-                child.kill()
-                child.join(5.0)
+        end_process(child)
         for name in ("_tokens_w", "_tokens_r", "_done_r", "_err_r"):
             fd = getattr(self, name)
             if fd is not None:

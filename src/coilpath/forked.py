@@ -24,7 +24,16 @@ from collections.abc import Callable
 
 from .errors import CoilpathError
 
-__all__ = ["ForkedCall", "child_main", "may_fork", "may_fork_compiled", "read_pipes", "sent_error"]
+__all__ = [
+    "ForkedCall",
+    "child_main",
+    "collect",
+    "end_process",
+    "may_fork",
+    "may_fork_compiled",
+    "read_pipes",
+    "sent_error",
+]
 
 
 def may_fork() -> bool:
@@ -122,6 +131,31 @@ def read_pipes(fds: list[int], timeout_s: float, what: str) -> dict[int, bytes]:
     return {fd: bytes(b) for fd, b in got.items()}
 
 
+def collect(child, fds: list[int], err_fd: int, timeout_s: float, what: str) -> dict[int, bytes]:
+    """What ``child`` (a forked Process running :func:`child_main`) wrote to ``fds``, once it has ended.
+
+    The pipes are read until closed (:func:`read_pipes`, ``timeout_s`` at most without a byte),
+    then the child is waited for (``timeout_s`` at most); its error (``err_fd``, one of ``fds``)
+    is raised here (:func:`sent_error`), as is an exit status other than 0.
+    """
+    got = read_pipes(fds, timeout_s, what)
+    child.join(timeout_s)
+    status = child.exitcode
+    if got[err_fd] or status != 0:
+        raise sent_error(got[err_fd], -1 if status is None else status)
+    return got
+
+
+def end_process(child) -> None:
+    """End a forked Process still running: terminate, then kill if it has not ended within 5 s (bounded waits)."""
+    if child.exitcode is None:
+        child.terminate()
+        child.join(5.0)
+        if child.exitcode is None:
+            child.kill()
+            child.join(5.0)
+
+
 class ForkedCall:
     """``fn()`` computed in a forked copy of this process; :meth:`result` returns it here (pickled back).
 
@@ -181,27 +215,17 @@ class ForkedCall:
         import pickle
 
         try:
-            got = read_pipes([self._out_r, self._err_r], timeout_s, self.what)
-        except BaseException:
+            got = collect(self._child, [self._out_r, self._err_r], self._err_r, timeout_s, self.what)
+        finally:
+            out_r = self._out_r
             self.cancel()
-            raise
-        self._child.join(timeout_s)
-        status = self._child.exitcode
-        self.cancel()
-        if got[self._err_r] or status != 0:
-            raise sent_error(got[self._err_r], -1 if status is None else status)
-        return pickle.loads(got[self._out_r])  # written by this object's child
+        return pickle.loads(got[out_r])  # written by this object's child
 
     def cancel(self) -> None:
         """End the child if it still runs and close the pipes (idempotent)."""
         child, self._child = self._child, None
         if child is None:
             return
-        if child.exitcode is None:
-            child.terminate()
-            child.join(5.0)
-            if child.exitcode is None:
-                child.kill()
-                child.join(5.0)
+        end_process(child)
         os.close(self._out_r)
         os.close(self._err_r)
