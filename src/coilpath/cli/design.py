@@ -71,7 +71,11 @@ def design_cmd(
         str | None, typer.Option(help="Evaluate on the Dask scheduler at this address (e.g. tcp://127.0.0.1:8786).")
     ] = None,
     workers: Annotated[
-        int | None, typer.Option(help="Local Dask workers (default: one per core; 1 = in this process, no Dask).")
+        int | None,
+        typer.Option(
+            help="Local Dask workers, > 1 (default: none: the population on this process's cores, the exact "
+            "verifications in forked copies of it, faster than a LocalCluster on one machine; 1 is the same)."
+        ),
     ] = None,
     out_dir: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("design"),
     max_memory: MaxMemoryOpt = None,
@@ -110,7 +114,10 @@ def design_cmd(
     budget["max_seconds"] = budget["max_seconds"] or LONG_MAX_SECONDS
     import importlib.util
 
-    dask = scheduler is not None or (workers != 1 and importlib.util.find_spec("distributed") is not None)
+    # In process by default: the compiled batch evaluates the population on every core (measured faster
+    # than a 2-worker LocalCluster on a 2-core machine: docs/performance.md, "Genetic designer").
+    local = workers is not None and workers > 1 and importlib.util.find_spec("distributed") is not None
+    dask = scheduler is not None or local
     try:  # the cost before a cluster starts or anything is written
         with limit(**budget):
             n_par = (workers or os.cpu_count() or 1) if dask and scheduler is None else 1

@@ -22,7 +22,16 @@ try:
 except ImportError:  # pragma: no cover - exercised where numba is absent
     njit = None
 
-__all__ = ["AVAILABLE", "MAX_REFINE_STEPS", "OK", "UNFOLLOWABLE", "clearance", "peak_tables"]
+__all__ = [
+    "AVAILABLE",
+    "MAX_REFINE_STEPS",
+    "OK",
+    "UNFOLLOWABLE",
+    "clearance",
+    "clearance_arrays",
+    "peak_arrays",
+    "peak_tables",
+]
 
 AVAILABLE = njit is not None
 #: Status of :func:`peak_tables`: the chain follows the curve / a follower map failed.
@@ -520,6 +529,12 @@ if AVAILABLE:
     _peak_tables = njit(cache=True, error_model="numpy")(_peak_tables)
     _frames = njit(cache=True, inline="always")(_frames)
     _clearance = njit(cache=True, error_model="numpy")(_clearance)
+
+#: The compiled kernels on plain arrays, for the batch evaluation of
+#: :mod:`coilpath.turn.design._batch_kernel` (compiled code calls them directly):
+#: ``peak_arrays`` takes :func:`peak_tables`' arguments unpacked, ``clearance_arrays`` :func:`clearance`'s.
+peak_arrays = _peak_tables
+clearance_arrays = _clearance
 
 
 def peak_tables(ct, lo1, hi1, lo0, hi0, x_ref, E, X0, ctx):

@@ -56,11 +56,12 @@ from ...geometry import rectangle_frames, sat_separation
 from ...kinematics import place_chain
 from ...paths import ArchimedeanSpiral, CompositePath, spiral_arc_length, spiral_arc_length_inverse
 from ..geometry import Turnaround, check_turn
+from ._batch_kernel import evaluate_genes
 from ._fast_kernel import AVAILABLE as KERNEL
 from ._fast_kernel import OK, UNFOLLOWABLE, clearance, peak_tables
 from .constraints import DesignConstraints, check_constraints
 from .envelope import lead_probability, sampled_agility, steady_probability
-from .genes import Design, decode
+from .genes import GENE_LOWER, GENE_UPPER, N_GENES, Design, decode
 from .tables import CurveTable, follower_map
 
 __all__ = [
@@ -693,14 +694,21 @@ def _limit_constraints(ctx: DesignContext, ev: FastEvaluation | None) -> tuple[f
     return g4, g5, g6
 
 
-def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
+def evaluate_chunk(genes: ArrayLike, ctx: DesignContext, *, batch: bool = True) -> ChunkResult:
     """Fast evaluation of a chunk of gene vectors (pure function of its arguments).
+
+    With ``batch`` (and a compiled context without agility or probability constraints) the
+    whole chunk goes through one compiled pipeline, designs in parallel on all cores
+    (:mod:`coilpath.turn.design._batch_kernel`): the same numbers bit for bit as one
+    :func:`decode` and :func:`fast_evaluate` per design, which ``batch=False`` runs.
 
     Parameters
     ----------
     genes : array_like, shape (n, 10)
         Gene vectors within the bounds.
     ctx : DesignContext
+    batch : bool, default True
+        Evaluate the chunk in one compiled batch where it applies.
 
     Returns
     -------
@@ -715,11 +723,20 @@ def evaluate_chunk(genes: ArrayLike, ctx: DesignContext) -> ChunkResult:
     """
     X = np.atleast_2d(np.asarray(genes, dtype=float))
     n = X.shape[0]
-    F = np.empty((n, ctx.n_objectives))
-    G = np.empty((n, N_CONSTRAINTS))
-    info = np.empty((n, 6))
-    R = ctx.turn_radius
-    for i in range(n):
+    R, lim = ctx.turn_radius, ctx.limits
+    # The whole chunk in one compiled batch (the same numbers bit for bit, on all cores), except
+    # what it does not cover: the sampled agility and probability constraints, genes the decoder
+    # refuses (it raises below) and the rare designs it hands back.
+    batch = batch and ctx.compiled and KERNEL and not lim.agile and not lim.probabilistic and X.ndim == 2
+    if batch and X.shape[1] == N_GENES and np.all(np.isfinite(X) & (X >= GENE_LOWER) & (X <= GENE_UPPER)):
+        F, G, info, redo = evaluate_genes(X, ctx, _BROKEN)
+        rows = np.flatnonzero(redo)
+    else:
+        F = np.empty((n, ctx.n_objectives))
+        G = np.empty((n, N_CONSTRAINTS))
+        info = np.empty((n, 6))
+        rows = range(n)
+    for i in rows:
         d = decode(X[i], pitch=ctx.pitch, turn_radius=R)
         ev = fast_evaluate(d, ctx)
         v_adm = ev.admissible_speed(ctx.speed_limit, ctx.limits)

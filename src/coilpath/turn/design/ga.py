@@ -45,6 +45,7 @@ from .constraints import DesignConstraints
 from .fast import DesignContext, FastEvaluation, FastModel, evaluate_chunk, fast_evaluate, make_context
 from .genes import GENE_LOWER, GENE_UPPER, N_GENES, Design, decode, s_curve_design
 from .operators import ElitistReplacement, RouletteWheelSelection, SCurveSampling, feasibility_first_order
+from .verifiers import Verifiers
 from .verify import DesignEvaluation, verify_design
 
 __all__ = [
@@ -97,8 +98,8 @@ class DesignProblem(Problem):
     def _evaluate(self, x, out, *args, **kwargs):
         X = np.clip(np.asarray(x, dtype=float), GENE_LOWER, GENE_UPPER)
         chunks = [X[i : i + self.chunk_size] for i in range(0, X.shape[0], self.chunk_size)]
-        if self.map_fn is None:
-            res = [evaluate_chunk(c, self.ctx) for c in chunks]
+        if self.map_fn is None:  # in process: one compiled batch on all cores (the same numbers as chunks)
+            res = [evaluate_chunk(X, self.ctx)]
         else:
             res = list(self.map_fn(functools.partial(evaluate_chunk, ctx=self.ctx), chunks))
         out["F"] = np.vstack([r.F for r in res])
@@ -202,7 +203,8 @@ class _Recorder(Callback):
 
     def notify(self, algorithm) -> None:
         pop = algorithm.pop
-        F, cv, X = pop.get("F"), pop.get("CV")[:, 0], pop.get("X")
+        F, cv, X = pop.get("F", "CV", "X")  # one pass over the individuals
+        cv = cv[:, 0]
         feas = cv <= 0
         order = feasibility_first_order(F, cv)
         nat = _natural(self.ctx, F)
@@ -372,16 +374,16 @@ def _verify_all(designs, turn, formation, constraints, scan_step, map_fn):
     return out[:-1], _remember(key, out[-1])
 
 
-# Measured on the 2-core machine of docs/performance.md (2026-12-15, the 223-body echelon,
-# `design_turnaround(population=50 | 200, generations=1 | 2 | 5)` in one process, other work
-# running): 0.014–0.023 s per fast evaluation and about 6 s for the tables, the verified
-# baseline and the exact verification of the winners; the docs' 1000 × 50 run on two
-# workers (489 s) gave 0.02 s per evaluation and core with the numpy fitness. Compiled
-# (turn/design/_fast_kernel.py): `coilpath design` 1000 x 50 in one process used 183 s of CPU
-# (556 s wall at load 5), 3.7 ms per evaluation with everything; 6 ms keeps a loaded machine in
-# range. Both grow with the formation.
-_SECONDS_PER_EVALUATION = 0.006
-_SECONDS_FIXED = 6.0
+# Measured on the 2-core machine of docs/performance.md (2026-12-15, the 223-body echelon): the compiled
+# batch (turn/design/_batch_kernel.py) costs ~0.9-1.1 ms of CPU per evolved design, shared by the cores
+# (the GA's own operators ~0.1 ms more); 1.5 ms keeps a loaded machine in range. The fixed part: the
+# context, the exact verification of the baseline and the winners (~3 s each, side by side in forked
+# processes) and the figures. Both grow with the formation.
+_SECONDS_PER_EVALUATION = 0.0015
+# With agility or probability constraints each design is evaluated on its own, on one thread (3.7 ms
+# per evaluation with everything, measured before the batch; 6 ms keeps a loaded machine in range).
+_SECONDS_PER_DESIGN = 0.006
+_SECONDS_FIXED = 12.0
 _REFERENCE_HANDLES = 224
 # With sigma > 0 (measured at load ~5 on the 2 cores, 2026-12-15, rounded): a fast evaluation
 # costs ~0.12 s more (the bound on the sampled chains, numpy: 20x the compiled fitness), and the
@@ -527,7 +529,16 @@ def design_turnaround(
 
         with ProcessPoolExecutor(workers) as pool:
             return run(map_fn=pool.map)
+    if map_fn is None:  # the population on this process's threads, the verifications in forked copies of it
+        with Verifiers(formation, ctx.limits, scan_step, min(_cpu_count(), n_verify + 1)) as verifiers:
+            return run(map_fn=None, verifiers=verifiers)
     return run(map_fn=map_fn)
+
+
+def _cpu_count() -> int:
+    import os
+
+    return os.cpu_count() or 1
 
 
 @same_parameters(design_turnaround)
@@ -537,15 +548,16 @@ def design_cost(*args, **kwargs) -> Cost:
     Returns
     -------
     Cost
-        ``population × generations`` fast evaluations shared by the ``workers``, plus
+        ``population × generations`` fast evaluations shared by the cores (or the ``workers``
+        where there are more of them), plus
         the tables and the exact verification of ``n_verify`` winners; ``field`` is
         whichever of ``population`` and ``generations`` is the larger factor.
 
     Examples
     --------
-    >>> c = design_cost(population=1000, generations=50, workers=2)
+    >>> c = design_cost(population=1000, generations=50, workers=64)  # e.g. 64 Dask workers
     >>> round(c.seconds), c.field
-    (156, 'population')
+    (13, 'population')
     """
     kw = arguments(design_turnaround, args, kwargs)
     pop = _check_int("population", kw["population"], 2)
@@ -558,10 +570,15 @@ def design_cost(*args, **kwargs) -> Cost:
     n_eval = float(pop) * float(gens)
     c = kw["constraints"]
     per_eval, per_verify = _SECONDS_PER_EVALUATION, _SECONDS_FIXED / 4.0
+    # The population is evaluated on every core of this machine (the compiled batch's threads), or by
+    # `workers` processes or Dask workers where there are more of them.
+    parallel = max(workers, _cpu_count())
+    if isinstance(c, DesignConstraints) and (c.agile or c.probabilistic):
+        per_eval, parallel = _SECONDS_PER_DESIGN, workers
     if isinstance(c, DesignConstraints) and c.probabilistic:
         per_eval *= _PROBABILITY_EVALUATION_FACTOR
         per_verify += _PROBABILITY_VERIFY_SECONDS
-    seconds = scale * (per_verify * (1.0 + n_verify) + n_eval * per_eval / workers)
+    seconds = scale * (per_verify * (1.0 + n_verify) + n_eval * per_eval / parallel)
     return Cost(
         bytes=float(pop) * _BYTES_PER_INDIVIDUAL,
         seconds=seconds,
@@ -583,9 +600,15 @@ def _run(
     n_verify: int,
     scan_step: float,
     seeded_fraction: float,
+    verifiers: Verifiers | None = None,
 ) -> DesignResult:
     """The GA on a validated context, then the exact verification (see :func:`design_turnaround`)."""
     pop, gens, objective = population, generations, ctx.objective
+    limits = ctx.limits
+    key = (ctx.turn, formation, limits, scan_step)
+    forked = verifiers is not None and verifiers.forked
+    # The S-curve baseline's verification runs in a forked process beside the GA.
+    base_job = verifiers.submit(_baseline_design(ctx.turn)) if forked and key not in _BASELINES else None
     problem = DesignProblem(ctx, map_fn)
     X0 = SCurveSampling(seed, pitch=ctx.pitch, turn_radius=ctx.turn_radius, seeded_fraction=seeded_fraction)
     if algorithm == "paper" and ctx.n_objectives == 1:
@@ -615,9 +638,13 @@ def _run(
             cands.append(X[i])
         if len(cands) >= n_verify:
             break
-    limits = ctx.limits
     designs = [decode(c, pitch=ctx.pitch, turn_radius=ctx.turn_radius) for c in cands]
-    verified, baseline = _verify_all(designs, ctx.turn, formation, limits, scan_step, map_fn)
+    if forked:  # the winners side by side: the first here, the others in the forked processes
+        jobs = [verifiers.submit(d) for d in designs[1:]]
+        verified = [verifiers.run(designs[0])] + [job() for job in jobs]
+        baseline = _remember(key, base_job()) if base_job is not None else _verified_baseline(*key)
+    else:
+        verified, baseline = _verify_all(designs, ctx.turn, formation, limits, scan_step, map_fn)
     feasible = [v for v in verified if v.feasible]
     if feasible:
         if objective == "speed":

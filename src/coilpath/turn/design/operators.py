@@ -69,8 +69,8 @@ class RouletteWheelSelection(Selection):
     """
 
     def _do(self, problem, pop, n_select, n_parents, *args, random_state=None, **kwargs):
-        F = pop.get("F")[:, 0].astype(float)
-        cv = pop.get("CV")[:, 0].astype(float)
+        F, cv = pop.get("F", "CV")  # one pass over the individuals
+        F, cv = F[:, 0].astype(float), cv[:, 0].astype(float)
         feas = cv <= 0.0
         w = np.zeros(len(pop))
         floor = 1.0
@@ -109,7 +109,8 @@ class ElitistReplacement(Survival):
 
     def _do(self, problem, pop, *args, n_survive=None, algorithm=None, **kwargs):
         n_par = len(algorithm.pop) if algorithm is not None and algorithm.pop is not None else 0
-        F, cv = pop.get("F"), pop.get("CV")[:, 0]
+        F, cv = pop.get("F", "CV")  # one pass over the individuals
+        cv = cv[:, 0]
         if n_par == 0 or n_par >= len(pop):  # initial population
             return pop[feasibility_first_order(F, cv)[:n_survive]]
         par = np.arange(n_par)
