@@ -174,8 +174,11 @@ def test_a_run_draws_its_figures_and_videos_from_the_results_only(tmp_path, monk
         if stage == "figures":  # the stages after it only draw (the videos' motions are a study stage before it)
             armed[0] = True
 
-    report = run_scenario(parse_scenario(SMALL_RUN), tmp_path / "out", step=step)
-    assert armed[0] and calls == []
+    try:
+        report = run_scenario(parse_scenario(SMALL_RUN), tmp_path / "out", step=step)
+        assert armed[0] and calls == []
+    finally:  # a module first imported here keeps the guarded functions: harmless once disarmed
+        armed[0] = False
     assert {f for f in report.files if f.startswith("videos/")} == {f"videos/{v}.mp4" for v in VIDEOS}
     for v in VIDEOS:
         frames = read_mp4(tmp_path / "out" / "videos" / f"{v}.mp4")

@@ -76,14 +76,31 @@ def new_figure(figsize: tuple[float, float], layout: str | None = "constrained")
     return fig
 
 
-def single_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
-    """``(figure, ax)`` of a given axes, or a new figure of ``figsize`` inches with one axes."""
+def single_axes(
+    ax: Axes | None, figsize: tuple[float, float], margins: tuple[float, float, float, float] | None = None
+) -> tuple[Figure, Axes]:
+    """``(figure, ax)`` of a given axes, or a new figure of ``figsize`` inches with one axes.
+
+    ``margins``: ``(left, bottom, right, top)`` inches around the new axes, fixed (no layout
+    engine: its pass costs about as much as drawing the figure); default a constrained layout.
+
+    Examples
+    --------
+    >>> fig, ax = single_axes(None, (5.0, 4.0), margins=(1.0, 0.5, 0.5, 0.4))
+    >>> [round(float(v), 3) for v in ax.get_position().bounds], fig.get_layout_engine()
+    ([0.2, 0.125, 0.7, 0.775], None)
+    """
     if ax is not None:
         try:
             return ax.get_figure(root=True), ax
         except TypeError:  # matplotlib < 3.10: ax.figure is the root figure
             return ax.figure, ax
-    fig = new_figure(figsize)
+    if margins is None:
+        fig = new_figure(figsize)
+        return fig, fig.add_subplot()
+    (w, h), (left, bottom, right, top) = figsize, margins
+    fig = new_figure(figsize, layout=None)
+    fig.subplots_adjust(left=left / w, bottom=bottom / h, right=1.0 - right / w, top=1.0 - top / h)
     return fig, fig.add_subplot()
 
 

@@ -61,12 +61,14 @@ _FRAME_DOC = """ax : Axes, optional
         The title; default the one said above."""
 
 
-def _frame(figsize: tuple[float, float]):
+def _frame(figsize: tuple[float, float], margins: tuple[float, float, float, float] | None = None):
     """Decorator: the frame of a single-panel figure around ``draw(ax, ...) -> default title``.
 
     The figure function takes ``draw``'s arguments after ``ax`` plus the keywords ``ax`` (an
     axes to draw into, else a new figure of ``figsize`` inches) and ``title`` (else the one
-    ``draw`` returns, or ``(title, pad)``), and returns the figure.
+    ``draw`` returns, or ``(title, pad)``), and returns the figure. ``margins``: the new
+    figure's fixed ``(left, bottom, right, top)`` inches around its axes (:func:`single_axes`;
+    default a constrained layout), for the figures of every run.
     """
 
     def decorate(draw: Callable[..., str | tuple[str, float]]) -> Callable[..., Figure]:
@@ -78,7 +80,7 @@ def _frame(figsize: tuple[float, float]):
 
         @functools.wraps(draw)
         def figure(*args: Any, ax: Axes | None = None, title: str | None = None, **kwargs: Any) -> Figure:
-            fig, axes = single_axes(ax, figsize)
+            fig, axes = single_axes(ax, figsize, margins)
             default = draw(axes, *args, **kwargs)
             text, pad = default if isinstance(default, tuple) else (default, None)
             axes.set_title(title or text, fontsize=10, pad=pad)
@@ -120,7 +122,7 @@ def _finish(ax: Axes, xlabel: str, ylabel: str, legend_loc: str = "best") -> Non
 _TURN_KEYS = ("turn_radius", "entry", "exit", "centres", "radii", "join", "arc1_xy", "arc2_xy")
 
 
-@_frame((6.4, 6.0))
+@_frame((6.4, 6.0), margins=(0.75, 0.55, 0.2, 0.6))
 def turnaround_figure(ax: Axes, geometry: Mapping[str, object]) -> str:
     """The turnaround S-curve inside the turning circle; titled with its length and radii.
 
@@ -196,7 +198,7 @@ def turnaround_figure(ax: Axes, geometry: Mapping[str, object]) -> str:
 # --------------------------------------------------------------------------- clearance
 
 
-@_frame((7.5, 4.5))
+@_frame((7.5, 4.5), margins=(0.95, 0.55, 0.15, 0.35))
 def clearance_figure(
     ax: Axes,
     t: ArrayLike,
@@ -267,7 +269,7 @@ def clearance_figure(
 # --------------------------------------------------------------------------- speeds
 
 
-@_frame((7.5, 4.8))
+@_frame((7.5, 4.8), margins=(0.75, 0.55, 0.85, 0.35))
 def speed_heatmap(
     ax: Axes,
     t: ArrayLike,
@@ -323,7 +325,7 @@ def speed_heatmap(
     return f"Handle speeds ({H} handles)"
 
 
-@_frame((9.6, 4.5))  # the legend beside the axes
+@_frame((9.6, 4.5), margins=(0.8, 0.55, 2.8, 0.5))  # the legend beside the axes
 def speed_ratio_figure(
     ax: Axes,
     t: ArrayLike,
@@ -394,7 +396,7 @@ def speed_ratio_figure(
 # --------------------------------------------------------------------------- pitch
 
 
-@_frame((7.0, 4.5))
+@_frame((7.0, 4.5), margins=(0.95, 0.55, 0.15, 0.35))
 def pitch_margin_figure(
     ax: Axes,
     pitch: ArrayLike,
