@@ -127,3 +127,39 @@ def test_chains_ahead_end_at_the_segment_end():
     out = PATHS.outward
     lead_s, ratio = chains_ahead(out, [out.s_max - 5.0], 1.65, 2.86, 4)
     assert np.isfinite(lead_s[0, :2]).all() and np.isnan(lead_s[0, 3]) and np.isnan(ratio[0, 3])
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    pitch=st.floats(0.5, 3.0),
+    link=st.floats(0.4, 3.0),
+    lead_extra=st.floats(0.0, 2.0),
+    starts=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8),
+    n_steps=st.integers(1, 60),
+)
+def test_the_numpy_chains_ahead_are_the_compiled_ones(pitch, link, lead_extra, starts, n_steps):
+    from coilpath.paths import ArchimedeanSpiral, CompositePath
+    from coilpath.ratios import chains_ahead
+
+    # Three turns out from the 2nd, so that some chains run off its end (NaN from there, in both).
+    out = CompositePath([ArchimedeanSpiral(pitch, 4.0 * np.pi, 10.0 * np.pi, clockwise=False)])
+    s = out.s_min + np.asarray(starts) * (out.s_max - out.s_min)
+    a, r = chains_ahead(out, s, link, link + lead_extra, n_steps)
+    b, q = chains_ahead(out, s, link, link + lead_extra, n_steps, vectorised=True)
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(q, r, rtol=1e-12, atol=0, equal_nan=True)
+
+
+def test_the_numpy_peak_search_follows_chains_forward_and_finds_the_compiled_peak():
+    # The default echelon (equal followers) on the contest's S-curve: the numpy search takes the orbit scan.
+    from coilpath.formation import bench_dragon
+    from coilpath.turn.traversal import ORBIT_BODIES_NUMPY, peak_speed_ratio
+
+    f = bench_dragon()
+    assert ORBIT_BODIES_NUMPY <= f.n_bodies
+    paths, s_a, s_b = traversal(s_curve(1.7), f, 5.0)
+    peak, at, handle = peak_speed_ratio(paths, f, s_a, s_b, vectorised=True)
+    peak_c, at_c, handle_c = peak_speed_ratio(paths, f, s_a, s_b)
+    assert (round(peak, 6), handle) == (1.604793, 3) and handle == handle_c  # docs/validation.md
+    assert abs(peak - peak_c) <= 1e-13 and abs(at - at_c) <= 1e-7

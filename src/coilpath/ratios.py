@@ -33,14 +33,14 @@ from .kinematics import (
     place_chain,
 )
 from .lazy import lazy_module
-from .paths import CompositePath
+from .paths import CompositePath, polar_frame, polar_speed, polar_step_back
 
 __all__ = ["ORBITS_AVAILABLE", "chains_ahead", "front_ratios", "speed_envelope"]
 
 # Tests set this to compare the compiled envelope with the placed chain's.
 _FORCE_NUMPY = False
 # The compiled kernels, imported (with numba, ~0.8 s of a command's start-up) only when they run.
-_kernel = lazy_module(f"{__package__}._chain_kernel")
+_kernel = lazy_module(f"{__package__}._chain_kernel", {"MAX_BRACKET_STEPS": 1_000_000})  # its bound, without numba
 #: :func:`chains_ahead` can run (it exists only compiled): numba is installed (found, not imported).
 ORBITS_AVAILABLE = importlib.util.find_spec("numba") is not None
 
@@ -228,7 +228,13 @@ def front_ratios(
 
 
 def chains_ahead(
-    segment: CompositePath, s_handle: ArrayLike, link: float, lead_link: float, n_steps: int
+    segment: CompositePath,
+    s_handle: ArrayLike,
+    link: float,
+    lead_link: float,
+    n_steps: int,
+    *,
+    vectorised: bool | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Chains of equal links ahead of a handle on one spiral: where the lead is, and how slow it is.
 
@@ -237,7 +243,8 @@ def chains_ahead(
     speed ratio of that handle to the lead, for ``m = 0 … n_steps − 1``, by placing
     handles *forward* from ``s_handle`` (one step per ``m``). On an out-spiral, where
     every link is faster at its rear (Vogt), that handle is the fastest of the chain
-    ahead of it. Compiled only (:data:`ORBITS_AVAILABLE`).
+    ahead of it. Compiled (:data:`ORBITS_AVAILABLE`), or with ``vectorised`` in numpy over the
+    starts, one step at a time (the same bracket and safeguarded Newton; equal to rounding).
 
     Parameters
     ----------
@@ -249,6 +256,8 @@ def chains_ahead(
         Link lengths (m), > 0.
     n_steps : int
         Chain lengths ``m + 1 = 1 … n_steps`` handles ahead.
+    vectorised : bool, optional
+        True: numpy (a small study's choice, :func:`~coilpath.kinematics.vectorised_formation`).
 
     Returns
     -------
@@ -265,10 +274,12 @@ def chains_ahead(
     >>> lead_s, ratio = chains_ahead(circle, [0.0], 2.0, 3.0, 2)
     >>> lead_s.round(6).tolist(), ratio.round(12).tolist()
     ([[3.046927, 5.060506]], [[1.0, 1.0]])
+    >>> chains_ahead(circle, [0.0], 2.0, 3.0, 2, vectorised=True)[0].round(6).tolist()
+    [[3.046927, 5.060506]]
     """
     if not isinstance(segment, CompositePath) or len(segment.segments) != 1 or not segment.table.polar:
         raise InputError("segment", "a CompositePath of one polar segment", segment)
-    if not ORBITS_AVAILABLE:  # pragma: no cover - numba is a dependency
+    if not (ORBITS_AVAILABLE or vectorised):  # pragma: no cover - numba is a dependency
         raise InputError("segment", "a machine with numba (the forward chains are compiled only)", segment)
     s = np.atleast_1d(check_array("s_handle", s_handle, ndim=(0, 1)))
     if s.size and not ((s >= segment.s_min) & (s <= segment.s_max)).all():
@@ -278,8 +289,108 @@ def chains_ahead(
     work = 2.0 * PLACEMENT_SECONDS_PER_HANDLE_STEP * s.size * steps  # two forward steps per handle
     require(Cost(bytes=16.0 * s.size * steps, seconds=work, what=what, field="n_steps"))
     _, q = segment.locate(s)
-    lead_q, ratio = _kernel.orbits_ahead(segment, q, link, lead_link, steps)
+    if vectorised:
+        lead_q, ratio = _orbits(segment, q, float(link), float(lead_link), steps)
+    else:
+        lead_q, ratio = _kernel.orbits_ahead(segment, q, link, lead_link, steps)
     done = np.isfinite(lead_q)
     lead_s = np.full(lead_q.shape, np.nan)
     lead_s[done] = segment.arc_length(np.zeros(int(done.sum()), dtype=np.intp), lead_q[done])
     return lead_s, ratio
+
+
+def _orbits(segment: CompositePath, q_sigma: np.ndarray, L: float, L_lead: float, n_steps: int):
+    """:func:`chains_ahead` in numpy: ``lead_q, factor (M, n_steps)``, NaN where the segment ends first.
+
+    The compiled kernel's steps (``coilpath._chain_kernel``: ``_orbits``), each over every start
+    still on the segment at once.
+    """
+    coef = segment.segments[0].coef
+    q_end = float(segment.table.q_end[0])
+    tol = 1e-13 * float(segment.table.q_scale)
+    M = q_sigma.size
+    lead_q = np.full((M, n_steps), np.nan)
+    factor = np.full((M, n_steps), np.nan)
+    live = np.arange(M)
+    q = np.asarray(q_sigma, dtype=float)
+    x, y, dx, dy = polar_frame(coef, q)
+    norm = np.sqrt(dx * dx + dy * dy)
+    tx, ty = dx / norm, dy / norm
+    inner = np.ones(M)  # speed of the handle at q_sigma over the first handle's
+    for m in range(n_steps):
+        n = live.size
+        if n == 0:
+            break
+        # Both points ahead in one call: the lead a lead link ahead, the next handle a link ahead.
+        two = np.concatenate
+        both = _ahead(coef, two((q, q)), q_end, two((x, x)), two((y, y)), np.repeat([L_lead, L], n), tol)
+        (ok, ok2), (ql, q2), (lx, x2), (ly, y2), (ldx, dx2), (ldy, dy2) = (np.split(v, 2) for v in both)
+        norm = np.sqrt(ldx * ldx + ldy * ldy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = inner * _link_ratio(lx, ly, ldx / norm, ldy / norm, x, y, tx, ty)
+        lead_q[live[ok], m], factor[live[ok], m] = ql[ok], f[ok]
+        keep = ok & ok2  # a start whose chain leaves the segment is done (NaN from here)
+        norm = np.sqrt(dx2 * dx2 + dy2 * dy2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nx, ny = dx2 / norm, dy2 / norm
+            inner = inner * _link_ratio(x2, y2, nx, ny, x, y, tx, ty)
+        live, inner = live[keep], inner[keep]
+        q, x, y, tx, ty = q2[keep], x2[keep], y2[keep], nx[keep], ny[keep]
+    return lead_q, factor
+
+
+def _link_ratio(ax, ay, tax, tay, bx, by, tbx, tby):
+    """Speed of the rear handle ``b`` over the front one ``a`` of a rigid link, ``(T_a·u)/(T_b·u)``."""
+    ux, uy = ax - bx, ay - by
+    return (tax * ux + tay * uy) / (tbx * ux + tby * uy)
+
+
+def _ahead(coef, q, q_end, px, py, L, tol):
+    """The point ``L`` (per element) of chord ahead of each ``q`` on one polar segment: ``(ok, q', x, y, dx, dy)``.
+
+    Bracketed by the circular-chord step, then steps of ``L/4`` of arc forward (at most
+    ``MAX_BRACKET_STEPS``), then the safeguarded Newton of :func:`_chord_newton` from the far end.
+    """
+    lo, hi = q.copy(), q + polar_step_back(coef, q, L)
+    ok = np.ones(q.shape, dtype=bool)
+    short = np.ones(q.shape, dtype=bool)  # the chord at hi is still short of L
+    for _ in range(_kernel.MAX_BRACKET_STEPS):
+        hi = np.where(short, np.minimum(hi, q_end), hi)
+        x, y, _, _ = polar_frame(coef, hi)
+        short &= np.hypot(x - px, y - py) < L
+        ends = short & (hi >= q_end)
+        ok &= ~ends
+        short &= ~ends
+        if not short.any():
+            break
+        lo = np.where(short, hi, lo)
+        hi = np.where(short, hi + 0.25 * L / polar_speed(coef, hi), hi)
+    r = _chord_newton(coef, hi, lo, px, py, L, tol)
+    x, y, dx, dy = polar_frame(coef, r)
+    return ok, r, x, y, dx, dy
+
+
+def _chord_newton(coef, far, near, px, py, L, tol):
+    """Safeguarded Newton on ``|Γ(q) − P| = L`` from ``far`` (chord >= L) with ``near`` (shorter), per element.
+
+    A step that leaves the bracket bisects it; an element that is done keeps its value.
+    """
+    r, far, near = far.copy(), far.copy(), near.copy()
+    finished = np.zeros(r.shape, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(100):
+            x, y, dx, dy = polar_frame(coef, r)
+            ex, ey = x - px, y - py
+            d = np.sqrt(ex * ex + ey * ey)
+            long = d >= L
+            far, near = np.where(long, r, far), np.where(long, near, r)
+            lo, hi = np.minimum(far, near), np.maximum(far, near)
+            den = ex * dx + ey * dy
+            nr = np.where(den != 0.0, r - (d - L) * d / den, 0.5 * (lo + hi))
+            nr = np.where((lo <= nr) & (nr <= hi), nr, 0.5 * (lo + hi))
+            done = (np.abs(nr - r) <= tol) | (d == L) | (hi - lo <= tol)
+            r = np.where(finished, r, nr)
+            finished |= done
+            if finished.all():
+                break
+    return r

@@ -55,6 +55,7 @@ __all__ = [
     "ENVELOPE_CHUNK",
     "MAX_CANDIDATES",
     "ORBIT_BODIES",
+    "ORBIT_BODIES_NUMPY",
     "ClearanceFn",
     "ClearanceScan",
     "PeakSearch",
@@ -80,8 +81,10 @@ CLEARANCE_HORIZON = 2.0
 ENVELOPE_CHUNK = 80.0
 #: Most local maxima / minima a scan refines.
 MAX_CANDIDATES = 10_000
-#: Bodies from which the peak search's coarse scan follows chains forward along the out-spiral.
+#: Bodies from which the peak search's coarse scan follows chains forward along the out-spiral (compiled;
+#: ORBIT_BODIES_NUMPY with the numpy solver, whose placements cost per handle and call more than per position).
 ORBIT_BODIES = 2000
+ORBIT_BODIES_NUMPY = 64
 _WINDOW_STEPS = 30  # Newton steps of the window's far end (converges in 2–3)
 
 #: ``clearance_fn(state, formation)`` returning an object with ``.value (T,)`` (m) and ``.pair (T, 2)``.
@@ -508,7 +511,7 @@ def _zoom_max(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, xtol:
     return float(xs[j]), float(v[j])
 
 
-def _orbit_scan(paths: TurnPaths, formation: Formation, s_a: float, s_b: float, step: float):
+def _orbit_scan(paths: TurnPaths, formation: Formation, s_a: float, s_b: float, step: float, vec: bool | None = None):
     """The envelope of a long chain of equal links at lead positions about ``step`` apart: ``(s, env)``, or None.
 
     While the lead is on the out-spiral, one handle of the chain lies in the first link's
@@ -519,23 +522,24 @@ def _orbit_scan(paths: TurnPaths, formation: Formation, s_a: float, s_b: float, 
     and the chain ahead forward, one handle per lead position (:func:`coilpath.ratios.chains_ahead`):
     every lead position costs one step instead of a placement of thousands of handles.
     Before (the lead not yet a link past ``σ0``) and after (the tail past ``σ1``) the grid
-    is the plain one. None for a chain shorter than :data:`ORBIT_BODIES` bodies or of
-    unequal followers, or an out-spiral the compiled kernel does not cover.
+    is the plain one. None for a chain shorter than :data:`ORBIT_BODIES` bodies (numpy, ``vec``:
+    :data:`ORBIT_BODIES_NUMPY`) or of unequal followers, or an out-spiral of no polar segment.
     """
     links, N, out = formation.links, formation.n_bodies, paths.outward
-    if N < ORBIT_BODIES or not ORBITS_AVAILABLE or not out.table.polar or not np.all(links[1:] == links[1]):
+    fewest = ORBIT_BODIES_NUMPY if vec else ORBIT_BODIES
+    if N < fewest or not (vec or ORBITS_AVAILABLE) or not out.table.polar or not np.all(links[1:] == links[1]):
         return None
     L, sigma0 = float(links[1]), max(float(out.s_min), paths.s_exit)
-    sigma1 = float(chains_ahead(out, [sigma0], L, L, 1)[0][0, 0])
+    sigma1 = float(chains_ahead(out, [sigma0], L, L, 1, vectorised=vec)[0][0, 0])
     J = max(1, math.ceil((sigma1 - sigma0) / step))
     sigma = sigma0 + (sigma1 - sigma0) * np.arange(J) / J
-    lead, ratio = chains_ahead(out, sigma, L, float(links[0]), N + 1)  # σ as handle m + 1 = 1 … N + 1
+    lead, ratio = chains_ahead(out, sigma, L, float(links[0]), N + 1, vectorised=vec)  # σ: handle m + 1 = 1 … N + 1
     s1, s2 = float(lead[0, 0]), float(lead[0, N])  # σ0 is handle 1 / the tail is at σ1
     if not (s_a < s1 < s_b) or not np.isfinite(lead).all():
         return None
     behind = formation.sub(1)  # the equal links behind σ, through the turn, up to one certainly behind the entry
     n = _front_links(behind, sigma)
-    r = place_chain(paths.path, behind.sub(0, int(n.max())), sigma).speed
+    r = place_chain(paths.path, behind.sub(0, int(n.max())), sigma, vectorised=vec).speed
     r = np.maximum.accumulate(np.where(np.arange(r.shape[1]) <= n[:, None], r, -np.inf), axis=1)
     m = np.arange(N)
     env_b = ratio[:, :N] * r[:, np.minimum(N - 1 - m, r.shape[1] - 1)]  # handles behind σ: N − (m + 1)
@@ -546,7 +550,7 @@ def _orbit_scan(paths: TurnPaths, formation: Formation, s_a: float, s_b: float, 
         ends.append(np.linspace(s2, s_b, max(2, math.ceil((s_b - s2) / step) + 1)))
     s_ends = np.concatenate(ends)
     grid = np.concatenate((s_ends, s_orb[keep]))
-    env = np.concatenate((_envelope(paths, formation, s_ends)[0], env_b[keep]))
+    env = np.concatenate((_envelope(paths, formation, s_ends, vec)[0], env_b[keep]))
     order = np.argsort(grid, kind="stable")
     return grid[order], env[order]
 
@@ -636,7 +640,7 @@ def peak_speed_ratio(
     paths, formation, s_a, s_b, step = _check_scan(paths, formation, s_a, s_b, search.step)
     n_candidates, xtol = search.n_candidates, search.xtol
     vec = vectorised
-    scan = None if vec else _orbit_scan(paths, formation, s_a, s_b, step)
+    scan = _orbit_scan(paths, formation, s_a, s_b, step, vec)
     if scan is None:
         grid = np.linspace(s_a, s_b, max(3, math.ceil((s_b - s_a) / step) + 1))
         env, _ = _envelope(paths, formation, grid, vec)
