@@ -302,3 +302,24 @@ def test_the_default_page_is_under_15_mb(tmp_path):
         "bodies": [0, 8],
         "frame": 413,
     }
+
+
+def test_the_pages_speed_colours_are_the_figures_colour_map_and_writing_it_loads_no_matplotlib(tmp_path):
+    import subprocess
+    import sys
+
+    import matplotlib
+
+    from coilpath.plot import SPEED_CMAP
+    from coilpath.viewer.page import SPEED_COLOURS
+
+    rgb = matplotlib.colormaps[SPEED_CMAP](np.linspace(0.0, 1.0, len(SPEED_COLOURS)))[:, :3]
+    assert list(SPEED_COLOURS) == ["#" + "".join(f"{round(255 * c):02x}" for c in row) for row in rgb]
+    code = (
+        "import sys; from coilpath import viewer\n"
+        f"viewer.write_viewer(__import__('pathlib').Path({str(tmp_path / 'v.html')!r}), "
+        "viewer.ViewerData('demo', ('lead',), ()))\n"
+        "print('matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["False"] and (tmp_path / "v.html").stat().st_size > 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -81,6 +82,32 @@ def sweep_figures(stage: Path, sc: Scenario, res) -> None:
         plot.save_figure(plot.sweep_heatmap_figure(res), stage / "sweep_heatmap", tuple(sc.outputs.figure_formats))
 
 
+@dataclass(frozen=True)
+class _Figure:
+    """A figure function of :mod:`coilpath.plot` by name: imported where it is called, not where a job is made."""
+
+    name: str
+
+    @property
+    def __name__(self) -> str:  # draw_figures hands the formation's plan views out first, by name
+        return self.name
+
+    def __call__(self, *args, **kwargs):
+        from . import plot
+
+        return getattr(plot, self.name)(*args, **kwargs)
+
+
+class _Plot:
+    """``plot.some_figure`` as :class:`_Figure`: the jobs of :func:`figure_jobs` name their figure functions."""
+
+    def __getattr__(self, name: str) -> _Figure:
+        return _Figure(name)
+
+
+_PLOT = _Plot()
+
+
 def run_figures(stage: Path, sc: Scenario, formation, results: dict) -> None:
     """Every figure the results allow (:func:`figure_jobs`), PNG and/or SVG, into ``stage/figures``.
 
@@ -103,9 +130,9 @@ def figure_jobs(sc: Scenario, formation, results: dict) -> list[tuple[str, Calla
     ``paper_fig4_pointsets``, ``paper_fig5_turning_space``, ``paper_fig7_turn_situations``,
     ``paper_fig9_first_contact``.
     """
-    from . import plot
-    from .plot.agility import agility_figure
-    from .plot.probability import probability_figure
+    from .plot.bodies import body_polygons  # no matplotlib
+
+    plot = _PLOT  # the figure functions by name: matplotlib loads where they draw (the figure process)
 
     later: list[tuple[str, Callable]] = []
 
@@ -150,7 +177,7 @@ def figure_jobs(sc: Scenario, formation, results: dict) -> list[tuple[str, Calla
         inset = None
         if fc.found:
             i, j = fc.bodies
-            rect = plot.body_polygons(fc.state.xy[0], formation)
+            rect = body_polygons(fc.state.xy[0], formation)
             inset = {"rect_a": rect[i], "rect_b": rect[j], "labels": (f"body {i}", f"body {j}")}
         save(
             partial(
@@ -210,7 +237,7 @@ def figure_jobs(sc: Scenario, formation, results: dict) -> list[tuple[str, Calla
     cp = results.get("collision_probability")
     if cp is not None:  # the bound over its window (log scale), the limit, the Monte Carlo at the peak
         mc = (cp.at_time_s, cp.mc_probability, cp.mc_ci95)
-        fig = partial(probability_figure, cp.t, cp.bound, *mc, p_max=cp.p_max, sigma_m=cp.sigma_m)
+        fig = partial(plot.probability_figure, cp.t, cp.bound, *mc, p_max=cp.p_max, sigma_m=cp.sigma_m)
         save(fig, "collision_probability")
     spc = results.get("space_clearance")
     if spc is not None:  # the site under the formation at its first exit or tightest moment, the clearances
@@ -219,7 +246,7 @@ def figure_jobs(sc: Scenario, formation, results: dict) -> list[tuple[str, Calla
     if ag is not None:  # every agent's peak along the chain, one panel per quantity, with the limits
         p = ag.peaks
         fig = partial(
-            agility_figure,
+            plot.agility_figure,
             {k: q.value for k, q in p.items()},
             units={k: q.unit for k, q in p.items()},
             limits={k: q.limit for k, q in p.items()},
@@ -549,8 +576,7 @@ def _turn_situations(tm, path_xy, radius: float, formation) -> partial:
     On the spirals, which the window may show for long, the middle of the last (in-spiral) or first
     (out-spiral) stretch as long as the two arcs together. The figure's job: the picked instants only.
     """
-    from . import plot
-
+    plot = _PLOT
     t, seg = tm.t, tm.state.segment[:, 0]
     arcs = t[(seg == 1) | (seg == 2)]
     span = float(arcs[-1] - arcs[0]) if arcs.size > 1 else 10.0

@@ -28,10 +28,12 @@ from ..lazy import lazy_exports
 _EXPORTS = lazy_exports(
     sys.modules[__name__],
     {
+        ".agility": "agility_figure",
         ".base": "FIGURE_DPI SPEED_CMAP ColourScale save_figure",
         ".bodies": "body_polygons body_speeds",
         ".formation": "formation_figure",
         ".paper": "pointset_contact_figure",
+        ".probability": "probability_figure",
         ".space": "draw_space space_clearance_figure space_figure",
         ".speed_profile": "speed_profile_figure",
         ".studies": "clearance_figure ga_curves_figure ga_history_figure pitch_margin_figure speed_heatmap "

@@ -26,6 +26,7 @@ from .data import ViewerData, ViewerScene
 __all__ = [
     "FORMAT",
     "MAX_PAGE_BYTES",
+    "SPEED_COLOURS",
     "VIEWER_FILE",
     "VIEWER_ONLY",
     "page_document",
@@ -56,14 +57,12 @@ def _b64(a: np.ndarray, dtype: str) -> str:
     return base64.b64encode(np.ascontiguousarray(a, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()).decode()
 
 
-def _colours(n: int = 11) -> list[str]:
-    """``n`` stops of the figures' speed colour map, as #rrggbb."""
-    import matplotlib
-
-    from ..plot import SPEED_CMAP
-
-    rgb = matplotlib.colormaps[SPEED_CMAP](np.linspace(0.0, 1.0, n))[:, :3]
-    return ["#" + "".join(f"{round(255 * c):02x}" for c in row) for row in rgb]
+#: 11 stops of the figures' speed colour map (matplotlib's viridis, ``SPEED_CMAP``) as #rrggbb: a copy, so that
+#: writing the page loads no matplotlib (~0.4 s of a run); tests/test_viewer.py checks it against matplotlib's.
+SPEED_COLOURS = (
+    "#440154", "#482475", "#414487", "#355f8d", "#2a788e", "#21918c", "#22a884", "#44bf70", "#7ad151", "#bddf26",
+    "#fde725",
+)  # fmt: skip
 
 
 def _scene_document(s: ViewerScene) -> dict:
@@ -114,7 +113,7 @@ def page_document(data: ViewerData) -> dict:
         "title": data.title,
         "labels": list(data.labels),
         "horizon": data.horizon,
-        "colours": _colours(),
+        "colours": list(SPEED_COLOURS),
         "scenes": [_scene_document(s) for s in data.scenes],
     }
 
