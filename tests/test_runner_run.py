@@ -111,18 +111,29 @@ figures = false
 """
 
 # In a fresh interpreter (numba's threads not started, so the run forks): the run's minimum pitch against the
-# study computed here afterwards, the report's order and whether it forked.
+# study computed here afterwards, the report's order and whether it forked; the figures' jobs are made (not drawn)
+# and this process loads no matplotlib for them.
 _FORKED = """
 import json, sys
 import numpy as np
+from coilpath import figures
 from coilpath.runner import run_scenario, stages
 from coilpath.runner.plan import run_study
 from coilpath.scenario import parse_scenario
 
+class Jobs:
+    names = set()
+    def __init__(self, *a, **k): pass
+    def __enter__(self): return self
+    def __exit__(self, *e): pass
+    def submit(self, jobs): Jobs.names |= {n for n, _ in jobs}
+    def finish(self): pass
+
+figures.FigureDrawer = Jobs
 forked = []
 real = stages.Run.fork
 stages.Run.fork = lambda self, name, cost: forked.append((name, real(self, name, cost))) or forked[-1][1]
-sc = parse_scenario(sys.argv[1])
+sc = parse_scenario(sys.argv[1]).with_overrides({"outputs.figures": True})
 got = {}
 real_study = stages.Run.study
 stages.Run.study = lambda self, name: got.setdefault(name, real_study(self, name))
@@ -130,7 +141,8 @@ report = run_scenario(sc, sys.argv[2])
 mp, here = got["min_pitch"], run_study(sc, sc.build_formation(), "min_pitch", None, None)
 same = all(np.array_equal(getattr(mp, k), getattr(here, k)) for k in vars(here))
 print(json.dumps({"forked": forked, "same": same, "pitch": mp.pitch_m, "summary": list(report.summary),
-                  "headlines": [h[0] for h in report.headlines]}))
+                  "headlines": [h[0] for h in report.headlines], "jobs": len(Jobs.names),
+                  "matplotlib": "matplotlib" in sys.modules}))
 """
 
 
@@ -149,6 +161,7 @@ def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reporte
     )  # fmt: skip
     got = json.loads(done.stdout.splitlines()[-1])
     assert got["forked"] == [["min_pitch", True]] and got["same"]
+    assert got["jobs"] == 11 and not got["matplotlib"]  # every figure's job made here, matplotlib left to their process
     assert round(got["pitch"], 6) == 0.450337  # the front's minimum pitch is the echelon's (docs/validation.md)
     # The stages' order, not the order they ran in: the minimum pitch's rows between first contact's and the turn's.
     assert got["summary"][:4] == ["trajectory", "first_contact", "min_pitch", "turnaround"]
