@@ -88,6 +88,14 @@ def test_a_nan_is_an_error_not_a_root():
         brentq(lambda x: math.nan if x > 0.1 else x - 0.5, 0.0, 1.0)
 
 
+def test_a_degenerate_step_divides_as_c_does():
+    # f flat at 1e-202 magnitudes: the secant's f_cur - f_pre underflows to 0 (inf in C, bisection).
+    def f(x):
+        return 3.631253026418902e-202 * x + 3.631253026418902e-202 * math.sin(3.0 * x)
+
+    assert brentq(f, -2.0, 3.0, xtol=1e-3) == scipy_brentq(f, -2.0, 3.0, xtol=1e-3)
+
+
 def test_the_ends_and_an_exact_zero():
     assert brentq(lambda x: x, 0.0, 1.0) == 0.0 and brentq(lambda x: x - 1.0, 0.0, 1.0) == 1.0
 

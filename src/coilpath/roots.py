@@ -29,6 +29,16 @@ __all__ = ["RTOL_MIN", "brentq"]
 RTOL_MIN = 4.0 * 2.220446049250313e-16
 
 
+def _div(a: float, b: float) -> float:
+    """``a / b`` as IEEE 754 (and C) divide: ±inf or NaN for a zero divisor, where Python raises."""
+    try:
+        return a / b
+    except ZeroDivisionError:
+        if a != a or a == 0.0:
+            return math.nan
+        return math.copysign(math.inf, a) * math.copysign(1.0, b)
+
+
 def _negative(v: float) -> bool:
     """The sign bit of ``v`` (C ``signbit``: set for -0.0 and negative NaNs too)."""
     return math.copysign(1.0, v) < 0.0
@@ -113,12 +123,13 @@ def brentq(
             return x_cur
         short = False  # bisection, unless an interpolation step is short and |f| falls
         if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
+            # Degenerate steps divide by zero: inf or NaN, as in C, fail the test below and bisect.
             if x_pre == x_blk:  # secant
-                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+                s_try = _div(-f_cur * (x_cur - x_pre), f_cur - f_pre)
             else:  # inverse quadratic through the three points
-                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
-                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
-                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre * (f_blk - f_pre))
+                d_pre = _div(f_pre - f_cur, x_pre - x_cur)
+                d_blk = _div(f_blk - f_cur, x_blk - x_cur)
+                s_try = _div(-f_cur * (f_blk * d_blk - f_pre * d_pre), d_blk * d_pre * (f_blk - f_pre))
             short = 2 * abs(s_try) < min(abs(s_pre), 3 * abs(s_bis) - delta)
         s_pre, s_cur = (s_cur, s_try) if short else (s_bis, s_bis)
         x_pre, f_pre = x_cur, f_cur
