@@ -253,3 +253,27 @@ def test_decimal_text_reads_back_exactly(values):
             assert [float(t) for t in texts] == v.tolist()  # the shortest text of the rounded value
             assert all(("." in t) == (not float(x).is_integer()) for t, x in zip(texts, v.tolist(), strict=True))
             assert all(not t.endswith("0") or "." not in t for t in texts)
+
+
+def test_a_sheet_written_in_the_background_raises_its_error_here(tmp_path, monkeypatch):
+    # The workbook compresses each sheet in a thread while the next is laid out: its failure is the writer's.
+    import threading
+
+    from coilpath import io as cio
+    from coilpath.formation import Formation
+    from coilpath.kinematics import simulate
+    from coilpath.paths import CompositePath, LineSegment
+
+    f = Formation.uniform(2, 2.0, 0.3, 0.2)
+    state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0)
+    real = zipfile.ZipFile.writestr
+
+    def failing(self, info, data, *args, **kwargs):
+        if str(getattr(info, "filename", info)).endswith("sheet1.xml"):
+            raise OSError("disk full")
+        return real(self, info, data, *args, **kwargs)
+
+    monkeypatch.setattr(zipfile.ZipFile, "writestr", failing)
+    with pytest.raises(OSError, match="disk full"):
+        cio.write_table_workbook(tmp_path / "result1.xlsx", state, f.labels())
+    assert threading.active_count() == 1  # no writer thread left behind

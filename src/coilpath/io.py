@@ -31,6 +31,7 @@ import csv
 import datetime
 import json
 import re
+import threading
 import zipfile
 from collections.abc import Sequence
 from io import StringIO
@@ -539,9 +540,39 @@ def _write_workbook(path: Path, sheets: list[tuple[str, Sequence[str], Sequence[
     with zipfile.ZipFile(path, "w") as zf:
         for name, text in parts.items():
             zf.writestr(_zip_entry(name), text.encode("utf-8"), compresslevel=1)
-        for i, (_, labels, header, values) in enumerate(sheets, start=1):
-            xml = _sheet_xml(labels, header, np.asarray(values, dtype=float), label_width, first=i == 1)
-            zf.writestr(_zip_entry(f"xl/worksheets/sheet{i}.xml"), xml, compresslevel=1)
+        writing = None  # the previous sheet, compressed (zlib releases the GIL) while the next one is laid out
+        try:
+            for i, (_, labels, header, values) in enumerate(sheets, start=1):
+                xml = _sheet_xml(labels, header, np.asarray(values, dtype=float), label_width, first=i == 1)
+                if writing is not None:
+                    writing.finish()  # one thread at a time writes into the zip, in sheet order: the same bytes
+                writing = _Write(zf, _zip_entry(f"xl/worksheets/sheet{i}.xml"), xml)
+                writing.start()
+        finally:
+            if writing is not None:
+                writing.join()
+        if writing is not None:
+            writing.finish()
+
+
+class _Write(threading.Thread):
+    """``zf.writestr(info, data)`` in a thread; its error kept for the writer to raise."""
+
+    def __init__(self, zf: zipfile.ZipFile, info: zipfile.ZipInfo, data: bytes) -> None:
+        super().__init__(name="coilpath-workbook", daemon=True)
+        self.zf, self.info, self.data, self.error = zf, info, data, None
+
+    def run(self) -> None:
+        try:
+            self.zf.writestr(self.info, self.data, compresslevel=1)
+        except BaseException as e:  # raised in the writer's thread (finish)
+            self.error = e
+
+    def finish(self) -> None:
+        """Wait for the write; raise its error here."""
+        self.join()
+        if self.error is not None:
+            raise self.error
 
 
 def _zip_entry(name: str) -> zipfile.ZipInfo:
