@@ -77,3 +77,34 @@ def test_sampling_is_the_initial_population():
     problem = Problem(n_var=10, xl=GENE_LOWER, xu=GENE_UPPER)
     pop = SCurveSampling(9, seeded_fraction=0.5).do(problem, 12, random_state=np.random.default_rng(123))
     np.testing.assert_array_equal(pop.get("X"), initial_population(12, 9, seeded_fraction=0.5))
+
+
+def test_seeded_gaussian_mutation_is_pymoos_where_no_gene_leaves_its_bounds():
+    from pymoo.core.problem import Problem
+    from pymoo.operators.mutation.gauss import mut_gauss
+
+    from coilpath.turn.design.operators import SeededGaussianMutation
+
+    problem = Problem(n_var=10, xl=GENE_LOWER, xu=GENE_UPPER)
+    X = np.tile(0.5 * (GENE_LOWER + GENE_UPPER), (300, 1))  # mid-range: a 5 % sigma never reaches a bound
+    m = SeededGaussianMutation(sigma=0.05, prob_var=0.3)
+    ours = m._do(problem, X, random_state=np.random.default_rng(7))
+    sigma, prob = np.full(300, 0.05), m.get_prob_var(problem, size=300)
+    theirs = mut_gauss(X, GENE_LOWER, GENE_UPPER, sigma, prob, random_state=np.random.default_rng(7))
+    assert np.array_equal(ours, theirs) and (ours != X).sum() > 500
+
+
+def test_seeded_gaussian_mutation_repairs_from_the_algorithms_random_state():
+    from pymoo.core.problem import Problem
+
+    from coilpath.turn.design.operators import SeededGaussianMutation
+
+    problem = Problem(n_var=10, xl=GENE_LOWER, xu=GENE_UPPER)
+    X = np.tile(GENE_UPPER, (100, 1))
+    m = SeededGaussianMutation(sigma=0.05, prob_var=0.5)
+    a = m._do(problem, X, random_state=np.random.default_rng(3))
+    b = m._do(problem, X, random_state=np.random.default_rng(3))
+    c = m._do(problem, X, random_state=np.random.default_rng(4))
+    moved = a != X
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert moved.sum() > 200 and np.all(a[moved] < X[moved]) and np.all(a >= GENE_LOWER)  # redrawn inside

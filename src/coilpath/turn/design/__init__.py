@@ -51,6 +51,7 @@ from .operators import (
     ElitistReplacement,
     RouletteWheelSelection,
     SCurveSampling,
+    SeededGaussianMutation,
     feasibility_first_order,
     initial_population,
 )
@@ -78,6 +79,7 @@ __all__ = [
     "Progress",
     "RouletteWheelSelection",
     "SCurveSampling",
+    "SeededGaussianMutation",
     "check_constraints",
     "decode",
     "default_algorithm",

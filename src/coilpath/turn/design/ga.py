@@ -31,7 +31,6 @@ from pymoo.core.callback import Callback
 from pymoo.core.problem import Problem
 from pymoo.operators.crossover.pntx import TwoPointCrossover
 from pymoo.operators.crossover.sbx import SBX
-from pymoo.operators.mutation.gauss import GaussianMutation
 from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
@@ -44,7 +43,13 @@ from . import fast
 from .constraints import DesignConstraints
 from .fast import DesignContext, FastEvaluation, FastModel, evaluate_chunk, fast_evaluate, make_context
 from .genes import GENE_LOWER, GENE_UPPER, N_GENES, Design, decode, s_curve_design
-from .operators import ElitistReplacement, RouletteWheelSelection, SCurveSampling, feasibility_first_order
+from .operators import (
+    ElitistReplacement,
+    RouletteWheelSelection,
+    SCurveSampling,
+    SeededGaussianMutation,
+    feasibility_first_order,
+)
 from .verifiers import Verifiers
 from .verify import DesignEvaluation, verify_design
 
@@ -132,7 +137,7 @@ def paper_algorithm(pop_size: int, sampling=None) -> GA:
         sampling=sampling,
         selection=RouletteWheelSelection(),
         crossover=TwoPointCrossover(prob=0.9),
-        mutation=GaussianMutation(sigma=0.05, prob=0.1),
+        mutation=SeededGaussianMutation(sigma=0.05, prob=0.1),  # pymoo's, its bound repair seeded
         survival=ElitistReplacement(n_elite=1),
         eliminate_duplicates=False,
     )

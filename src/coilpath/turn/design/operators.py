@@ -6,7 +6,9 @@ One small class per operator, in the style of pymoo's own:
   feasibility-first rule;
 * :class:`ElitistReplacement` — generational replacement keeping the best parents;
 * :class:`SCurveSampling` — the initial population, uniform within the gene bounds
-  plus S-curve variants (:func:`initial_population`).
+  plus S-curve variants (:func:`initial_population`);
+* :class:`SeededGaussianMutation` — pymoo's Gaussian mutation with its bound repair drawn
+  from the algorithm's random state (reproducible for a seed).
 
 Examples
 --------
@@ -24,6 +26,9 @@ from numpy.typing import NDArray
 from pymoo.core.sampling import Sampling
 from pymoo.core.selection import Selection
 from pymoo.core.survival import Survival
+from pymoo.core.variable import get
+from pymoo.operators.mutation.gauss import GaussianMutation
+from pymoo.operators.repair.bounds_repair import repair_random_init
 
 from .genes import GENE_LOWER, GENE_UPPER, N_GENES, s_curve_genes
 
@@ -31,6 +36,7 @@ __all__ = [
     "ElitistReplacement",
     "RouletteWheelSelection",
     "SCurveSampling",
+    "SeededGaussianMutation",
     "feasibility_first_order",
     "initial_population",
 ]
@@ -184,3 +190,40 @@ class SCurveSampling(Sampling):
         return initial_population(
             n_samples, self.seed, pitch=self.pitch, turn_radius=self.turn_radius, seeded_fraction=self.seeded_fraction
         )
+
+
+class SeededGaussianMutation(GaussianMutation):
+    """pymoo's Gaussian mutation, its bound repair drawn from the algorithm's random state.
+
+    A gene mutated outside its bounds is redrawn uniformly between the bound and its parent's
+    value. pymoo 0.6.2's ``mut_gauss`` makes that draw with a new, unseeded generator (it calls
+    ``repair_random_init`` without its ``random_state``), so a run was not the same twice for a
+    seed once a gene left its bounds (a 1000 × 12 run, generation 7 on). Here the draw comes
+    from the random state pymoo hands the operator; everything else is ``mut_gauss``, step for
+    step.
+
+    Examples
+    --------
+    >>> from pymoo.core.problem import Problem
+    >>> problem = Problem(n_var=10, xl=GENE_LOWER, xu=GENE_UPPER)
+    >>> X = np.tile(GENE_UPPER, (200, 1))  # every mutation upwards leaves the bounds
+    >>> m = SeededGaussianMutation(sigma=0.05, prob_var=0.5)
+    >>> a, b = (m._do(problem, X, random_state=np.random.default_rng(1)) for _ in range(2))
+    >>> bool(np.array_equal(a, b)), bool(np.all((a >= GENE_LOWER) & (a <= GENE_UPPER)))
+    (True, True)
+    """
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        X = X.astype(float)
+        sigma = get(self.sigma, size=len(X))
+        prob = self.get_prob_var(problem, size=len(X))
+        xl, xu = problem.xl, problem.xu
+        n_var = X.shape[1]
+        mut = random_state.random(X.shape) < prob[:, None]
+        Xp = np.full(X.shape, np.inf)
+        Xp[:, :] = X
+        lo = np.repeat(xl[None, :], X.shape[0], axis=0)[mut]
+        hi = np.repeat(xu[None, :], X.shape[0], axis=0)[mut]
+        sig = sigma[:, None].repeat(n_var, axis=1)[mut]
+        Xp[mut] = random_state.normal(X[mut], sig * (hi - lo))
+        return repair_random_init(Xp, X, xl, xu, random_state=random_state)
