@@ -50,6 +50,12 @@ def run_scenario(
     ``--max-memory`` / ``--max-seconds`` are overrides of that table); elsewhere the
     budget of the caller. :func:`preflight` runs before anything is computed or written.
 
+    Where forking is safe, each stage's figures are drawn by a figure process while the later
+    stages run (:class:`coilpath.figures.FigureDrawer`) and the studies of
+    :data:`FORKED_STUDIES` are computed in a forked copy meanwhile (their stage then runs after
+    the others; the report keeps the stages' order): the same files and numbers as one
+    process computing and drawing everything in turn.
+
     Parameters
     ----------
     scenario : Scenario
