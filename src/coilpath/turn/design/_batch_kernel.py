@@ -29,12 +29,12 @@ import numpy as np
 
 from ._fast_kernel import AVAILABLE, OK, clearance_arrays, peak_arrays
 
-try:
+if AVAILABLE:  # numba (and its llvmlite) installed
     from llvmlite import ir
     from numba import njit, prange, types
     from numba.extending import intrinsic
-except ImportError:  # pragma: no cover - exercised where numba is absent
-    njit = None
+else:  # pragma: no cover - the Python loops stay importable; fast.evaluate_chunk does not call them
+    prange = range
 
 __all__ = [
     "AVAILABLE",
