@@ -163,3 +163,15 @@ def test_the_numpy_peak_search_follows_chains_forward_and_finds_the_compiled_pea
     peak_c, at_c, handle_c = peak_speed_ratio(paths, f, s_a, s_b)
     assert (round(peak, 6), handle) == (1.604793, 3) and handle == handle_c  # docs/validation.md
     assert abs(peak - peak_c) <= 1e-13 and abs(at - at_c) <= 1e-7
+
+
+def test_the_numpy_fronts_are_refused_over_the_budget_before_they_are_placed():
+    from coilpath.budget import BudgetError, limit
+
+    s = np.linspace(S_A, S_B, 2000)
+    n = np.full(s.size, F.n_bodies)
+    held = 16.0 * s.size * F.n_handles  # the table of ratios and its sorted copy alone
+    with limit(max_bytes=held / 2), pytest.raises(BudgetError, match="s_lead"):
+        ratios.front_ratios(PATHS.path, F, s, n)
+    with limit(max_bytes=4 * held):  # the estimate: the tables and one handle's working arrays
+        assert ratios.front_ratios(PATHS.path, F, s, n).shape == (s.size, F.n_handles)

@@ -180,19 +180,14 @@ def front_ratios(
         raise InputError("n_links", f"one link count >= 0 per lead position, shape ({T},)", n_links)
     n = np.minimum(n, formation.n_bodies).astype(np.intp)
     K = int(n.max()) if T else 0
-    out = np.full((T, K + 1), -np.inf)
     if T == 0:
-        return out
+        return np.full((0, K + 1), -np.inf)
     steps = float(n.sum()) + T
     what = f"placing {format_count(T)} lead positions × up to {format_count(K + 1)} handles"
-    require(
-        Cost(
-            bytes=PLACEMENT_BYTES_PER_HANDLE_STEP * steps,
-            seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * steps,
-            what=what,
-            field="s_lead",
-        )
-    )
+    # Held at once: the table and its sorted copy, and one handle's placement over the positions.
+    held = 16.0 * T * (K + 1) + PLACEMENT_BYTES_PER_HANDLE_STEP * T
+    require(Cost(bytes=held, seconds=PLACEMENT_SECONDS_PER_HANDLE_STEP * steps, what=what, field="s_lead"))
+    out = np.full((T, K + 1), -np.inf)
     check_resolution(path, formation)
     off = ~((s_lead >= path.s_min) & (s_lead <= path.s_max))
     if off.any():
