@@ -40,6 +40,7 @@ __all__ = [
     "NUMPY_FORMATION_HANDLES",
     "NUMPY_HANDLE_TIMES",
     "NUMPY_MIN",
+    "NUMPY_SECONDS_PER_HANDLE",
     "NUMPY_STUDY_SECONDS",
     "PLACEMENT_BYTES_PER_HANDLE_STEP",
     "PLACEMENT_SECONDS_PER_HANDLE_STEP",
@@ -95,6 +96,9 @@ NUMPY_MIN = 128
 #: that one stays compiled (docs/performance.md, "Start-up").
 NUMPY_FORMATION_HANDLES = 512
 NUMPY_STUDY_SECONDS = 0.5
+#: The numpy solver's time per handle and call beside the per-step time (s): ~100 array operations on the
+#: call's times, 0.15–0.35 ms each handle measured for 200-position calls at load 1–3 (docs/performance.md).
+NUMPY_SECONDS_PER_HANDLE = 2e-4
 
 
 def vectorised_placement(n_times: int, n_handles: int) -> bool:

@@ -26,6 +26,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +34,14 @@ import numpy as np
 from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_positive
 from ..formation import Formation
-from ..kinematics import ChainState, placement_cost, time_grid, time_grid_size, vectorised_formation
+from ..kinematics import (
+    NUMPY_SECONDS_PER_HANDLE,
+    ChainState,
+    placement_cost,
+    time_grid,
+    time_grid_size,
+    vectorised_formation,
+)
 from ..paths import CompositePath
 from ..turn.geometry import Turnaround, check_turn, s_curve
 from ..turn.sizing import check_path_resolution
@@ -185,13 +193,12 @@ def turn_motion(
     >>> r.state.segment[:, 0].tolist()  # the lead on the in-spiral, arc 1, arc 2, the out-spiral
     [0, 1, 2, 3]
     """
-    formation, v, turn, cost = _turn_motion_plan(formation, turn, lead_speed, t_start, t_end, dt)
+    formation, v, turn, vec, cost = _turn_motion_plan(formation, turn, lead_speed, t_start, t_end, dt)
     require(cost)
     t = time_grid(t_start, t_end, dt)
     before = max(0.0, -float(t[0]) * v) + chain_extent(formation)
     after = max(0.0, float(t[-1]) * v - turn.length) + 5.0
     paths = turn_paths(turn, before, after)
-    vec = vectorised_formation(formation.n_handles, cost.seconds)  # a small table: numpy, no numba
     state = place_on_turn(paths, formation, v * t, lead_speed=v, t=t, vectorised=vec)
     return TurnMotionResult(state, formation, turn, paths.path, v)
 
@@ -204,6 +211,9 @@ def _turn_motion_plan(formation, turn, lead_speed, t_start, t_end, dt):
     t_last = t0 + step * (n - 1.0)
     H = formation.n_handles
     cost = placement_cost(n, H, field="formation" if H > n else window_field(step, 1.0, t0, float(t_end)))
+    vec = vectorised_formation(H, cost.seconds)  # a small table: numpy, no numba
+    if vec:  # each handle's call then has its own overhead too
+        cost = dataclasses.replace(cost, seconds=cost.seconds + NUMPY_SECONDS_PER_HANDLE * H)
     chain = chain_extent_estimate(formation)
     before = max(0.0, -t0 * v) + chain
     after = max(0.0, t_last * v - turn.length) + 5.0
@@ -211,7 +221,7 @@ def _turn_motion_plan(formation, turn, lead_speed, t_start, t_end, dt):
     if chain > max(before - chain, after):  # the chain itself is what makes the path long
         field, value = "formation", f"{formation.n_bodies:,} bodies"
     check_path_resolution(formation, turn, max(before, after), field, value)
-    return formation, v, turn, cost
+    return formation, v, turn, vec, cost
 
 
 @same_parameters(turn_motion)
