@@ -175,3 +175,19 @@ def test_the_numpy_fronts_are_refused_over_the_budget_before_they_are_placed():
         ratios.front_ratios(PATHS.path, F, s, n)
     with limit(max_bytes=4 * held):  # the estimate: the tables and one handle's working arrays
         assert ratios.front_ratios(PATHS.path, F, s, n).shape == (s.size, F.n_handles)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), size=st.integers(1, 300))
+def test_the_numpy_envelope_is_the_compiled_one(seed, size):
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(S_A, S_B, size)
+    n = rng.integers(0, F.n_bodies + 3, size)
+    env, arg = speed_envelope(PATHS.path, F, s, n)
+    env_np, arg_np = speed_envelope(PATHS.path, F, s, n, vectorised=True)
+    np.testing.assert_allclose(env_np, env, rtol=1e-13, atol=0)
+    # The same first arg-max wherever the runner-up is not within rounding of the maximum.
+    r = ratios.front_ratios(PATHS.path, F, s, n)
+    top2 = np.sort(r, axis=1)[:, -2:] if r.shape[1] > 1 else np.hstack((r, r))
+    clear = top2[:, 1] - top2[:, 0] > 1e-12
+    np.testing.assert_array_equal(arg_np[clear], arg[clear])
