@@ -247,12 +247,19 @@ def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_pat
 
 
 def test_a_figure_that_fails_in_the_figure_process_is_raised_here_with_its_field(tmp_path):
+    import time
+
     from coilpath import figures
 
+    waited = []
     with pytest.raises(InputError, match="speed") as err, figures.FigureDrawer(tmp_path, ("png",)) as drawer:
-        drawer.submit([("ok", _heatmap(0)), ("bad", _fails), ("after", _heatmap(1))])
+        drawer.submit([("bad", _fails)])
+        for _ in range(400):  # the figure process takes it and ends with its error: seen by the next submit
+            time.sleep(0.025)
+            drawer.submit([])
+        waited.append(True)
         drawer.finish()
-    assert err.value.field == "speed" and (tmp_path / "ok.png").exists()
+    assert err.value.field == "speed" and waited == []  # raised by a submit: the figure process's error
     assert _drawer_leftovers() == []
 
 
@@ -274,7 +281,10 @@ def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tm
     with pytest.raises(CoilpathError, match=r"sent nothing for 0\.5 s"):
         with figures.FigureDrawer(tmp_path, ("png",), stall_s=0.5) as d:
             d.submit([("slow", _sleeps)])
-            time.sleep(0.2)  # taken by the figure process before finish looks
+            for _ in range(400):  # taken by the figure process (not left for finish to draw here)
+                if d.waiting == 0:
+                    break
+                time.sleep(0.025)
             d.finish()
     assert time.monotonic() - t0 < 10.0 and _drawer_leftovers() == []
 

@@ -428,6 +428,11 @@ class FigureDrawer:
             self._start()
 
     @property
+    def waiting(self) -> int:
+        """Jobs handed to the figure process and not taken by it yet (0 without one)."""
+        return 0 if self._child is None else _waiting(self._tokens_r)
+
+    @property
     def pid(self) -> int | None:
         """The figure process's id, None without one (or once it has ended here)."""
         return None if self._child is None else self._child.pid
