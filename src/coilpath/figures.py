@@ -456,6 +456,7 @@ class FigureDrawer:
         def take_all() -> None:
             for fd in ours:
                 os.close(fd)
+            _warm_up()  # while the first study runs: matplotlib, the figure modules, a font
             self._draw_each(lambda: os.write(done_w, b"."))
 
         ctx = multiprocessing.get_context("fork")
@@ -470,7 +471,7 @@ class FigureDrawer:
         """Draw the job of each number read from the pipe until it is closed and empty."""
         import pickle
 
-        from . import plot  # in the figure process: matplotlib loads while the first study runs
+        from . import plot
 
         while len(b := os.read(self._tokens_r, 4)) == 4:
             with open(self._dir / f"{int.from_bytes(b, 'little')}.pickle", "rb") as fh:
@@ -553,6 +554,15 @@ class FigureDrawer:
                 os.close(fd)
                 setattr(self, name, None)
         shutil.rmtree(self._dir, ignore_errors=True)
+
+
+def _warm_up() -> None:
+    """Load what the first figure would (matplotlib, the run's figure modules, a font's glyphs), drawing nothing."""
+    from .plot import base, formation, paper, studies  # noqa: F401
+
+    fig = base.new_figure((1.0, 1.0), layout=None)
+    fig.text(0.5, 0.5, "0.5 m/s")
+    fig.canvas.draw()  # on its Agg canvas, in memory
 
 
 #: Jobs left for the figure process from which :meth:`FigureDrawer.finish` draws beside it even when this
