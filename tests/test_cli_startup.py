@@ -55,16 +55,7 @@ _HEAVY |= {"matplotlib", "dask", "distributed", "pymoo"}
 def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, written, tmp_path):
     mods = _modules_after(f"from coilpath.cli import main\nmain([{command!r}, '-q', '-o', 'out'])", tmp_path)
     assert (tmp_path / "out" / (written or "summary.json")).is_file()
-    heavy = mods & _HEAVY
-    if command == "contact" and heavy == {"numba"} and _geometry_compiles_on_import():
-        pytest.xfail("coilpath.geometry compiles its scalar SAT with numba when imported (not yet lazy)")
-    assert heavy == set()
-
-
-def _geometry_compiles_on_import() -> bool:
-    import coilpath.geometry as g
-
-    return "njit" in vars(g)
+    assert mods & _HEAVY == set()
 
 
 def test_help_loads_no_numpy(tmp_path):

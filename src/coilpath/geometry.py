@@ -36,11 +36,6 @@ from numpy.typing import ArrayLike, NDArray
 from .checks import check_array
 from .errors import CoilpathError, InputError
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - without numba the scalar routine runs as plain Python
-    njit = None
-
 __all__ = [
     "body_corners",
     "body_frames",
@@ -48,7 +43,7 @@ __all__ = [
     "rectangle_frames",
     "rectangle_params",
     "sat_separation",
-    "sat_separation_scalar",
+    "sat_separation_scalar",  # noqa: F822 - compiled on first use (module __getattr__)
     "separation",
 ]
 
@@ -275,7 +270,18 @@ def _sat_scalar(cax, cay, uax, uay, aA, hA, cbx, cby, ubx, uby, aB, hB):
 
 #: :func:`sat_separation` for one pair in scalar code (compiled with numba where it is installed),
 #: for compiled loops: ``sat_separation_scalar(cax, cay, uax, uay, aA, hA, cbx, cby, ubx, uby, aB, hB)``.
-sat_separation_scalar = njit(cache=True)(_sat_scalar) if njit is not None else _sat_scalar
+def __getattr__(name: str):
+    """``sat_separation_scalar``, compiled (numba) on first use: importing this module does not import numba."""
+    if name != "sat_separation_scalar":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    try:
+        from numba import njit
+    except ImportError:  # pragma: no cover - without numba the scalar routine runs as plain Python
+        compiled = _sat_scalar
+    else:
+        compiled = njit(cache=True)(_sat_scalar)
+    globals()[name] = compiled  # later reads skip this function
+    return compiled
 
 
 def separation(A: ArrayLike, B: ArrayLike) -> FloatArray:
