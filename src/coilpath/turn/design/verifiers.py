@@ -92,8 +92,13 @@ class Verifiers:
         self._pool = None
         if n_procs >= 2 and fork_safe():
             import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = multiprocessing.get_context("fork").Pool(n_procs)
+            # A process that dies fails its job (BrokenProcessPool) instead of leaving it waiting, and
+            # none is forked again later; the no-op forks them all now, before the GA's threads exist.
+            fork = multiprocessing.get_context("fork")
+            self._pool = ProcessPoolExecutor(n_procs, mp_context=fork, initializer=_default_signals)
+            self._pool.submit(int).result()
 
     @property
     def forked(self) -> bool:
@@ -103,21 +108,32 @@ class Verifiers:
         """Start verifying ``design``; call the returned function for its result (it waits, or computes here)."""
         if self._pool is None:
             return functools.partial(self._verify, design)
-        return self._pool.apply_async(self._verify, (design,)).get
+        return self._pool.submit(self._verify, design).result
 
     def run(self, design: Design) -> DesignEvaluation:
         """Verify ``design`` in this process (its share while the forked ones work)."""
         return self._verify(design)
 
-    def close(self) -> None:
-        """End the processes (their work is done or no longer wanted)."""
+    def close(self, *, wanted: bool = True) -> None:
+        """End the processes once their work is done (not ``wanted``: the jobs not started are dropped)."""
         if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
-            self._pool = None
+            pool, self._pool = self._pool, None
+            pool.shutdown(wait=True, cancel_futures=not wanted)  # what still runs is seconds of work
 
     def __enter__(self) -> Verifiers:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(wanted=exc_type is None)
+
+
+def _default_signals() -> None:
+    """A verification process's signals: the default actions (a parent's handlers, e.g. the CLI's, are not its own).
+
+    With the CLI's handler (SIGTERM raises KeyboardInterrupt) a process told to stop could go on
+    waiting on its task queue's lock.
+    """
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
