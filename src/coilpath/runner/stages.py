@@ -103,7 +103,8 @@ class Run:
         if self.map_fn is not None or not may_fork_compiled():
             return False
         state = self.results.get("trajectory_state")
-        call = ForkedCall(partial(run_study, self.sc, self.formation, name, state), what=f"the {name} study's process")
+        work = partial(_one_thread, partial(run_study, self.sc, self.formation, name, state))
+        call = ForkedCall(work, what=f"the {name} study's process")
         self.forked[name] = (call, max(600.0, 20.0 * cost_s))
         return True
 
@@ -116,6 +117,22 @@ class Run:
     def headline(self, quantity: str, value: str, reference: str = "") -> None:
         self.report.headlines.append((quantity, value, reference))
         self.ranks.append(self.rank)
+
+
+def _one_thread(fn):
+    """``fn()`` with numba's parallel kernels on one thread: in a forked study, beside this run and its figures.
+
+    On 2 cores shared with the run's process and the figure process a second thread only waits
+    at the kernels' barriers (the default minimum pitch: 2.6 s CPU and wall on one thread, 3.0 s
+    on two, at load 4); the kernels' loops are over independent items, so the results are the same.
+    """
+    import sys
+
+    if "numba" in sys.modules:
+        import numba
+
+        numba.set_num_threads(1)
+    return fn()
 
 
 def _trajectory(r: Run) -> None:
