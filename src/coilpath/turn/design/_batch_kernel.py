@@ -17,8 +17,9 @@ the Python and numpy code it replaces, so a batch gives the same numbers **bit f
   :mod:`coilpath.turn.design._fast_kernel`.
 
 The batch runs in three compiled stages (decode; the path's knots; tables, peak and
-contacts with ``prange`` over the designs) around the two numpy steps. Each design is a pure
-function of its genes, so the results do not depend on the number of threads or of chunks.
+contacts with ``prange`` over the designs, nearly all the time) around the two numpy steps.
+Each design is a pure function of its genes, so the results do not depend on the number of
+threads or of chunks.
 """
 
 from __future__ import annotations
@@ -336,7 +337,7 @@ def _decode_batch(X, pitch, R, screen_radius):
     rmax = np.zeros(n)
     theta = np.zeros(n)
     r_min = np.zeros(n)
-    for i in prange(n):
+    for i in range(n):  # ~10 µs a design: serial (a parallel loop would only cost compile time)
         st, na, nv, ln, rm, th, rc = _decode_one(X[i], pitch, R, arcs[i])
         if st == DECODED and rm > screen_radius:
             st = SCREENED
@@ -412,7 +413,7 @@ def _knot_batch(arcs, n_arcs, L_in, L_out, S_in, S_te, lo, hi, h, kmax):
     target = np.zeros((n, kmax))
     K = np.zeros(n, dtype=np.intp)
     nu = np.zeros(n, dtype=np.intp)
-    for i in prange(n):
+    for i in range(n):  # ~50 µs a design: serial, as the decoding
         K[i], nu[i] = _knots_one(
             arcs[i], n_arcs[i], L_in[i], L_out[i], S_in[i], S_te[i], lo[i], hi[i], h, sk[i], seg[i], qv[i], target[i]
         )
@@ -490,9 +491,9 @@ if AVAILABLE:
     _g1 = njit(cache=True)(_g1)
     _arc_max_radius = njit(cache=True)(_arc_max_radius)
     _decode_one = njit(cache=True)(_decode_one)
-    _decode_batch = njit(cache=True, parallel=True)(_decode_batch)
+    _decode_batch = njit(cache=True)(_decode_batch)
     _knots_one = njit(cache=True)(_knots_one)
-    _knot_batch = njit(cache=True, parallel=True)(_knot_batch)
+    _knot_batch = njit(cache=True)(_knot_batch)
     _table_one = njit(cache=True, error_model="numpy")(_table_one)
     _evaluate_tables = njit(cache=True, parallel=True, error_model="numpy")(_evaluate_tables)
 
