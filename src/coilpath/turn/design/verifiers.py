@@ -16,7 +16,7 @@ Examples
 --------
 >>> from coilpath.formation import Formation
 >>> from coilpath.turn.design.genes import s_curve_design
->>> with Verifiers(Formation.uniform(8, 2.2, 0.3, 0.275), None, 0.5, n_procs=2) as v:
+>>> with Verifiers(Formation.uniform(4, 2.2, 0.3, 0.275), None, 1.0, n_procs=2) as v:
 ...     job = v.submit(s_curve_design())
 ...     round(job().length, 6)
 13.621245
