@@ -188,3 +188,14 @@ def test_forked_verifications_give_the_same_design_as_in_process():
         Formation.uniform(10, 2.2, 0.3, 0.275), population=6, generations=2, seed=1, n_verify=2, scan_step=0.5
     )
     assert child["summary"] == json.loads(json.dumps(here.summary()))
+
+
+def test_a_process_pool_after_the_compiled_threads_run_gives_the_same_design():
+    # This process's numba pool runs: design_turnaround's workers are spawned, not forked (no hang).
+    from coilpath.turn.design.ga import design_turnaround
+
+    evaluate_chunk(s_curve_genes()[None], make_context())
+    assert fork_safe() is False
+    f = Formation.uniform(8, 2.2, 0.3, 0.275)
+    kw = dict(population=6, generations=2, seed=2, n_verify=1, scan_step=0.5)
+    assert design_turnaround(f, workers=2, **kw).summary() == design_turnaround(f, **kw).summary()

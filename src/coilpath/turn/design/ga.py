@@ -50,7 +50,7 @@ from .operators import (
     SeededGaussianMutation,
     feasibility_first_order,
 )
-from .verifiers import Verifiers
+from .verifiers import Verifiers, fork_safe
 from .verify import DesignEvaluation, verify_design
 
 __all__ = [
@@ -528,11 +528,13 @@ def design_turnaround(
         seeded_fraction=seeded_fraction,
     )
     if workers > 1 and map_fn is None:
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         check_workers(workers)  # processes on this machine: a bounded number that fits in memory
-
-        with ProcessPoolExecutor(workers) as pool:
+        # Forked only before numba's thread pool exists (a child forked after it could hang in its batch).
+        start = multiprocessing.get_context("fork" if fork_safe() else "spawn")
+        with ProcessPoolExecutor(workers, mp_context=start) as pool:
             return run(map_fn=pool.map)
     if map_fn is None:  # the population on this process's threads, the verifications in forked copies of it
         with Verifiers(formation, ctx.limits, scan_step, min(_cpu_count(), n_verify + 1)) as verifiers:
