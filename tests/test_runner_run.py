@@ -132,7 +132,17 @@ class Jobs:
 figures.FigureDrawer = Jobs
 forked = []
 real = stages.Run.fork
-stages.Run.fork = lambda self, name, cost: forked.append((name, real(self, name, cost))) or forked[-1][1]
+
+def fork(self, name, cost):  # whether it forked, with numba started here (shared) and no thread of it started
+    import os
+    from coilpath.forked import may_fork_compiled
+    threads = len(os.listdir("/proc/self/task"))
+    done = real(self, name, cost)
+    new_threads = max(0, len(os.listdir("/proc/self/task")) - threads)  # native ones too (OpenMP's)
+    forked.append((name, done, "numba" in sys.modules, may_fork_compiled(), new_threads))
+    return done
+
+stages.Run.fork = fork
 sc = parse_scenario(sys.argv[1]).with_overrides({"outputs.figures": True})
 got = {}
 real_study = stages.Run.study
@@ -160,7 +170,8 @@ def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reporte
         capture_output=True, text=True, timeout=300, check=True,
     )  # fmt: skip
     got = json.loads(done.stdout.splitlines()[-1])
-    assert got["forked"] == [["min_pitch", True]] and got["same"]
+    # Forked once numba had started here (the copy inherits it: one start for both), before any of its threads.
+    assert got["forked"] == [["min_pitch", True, True, True, 0]] and got["same"]
     assert got["jobs"] == 11 and not got["matplotlib"]  # every figure's job made here, matplotlib left to their process
     assert round(got["pitch"], 6) == 0.450337  # the front's minimum pitch is the echelon's (docs/validation.md)
     # The stages' order, not the order they ran in: the minimum pitch's rows between first contact's and the turn's.

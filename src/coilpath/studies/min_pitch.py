@@ -30,6 +30,7 @@ __all__ = [
     "MinPitchResult",
     "min_pitch",
     "min_pitch_cost",
+    "start_compiled",
     "time_to_radius",
 ]
 
@@ -528,6 +529,36 @@ def min_pitch(
 
 
 @same_parameters(min_pitch)
+def start_compiled() -> bool:
+    """Start numba's compiled placement in this process: its CPU target and the cached serial kernel.
+
+    A run calls it before it forks the copy that computes the minimum pitch (the contact scans
+    place their short chains compiled): the copy inherits the started target, and this
+    process's own compiled stages after the fork (the maximum lead speed) find it started, so
+    the ~0.9 s of CPU of numba's start (its import, its registries and BLAS check, the kernel's
+    load from the cache) is paid once, not in both processes. The kernel run is the serial one
+    (two bodies at one instant): numba's threading layer does not start, so a child forked
+    after it may still run the parallel kernels (:func:`coilpath.forked.may_fork_compiled`).
+
+    Returns
+    -------
+    bool
+        Whether numba is loaded (False where it is not installed: nothing to start).
+
+    Examples
+    --------
+    >>> from coilpath.forked import may_fork_compiled
+    >>> before = may_fork_compiled()
+    >>> start_compiled(), may_fork_compiled() == before
+    (True, True)
+    """
+    import sys
+
+    two = Formation.uniform(2, 2.0, 0.3, 0.2)
+    place_chain(default_spiral_path(two), two, [0.0], vectorised=False)  # one instant: the serial kernel
+    return "numba" in sys.modules
+
+
 def min_pitch_cost(*args, **kwargs) -> Cost:
     """What :func:`min_pitch` with the same arguments would cost, without doing it.
 
