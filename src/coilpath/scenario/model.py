@@ -348,8 +348,10 @@ class EntryRadiusStudy(_Model):
     """Shorter turns: the S-curve started at entry radii ``R' <= turn.radius``, with their clearance."""
 
     enabled: bool = False
+    # `lambda: []`, not `list`: pydantic asks each factory's signature, and a builtin's costs a
+    # tokenize regex compile (~10 ms of every command's start-up); the same empty list per instance.
     radii: list[PosFloat] = Field(
-        default_factory=list, max_length=1000, description="entry radii R' to compare (m), each <= turn.radius"
+        default_factory=lambda: [], max_length=1000, description="entry radii R' to compare (m), each <= turn.radius"
     )
 
     @model_validator(mode="after")
@@ -398,7 +400,7 @@ class OutputsSpec(_Model):
     figure_formats: list[Literal["png", "svg", "pdf"]] = Field(default_factory=lambda: ["png"], min_length=1)
     animation: bool = False
     viewer: bool = Field(True, description="viewer.html, the interactive page (written with the figures)")
-    export: list[ExportFormat] = Field(default_factory=list, description="export formats (docs/exports.md)")
+    export: list[ExportFormat] = Field(default_factory=lambda: [], description="export formats (docs/exports.md)")
     export_of: Literal["agents", "handles"] = Field("agents", description="export every agent's centre or every handle")
 
 
@@ -473,7 +475,7 @@ class SweepSpec(_Model):
     studies: list[Literal["trajectory", "first_contact", "min_pitch", "turnaround", "max_speed"]] = Field(
         default_factory=lambda: ["turnaround", "max_speed"], min_length=1
     )
-    grid: dict[str, GridValues] = Field(default_factory=dict)
+    grid: dict[str, GridValues] = Field(default_factory=lambda: {})  # not `dict`: see EntryRadiusStudy
     heatmap: HeatmapSpec | None = None
 
     @field_validator("grid")

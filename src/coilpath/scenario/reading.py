@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import re
 import stat
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -122,6 +121,8 @@ def parse_scenario(text: str, source: str = "scenario") -> Scenario:
     problem = _structure_problem(text)
     if problem is not None:
         raise ScenarioError([f"{source}: {problem}"])
+    import tomllib  # here, not at import: the default scenario (no file) never parses TOML (~8 ms of start-up)
+
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -54,7 +54,9 @@ class SpaceSpec(BaseModel):
 
     boundary: Polygon | None = Field(None, description="a simple polygon [[x, y], ...] every body must stay inside (m)")
     obstacles: list[Polygon] = Field(
-        default_factory=list, max_length=MAX_OBSTACLES, description="polygons no body may touch (m)"
+        default_factory=lambda: [],  # not `list`: a builtin's signature costs start-up (scenario.model)
+        max_length=MAX_OBSTACLES,
+        description="polygons no body may touch (m)",
     )
     circle: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = Field(
         None, description="radius of a circular boundary about the origin (m), instead of a polygon"
