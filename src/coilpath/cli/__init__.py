@@ -34,6 +34,14 @@ def main(argv: list[str] | None = None) -> int:
     """
     import warnings
 
+    if argv is None:  # the console script's own process (not a library caller's main([...]))
+        # No pydantic plugin scan: the scenario models are the command's private input check, not
+        # a validation a plugin (tracing, metrics) is meant to observe, and the scan reads every
+        # installed distribution's entry points (~15 ms of each command). An explicit value (e.g.
+        # empty: scan) is kept; child processes (Dask workers) inherit the choice.
+        import os
+
+        os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
     received: list[int] = []
     try:
         with warnings.catch_warnings(), _interruptible(received):  # both restore the caller's settings

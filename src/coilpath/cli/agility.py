@@ -1,6 +1,7 @@
 """``coilpath agility``: every agent's peak speed, accelerations and yaw rate through the turn, against the limits."""
 
-from __future__ import annotations
+# No `from __future__ import annotations` in the command modules: typer reads every command's hints
+# with typing.get_type_hints, which compiles each string annotation (~30 ms of every start-up).
 
 from pathlib import Path
 from typing import Annotated

@@ -4,18 +4,21 @@ A flag overrides one scenario field (``BUDGET_FLAGS`` and each command's table);
 field that a flag set is restated in the flag's terms (:func:`in_flag_terms`).
 """
 
-from __future__ import annotations
+# No `from __future__ import annotations` in the command modules: typer reads every command's hints
+# with typing.get_type_hints, which compiles each string annotation (~30 ms of every start-up).
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
-from rich.table import Table
 
 from .. import __version__, output
 from ..errors import CoilpathError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
 
 __all__ = [
     "BUDGET_FLAGS",
@@ -30,12 +33,11 @@ __all__ = [
     "Stages",
     "app",
     "command_scenario",
+    "console",
     "emit",
-    "err",
     "headline_table",
     "in_flag_terms",
     "opt",
-    "out",
     "run_command",
     "study_command",
 ]
@@ -48,8 +50,26 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-err = Console(stderr=True)
-out = Console()
+_CONSOLES: dict[bool, "Console"] = {}
+
+
+def console(stderr: bool = False) -> "Console":
+    """The rich console on stdout (or on stderr), made on first use.
+
+    Not made at import: a ``--quiet`` or ``--json`` command prints nothing through rich
+    and never imports it (~25 ms of start-up).
+
+    Examples
+    --------
+    >>> console() is console() and console(stderr=True).stderr
+    True
+    """
+    if stderr not in _CONSOLES:
+        from rich.console import Console
+
+        _CONSOLES[stderr] = Console(stderr=stderr)
+    return _CONSOLES[stderr]
+
 
 OutOpt = Annotated[Path, typer.Option("--out", "-o", help="Output folder.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")]
@@ -71,7 +91,9 @@ def _root(
     """Plan and simulate echelons: chains of rigid agents linked end to end."""
 
 
-def headline_table(rows: list[tuple[str, str, str]]) -> Table:
+def headline_table(rows: list[tuple[str, str, str]]) -> "Table":
+    from rich.table import Table
+
     table = Table(title="coilpath results", show_lines=False)
     table.add_column("quantity")
     table.add_column("coilpath", justify="right")
@@ -114,7 +136,7 @@ class Stages:
                 TextColumn("[bold]{task.description:<22}"),
                 BarColumn(),
                 TimeElapsedColumn(),
-                console=err,
+                console=console(stderr=True),
                 auto_refresh=False,
             )
             self.progress.__enter__()
@@ -148,7 +170,9 @@ class CountBar:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
             columns = (TextColumn(f"[bold]{self.label}"), BarColumn(), MofNCompleteColumn())
-            self.bar = Progress(*columns, TextColumn("{task.description}"), TimeElapsedColumn(), console=err)
+            self.bar = Progress(
+                *columns, TextColumn("{task.description}"), TimeElapsedColumn(), console=console(stderr=True)
+            )
             self.bar.start()
             self.bar.add_task("", total=total)
         self.bar.update(self.bar.task_ids[0], completed=done, total=total, description=description)
@@ -163,7 +187,7 @@ def emit(data: dict, as_json: bool, quiet: bool, text: str) -> None:
     if as_json:
         print(json.dumps(data, ensure_ascii=False))
     elif not quiet:
-        out.print(text)
+        console().print(text)
 
 
 MaxMemoryOpt = Annotated[
@@ -279,8 +303,8 @@ def run_command(
         print(json.dumps(report.summary, ensure_ascii=False))
         return
     if not quiet:
-        out.print(headline_table(report.headlines))
-        out.print(f"wrote {len(report.files)} files to {out_dir}/")
+        console().print(headline_table(report.headlines))
+        console().print(f"wrote {len(report.files)} files to {out_dir}/")
 
 
 def opt(help_text: str, *names: str):

@@ -1,6 +1,7 @@
 """``coilpath design``: the genetic turnaround designer, its cost checked first, verified exactly."""
 
-from __future__ import annotations
+# No `from __future__ import annotations` in the command modules: typer reads every command's hints
+# with typing.get_type_hints, which compiles each string annotation (~30 ms of every start-up).
 
 import json
 import sys
@@ -8,7 +9,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from .. import output
 from ..errors import CoilpathError
@@ -21,9 +21,9 @@ from .common import (
     ScenarioArg,
     app,
     command_scenario,
+    console,
     in_flag_terms,
     opt,
-    out,
 )
 
 __all__ = ["design_cmd"]
@@ -157,6 +157,8 @@ def design_cmd(
         print(json.dumps({"design": summary}, ensure_ascii=False))
         return
     if not quiet:
+        from rich.table import Table
+
         b, s = res.best, res.baseline
         table = Table(title="turnaround design (exact re-verification)")
         for col in ("", "length (m)", "admissible lead speed (m/s)", "min clearance (m)", "peak ratio"):
@@ -165,6 +167,6 @@ def design_cmd(
             table.add_row(
                 name, f"{e.length:.6f}", f"{e.admissible_speed:.6f}", f"{e.min_clearance:.6f}", f"{e.peak_ratio:.6f}"
             )
-        out.print(table)
+        console().print(table)
         verdict = "dominates" if res.dominates_baseline else "does not dominate"
-        out.print(f"the design {verdict} the S-curve; wrote design.json and figures to {out_dir}/")
+        console().print(f"the design {verdict} the S-curve; wrote design.json and figures to {out_dir}/")

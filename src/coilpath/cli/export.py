@@ -1,6 +1,7 @@
 """``coilpath export``: a run's exact motions as files a vehicle or a GIS tool loads (docs/exports.md)."""
 
-from __future__ import annotations
+# No `from __future__ import annotations` in the command modules: typer reads every command's hints
+# with typing.get_type_hints, which compiles each string annotation (~30 ms of every start-up).
 
 import datetime as dt
 from pathlib import Path

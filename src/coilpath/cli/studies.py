@@ -1,6 +1,7 @@
 """``coilpath run``, ``validate`` and the study commands: ``run`` with one study, flags as scenario overrides."""
 
-from __future__ import annotations
+# No `from __future__ import annotations` in the command modules: typer reads every command's hints
+# with typing.get_type_hints, which compiles each string annotation (~30 ms of every start-up).
 
 import sys
 from pathlib import Path

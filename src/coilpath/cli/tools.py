@@ -1,6 +1,7 @@
 """``coilpath sweep`` (a grid of scenario values on Dask) and ``coilpath view`` (rebuild the viewer)."""
 
-from __future__ import annotations
+# No `from __future__ import annotations` in the command modules: typer reads every command's hints
+# with typing.get_type_hints, which compiles each string annotation (~30 ms of every start-up).
 
 import json
 import sys
