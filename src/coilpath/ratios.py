@@ -312,25 +312,26 @@ def _orbits(segment: CompositePath, q_sigma: np.ndarray, L: float, L_lead: float
     norm = np.sqrt(dx * dx + dy * dy)
     tx, ty = dx / norm, dy / norm
     inner = np.ones(M)  # speed of the handle at q_sigma over the first handle's
-    for m in range(n_steps):
-        n = live.size
-        if n == 0:
-            break
-        # Both points ahead in one call: the lead a lead link ahead, the next handle a link ahead.
-        two = np.concatenate
-        both = _ahead(coef, two((q, q)), q_end, two((x, x)), two((y, y)), np.repeat([L_lead, L], n), tol)
-        (ok, ok2), (ql, q2), (lx, x2), (ly, y2), (ldx, dx2), (ldy, dy2) = (np.split(v, 2) for v in both)
-        norm = np.sqrt(ldx * ldx + ldy * ldy)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    # One error state for the whole loop, and slices rather than np.split: a step works on a
+    # few elements, so numpy's per-call overhead is most of its time (the same arithmetic).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for m in range(n_steps):
+            n = live.size
+            if n == 0:
+                break
+            # Both points ahead in one call: the lead a lead link ahead, the next handle a link ahead.
+            two = np.concatenate
+            both = _ahead(coef, two((q, q)), q_end, two((x, x)), two((y, y)), np.repeat([L_lead, L], n), tol)
+            (ok, ok2), (ql, q2), (lx, x2), (ly, y2), (ldx, dx2), (ldy, dy2) = ((v[:n], v[n:]) for v in both)
+            norm = np.sqrt(ldx * ldx + ldy * ldy)
             f = inner * _link_ratio(lx, ly, ldx / norm, ldy / norm, x, y, tx, ty)
-        lead_q[live[ok], m], factor[live[ok], m] = ql[ok], f[ok]
-        keep = ok & ok2  # a start whose chain leaves the segment is done (NaN from here)
-        norm = np.sqrt(dx2 * dx2 + dy2 * dy2)
-        with np.errstate(divide="ignore", invalid="ignore"):
+            lead_q[live[ok], m], factor[live[ok], m] = ql[ok], f[ok]
+            keep = ok & ok2  # a start whose chain leaves the segment is done (NaN from here)
+            norm = np.sqrt(dx2 * dx2 + dy2 * dy2)
             nx, ny = dx2 / norm, dy2 / norm
             inner = inner * _link_ratio(x2, y2, nx, ny, x, y, tx, ty)
-        live, inner = live[keep], inner[keep]
-        q, x, y, tx, ty = q2[keep], x2[keep], y2[keep], nx[keep], ny[keep]
+            live, inner = live[keep], inner[keep]
+            q, x, y, tx, ty = q2[keep], x2[keep], y2[keep], nx[keep], ny[keep]
     return lead_q, factor
 
 
@@ -372,20 +373,20 @@ def _chord_newton(coef, far, near, px, py, L, tol):
     """
     r, far, near = far.copy(), far.copy(), near.copy()
     finished = np.zeros(r.shape, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for _ in range(100):
-            x, y, dx, dy = polar_frame(coef, r)
-            ex, ey = x - px, y - py
-            d = np.sqrt(ex * ex + ey * ey)
-            long = d >= L
-            far, near = np.where(long, r, far), np.where(long, near, r)
-            lo, hi = np.minimum(far, near), np.maximum(far, near)
-            den = ex * dx + ey * dy
-            nr = np.where(den != 0.0, r - (d - L) * d / den, 0.5 * (lo + hi))
-            nr = np.where((lo <= nr) & (nr <= hi), nr, 0.5 * (lo + hi))
-            done = (np.abs(nr - r) <= tol) | (d == L) | (hi - lo <= tol)
-            r = np.where(finished, r, nr)
-            finished |= done
-            if finished.all():
-                break
+    # Under the caller's np.errstate (_orbits): a 0/0 step is replaced by bisection below.
+    for _ in range(100):
+        x, y, dx, dy = polar_frame(coef, r)
+        ex, ey = x - px, y - py
+        d = np.sqrt(ex * ex + ey * ey)
+        long = d >= L
+        far, near = np.where(long, r, far), np.where(long, near, r)
+        lo, hi = np.minimum(far, near), np.maximum(far, near)
+        den = ex * dx + ey * dy
+        nr = np.where(den != 0.0, r - (d - L) * d / den, 0.5 * (lo + hi))
+        nr = np.where((lo <= nr) & (nr <= hi), nr, 0.5 * (lo + hi))
+        done = (np.abs(nr - r) <= tol) | (d == L) | (hi - lo <= tol)
+        r = np.where(finished, r, nr)
+        finished |= done
+        if finished.all():
+            break
     return r
