@@ -56,6 +56,42 @@ def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, wri
     mods = _modules_after(f"from coilpath.cli import main\nmain([{command!r}, '-q', '-o', 'out'])", tmp_path)
     assert (tmp_path / "out" / (written or "summary.json")).is_file()
     assert mods & _HEAVY == set()
+    # Quiet: nothing printed through rich, so rich is never imported; the default scenario reads no TOML.
+    assert {m for m in mods if m == "rich" or m.startswith("rich.")} == set()
+    assert "tomllib" not in mods
+
+
+def test_a_study_command_that_prints_uses_rich(tmp_path):
+    mods = _modules_after("from coilpath.cli import main\nmain(['turnaround', '-o', 'out'])", tmp_path)
+    assert {"rich.console", "rich.table"} <= mods
+
+
+_PLUGINS = (
+    "import os, sys\nfrom coilpath.cli import main\nimport pydantic.plugin._loader as loader\n"
+    "sys.argv = ['coilpath', 'max-speed', '-q', '-o', 'out']\n"
+    "try:\n    main()\nexcept SystemExit:\n    pass\n"
+    "print(repr(os.environ.get('PYDANTIC_DISABLE_PLUGINS')), loader._plugins is None)"
+)
+
+
+@pytest.mark.parametrize(("given", "expected"), [(None, "'__all__' True"), ("", "'' False")])
+def test_the_console_script_skips_the_pydantic_plugin_scan_unless_told(given, expected, tmp_path):
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env.pop("PYDANTIC_DISABLE_PLUGINS", None)
+    if given is not None:
+        env["PYDANTIC_DISABLE_PLUGINS"] = given  # an explicit value (empty: scan) is the user's
+    out = subprocess.run(
+        [sys.executable, "-c", _PLUGINS], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.strip().splitlines()[-1] == expected
+    assert (tmp_path / "out" / "summary.json").is_file()
+
+
+def test_main_called_as_a_library_leaves_the_environment_alone(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("PYDANTIC_DISABLE_PLUGINS", raising=False)
+    assert main(["--version"]) == 0
+    assert "PYDANTIC_DISABLE_PLUGINS" not in os.environ
 
 
 def test_help_loads_no_numpy(tmp_path):
