@@ -6,6 +6,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from PIL import Image
 
@@ -53,6 +55,48 @@ def test_png_resolution(tmp_path):
         w, h = im.size
     fw, fh = fig.get_size_inches()
     assert (w, h) == (round(fw * plot.FIGURE_DPI), round(fh * plot.FIGURE_DPI))
+
+
+def test_a_png_is_the_picture_matplotlib_and_pillow_write_pixel_for_pixel(tmp_path):
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = plot.speed_heatmap(np.linspace(0.0, 9.0, 10), np.linspace(0.5, 1.5, 40).reshape(10, 4), title="É — speeds")
+    (ours,) = plot.save_figure(fig, tmp_path / "ours", formats=("png",))
+    FigureCanvasAgg(fig)  # matplotlib's own canvas: the picture encoded by Pillow
+    fig.savefig(theirs := tmp_path / "theirs.png", dpi=plot.FIGURE_DPI, metadata={"Author": "Ä"})
+    base.new_figure((1.0, 1.0)).savefig(buf := io.BytesIO(), format="png", metadata={"Author": "Ä"})  # a file object
+    with Image.open(ours) as a, Image.open(theirs) as b, Image.open(buf) as c:
+        assert a.mode == b.mode == "RGBA" and a.size == b.size and a.info["dpi"] == b.info["dpi"]
+        assert np.array_equal(np.asarray(a), np.asarray(b)) and a.info["Software"] == b.info["Software"]
+        assert c.info["Author"] == "Ä" and c.size == (100, 100)
+        assert ours.read_bytes() == base.png_bytes(np.asarray(b), plot.FIGURE_DPI)  # written by png_bytes
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    h=st.integers(1, 9),
+    w=st.integers(1, 9),
+    seed=st.integers(0, 2**32 - 1),
+    dpi=st.floats(1.0, 1200.0),
+    level=st.integers(0, 9),
+    text=st.text(max_size=12),
+)
+def test_png_bytes_decode_to_their_picture(h, w, seed, dpi, level, text):
+    import io
+
+    px = np.random.default_rng(seed).integers(0, 256, (h, w, 4), dtype=np.uint8)
+    with Image.open(io.BytesIO(base.png_bytes(px, dpi, {"Comment": text, "Gone": None}, level))) as im:
+        assert im.mode == "RGBA" and np.array_equal(np.asarray(im), px)
+        assert im.info.get("Comment", "") == text and "Gone" not in im.info
+        assert abs(im.info["dpi"][0] - dpi) <= 0.0254 / 2 + 1e-9  # dots per metre, rounded
+
+
+def test_png_bytes_refuses_what_is_not_an_rgba_picture():
+    for bad in (np.zeros((2, 2, 3), np.uint8), np.zeros((2, 2, 4)), np.zeros((0, 2, 4), np.uint8)):
+        with pytest.raises(InputError, match="rgba"):
+            base.png_bytes(bad)
 
 
 def test_import_leaves_pyplot_alone_and_loads_no_physics():
