@@ -9,6 +9,7 @@ a usage error prints one line on stderr and exits with status 2. The commands li
 from __future__ import annotations
 
 import contextlib
+import copy
 import signal
 import sys
 
@@ -46,7 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings(), _interruptible(received):  # both restore the caller's settings
             warnings.showwarning = _show_warning
-            rv = app(args=argv, prog_name="coilpath", standalone_mode=False)
+            rv = _invoked(sys.argv[1:] if argv is None else argv)(
+                args=argv, prog_name="coilpath", standalone_mode=False
+            )
     except KeyboardInterrupt:  # typer turns one into Exit(130); this is one raised outside its reach
         rv = 130
     except CoilpathError as e:
@@ -80,6 +83,21 @@ def main(argv: list[str] | None = None) -> int:
             print("coilpath: interrupted", file=sys.stderr)
         code = 128 + received[0] if received else 130
     return _exit(code, argv)
+
+
+def _invoked(args: list[str]):
+    """The app with only the command that ``args`` name: typer builds the click command of every
+    registered one on each run (~1 ms each); the whole app when ``args`` name none exactly
+    (the top-level help, ``--version``, a misspelt command and its suggestions)."""
+    from typer.main import get_command_name
+
+    name = args[0] if args and not args[0].startswith("-") else None
+    infos = [c for c in app.registered_commands if (c.name or get_command_name(c.callback.__name__)) == name]
+    if name is None or len(infos) != 1:
+        return app
+    only = copy.copy(app)  # the same callback (--version), options and settings
+    only.registered_commands = infos
+    return only
 
 
 _SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
