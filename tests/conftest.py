@@ -1,11 +1,50 @@
 """Shared test helpers."""
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import openpyxl
+import pytest
 
+from coilpath import forked
 from coilpath.formation import Body, Formation
+
+#: Set in the fresh interpreter that runs a ``fresh_process`` test (so it runs there, once).
+_FRESH = "COILPATH_TEST_FRESH_PROCESS"
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers",
+        "fresh_process: the test forks, so it needs a process with no other thread and numba's threads not "
+        "started; where earlier tests left one (Dask's offload thread, numba's OpenMP pool) it runs in a fresh "
+        "interpreter instead, and its result there is the test's",
+    )
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_pyfunc_call(pyfuncitem):
+    """Run a ``fresh_process`` test in a fresh ``python -m pytest`` of its own where this process may not fork.
+
+    A test that forks (the figure process, the forked minimum pitch) cannot run in a process that
+    other tests left with a thread: the run would then (rightly) not fork, and the test would test
+    the fallback instead. It runs in a new interpreter, whose failure is this test's failure.
+    """
+    if pyfuncitem.get_closest_marker("fresh_process") is None or os.environ.get(_FRESH):
+        return None
+    if forked.may_fork_compiled():
+        return None  # this process is as good as a fresh one
+    env = {**os.environ, _FRESH: "1"}
+    cmd = [sys.executable, "-m", "pytest", pyfuncitem.nodeid, "-q", "-p", "no:cacheprovider", "--no-header"]
+    done = subprocess.run(
+        cmd, cwd=pyfuncitem.config.rootpath, env=env, capture_output=True, text=True, timeout=600, check=False
+    )
+    if done.returncode != 0 or " passed" not in done.stdout:
+        pytest.fail(f"{pyfuncitem.nodeid} failed in a fresh process:\n{done.stdout[-4000:]}{done.stderr[-2000:]}")
+    return True
 
 
 def read_sheets(path):

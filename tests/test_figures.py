@@ -111,6 +111,7 @@ def _tiny(label):
     return make
 
 
+@pytest.mark.fresh_process
 def test_forked_figures_are_the_same_files_as_drawn_here(tmp_path):
     from coilpath import figures
 
@@ -123,6 +124,7 @@ def test_forked_figures_are_the_same_files_as_drawn_here(tmp_path):
         assert (tmp_path / "three" / n).read_bytes() == (tmp_path / "one" / n).read_bytes()
 
 
+@pytest.mark.fresh_process
 def test_an_error_in_a_forked_figure_is_raised_here_once(tmp_path):
     import os
 
@@ -212,6 +214,7 @@ def _drawer_leftovers():
     return multiprocessing.active_children()
 
 
+@pytest.mark.fresh_process
 def test_the_drawer_writes_what_draw_figures_writes_whenever_jobs_come(tmp_path):
     from coilpath import figures
 
@@ -246,6 +249,7 @@ def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f0.png", "f1.png", "f2.png"]
 
 
+@pytest.mark.fresh_process
 def test_a_figure_that_fails_in_the_figure_process_is_raised_here_with_its_field(tmp_path):
     import time
 
@@ -263,6 +267,7 @@ def test_a_figure_that_fails_in_the_figure_process_is_raised_here_with_its_field
     assert _drawer_leftovers() == []
 
 
+@pytest.mark.fresh_process
 def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tmp_path):
     import os
     import signal
@@ -289,6 +294,7 @@ def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tm
     assert time.monotonic() - t0 < 10.0 and _drawer_leftovers() == []
 
 
+@pytest.mark.fresh_process
 def test_leaving_the_drawer_on_an_error_ends_its_process_and_draws_nothing_more(tmp_path):
     import time
 

@@ -39,6 +39,7 @@ def test_its_error_is_raised_here_with_its_field_and_a_dead_or_silent_child_is_a
     assert time.monotonic() - t0 < 10.0 and multiprocessing.active_children() == []
 
 
+@pytest.mark.fresh_process
 def test_forking_is_refused_with_another_thread_or_once_numbas_threads_run(monkeypatch):
     import threading
 

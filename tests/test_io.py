@@ -274,6 +274,7 @@ def test_a_sheet_written_in_the_background_raises_its_error_here(tmp_path, monke
         return real(self, info, data, *args, **kwargs)
 
     monkeypatch.setattr(zipfile.ZipFile, "writestr", failing)
+    before = set(threading.enumerate())  # other tests may have left threads of their own (Dask's offload thread)
     with pytest.raises(OSError, match="disk full"):
         cio.write_table_workbook(tmp_path / "result1.xlsx", state, f.labels())
-    assert threading.active_count() == 1  # no writer thread left behind
+    assert set(threading.enumerate()) <= before  # no writer thread left behind
