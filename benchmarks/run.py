@@ -8,6 +8,7 @@ Usage::
     python benchmarks/run.py --large    # large formations only (224, 1,000, 10,000, 100,000 bodies)
     python benchmarks/run.py --large -k 1,000
     python benchmarks/run.py --cli-only --cli-repeats 7   # whole-process command times only
+    python benchmarks/run.py --design 1000 50              # the whole `coilpath design` command
 
 Prints a Markdown table (median, min, target) and the machine it ran on, for
 docs/performance.md. Timings are wall-clock ``time.perf_counter`` around one call.
@@ -434,36 +435,59 @@ def machine() -> str:
 
 
 def run_design(population: int, generations: int) -> bool:
-    """The GA designer at a small budget: in one process and on a 2-worker Dask LocalCluster.
+    """``coilpath design`` as a user runs it (whole processes), in process and on a 2-worker LocalCluster.
 
-    The wall time scales with population × generations × the fitness cost (printed: random
-    designs are often screened cheaply; evolved ones cost ~10–13 ms) plus ~15 s of exact
-    verification of the winners and the S-curve baseline.
+    The acceptance line of issue 16 is the whole command: ``coilpath design --population 1000
+    --generations 50`` on the default scenario (the population evaluated by one compiled batch on
+    this process's cores, the exact verifications in forked copies of it). Each run is timed as a
+    fresh process, wall and CPU (its children included), after one untimed warm-up run at a small
+    budget (numba's cache); both runs' ``design.json`` must be the same bytes. Before
+    them, the fitness of one design in process: 1,000 random designs through the batch.
     """
-    from coilpath.sweep import dask_pool
-    from coilpath.turn.design import design_turnaround, evaluate_chunk, initial_population, make_context
+    import resource
 
-    kw = dict(population=population, generations=generations, seed=0, algorithm="default")
+    from coilpath.turn.design import evaluate_chunk, initial_population, make_context
+
     ctx = make_context()
     genes = initial_population(1000, seed=0)
-    evaluate_chunk(genes[:50], ctx)
-    t0 = time.perf_counter()
+    evaluate_chunk(genes[:50], ctx)  # compiles or loads the kernels
+    t0, c0 = time.perf_counter(), time.process_time()
     evaluate_chunk(genes, ctx)
-    per_eval = (time.perf_counter() - t0) / len(genes)
-    t0 = time.perf_counter()
-    a = design_turnaround(**kw)
-    single = time.perf_counter() - t0
-    with dask_pool(n_workers=2) as pool:
-        t0 = time.perf_counter()
-        b = design_turnaround(map_fn=pool.map, **kw)
-        dask = time.perf_counter() - t0
-    same = a.best.design.genes == b.best.design.genes and a.generation_best == b.generation_best
-    print("| benchmark | wall time | |")
-    print("|---|---:|---|")
-    print(f"| fitness of one design (1,000 random designs, one process) | {per_eval * 1e3:.2f} ms | |")
-    print(f"| GA {population} × {generations}, one process | {single:.1f} s | |")
-    print(f"| GA {population} × {generations}, Dask LocalCluster (2 workers) | {dask:.1f} s | ×{single / dask:.2f} |")
-    print(f"| same design bit for bit | {same} | |")
+    per_wall, per_cpu = (time.perf_counter() - t0) / len(genes), (time.process_time() - c0) / len(genes)
+
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    budget = ["--population", str(population), "--generations", str(generations), "--seed", "0", "-q"]
+    runs = {"in process (the default)": [], "Dask LocalCluster, 2 workers (`--workers 2`)": ["--workers", "2"]}
+    out: dict[str, tuple[float, float, bytes]] = {}
+    with tempfile.TemporaryDirectory() as d:
+        # The warm-up loads numba's cache at a small budget; the timed runs are the asked one.
+        warm = ["--population", "20", "--generations", "2"]
+        for i, (name, extra) in enumerate([("warm-up", warm), *runs.items()]):
+            folder = os.path.join(d, f"design{i}")
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            args = [*budget, *extra] if name != "warm-up" else [*warm, "--seed", "0", "-q"]
+            cmd = [sys.executable, "-m", "coilpath", "design", *args, "--out", folder]
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            with open(os.path.join(folder, "design.json"), "rb") as fh:
+                out[name] = (wall, cpu, fh.read())
+    same = len({v[2] for k, v in out.items() if k != "warm-up"}) == 1
+    target = " (≤ 60 s)" if (population, generations) == (1000, 50) else ""
+    print("| benchmark | wall | CPU |")
+    print("|---|---:|---:|")
+    print(
+        f"| fitness of one design (1,000 random designs, one batch in process) | {per_wall * 1e3:.2f} ms | "
+        f"{per_cpu * 1e3:.2f} ms |"
+    )
+    for name in runs:
+        wall, cpu, _ = out[name]
+        print(f"| `coilpath design` {population} × {generations}, {name}{target} | {wall:.1f} s | {cpu:.1f} s |")
+    print(f"| the same design.json, byte for byte | {same} | |")
+    print(f"\nload average after: {_load()}")
     return same
 
 
@@ -477,7 +501,11 @@ def main() -> int:
     ap.add_argument("--large", action="store_true", help="only the large-formation runs (one subprocess each)")
     ap.add_argument("--large-child", nargs=2, type=int, metavar=("N", "T"), help=argparse.SUPPRESS)
     ap.add_argument(
-        "--design", nargs=2, type=int, metavar=("POP", "GEN"), help="the GA at a small budget, one process vs Dask"
+        "--design",
+        nargs=2,
+        type=int,
+        metavar=("POP", "GEN"),
+        help="the whole coilpath design command, in process vs a LocalCluster",
     )
     a = ap.parse_args()
     if a.large_child:
