@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._scalar_follow import follow_one
 from .budget import Cost, require
 from .checks import check_array, check_finite, check_positive
 from .errors import InputError, PlacementError
@@ -280,6 +281,10 @@ def _follow(
     coefficients, not by grouping. Returns segment indices, native parameters and
     the point coordinates x, y of the new handle, each of shape (T,).
     """
+    if q.shape[0] == 1:  # one lead position: the same steps in scalars, bit for bit (coilpath._scalar_follow)
+        one = follow_one(path, seg, q, px, py, L, _STEP_FRACTION)
+        if one is not None:
+            return one
     L2 = L * L
     table = path.table
     q_start, q_end = table.q_start, table.q_end
