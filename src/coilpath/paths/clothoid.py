@@ -19,6 +19,7 @@ follower solver of :mod:`coilpath.kinematics` then needs no loop over segments.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -53,9 +54,12 @@ GAUSS_NODES = 6
 #: Most pieces one segment may have (a segment turning ~10⁵ rad is not a route).
 MAX_PIECES = 200_000
 
-_XI, _WEIGHTS = np.polynomial.legendre.leggauss(GAUSS_NODES)
-_NODES01 = 0.5 * (_XI + 1.0)  # nodes on [0, 1]
-_W01 = 0.5 * _WEIGHTS
+
+@functools.cache
+def _gauss01() -> tuple[np.ndarray, np.ndarray]:
+    """The Gauss–Legendre nodes and weights on [0, 1], made on first use (numpy.polynomial costs every command)."""
+    xi, weights = np.polynomial.legendre.leggauss(GAUSS_NODES)
+    return 0.5 * (xi + 1.0), 0.5 * weights
 
 
 def _piece_length(k_max: float, rate: float, length: float) -> float:
@@ -70,12 +74,13 @@ def _piece_length(k_max: float, rate: float, length: float) -> float:
 
 def _integrate(theta0, kappa0, half_rate, w):
     """``∫₀ʷ (cos, sin)(θ0 + κ0 v + (c/2) v²) dv`` by Gauss–Legendre; arguments of one shape (…,)."""
-    v = w[..., None] * _NODES01
+    nodes, weights = _gauss01()
+    v = w[..., None] * nodes
     phase = v * half_rate[..., None]
     phase += kappa0[..., None]
     phase *= v
     phase += theta0[..., None]
-    return (np.cos(phase) @ _W01) * w, (np.sin(phase) @ _W01) * w
+    return (np.cos(phase) @ weights) * w, (np.sin(phase) @ weights) * w
 
 
 def piece_frame(p: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:

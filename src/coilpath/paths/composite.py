@@ -201,7 +201,7 @@ class CompositePath:
         if len(self.segments) == 1:
             return seg, self.segments[0].q_of_u(s - self._offsets[0])
         q = np.empty_like(s)
-        for j in np.unique(seg):
+        for j in _segments_of(seg):
             m = seg == j
             q[m] = self.segments[j].q_of_u(s[m] - self._offsets[j])
         return seg, q
@@ -215,7 +215,7 @@ class CompositePath:
         if len(self.segments) == 1:
             return fn(self.segments[0], q, 0)
         out = np.empty(q.shape + tail)
-        for j in np.unique(seg):
+        for j in _segments_of(seg):
             m = seg == j
             out[m] = fn(self.segments[j], q[m], j)
         return out
@@ -301,3 +301,8 @@ class CompositePath:
         n = check_int("n", n, 2)
         require(Cost(bytes=64.0 * n, seconds=2e-7 * n, what=f"{n} path samples"), "n")
         return self.point(np.linspace(self.s_min, self.s_max, n))
+
+
+def _segments_of(seg: NDArray[np.intp]) -> NDArray[np.intp]:
+    """The segments ``seg`` holds, ascending: ``np.unique`` without its import of numpy.ma (~10 ms a command)."""
+    return np.flatnonzero(np.bincount(np.ravel(seg)))
