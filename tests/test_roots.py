@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq as scipy_brentq
 
 from coilpath.errors import CoilpathError, InputError
-from coilpath.roots import RTOL_MIN, brentq
+from coilpath.roots import RTOL_MIN, brentq, fminbound
 
 
 def _counted(f):
@@ -121,3 +121,36 @@ def test_a_bracketed_root_is_scipys_to_the_bit(coef, a, width, at, xtol):
     got = brentq(g1, a, b, xtol=xtol, maxiter=200)
     assert got == scipy_brentq(g2, a, b, xtol=xtol, maxiter=200) and ours == theirs
     assert abs(got - r) <= 2 * xtol + 4 * RTOL_MIN * abs(r) + 1e-300 or f(got) == 0.0
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    c=st.floats(-50.0, 50.0),
+    k=st.floats(0.01, 40.0),
+    w=st.floats(0.0, 30.0),
+    lo=st.floats(-20.0, 20.0),
+    width=st.floats(0.0, 30.0),
+    xatol=st.sampled_from([1e-9, 1e-5, 1e-2]),
+    maxiter=st.integers(1, 500),
+)
+def test_fminbound_is_scipys_bounded_minimize_scalar_bit_for_bit(c, k, w, lo, width, xatol, maxiter):
+    from scipy.optimize import minimize_scalar
+
+    def f(t):  # smooth with several local minima, some at the bounds: every kind of step
+        return float(k * (t - c) ** 2 + 3.0 * math.sin(w * t) + math.cos(1.7 * t))
+
+    calls = []
+    x, fun, nfev = fminbound(lambda t: calls.append(float(t)) or f(t), lo, lo + width, xatol, maxiter)
+    theirs = []
+    want = minimize_scalar(
+        lambda t: theirs.append(float(t)) or f(t),
+        bounds=(lo, lo + width), method="bounded", options={"xatol": xatol, "maxiter": maxiter},
+    )  # fmt: skip
+    assert (x, fun, nfev) == (float(want.x), float(want.fun), int(want.nfev)) and calls == theirs
+
+
+def test_fminbound_refuses_bad_bounds():
+    with pytest.raises(InputError, match="x2"):
+        fminbound(math.cos, 1.0, 0.0)
+    with pytest.raises(InputError, match="x1"):
+        fminbound(math.cos, math.nan, 0.0)

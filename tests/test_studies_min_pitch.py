@@ -6,13 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from coilpath.errors import CoilpathError, InputError
 from coilpath.formation import bench_dragon
 from coilpath.studies.first_contact import first_contact
-from coilpath.studies.min_pitch import fminbound, min_pitch, time_to_radius
+from coilpath.studies.min_pitch import min_pitch, time_to_radius
 from coilpath.studies.trajectory import default_spiral_path
 
 THETA0 = 32 * math.pi
@@ -105,39 +103,6 @@ def test_split_scans_decide_as_the_full_scan(monkeypatch):
     # Feasible margins: the split samples the followers' states elsewhere, never above the horizon
     # and within a few zoom budgets of the full scan's.
     assert np.all(np.abs(split.probe_margin_m[ok] - full.probe_margin_m[ok]) <= 0.01)
-
-
-@settings(max_examples=150, deadline=None)
-@given(
-    c=st.floats(-50.0, 50.0),
-    k=st.floats(0.01, 40.0),
-    w=st.floats(0.0, 30.0),
-    lo=st.floats(-20.0, 20.0),
-    width=st.floats(0.0, 30.0),
-    xatol=st.sampled_from([1e-9, 1e-5, 1e-2]),
-    maxiter=st.integers(1, 500),
-)
-def test_fminbound_is_scipys_bounded_minimize_scalar_bit_for_bit(c, k, w, lo, width, xatol, maxiter):
-    from scipy.optimize import minimize_scalar
-
-    def f(t):  # smooth with several local minima, some at the bounds: every kind of step
-        return float(k * (t - c) ** 2 + 3.0 * math.sin(w * t) + math.cos(1.7 * t))
-
-    calls = []
-    x, fun, nfev = fminbound(lambda t: calls.append(float(t)) or f(t), lo, lo + width, xatol, maxiter)
-    theirs = []
-    want = minimize_scalar(
-        lambda t: theirs.append(float(t)) or f(t),
-        bounds=(lo, lo + width), method="bounded", options={"xatol": xatol, "maxiter": maxiter},
-    )  # fmt: skip
-    assert (x, fun, nfev) == (float(want.x), float(want.fun), int(want.nfev)) and calls == theirs
-
-
-def test_fminbound_refuses_bad_bounds():
-    with pytest.raises(InputError, match="x2"):
-        fminbound(math.cos, 1.0, 0.0)
-    with pytest.raises(InputError, match="x1"):
-        fminbound(math.cos, math.nan, 0.0)
 
 
 def test_the_study_imports_no_scipy_optimize():

@@ -20,7 +20,7 @@ from ..errors import CoilpathError, InputError
 from ..formation import Formation
 from ..kinematics import format_count, place_chain
 from ..paths import check_length, spiral_arc_length
-from ..roots import brentq
+from ..roots import brentq, fminbound
 from .contact_scan import LEVELS, MapFn, ScanOutcome, check_scan, chunk_samples, contact_scans, front, scan_cost
 from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
@@ -29,7 +29,6 @@ __all__ = [
     "SPLIT_BODIES",
     "WAY_IN_SECONDS_PER_HANDLE_SAMPLE",
     "MinPitchResult",
-    "fminbound",
     "min_pitch",
     "min_pitch_cost",
     "start_compiled",
@@ -605,103 +604,3 @@ def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0)):
         return float(min(fminbound(h, a_t, b_t, 1e-9)[1], sep[k]))
 
     return d
-
-
-def fminbound(f, x1: float, x2: float, xatol: float = 1e-5, maxiter: int = 500) -> tuple[float, float, int]:
-    """A minimum of ``f`` on ``[x1, x2]``: scipy's ``minimize_scalar(method="bounded")`` step for step.
-
-    Brent's golden-section and parabolic steps in the same floating-point operations as
-    scipy.optimize's ``_minimize_scalar_bounded`` (scipy 1.x), so the same calls of ``f`` and the
-    same result, bit for bit, without importing scipy.optimize (~0.3 s of CPU, in the minimum
-    pitch's forked copy of a run the only user).
-
-    Parameters
-    ----------
-    f : callable
-        ``f(x) -> float``.
-    x1, x2 : float
-        The bounds, finite, ``x1 <= x2``.
-    xatol : float, default 1e-5
-        Absolute tolerance on the minimiser.
-    maxiter : int, default 500
-        Most calls of ``f``.
-
-    Returns
-    -------
-    x, fun : float
-        scipy's ``res.x`` and ``res.fun``.
-    nfev : int
-        Calls of ``f`` (``res.nfev``).
-
-    Examples
-    --------
-    >>> x, fun, nfev = fminbound(lambda t: (t - 0.3) ** 2 + 1.0, 0.0, 2.0, 1e-9)
-    >>> x, fun, nfev  # scipy's res.x, res.fun, res.nfev
-    (0.29999999043389536, 1.0, 24)
-    """
-    x1, x2 = check_finite("x1", x1), check_finite("x2", x2)
-    if x1 > x2:
-        raise InputError("x2", f">= x1 = {x1!r}", x2)
-    sqrt_eps = math.sqrt(2.2e-16)
-    golden_mean = 0.5 * (3.0 - math.sqrt(5.0))
-    a, b = x1, x2
-    fulc = a + golden_mean * (b - a)
-    nfc, xf = fulc, fulc
-    rat = e = 0.0
-    x = xf
-    fx = f(x)
-    num = 1
-    ffulc = fnfc = fx
-    xm = 0.5 * (a + b)
-    tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
-    tol2 = 2.0 * tol1
-    while np.abs(xf - xm) > (tol2 - 0.5 * (b - a)):  # bounded: num reaches maxiter
-        golden = True
-        if np.abs(e) > tol1:  # a parabolic fit
-            golden = False
-            r = (xf - nfc) * (fx - ffulc)
-            q = (xf - fulc) * (fx - fnfc)
-            p = (xf - fulc) * q - (xf - nfc) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                p = -p
-            q = np.abs(q)
-            r = e
-            e = rat
-            if (np.abs(p) < np.abs(0.5 * q * r)) and (p > q * (a - xf)) and (p < q * (b - xf)):
-                rat = (p + 0.0) / q
-                x = xf + rat
-                if ((x - a) < tol2) or ((b - x) < tol2):
-                    rat = tol1 * (np.sign(xm - xf) + ((xm - xf) == 0))
-            else:
-                golden = True
-        if golden:  # a golden-section step
-            e = a - xf if xf >= xm else b - xf
-            rat = golden_mean * e
-        x = xf + (np.sign(rat) + (rat == 0)) * np.maximum(np.abs(rat), tol1)
-        fu = f(x)
-        num += 1
-        if fu <= fx:
-            if x >= xf:
-                a = xf
-            else:
-                b = xf
-            fulc, ffulc = nfc, fnfc
-            nfc, fnfc = xf, fx
-            xf, fx = x, fu
-        else:
-            if x < xf:
-                a = x
-            else:
-                b = x
-            if (fu <= fnfc) or (nfc == xf):
-                fulc, ffulc = nfc, fnfc
-                nfc, fnfc = x, fu
-            elif (fu <= ffulc) or (fulc == xf) or (fulc == nfc):
-                fulc, ffulc = x, fu
-        xm = 0.5 * (a + b)
-        tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
-        tol2 = 2.0 * tol1
-        if num >= maxiter:
-            break
-    return float(xf), float(fx), num
