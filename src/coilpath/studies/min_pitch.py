@@ -527,7 +527,6 @@ def min_pitch(
     return result(float(b), float(a), out_a)
 
 
-@same_parameters(min_pitch)
 def start_compiled() -> bool:
     """Start numba's compiled placement in this process: its CPU target and the cached serial kernel.
 
@@ -558,6 +557,7 @@ def start_compiled() -> bool:
     return "numba" in sys.modules
 
 
+@same_parameters(min_pitch)
 def min_pitch_cost(*args, **kwargs) -> Cost:
     """What :func:`min_pitch` with the same arguments would cost, without doing it.
 
