@@ -307,3 +307,33 @@ def test_leaving_the_drawer_on_an_error_ends_its_process_and_draws_nothing_more(
     assert _drawer_leftovers() == [] and not folder.exists()
     time.sleep(0.3)
     assert not (tmp_path / "figs").exists()  # nothing written into a staging folder about to be removed
+
+
+def test_a_run_killed_outright_leaves_no_figure_jobs_behind(tmp_path):
+    # A run's process killed by SIGKILL removes nothing itself: its figure process, seeing the jobs'
+    # pipe closed by a parent that is gone, removes the jobs' private folder before it ends.
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    script = (
+        "import os, signal, sys, time\n"
+        "from functools import partial\n"
+        "import numpy as np\n"
+        "from coilpath import figures\n"
+        "from coilpath.plot.studies import speed_heatmap\n"
+        f"d = figures.FigureDrawer({str(tmp_path / 'figs')!r}, ('png',))\n"
+        "d.submit([('a', partial(speed_heatmap, np.arange(3.0), np.ones((3, 2))))])\n"
+        "print(d._dir, flush=True)\n"
+        "os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == -signal.SIGKILL
+    jobs = Path(done.stdout.strip())
+    assert jobs.name.startswith("coilpath-figures-")
+    deadline = time.monotonic() + 60.0
+    while jobs.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not jobs.exists()

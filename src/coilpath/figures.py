@@ -453,11 +453,19 @@ class FigureDrawer:
         self._err_r, err_w = os.pipe()
         ours = (self._tokens_w, self._done_r)  # the child closes this process's ends (and child_main the error's)
 
+        parent = os.getpid()
+
         def take_all() -> None:
-            for fd in ours:
-                os.close(fd)
-            _warm_up()  # while the first study runs: matplotlib, the figure modules, a font
-            self._draw_each(lambda: os.write(done_w, b"."))
+            try:
+                for fd in ours:
+                    os.close(fd)
+                _warm_up()  # while the first study runs: matplotlib, the figure modules, a font
+                self._draw_each(lambda: os.write(done_w, b"."))
+            finally:  # a run killed outright (SIGKILL) cannot remove the jobs' folder: its figure process does
+                if os.getppid() != parent:
+                    import shutil
+
+                    shutil.rmtree(self._dir, ignore_errors=True)
 
         ctx = multiprocessing.get_context("fork")
         self._child = ctx.Process(target=child_main, args=(take_all, self._err_r, err_w), daemon=True)
