@@ -1,8 +1,12 @@
-"""Tests for coilpath.cli.common: the progress display starts no thread (the figures stage forks only without one)."""
+"""Tests for coilpath.cli.common: the progress display starts no thread; a command's scenario and its switches."""
 
 import threading
+from pathlib import Path
 
-from coilpath.cli.common import Stages
+import pytest
+
+from coilpath.cli.common import Stages, command_scenario
+from coilpath.scenario import ScenarioError
 
 
 def test_the_stage_bar_runs_no_refresh_thread(capsys):
@@ -12,3 +16,36 @@ def test_the_stage_bar_runs_no_refresh_thread(capsys):
         bar.step("figures")
         assert threading.active_count() == before  # redrawn at each stage instead
     assert "done" in capsys.readouterr().err  # the last state is drawn
+
+
+def _as_before(file, flags, values, only):
+    """The scenario of a command as it was made before the switches were turned off unvalidated: one validation."""
+    from coilpath.cli.common import TOGGLES
+    from coilpath.scenario import load_scenario
+
+    overrides = {flags[f]: v for f, v in values.items() if v is not None}
+    overrides |= {f"studies.{name}.enabled": name in only for name in TOGGLES}
+    overrides |= {"outputs.figures": False, "outputs.animation": False}
+    return load_scenario(file).with_overrides(overrides)
+
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+@pytest.mark.parametrize("only", [("trajectory",), ("first_contact",), ("max_speed",), ("turnaround", "max_speed"),
+                                  ("agility",), ("speed_profile",)])  # fmt: skip
+@pytest.mark.parametrize("file", [None, SCENARIOS / "uav40.toml"], ids=["default", "uav40"])
+def test_a_study_commands_scenario_is_the_one_validated_with_its_switches(only, file):
+    flags = {"--pitch": "path.pitch", "--limit": "limits.speed_limit"}
+    for values in ({"--pitch": None, "--limit": None}, {"--pitch": 0.6, "--limit": None}):
+        sc, given = command_scenario(file, flags, values, only)
+        assert sc == _as_before(file, flags, values, only)
+        assert given == {f for f, v in values.items() if v is not None}
+
+
+def test_a_study_turned_on_by_its_command_is_still_validated():
+    # [studies.entry_radius] is off by default with no radii: turning it on is refused, naming the field.
+    with pytest.raises(ScenarioError, match="radii: give at least one entry radius"):
+        command_scenario(None, {}, {}, ("entry_radius",))
+    with pytest.raises(ScenarioError, match=r"path\.pitch"):
+        command_scenario(None, {"--pitch": "path.pitch"}, {"--pitch": -1.0}, ("trajectory",))

@@ -61,6 +61,20 @@ def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, wri
     assert "tomllib" not in mods
 
 
+@pytest.mark.parametrize("command", ["max-speed", "contact"])
+def test_a_study_command_on_the_default_scenario_builds_no_scenario_validator(command, tmp_path):
+    # The default scenario is valid by construction and the command's switches are turned off
+    # without validating again: pydantic never builds the scenario's schemas (~30 ms).
+    code = (
+        f"from coilpath.cli import main\nmain([{command!r}, '-q', '-o', 'out'])\n"
+        "from coilpath.scenario import model\n"
+        "assert not any(getattr(model, n).__pydantic_complete__ for n in ('Scenario', 'StudiesSpec', 'TurnSpec'))\n"
+        "model.Scenario()\nassert model.Scenario.__pydantic_complete__\n"  # (what the check sees when one is built)
+    )
+    _modules_after(code, tmp_path)
+    assert (tmp_path / "out" / "summary.json").is_file()
+
+
 def test_a_study_command_that_prints_uses_rich(tmp_path):
     mods = _modules_after("from coilpath.cli import main\nmain(['turnaround', '-o', 'out'])", tmp_path)
     assert {"rich.console", "rich.table"} <= mods

@@ -174,3 +174,66 @@ def test_the_old_name_head_speed_is_read_with_a_warning():
     with pytest.warns(FutureWarning):
         sw = parse_scenario('[sweep]\ngrid."motion.head_speed" = [1.0, 1.2]\n')
     assert sw.sweep.axes() == {"motion.lead_speed": [1.0, 1.2]}
+
+
+# ---------------------------------------------------------------------------
+# The default scenario without validation, and switches turned off without validation
+# ---------------------------------------------------------------------------
+
+
+def _sections(model) -> list:
+    """Every section (model instance) of a scenario, with its dotted prefix: the root first."""
+    from pydantic import BaseModel
+
+    out, stack = [], [("", model)]
+    while stack:
+        prefix, m = stack.pop()
+        out.append((prefix, m))
+        for name in type(m).model_fields:
+            v = getattr(m, name)
+            if isinstance(v, BaseModel):
+                stack.append((f"{prefix}{name}.", v))
+    return out
+
+
+def _switches(sc) -> list[str]:
+    """Every boolean field of the sections ``sc`` has, dotted."""
+    return [f"{p}{k}" for p, m in _sections(sc) for k in type(m).model_fields if isinstance(getattr(m, k), bool)]
+
+
+def test_the_default_scenario_is_the_validated_one_section_by_section():
+    from coilpath.scenario import default_scenario
+
+    built, validated = default_scenario(), Scenario()
+    assert built == validated
+    assert built.model_dump() == validated.model_dump()
+    pairs = list(zip(_sections(built), _sections(validated), strict=True))
+    assert len(pairs) >= 15  # every section, nested ones included
+    for (pa, a), (pb, b) in pairs:
+        assert pa == pb and type(a) is type(b) and a == b, pa
+        assert {k: type(v) for k, v in a.__dict__.items()} == {k: type(v) for k, v in b.__dict__.items()}, pa
+    assert Scenario.model_validate(built.model_dump()) == built  # and it validates
+
+
+@pytest.mark.parametrize("path", [None, *sorted(SCENARIOS.glob("*.toml"))], ids=lambda p: getattr(p, "name", "default"))
+def test_turning_any_switch_off_needs_no_validation(path):
+    sc = load_scenario(path)
+    switches = _switches(sc)
+    assert {"outputs.figures", "studies.min_pitch.enabled", "path.clockwise"} <= set(switches)
+    for name in switches:
+        # with_overrides validates the result: a switch off keeps every scenario valid, the copy is the same.
+        validated = sc.with_overrides({name: False})
+        fast = sc.with_switches_off([name])
+        assert fast == validated and fast.model_dump() == validated.model_dump(), name
+
+
+def test_all_switches_off_at_once_equal_the_validated_copy():
+    sc = load_scenario(SCENARIOS / "square_route.toml")
+    names = _switches(sc)
+    assert sc.with_switches_off(names) == sc.with_overrides(dict.fromkeys(names, False))
+
+
+@pytest.mark.parametrize("name", ["path.pitch", "studies.min_pitch", "path.nope", "space.outer", "", 3])
+def test_only_boolean_fields_can_be_switched_off(name):
+    with pytest.raises(ScenarioError, match="not a boolean field"):
+        Scenario().with_switches_off([name])

@@ -265,11 +265,15 @@ def command_scenario(file: Path | None, flags: dict[str, str], values: dict[str,
     sc = load_scenario(file)
     given = {flag for flag, v in values.items() if v is not None}
     overrides = {flags[flag]: values[flag] for flag in given}
-    if only is not None:
-        overrides |= {f"studies.{name}.enabled": name in only for name in TOGGLES}
-        overrides |= {"outputs.figures": False, "outputs.animation": False}
     try:
-        return sc.with_overrides(overrides), given
+        if only is not None:
+            # The other studies, the figures and the animation off first, without validating again (a
+            # switch turned off never invalidates a scenario); the command's own studies on with the flags.
+            off = [f"studies.{name}.enabled" for name in TOGGLES if name not in only]
+            sc = sc.with_switches_off([*off, "outputs.figures", "outputs.animation"])
+            overrides |= {f"studies.{name}.enabled": True for name in only if not getattr(sc.studies, name).enabled}
+        # Only what the flags change is validated again: the default scenario with no flag never is.
+        return (sc.with_overrides(overrides) if overrides else sc), given
     except CoilpathError as e:
         raise in_flag_terms(e, flags, given) from None
 

@@ -7,7 +7,7 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from .. import figures, io, output
-from ..scenario import Scenario
+from ..scenario import Scenario, default_scenario
 from .plan import preflight
 from .stages import STUDY_STAGES, Run, RunReport
 
@@ -32,7 +32,7 @@ STAGES = (
 
 def run_default(out_dir: Path | str, *, step: Callable[[str], None] | None = None) -> RunReport:
     """Run the default scenario (the paper's 223-agent echelon) into ``out_dir``."""
-    return run_scenario(Scenario(), out_dir, step=step)
+    return run_scenario(default_scenario(), out_dir, step=step)
 
 
 def run_scenario(

@@ -41,7 +41,7 @@ class GeodeticSpec(BaseModel):
     """The local frame on the WGS84 ellipsoid (see the module docstring for the conventions)."""
 
     # The scenario models' settings (strict: a TOML string is not a number).
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, defer_build=True)
 
     # The poles are left out: east and north are not defined there.
     lat_deg: Annotated[float, Field(gt=-90, lt=90, allow_inf_nan=False)] = Field(

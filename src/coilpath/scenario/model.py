@@ -21,6 +21,7 @@ import math
 import operator
 import re
 import warnings
+from collections.abc import Iterable
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -72,6 +73,7 @@ __all__ = [
     "TurnMotionStudy",
     "TurnSpec",
     "UncertaintySpec",
+    "default_scenario",
     "validation_problems",
 ]
 
@@ -94,8 +96,10 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 class _Model(BaseModel):
     # strict: `pitch = true` or `pitch = "0.55"` is an error, not 1.0 or 0.55 (an int
-    # for a float field is still fine: `pitch = 1`).
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    # for a float field is still fine: `pitch = 1`). defer_build: a model's validator is built
+    # when it first validates, not at import; the default scenario (default_scenario) never
+    # validates, so a study command on it never builds the ~40 schemas (~30 ms of its start-up).
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, defer_build=True)
 
 
 class BodyRun(_Model):
@@ -379,16 +383,19 @@ class SpeedProfileStudy(_Model):
         return self
 
 
+# The sections' defaults are made by model_construct, not validated: every default is valid
+# (tests/test_scenario_model.py checks each against its validated twin), and validating one at
+# import would build its schema before anything asks for it (see _Model).
 class StudiesSpec(_Model):
-    trajectory: TrajectoryStudy = TrajectoryStudy()
-    first_contact: FirstContactStudy = FirstContactStudy()
-    min_pitch: MinPitchStudy = MinPitchStudy()
-    turnaround: TurnMotionStudy = TurnMotionStudy()
-    max_speed: Toggle = Toggle()
-    collision_probability: ProbabilityStudy = ProbabilityStudy()
-    entry_radius: EntryRadiusStudy = EntryRadiusStudy()
-    speed_profile: SpeedProfileStudy = SpeedProfileStudy()
-    agility: AgilityStudy = AgilityStudy()
+    trajectory: TrajectoryStudy = Field(default_factory=TrajectoryStudy.model_construct)
+    first_contact: FirstContactStudy = Field(default_factory=FirstContactStudy.model_construct)
+    min_pitch: MinPitchStudy = Field(default_factory=MinPitchStudy.model_construct)
+    turnaround: TurnMotionStudy = Field(default_factory=TurnMotionStudy.model_construct)
+    max_speed: Toggle = Field(default_factory=Toggle.model_construct)
+    collision_probability: ProbabilityStudy = Field(default_factory=ProbabilityStudy.model_construct)
+    entry_radius: EntryRadiusStudy = Field(default_factory=EntryRadiusStudy.model_construct)
+    speed_profile: SpeedProfileStudy = Field(default_factory=SpeedProfileStudy.model_construct)
+    agility: AgilityStudy = Field(default_factory=AgilityStudy.model_construct)
 
 
 class OutputsSpec(_Model):
@@ -534,17 +541,17 @@ class Scenario(_Model):
 
     name: Annotated[str, Field(min_length=1, max_length=100)] = "default"
     description: str = ""
-    formation: FormationSpec = FormationSpec()
-    path: PathSpec = PathSpec()
-    motion: MotionSpec = MotionSpec()
-    turn: TurnSpec = TurnSpec()
-    limits: LimitsSpec = LimitsSpec()
-    uncertainty: UncertaintySpec = UncertaintySpec()
-    safety: SafetySpec = SafetySpec()
-    design: DesignSpec = DesignSpec()
-    studies: StudiesSpec = StudiesSpec()
-    outputs: OutputsSpec = OutputsSpec()
-    budget: BudgetSpec = BudgetSpec()
+    formation: FormationSpec = Field(default_factory=FormationSpec.model_construct)
+    path: PathSpec = Field(default_factory=PathSpec.model_construct)
+    motion: MotionSpec = Field(default_factory=MotionSpec.model_construct)
+    turn: TurnSpec = Field(default_factory=TurnSpec.model_construct)
+    limits: LimitsSpec = Field(default_factory=LimitsSpec.model_construct)
+    uncertainty: UncertaintySpec = Field(default_factory=UncertaintySpec.model_construct)
+    safety: SafetySpec = Field(default_factory=SafetySpec.model_construct)
+    design: DesignSpec = Field(default_factory=DesignSpec.model_construct)
+    studies: StudiesSpec = Field(default_factory=StudiesSpec.model_construct)
+    outputs: OutputsSpec = Field(default_factory=OutputsSpec.model_construct)
+    budget: BudgetSpec = Field(default_factory=BudgetSpec.model_construct)
     sweep: SweepSpec | None = None
     route: RouteSpec | None = None  # [route]: the formation's own path (coilpath.scenario.route)
     space: SpaceSpec | None = None  # [space]: the site's boundary and obstacles (coilpath.scenario.space)
@@ -617,6 +624,34 @@ class Scenario(_Model):
             raise ScenarioError(problems)
         return Scenario.model_validate(data)
 
+    def with_switches_off(self, names: Iterable[str]) -> Scenario:
+        """A copy with the boolean fields ``names`` (dotted: ``"outputs.figures"``) set to False, not validated again.
+
+        No check of the scenario model depends on a switch being off (a disabled study is
+        never checked; ``path.clockwise = false`` is a valid spiral), so a valid scenario stays
+        valid: the study commands turn the other studies and the figures off this way without
+        building the validators (about 30 ms of their start-up). ``tests/test_scenario_model.py``
+        checks every boolean field of the model against :meth:`with_overrides`.
+
+        Raises :class:`ScenarioError` if a name is not a boolean field of a section present.
+
+        Examples
+        --------
+        >>> sc = default_scenario().with_switches_off(["studies.min_pitch.enabled", "outputs.figures"])
+        >>> sc.studies.min_pitch.enabled, sc.outputs.figures, sc.studies.trajectory.enabled
+        (False, False, True)
+        >>> sc == default_scenario().with_overrides({"studies.min_pitch.enabled": False, "outputs.figures": False})
+        True
+        """
+        out = self
+        for name in names:
+            parts = tuple(name.split(".")) if isinstance(name, str) else ()
+            ann, _ = resolve(Scenario, parts)
+            if ann is not bool or not is_leaf_path(Scenario, parts):
+                raise ScenarioError([f"scenario: {name!r}: not a boolean field"])
+            out = _replaced(out, parts, False)
+        return out
+
     @property
     def theta_lead(self) -> float:
         """The lead's spiral angle at t = 0 (rad)."""
@@ -655,15 +690,39 @@ class Scenario(_Model):
         >>> Scenario().is_contest_geometry(), Scenario(path=PathSpec(pitch=0.5)).is_contest_geometry()
         (True, False)
         """
-        contest = Scenario()
+        contest = default_scenario()
+        # Field by field, not model_dump: a dump would build the serialisers (see _Model).
+        turn = [k for k in TurnSpec.model_fields if k != "entry_radius"]
         return (
             self.formation.runs() == contest.formation.runs()
             and self.path == contest.path
             and self.motion == contest.motion
-            and self.turn.model_dump(exclude={"entry_radius"}) == contest.turn.model_dump(exclude={"entry_radius"})
+            and all(getattr(self.turn, k) == getattr(contest.turn, k) for k in turn)
             and self.turn.entry_radius in (None, contest.turn.radius)
             and self.route is None
         )
+
+
+def _replaced(model: BaseModel, parts: tuple[str, ...], value: object) -> Any:
+    """A copy of ``model`` with the field at the dotted path ``parts`` set to ``value`` (copies, no validation)."""
+    head, *rest = parts
+    new = value if not rest else _replaced(getattr(model, head), tuple(rest), value)
+    return model.model_copy(update={head: new})
+
+
+def default_scenario() -> Scenario:
+    """The default scenario (the paper's 223-agent echelon), equal to ``Scenario()``, built without validating.
+
+    Every default is valid (the tests check ``default_scenario() == Scenario()`` section by
+    section), so nothing is validated again and no validator is built: a study command on
+    the default scenario never pays for the scenario schemas.
+
+    Examples
+    --------
+    >>> default_scenario() == Scenario(), default_scenario().formation.n_bodies
+    (True, 223)
+    """
+    return Scenario.model_construct()
 
 
 def validation_problems(data: dict, source: str = "scenario") -> list[str]:

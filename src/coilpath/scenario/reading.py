@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .messages import ScenarioError
-from .model import MAX_DEPTH, Scenario, validation_problems
+from .model import MAX_DEPTH, Scenario, default_scenario, validation_problems
 
 __all__ = ["MAX_FILE_BYTES", "load_scenario", "parse_scenario"]
 
@@ -199,7 +199,7 @@ def load_scenario(path: Path | str | None) -> Scenario:
     >>> shutil.rmtree(tmp)
     """
     if path is None:
-        return Scenario()
+        return default_scenario()  # valid by construction: no validator is built
     p = Path(path)
     data = _read_bounded(p)
     source = _shown(p)

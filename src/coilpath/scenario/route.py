@@ -32,7 +32,7 @@ _MAX_PARTS = 10_000
 
 class _Part(BaseModel):
     # As the scenario's other tables: strict types, unknown keys refused, frozen.
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, defer_build=True)
 
 
 class StartPose(_Part):

@@ -50,7 +50,7 @@ Polygon = Annotated[list[Vertex], Field(min_length=3)]
 class SpaceSpec(BaseModel):
     """The ``[space]`` table (m): at most one of ``boundary`` and ``circle``, any number of ``obstacles``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, defer_build=True)
 
     boundary: Polygon | None = Field(None, description="a simple polygon [[x, y], ...] every body must stay inside (m)")
     obstacles: list[Polygon] = Field(
