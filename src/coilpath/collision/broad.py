@@ -33,6 +33,7 @@ __all__ = ["SLACK", "search_radii", "sweep_candidates"]
 
 #: Relative slack of the candidate test: a pair a rounding error beyond its radius stays in (the grid's).
 SLACK = 1.0 + 1e-9
+_any = np.logical_or.reduce  # the ufunc reduction directly: ndarray.any() adds wrapper overhead
 
 
 def search_radii(a: NDArray[np.float64], h: NDArray[np.float64], reach: float):
@@ -86,34 +87,54 @@ def sweep_candidates(c: NDArray[np.float64], a: NDArray[np.float64], h: NDArray[
     _, big, cell, q_big = search_radii(a, np.broadcast_to(h, (N,)), float(reach))
     found = [_sweep(c[:, ~big], np.flatnonzero(~big), cell * cell * SLACK, cell * SLACK)]
     big2 = q_big * q_big * SLACK
+    others = np.arange(N)
     for b in np.flatnonzero(big):  # a big body against every other within q_big (each big pair once)
         dx, dy = c[:, :, 0] - c[:, b : b + 1, 0], c[:, :, 1] - c[:, b : b + 1, 1]
-        ok = (dx * dx + dy * dy <= big2) & (np.abs(np.arange(N) - b) >= 2) & (~big | (np.arange(N) > b))[None, :]
-        t, j = np.nonzero(ok)
-        found.append((t, np.minimum(j, b), np.maximum(j, b)))
+        mine = (np.abs(others - b) >= 2) & (~big | (others > b))
+        k = np.flatnonzero((dx * dx + dy * dy <= big2) & mine)
+        j = k % N
+        found.append((k // N, np.minimum(j, b), np.maximum(j, b)))
     t, i, j = (np.concatenate(v).astype(np.intp, copy=False) for v in zip(*found, strict=True))
-    by_time = np.argsort(t, kind="stable")
+    # Stable in time: numpy radix-sorts 16-bit keys (the time indices of any scan's chunk fit).
+    by_time = np.argsort(t.astype(np.int16) if T <= np.iinfo(np.int16).max else t, kind="stable")
     return t[by_time], i[by_time], j[by_time]
 
 
 def _sweep(c, index, reach2, x_reach):
-    """Pairs of the bodies ``index`` (centres ``c (T, n, 2)``) within ``reach2`` (squared): ``(t, i, j)``, ``i < j``."""
+    """Pairs of the bodies ``index`` (centres ``c (T, n, 2)``) within ``reach2`` (squared): ``(t, i, j)``, ``i < j``.
+
+    The sorted centres of every time as one flat row of ``T·n`` (``n`` padding slots after it), so each
+    step ``d`` is two whole-row subtractions: ``k`` and ``k + d`` are ``d`` apart in one time's order
+    unless ``k`` is among a time's last ``d`` (those entries are masked). Only the hits are indexed.
+    """
+    T, n = c.shape[:2]
+    tn = T * n
     order = np.argsort(c[..., 0], axis=1, kind="stable")
-    xs = np.take_along_axis(c[..., 0], order, axis=1)
-    ys = np.take_along_axis(c[..., 1], order, axis=1)
-    ids = index[order]
-    found_t, found_a, found_b = [], [], []
+    xs, ys = np.full(tn + n, np.inf), np.zeros(tn + n)
+    xs[:tn] = np.take_along_axis(c[..., 0], order, axis=1).reshape(-1)
+    ys[:tn] = np.take_along_axis(c[..., 1], order, axis=1).reshape(-1)
+    ids = index[order].reshape(-1)
+    r2, dy = np.empty(tn), np.empty(tn)
+    square = r2.reshape(T, n)
+    found, steps = [], []
     # Sorted in x: once no pair d apart is within x_reach in x, no pair further apart is.
-    for d in range(1, c.shape[1]):
-        dx = xs[:, d:] - xs[:, :-d]
-        dy = ys[:, d:] - ys[:, :-d]
-        i, j = ids[:, :-d], ids[:, d:]
-        hit = (dx * dx + dy * dy <= reach2) & (np.abs(j - i) >= 2)
-        if not (dx <= x_reach).any():
+    for d in range(1, n):
+        dx = np.subtract(xs[d : d + tn], xs[:tn], out=r2)
+        if not _any(square[:, : n - d] <= x_reach, axis=None):
             break
-        t, p = np.nonzero(hit)
-        found_t.append(t)
-        found_a.append(np.minimum(i[t, p], j[t, p]))
-        found_b.append(np.maximum(i[t, p], j[t, p]))
-    cat = (np.concatenate(v) if v else np.empty(0, dtype=np.intp) for v in (found_t, found_a, found_b))
-    return tuple(cat)
+        np.subtract(ys[d : d + tn], ys[:tn], out=dy)
+        # dx·dx + dy·dy, the grid's expression, in place.
+        np.multiply(dx, dx, out=dx)
+        np.multiply(dy, dy, out=dy)
+        np.add(dx, dy, out=dx)
+        square[:, n - d :] = np.inf  # k + d lies in the next time
+        found.append(np.flatnonzero(r2 <= reach2))
+        steps.append(d)
+    if not found:
+        empty = np.empty(0, dtype=np.intp)
+        return empty, empty.copy(), empty.copy()
+    k = np.concatenate(found)
+    i, j = ids[k], ids[k + np.repeat(steps, [f.size for f in found])]
+    far = np.abs(j - i) >= 2
+    k, i, j = k[far], i[far], j[far]
+    return k // n, np.minimum(i, j), np.maximum(i, j)
