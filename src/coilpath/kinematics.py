@@ -128,10 +128,19 @@ def vectorised_formation(n_handles: int, seconds: float) -> bool | None:
 _KERNEL_CONSTANTS = {"MAX_BRACKET_STEPS": 1_000_000, "PATH_ENDS": 1, "STALLED": 2, "TOO_MANY_STEPS": 3}
 #: :mod:`coilpath._chain_kernel` on first use; its constants (``_KERNEL_CONSTANTS``) without importing numba.
 _kernel = lazy_module(f"{__package__}._chain_kernel", _KERNEL_CONSTANTS)
-# The ufunc reductions directly: ndarray.min() adds wrapper overhead in the hot loop.
-_min = np.minimum.reduce
-_max = np.maximum.reduce
-_any = np.logical_or.reduce
+
+
+# The hot loop's reductions by argmin/argmax (~0.4 µs on 224 floats against ~1.1 µs for a ufunc reduction's
+# set-up): the same value, NaN included (both give the first NaN); for booleans, whether any is true.
+def _min(a: np.ndarray):
+    return a[a.argmin()]
+
+
+def _max(a: np.ndarray):
+    return a[a.argmax()]
+
+
+_any = _max
 
 
 @dataclass(frozen=True)
@@ -387,19 +396,20 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
         d = np.sqrt(ex * ex + ey * ey)
         step = (d - L) * d / (ex * DX + ey * DY)
         x = x - step
+        size = np.abs(step)
         # Quadratic convergence: once a step is below 1e-9 the error left is ~1e-17,
         # and the point moves by the same first-order step.
-        if _max(np.abs(step)) <= tol:  # every time at once (NaN: no)
+        if _max(size) <= tol:  # every time at once (NaN: no)
             converged = True
             break
-        fin = np.abs(step) <= tol  # NaN: not finished
-        if act is None:
-            act = np.arange(x.shape[0])
-            x_out, X_out, Y_out = x.copy(), X - step * DX, Y - step * DY
-        elif _any(fin):
-            done = act[fin]
-            x_out[done], X_out[done], Y_out[done] = x[fin], (X - step * DX)[fin], (Y - step * DY)[fin]
+        fin = size <= tol  # NaN: not finished
         if _any(fin):
+            if act is None:  # the first times to finish: full-size outputs from here on
+                act = np.arange(x.shape[0])
+                x_out, X_out, Y_out = x.copy(), X - step * DX, Y - step * DY
+            else:
+                done = act[fin]
+                x_out[done], X_out[done], Y_out[done] = x[fin], (X - step * DX)[fin], (Y - step * DY)[fin]
             keep = ~fin
             act, x = act[keep], x[keep]
             X, Y, DX, DY, step = X[keep], Y[keep], DX[keep], DY[keep], step[keep]
@@ -413,9 +423,9 @@ def _solve(path, coef, cs, hi, lo, px, py, L):
     if act is not None:
         x_out[act], X_out[act], Y_out[act] = x, X, Y
         x, X, Y = x_out, X_out, Y_out
-        if not converged:
-            unfinished = np.zeros(x.shape, dtype=bool)
-            unfinished[act] = True
+    if not converged:
+        unfinished = np.zeros(x.shape, dtype=bool)
+        unfinished[slice(None) if act is None else act] = True
     # Off the bracket, or off the segment (the family extends past its ends). The
     # masks are only built when a scalar test says something is off.
     redo = unfinished

@@ -230,12 +230,24 @@ def polar_frame(coef, q):
     [2.0, 0.0, 0.0, 1.0]
     """
     cx, cy, rho0, beta, omega, a0 = coef
-    a = omega * q + a0
-    c, s = np.cos(a), np.sin(a)
     if type(rho0) is float and rho0 == 0.0 and cx == 0.0 and cy == 0.0:  # spirals: skip adding zeros
+        if omega == -1.0 or omega == 1.0:  # a spiral in its polar angle: the same floats, 4 operations fewer
+            # ω = ±1: ωq = ±q and ρω·s = ±(ρ·s) = ±y exactly (IEEE products are sign-symmetric),
+            # and a − b is a + (−b), so each result is bit for bit the general expression's below.
+            a = q + a0 if omega == 1.0 else a0 - q
+            c, s = np.cos(a), np.sin(a)
+            rho = beta * q
+            x, y = rho * c, rho * s
+            if omega == 1.0:
+                return x, y, beta * c - y, beta * s + x
+            return x, y, beta * c + y, beta * s - x
+        a = omega * q + a0
+        c, s = np.cos(a), np.sin(a)
         rho = beta * q
         x, y = rho * c, rho * s
     else:
+        a = omega * q + a0
+        c, s = np.cos(a), np.sin(a)
         rho = rho0 + beta * q
         x, y = cx + rho * c, cy + rho * s
     rw = rho * omega
@@ -270,7 +282,11 @@ def polar_step_back(coef, q, L):
     v2 = b2 + rw2
     num = 2.0 * b2 + rw2
     f = (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)  # L²κ²/24
-    return L * np.where(f <= STEP_BACK_F_MAX, 1.0 + f, 1.0) / np.sqrt(v2)
+    w = 1.0 + f
+    # Every f within the bound (NaN: no; argmax finds the first NaN): np.where would take 1 + f throughout.
+    if not (isinstance(f, np.ndarray) and f.ndim and f[f.argmax()] <= STEP_BACK_F_MAX):
+        w = np.where(f <= STEP_BACK_F_MAX, w, 1.0)
+    return L * w / np.sqrt(v2)
 
 
 def polar_speed(coef, q):
