@@ -20,6 +20,7 @@ import importlib.util
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._scalar_follow import front_row, orbits, polar_table
 from .budget import Cost, require
 from .checks import check_array
 from .errors import InputError, PlacementError
@@ -35,10 +36,14 @@ from .kinematics import (
 from .lazy import lazy_module
 from .paths import CompositePath, polar_frame, polar_speed, polar_step_back
 
-__all__ = ["ORBITS_AVAILABLE", "chains_ahead", "front_ratios", "speed_envelope"]
+__all__ = ["ORBITS_AVAILABLE", "SCALAR_POSITIONS", "chain_tail", "chains_ahead", "front_ratios", "speed_envelope"]
 
 # Tests set this to compare the compiled envelope with the placed chain's.
 _FORCE_NUMPY = False
+#: Most lead positions :func:`front_ratios` places one by one in Python floats (coilpath._scalar_follow): a
+#: handle-step costs ~4 µs there, a numpy solver's call of one handle at every position 100–400 µs (its
+#: overhead; the default S-curve's fronts, measured), so up to ~100 positions the scalars win.
+SCALAR_POSITIONS = 128
 # The compiled kernels, imported (with numba, ~0.8 s of a command's start-up) only when they run.
 _kernel = lazy_module(f"{__package__}._chain_kernel", {"MAX_BRACKET_STEPS": 1_000_000})  # its bound, without numba
 #: :func:`chains_ahead` can run (it exists only compiled): numba is installed (found, not imported).
@@ -197,17 +202,103 @@ def front_ratios(
             f"[{path.s_min:.6g}, {path.s_max:.6g}] m"
         )
     order = np.argsort(-n, kind="stable")
-    s_sorted = s_lead[order]
-    # counts[k]: the positions (a prefix of the sorted ones) that follow link k.
-    counts = np.searchsorted(-n[order], -np.arange(1, K + 1), side="right")
+    s_sorted, n_sorted = s_lead[order], n[order]
     seg, q = path.locate(s_sorted)
     x, y, dx, dy = path.frame_q(seg, q)
     norm = np.sqrt(dx * dx + dy * dy)
     tx, ty = dx / norm, dy / norm
-    r = np.ones(T)
     ratios = out[order]
     ratios[:, 0] = 1.0
-    rows = follow_handles(path, formation.links[:K], seg, q, x, y, s_sorted, "lead s = {:.6g} m", counts)
+    todo = np.arange(T)
+    table = polar_table(path) if T <= SCALAR_POSITIONS else None
+    if table is not None:  # position by position in Python floats, the numpy solver's steps bit for bit
+        links, rest, step = formation.links[:K].tolist(), [], _array_step(path)
+        lead = zip(n_sorted.tolist(), seg.tolist(), *(v.tolist() for v in (q, x, y, tx, ty)), strict=True)
+        for i, (n_i, *at) in enumerate(lead):
+            one = front_row(table, links[:n_i], *at, step)
+            if one is None:
+                rest.append(i)  # a handle that cannot be placed, or a zero division: numpy (and its error)
+            else:
+                ratios[i, 1 : n_i + 1] = one[0]
+        todo = np.array(rest, dtype=np.intp)
+    if todo.size:
+        lead = (v[todo] for v in (s_sorted, n_sorted, seg, q, x, y, tx, ty))
+        rows = _array_fronts(path, formation.links, *lead)
+        ratios[todo, : rows.shape[1]] = rows
+    out[order] = ratios
+    return out
+
+
+def chain_tail(path: CompositePath, formation: Formation, s_lead: float) -> tuple[float, float] | None:
+    """The last handle's arc position (m) and speed ratio ``v_N / v_lead`` with the lead at ``s_lead``, in scalars.
+
+    :func:`~coilpath.kinematics.place_chain`'s ``s[0, -1]`` and ``speed[0, -1]`` with the numpy
+    solver, bit for bit (its steps in Python floats, :mod:`coilpath._scalar_follow`), without
+    the arrays of the whole chain. ``None`` where they cannot be taken so (a path of other
+    segments, numpy's trigonometry not the C library's) or where ``place_chain`` would raise
+    (the lead off the path, a handle that cannot be placed): call it then.
+
+    Parameters
+    ----------
+    path : CompositePath
+    formation : Formation
+    s_lead : float
+        Lead arc position (m).
+
+    Returns
+    -------
+    (s_tail, ratio) : tuple of 2 floats, or None
+
+    Examples
+    --------
+    >>> from coilpath.paths import LineSegment
+    >>> line = CompositePath([LineSegment((0.0, 0.0), (20.0, 0.0))])
+    >>> chain_tail(line, Formation.uniform(3, 2.0, 0.3, 0.2), 19.0)  # three links of 1.6 m behind 19 m
+    (14.2, 1.0)
+    """
+    table = polar_table(path)
+    if table is None or not path.s_min <= s_lead <= path.s_max:
+        return None
+    try:
+        check_resolution(path, formation)
+    except PlacementError:
+        return None
+    seg, q = path.locate(np.array([float(s_lead)]))
+    x, y, dx, dy = path.frame_q(seg, q)
+    norm = np.sqrt(dx * dx + dy * dy)
+    lead = (int(seg[0]), *(float(v[0]) for v in (q, x, y, dx / norm, dy / norm)))
+    one = front_row(table, formation.links.tolist(), *lead, _array_step(path))
+    if one is None:
+        return None
+    row, seg_n, q_n = one
+    s_tail = float(path.arc_length(np.array([seg_n], dtype=np.intp), np.array([q_n]))[0])
+    return s_tail, row[-1] if row else 1.0
+
+
+def _array_step(path: CompositePath):
+    """The numpy solver's step for one handle at one position, as :func:`~coilpath._scalar_follow.front_row`'s
+    fallback: ``(seg, q, x, y)``, or None where it fails (the caller then places the position with its error)."""
+
+    def step(seg: int, q: float, x: float, y: float, L: float):
+        one = np.array([seg], dtype=np.intp), np.array([q]), np.array([x]), np.array([y])
+        try:
+            seg1, q1, x1, y1 = next(follow_handles(path, [L], *one, np.full(1, np.nan)))
+        except PlacementError:
+            return None
+        return int(seg1[0]), float(q1[0]), float(x1[0]), float(y1[0])
+
+    return step
+
+
+def _array_fronts(path, links, s_sorted, n, seg, q, x, y, tx, ty) -> np.ndarray:
+    """:func:`front_ratios`' rows at positions sorted by decreasing ``n``, by the numpy solver: ``(T, max n + 1)``."""
+    T, K = s_sorted.size, int(n.max())
+    # counts[k]: the positions (a prefix of the sorted ones) that follow link k.
+    counts = np.searchsorted(-n, -np.arange(1, K + 1), side="right")
+    r = np.ones(T)
+    ratios = np.full((T, K + 1), -np.inf)
+    ratios[:, 0] = 1.0
+    rows = follow_handles(path, links[:K], seg, q, x, y, s_sorted, "lead s = {:.6g} m", counts)
     for k, (seg1, q1, x1, y1) in enumerate(rows):
         m = seg1.size
         _, _, dx, dy = path.frame_q(seg1, q1)
@@ -218,8 +309,7 @@ def front_ratios(
             r = r[:m] * ((tx[:m] * ux + ty[:m] * uy) / (tx1 * ux + ty1 * uy))
         ratios[:m, k + 1] = r
         x, y, tx, ty = x1, y1, tx1, ty1
-    out[order] = ratios
-    return out
+    return ratios
 
 
 def chains_ahead(
@@ -285,7 +375,9 @@ def chains_ahead(
     require(Cost(bytes=16.0 * s.size * steps, seconds=work, what=what, field="n_steps"))
     _, q = segment.locate(s)
     if vectorised:
-        lead_q, ratio = _orbits(segment, q, float(link), float(lead_link), steps)
+        # Start by start in Python floats (bit for bit, coilpath._scalar_follow), else over the starts in numpy.
+        scalar = orbits(segment, q, float(link), float(lead_link), steps, _kernel.MAX_BRACKET_STEPS)
+        lead_q, ratio = scalar if scalar is not None else _orbits(segment, q, float(link), float(lead_link), steps)
     else:
         lead_q, ratio = _kernel.orbits_ahead(segment, q, link, lead_link, steps)
     done = np.isfinite(lead_q)

@@ -47,7 +47,7 @@ from ..errors import CoilpathError, InputError
 from ..formation import Formation, bench_dragon
 from ..kinematics import ChainState, place_chain
 from ..paths import CompositePath
-from ..ratios import ORBITS_AVAILABLE, chains_ahead, speed_envelope
+from ..ratios import ORBITS_AVAILABLE, chain_tail, chains_ahead, front_ratios, speed_envelope
 from .geometry import Turnaround, turnaround_path
 
 __all__ = [
@@ -233,10 +233,8 @@ def _concat(a: ChainState, b: ChainState) -> ChainState:
 
 
 def _first_behind(formation: Formation, s_max: float) -> int | None:
-    """First handle certainly behind the entry (s < 0) when the lead is at most at ``s_max``.
-
-    Handle k is at ``s <= s_lead − sum(links[:k])`` because a chord is never longer
-    than its arc. None if even the last handle may be past the entry.
+    """First handle certainly behind the entry (s < 0) when the lead is at most at ``s_max``; None if even the
+    last may be past it. Handle k is at ``s <= s_lead − sum(links[:k])``: a chord is never longer than its arc.
     """
     reach = s_max - np.concatenate(([0.0], np.cumsum(formation.links)))
     behind = np.flatnonzero(reach < -1e-9)
@@ -358,6 +356,8 @@ def _front_ratios(paths: TurnPaths, formation: Formation, s_lead: np.ndarray, ve
     """
     k = _first_behind(formation, float(np.max(s_lead)))
     sub = formation if k is None or k >= formation.n_bodies else formation.sub(0, max(k, 1))
+    if vec:  # numpy's placement's ratios bit for bit (in scalars where few)
+        return front_ratios(paths.path, sub, s_lead, np.full(s_lead.shape, sub.n_bodies))
     return place_chain(paths.path, sub, s_lead, vectorised=vec).speed
 
 
@@ -436,13 +436,15 @@ def traversal_window(
     """
     target = paths.s_exit + margin
     s_b = target + 1.02 * formation.total_link_length
-    vec = vectorised
     for _ in range(_WINDOW_STEPS):
-        try:
-            st = place_chain(paths.outward, formation, [s_b], vectorised=vec)
-        except CoilpathError:  # the tail would still be in the turn: use the whole path
-            st = place_chain(paths.path, formation, [s_b], vectorised=vec)
-        step = (target - float(st.s[0, -1])) / float(st.speed[0, -1])
+        tail = chain_tail(paths.outward, formation, s_b) if vectorised else None  # numpy's placement, in scalars
+        if tail is None:
+            try:
+                st = place_chain(paths.outward, formation, [s_b], vectorised=vectorised)
+            except CoilpathError:  # the tail would still be in the turn: use the whole path
+                st = place_chain(paths.path, formation, [s_b], vectorised=vectorised)
+            tail = float(st.s[0, -1]), float(st.speed[0, -1])
+        step = (target - tail[0]) / tail[1]
         s_b += step
         if abs(step) <= 1e-9 * (1.0 + abs(s_b)):
             break
@@ -539,7 +541,8 @@ def _orbit_scan(paths: TurnPaths, formation: Formation, s_a: float, s_b: float, 
         return None
     behind = formation.sub(1)  # the equal links behind σ, through the turn, up to one certainly behind the entry
     n = _front_links(behind, sigma)
-    r = place_chain(paths.path, behind.sub(0, int(n.max())), sigma, vectorised=vec).speed
+    sub = behind.sub(0, int(n.max()))  # with vec numpy's placement's ratios (bit for bit) where each is followed
+    r = front_ratios(paths.path, sub, sigma, n) if vec else place_chain(paths.path, sub, sigma, vectorised=vec).speed
     r = np.maximum.accumulate(np.where(np.arange(r.shape[1]) <= n[:, None], r, -np.inf), axis=1)
     m = np.arange(N)
     env_b = ratio[:, :N] * r[:, np.minimum(N - 1 - m, r.shape[1] - 1)]  # handles behind σ: N − (m + 1)
