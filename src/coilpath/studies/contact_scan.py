@@ -391,7 +391,9 @@ def _flag_level0(ps, T, N, horizon, budget):
     sm = np.flatnonzero(ps.sep <= budget)
     pid = ps.i[sm] * N + ps.j[sm]
     t_sm = ps.t_index[sm]
-    o = np.lexsort((t_sm, pid))
+    # By pair, then time: each (pair, time) is one record, so the key pid·T + t is unique and a plain
+    # argsort (~3x faster than the two-key lexsort) gives lexsort's order; lexsort where it could overflow.
+    o = np.argsort(pid * T + t_sm) if float(N) * N * T < 2.0**62 else np.lexsort((t_sm, pid))
     tt, pp, ss = t_sm[o], pid[o], ps.sep[sm][o]
     nxt = np.full(tt.size, horizon)
     prv_pos = np.ones(tt.size, dtype=bool)
