@@ -87,3 +87,14 @@ def test_the_median_is_numpys(r):
     from coilpath.collision.broad import _median
 
     assert _median(np.array(r)) == float(np.median(np.array(r)))
+
+
+def test_bodies_with_equal_x_give_the_grids_pairs():
+    # A serpentine on a lattice: each column's bodies share their centres' x exactly (ties in the sort).
+    f = Formation.uniform(59, 2.0, 0.3, 0.2)
+    k = np.arange(f.n_handles)
+    col, row = k // 6, k % 6
+    up = np.where(col % 2 == 0, row, 5 - row)
+    xy = np.stack((1.6 * col, 1.6 * up), axis=-1)[None].repeat(2, axis=0)
+    xy[1] += [0.25, -0.5]  # a second time, shifted
+    assert _check(f, xy, 0.3) > 100

@@ -109,7 +109,9 @@ def _sweep(c, index, reach2, x_reach):
     """
     T, n = c.shape[:2]
     tn = T * n
-    order = np.argsort(c[..., 0], axis=1, kind="stable")
+    # Any order of equal x finds the same pairs (every pair within x_reach is d apart for some d the loop
+    # reaches, whatever the ties), so the rows take numpy's default sort (~3x faster than a stable one).
+    order = np.argsort(c[..., 0], axis=1)
     xs, ys = np.full(tn + n, np.inf), np.zeros(tn + n)
     xs[:tn] = np.take_along_axis(c[..., 0], order, axis=1).reshape(-1)
     ys[:tn] = np.take_along_axis(c[..., 1], order, axis=1).reshape(-1)
