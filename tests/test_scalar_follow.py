@@ -157,25 +157,32 @@ def test_the_scalar_fronts_are_numpys_bit_for_bit(pitch, lead, link, n, u, count
     np.testing.assert_array_equal(ratios.front_ratios(paths.path, f, s, links), want)
 
 
-def test_the_scalar_fronts_hand_their_special_cases_and_errors_to_numpy(monkeypatch):
+def test_the_scalar_fronts_take_the_solvers_fallback_and_leave_its_errors_to_numpy(monkeypatch):
     f, paths, _, _ = _turn(1.7, 2.86, 1.65, 12)
     # Leads just past the turn's joints: some first links' roots lie outside the solver's first bracket.
     s = np.linspace(12.0, 14.5, 40)
-    calls = {"scalar": 0, "none": 0}
-    real = _scalar_follow.scalar_step
+    calls = {"step": 0, "bracketed": 0}
+    step, bracketed = _scalar_follow.scalar_step, _scalar_follow._bracketed
 
-    def counted_step(*args):
-        out = real(*args)
-        calls["scalar" if out is not None else "none"] += 1
-        return out
+    def counted(name, fn):
+        def wrapped(*args):
+            calls[name] += 1
+            return fn(*args)
 
-    monkeypatch.setattr(_scalar_follow, "scalar_step", counted_step)
+        return wrapped
+
+    monkeypatch.setattr(_scalar_follow, "scalar_step", counted("step", step))
+    monkeypatch.setattr(_scalar_follow, "_bracketed", counted("bracketed", bracketed))
     n = np.full(s.size, f.n_bodies)
     got = ratios.front_ratios(paths.path, f, s, n)
-    assert calls["none"] > 0 and calls["scalar"] > 10 * calls["none"]
+    assert 0 < calls["bracketed"] and calls["step"] > 10 * calls["bracketed"]
     with monkeypatch.context() as m:
         m.setattr(ratios, "SCALAR_POSITIONS", -1)
         np.testing.assert_array_equal(got, ratios.front_ratios(paths.path, f, s, n))
+    # The bounds of the fallback are the array solver's.
+    assert _scalar_follow.MAX_BRACKET_STEPS == kinematics._kernel.MAX_BRACKET_STEPS
+    assert _scalar_follow._SAFE_NEWTON_STEPS == kinematics._MAX_NEWTON
+    assert _scalar_follow.STEP_FRACTION == kinematics._STEP_FRACTION
     # A chain longer than the path behind its lead: numpy's error, word for word.
     short = CompositePath(paths.path.segments[1:], s_start=0.0)
     with pytest.raises(PlacementError) as one:

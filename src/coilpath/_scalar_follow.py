@@ -11,8 +11,9 @@ Python floats and :mod:`math`'s ``cos``, ``sin`` and ``sqrt``:
 * :func:`scalar_step` (and its array form :func:`follow_one`) is
   :func:`coilpath.kinematics.place_chain`'s vectorised step (``kinematics._follow``: the
   circular-chord step back, the stop at a joint and the step onto the previous segment, the
-  Newton solve and its bracket checks); it answers ``None`` wherever that solver would take
-  its bracketing fallback, and the caller then runs the array solver;
+  Newton solve and its bracket checks, and its fallback: steps of ``L/4`` back and safeguarded
+  Newton); it answers ``None`` wherever that solver raises, and the caller then runs the array
+  solver for its error;
 * :func:`orbits` is :func:`coilpath.ratios.chains_ahead`'s numpy chains (bracket, then
   safeguarded Newton), start by start.
 
@@ -36,6 +37,7 @@ from numpy.typing import NDArray
 from .paths import STEP_BACK_F_MAX, CompositePath
 
 __all__ = [
+    "MAX_BRACKET_STEPS",
     "STEP_FRACTION",
     "PolarTable",
     "exact_scalars",
@@ -49,7 +51,10 @@ __all__ = [
 #: The bracket of a root behind a short first step, in links (the numpy solver's ``L/4``).
 STEP_FRACTION = 0.25
 _NEWTON_STEPS = 12  # the numpy solver's Newton steps before its fallback
-_CHORD_STEPS = 100  # the forward chains' safeguarded Newton steps
+_SAFE_NEWTON_STEPS = 100  # safeguarded Newton steps (kinematics._MAX_NEWTON, ratios._chord_newton's)
+#: The fallback's most steps of ``L/4`` back (the kernels' bound, ``coilpath._chain_kernel.MAX_BRACKET_STEPS``).
+MAX_BRACKET_STEPS = 1_000_000
+_SHORT = ()  # _solve: the chord is short at the joint
 _EXACT: list[bool] = []  # exact_scalars' answer, once computed
 _TABLES: list[tuple[CompositePath, PolarTable | None]] = []  # the last few paths' tables (by identity)
 _ERRORS = (ArithmeticError, ValueError)  # 0/0, x/0, cos(inf): numpy's special values, the array solver's
@@ -175,7 +180,7 @@ def scalar_step(
     """The handle at chord ``L`` behind the one at (``seg``, ``q``) = (``px``, ``py``): ``(seg, q, x, y)``.
 
     The numpy solver's step for one position (bit for bit, module notes), ``None`` where it
-    would take its bracketing fallback (or raise).
+    would raise (the path ends behind the leader, a step stalls, too many steps).
 
     Parameters
     ----------
@@ -206,15 +211,8 @@ def scalar_step(
     >>> t is None or scalar_step(t, 0, 3.0, 3.0, 0.0, 2.0)
     (0, 1.0, 1.0, 0.0)
     """
-    c = t.coef[seg]
-    _, _, rho0, beta, omega, _ = c  # polar_step_back, inline
-    rw = (beta * omega) * q if t.plain_back else (rho0 + beta * q) * omega
-    rw2 = rw * rw
-    b2 = beta * beta
-    v2 = b2 + rw2
-    num = 2.0 * b2 + rw2
-    f = (L * L / 24.0) * (omega * omega) * (num * num) / (v2 * v2 * v2)
-    back = L * ((1.0 + f) if f <= STEP_BACK_F_MAX else 1.0) / sqrt(v2)
+    c, seg0 = t.coef[seg], seg
+    back = _step_back(c, t.plain_back, q, L)
     lo = q - back
     qs = t.q_start[seg]
     if (lo - qs < 0.0) if len(t.q_start) > 1 else (lo < qs):  # the step leaves the leader's segment
@@ -222,24 +220,85 @@ def scalar_step(
         if clamped:
             lo = qs
         one = _solve(t, c, seg, q, lo, px, py, L, step_fraction, clamped)
-        if one is None:  # short at the joint: the root lies on the previous segment
+        if one is _SHORT:  # short at the joint: the root lies on the previous segment
             if seg == 0:
                 return None  # the path ends: the array solver's error
-            c0, seg = c, seg - 1
+            seg -= 1
             hi = t.q_end[seg]
+            left = max(back - (q - qs), 0.0) * _speed(c, q)
             c = t.coef[seg]
-            left = max(back - (q - qs), 0.0) * _speed(c0, q)
             one = _solve(t, c, seg, hi, hi - max(left, 1e-3 * L) / _speed(c, hi), px, py, L, step_fraction, False)
     else:
         one = _solve(t, c, seg, q, lo, px, py, L, step_fraction, False)
-    if one is None:
-        return None
+    if one is None:  # double joints, stalls and odd shapes: steps of L/4 back and safeguarded Newton
+        return _bracketed(t, seg0, q, lo, px, py, L, step_fraction)
     return (seg, *one)
 
 
+def _safe_newton(c, plain, far, near, px, py, L, tol):
+    """Safeguarded Newton on ``|Γ(q) − P| = L`` from ``far`` (chord >= L) with ``near`` (shorter), one point.
+
+    ``kinematics._safe_newton``'s and ``ratios._chord_newton``'s steps (they are the same): a step
+    that leaves the bracket (or is not finite) bisects it; done within ``tol``, at most 100 steps.
+    """
+    r = far
+    for _ in range(_SAFE_NEWTON_STEPS):
+        x, y, dx, dy = _frame(c, plain, r)
+        ex, ey = x - px, y - py
+        d = sqrt(ex * ex + ey * ey)
+        if d >= L:
+            far = r
+        else:
+            near = r
+        a, b = (far, near) if far <= near else (near, far)
+        den = ex * dx + ey * dy
+        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (a + b)  # numpy's ±inf or NaN: bisection
+        if not (a <= nr <= b):
+            nr = 0.5 * (a + b)
+        done = abs(nr - r) <= tol or d == L or b - a <= tol
+        r = nr
+        if done:
+            break
+    return r
+
+
+def _bracketed(t: PolarTable, cs, hi, lo, px, py, L, step_fraction):
+    """``kinematics._bracket`` and ``_safe_newton`` for one point: ``(seg, q, x, y)``, None where they raise.
+
+    Steps back from ``lo`` (the leader at ``hi``) in ``L/4`` until the chord reaches ``L``, crossing
+    joints, then Newton kept inside that bracket (bisection where a step leaves it).
+    """
+    L2 = L * L
+    for _ in range(MAX_BRACKET_STEPS + 1):
+        qs = t.q_start[cs]
+        clamped = lo <= qs
+        if clamped:
+            lo = qs
+        X, Y, _, _ = _frame(t.coef[cs], t.plain_frame, lo)
+        ex, ey = X - px, Y - py
+        if not ex * ex + ey * ey < L2:
+            break
+        if clamped:  # still short at the segment's start: on along the previous one
+            if cs == 0:
+                return None  # the path ends
+            cs -= 1
+            hi = t.q_end[cs]
+        else:
+            hi = lo
+        lo = hi - (step_fraction * L) / _speed(t.coef[cs], hi)
+        if not lo < hi:
+            return None  # a step below the float spacing of q
+    else:
+        return None  # too many steps
+    c, plain = t.coef[cs], t.plain_frame
+    x = _safe_newton(c, plain, lo, hi, px, py, sqrt(L2), 1e-12 * t.q_scale)
+    X, Y, _, _ = _frame(c, plain, x)
+    return cs, x, X, Y
+
+
 def _solve(t, c, cs, hi, lo, px, py, L, step_fraction, short_stops):
-    """``kinematics._solve`` for one point: ``(q, x, y)``; ``None`` where the result is redone (or, with
-    ``short_stops``, where ``lo`` is short of the chord).
+    """``kinematics._solve`` for one point: ``(q, x, y)``; ``None`` where the result is redone (and, with
+    ``short_stops``, ``_SHORT`` where ``lo`` is short of the chord).
 
     The solver's first step from ``lo`` is pass 0 of the loop (the same operations; it is not a
     convergence test), then up to 12 Newton steps.
@@ -253,7 +312,7 @@ def _solve(t, c, cs, hi, lo, px, py, L, step_fraction, short_stops):
         d = sqrt(ex * ex + ey * ey)
         if n == 0 and d < L:
             if short_stops:
-                return None
+                return _SHORT
             # Newton goes on backwards: its root is accepted only within the next step back.
             lo_b, hi_b = max(lo - (step_fraction * L) / sqrt(DX * DX + DY * DY), t.q_start[cs]), lo
         step = (d - L) * d / (ex * DX + ey * DY)
@@ -292,7 +351,7 @@ def follow_one(
     Returns
     -------
     (seg, q, x, y) : tuple of ndarray, shape (1,), or None
-        As the numpy solver's step; ``None`` where it would take a special case.
+        As the numpy solver's step; ``None`` where it would raise or divide by zero.
 
     Examples
     --------
@@ -482,25 +541,6 @@ def _ahead(t: PolarTable, q, px, py, L, max_bracket):
             break
         lo = hi
         hi = hi + 0.25 * L / _speed(c, hi)
-    # ratios._chord_newton: safeguarded Newton from the far end; a step off the bracket bisects it.
-    tol = 1e-13 * t.q_scale
-    r, far, near = hi, hi, lo
-    for _ in range(_CHORD_STEPS):
-        x, y, dx, dy = _frame(c, plain, r)
-        ex, ey = x - px, y - py
-        d = sqrt(ex * ex + ey * ey)
-        if d >= L:
-            far = r
-        else:
-            near = r
-        a, b = (far, near) if far <= near else (near, far)
-        den = ex * dx + ey * dy
-        nr = r - (d - L) * d / den if den != 0.0 else 0.5 * (a + b)
-        if not (a <= nr <= b):
-            nr = 0.5 * (a + b)
-        done = abs(nr - r) <= tol or d == L or b - a <= tol
-        r = nr
-        if done:
-            break
+    r = _safe_newton(c, plain, hi, lo, px, py, L, 1e-13 * t.q_scale)  # ratios._chord_newton
     x, y, dx, dy = _frame(c, plain, r)
     return ok, r, x, y, dx, dy
