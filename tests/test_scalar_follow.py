@@ -114,7 +114,7 @@ def _arrays_only(monkeypatch) -> None:
     """No scalar steps from here: every polar table is refused, as where numpy's trigonometry is not libm's."""
     monkeypatch.setattr(_scalar_follow, "_TABLES", [])
     monkeypatch.setattr(_scalar_follow, "exact_scalars", lambda: False)
-    monkeypatch.setattr(ratios, "SCALAR_POSITIONS", -1)
+    monkeypatch.setattr(ratios, "SCALAR_POSITIONS", -1)  # no position in scalars
 
 
 def test_numpys_trigonometry_is_the_c_librarys_here():
@@ -173,6 +173,7 @@ def test_the_scalar_fronts_take_the_solvers_fallback_and_leave_its_errors_to_num
 
     monkeypatch.setattr(_scalar_follow, "scalar_step", counted("step", step))
     monkeypatch.setattr(_scalar_follow, "_bracketed", counted("bracketed", bracketed))
+    monkeypatch.setattr(ratios, "SCALAR_POSITIONS", 10**9)  # every position in scalars, however many
     n = np.full(s.size, f.n_bodies)
     got = ratios.front_ratios(paths.path, f, s, n)
     assert 0 < calls["bracketed"] and calls["step"] > 10 * calls["bracketed"]

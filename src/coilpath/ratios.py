@@ -40,10 +40,11 @@ __all__ = ["ORBITS_AVAILABLE", "SCALAR_POSITIONS", "chain_tail", "chains_ahead",
 
 # Tests set this to compare the compiled envelope with the placed chain's.
 _FORCE_NUMPY = False
-#: Most lead positions :func:`front_ratios` places one by one in Python floats (coilpath._scalar_follow): a
-#: handle-step costs ~4 µs there, a numpy solver's call of one handle at every position 100–400 µs (its
-#: overhead; the default S-curve's fronts, measured), so up to ~100 positions the scalars win.
-SCALAR_POSITIONS = 128
+#: :func:`front_ratios` places position by position in Python floats (coilpath._scalar_follow) when each
+#: handle is followed at no more than this many positions on average: a handle-step costs ~3.5 µs there, the
+#: numpy solver's call of one handle at m positions ~100–200 µs + 0.5 µs × m (its overhead; measured on the
+#: default S-curve's fronts), so the scalars win below ~30–50 positions a handle.
+SCALAR_POSITIONS = 40
 # The compiled kernels, imported (with numba, ~0.8 s of a command's start-up) only when they run.
 _kernel = lazy_module(f"{__package__}._chain_kernel", {"MAX_BRACKET_STEPS": 1_000_000})  # its bound, without numba
 #: :func:`chains_ahead` can run (it exists only compiled): numba is installed (found, not imported).
@@ -210,7 +211,7 @@ def front_ratios(
     ratios = out[order]
     ratios[:, 0] = 1.0
     todo = np.arange(T)
-    table = polar_table(path) if T <= SCALAR_POSITIONS else None
+    table = polar_table(path) if steps - T <= SCALAR_POSITIONS * K else None
     if table is not None:  # position by position in Python floats, the numpy solver's steps bit for bit
         links, rest, step = formation.links[:K].tolist(), [], _array_step(path)
         lead = zip(n_sorted.tolist(), seg.tolist(), *(v.tolist() for v in (q, x, y, tx, ty)), strict=True)
