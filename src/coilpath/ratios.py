@@ -6,8 +6,9 @@ thousands of handles. :func:`speed_envelope` takes the maximum as the chain is p
 in compiled code on all cores (:mod:`coilpath._chain_kernel`), without storing the
 chain; for a small formation (:func:`coilpath.kinematics.vectorised_formation`: its
 command then never imports numba), without numba, or on a path the kernel does not
-cover, it places the fronts of the chain with the numpy solver (:func:`front_ratios`)
-and reduces them. Both form the ratios the same
+cover, it places the fronts of the chain with the numpy solver (:func:`front_ratios`; a few
+positions of a short chain one by one, that solver's steps in Python floats, bit for bit:
+:mod:`coilpath._scalar_follow`) and reduces them. Both form the ratios the same
 way (unit tangents, ``r_{k+1} = r_k (T_k·u)/(T_{k+1}·u)``); they agree to rounding
 (the compiled path evaluates its sines and cosines with the C library, numpy with its
 own vectorised ones), tested.
@@ -146,6 +147,9 @@ def front_ratios(
     places it with the vectorised solver (:func:`~coilpath.kinematics.follow_handles`), and its ratio
     formed the same way (unit tangents, ``r_{k+1} = r_k (T_k·u)/(T_{k+1}·u)``): the reference of the
     compiled envelope of :func:`speed_envelope`, and its solver for small formations (no numba).
+    Where each handle is followed at few positions (:data:`SCALAR_POSITIONS`) the positions are
+    placed one by one with that solver's steps in Python floats (bit for bit, faster than its calls'
+    overhead on small arrays; :func:`coilpath._scalar_follow.front_row`).
 
     Parameters
     ----------
@@ -330,7 +334,9 @@ def chains_ahead(
     handles *forward* from ``s_handle`` (one step per ``m``). On an out-spiral, where
     every link is faster at its rear (Vogt), that handle is the fastest of the chain
     ahead of it. Compiled (:data:`ORBITS_AVAILABLE`), or with ``vectorised`` in numpy over the
-    starts, one step at a time (the same bracket and safeguarded Newton; equal to rounding).
+    starts, one step at a time (the same bracket and safeguarded Newton; equal to rounding), each
+    start's steps in Python floats where they are exact (:func:`coilpath._scalar_follow.orbits`, bit
+    for bit).
 
     Parameters
     ----------
