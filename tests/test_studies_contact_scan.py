@@ -100,3 +100,22 @@ def test_chunk_samples_bound_the_handle_samples():
         c = chunk_samples(h)
         assert 16 <= c < 512 and (c * h <= CHUNK_HANDLE_SAMPLES or c == 16)
     assert chunk_samples(10_001, chunk=8) == 8
+
+
+@pytest.mark.parametrize("vectorised", [True, None])
+def test_the_verification_times_placed_one_by_one_are_one_placements(vectorised):
+    # The verification places t* and t* ± 1e-6 s each on its own: the state and the verdict of one
+    # placement of the three times.
+    from coilpath.collision import Clearance, pair_separations
+    from coilpath.kinematics import place_chain
+
+    f = bench_dragon()
+    path = default_spiral_path(f, 0.55)
+    out = contact_scan(path, f, 1.0, 400.0, 420.0, dt_scan=2.0, rate=0.1, vectorised=vectorised)
+    tv = np.array([out.time_s, out.time_s - 1e-6, out.time_s + 1e-6])
+    st3 = place_chain(path, f, tv, t=tv, vectorised=vectorised)
+    for name in ("t", "s", "xy", "tangent", "speed", "segment"):
+        assert getattr(out.state, name).tobytes() == getattr(st3.at(0), name).tobytes(), name
+    h = out.clearance.horizon
+    cv = Clearance.from_pairs(3, pair_separations(st3.xy, f, h, vectorised=vectorised), h)
+    assert out.verified and cv.value[1] > 0 >= cv.value[2]

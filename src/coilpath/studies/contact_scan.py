@@ -369,14 +369,18 @@ def _outcome(path, formation, v, t_start, t_end, t_grid, horizon, parts, verify,
     if found is None:
         return ScanOutcome(None, None, tg, clr, True, None)
     t_star, pr = found
-    # Verify on the whole formation and keep the state at the contact time.
+    # Verify on the whole formation and keep the state at the contact time. Each time is placed on its own: a
+    # placement at one lead position steps in scalars (coilpath._scalar_follow), ~2x faster than the arrays of
+    # three, and every position is placed independently of the others, so the floats are those of one call.
     tv = np.array([t_star, max(t_start, t_star - _VERIFY_DT), min(t_end, t_star + _VERIFY_DT)])
-    st = place_chain(path, formation, v * tv, lead_speed=v, t=tv, vectorised=vec)
+    one = [slice(k, k + 1) for k in range(3 if verify else 1)]
+    states = [place_chain(path, formation, v * tv[k], lead_speed=v, t=tv[k], vectorised=vec) for k in one]
     ok = True
     if verify:
-        cv = Clearance.from_pairs(3, pair_separations(st.xy, formation, horizon, vectorised=vec), horizon)
+        xy = np.concatenate([st.xy for st in states])
+        cv = Clearance.from_pairs(3, pair_separations(xy, formation, horizon, vectorised=vec), horizon)
         ok = bool((cv.value[1] > 0 or tv[1] == t_start) and cv.value[2] <= 0)
-    return ScanOutcome(float(t_star), pr, tg, clr, ok, st.at(0))
+    return ScanOutcome(float(t_star), pr, tg, clr, ok, states[0])
 
 
 def _flag_level0(ps, T, N, horizon, budget):
