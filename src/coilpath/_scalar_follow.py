@@ -235,15 +235,17 @@ def scalar_step(
     return (seg, *one)
 
 
-def _safe_newton(c, plain, far, near, px, py, L, tol):
+def _safe_newton(c, plain, far, near, px, py, L, tol, frame=None):
     """Safeguarded Newton on ``|Γ(q) − P| = L`` from ``far`` (chord >= L) with ``near`` (shorter), one point.
 
     ``kinematics._safe_newton``'s and ``ratios._chord_newton``'s steps (they are the same): a step
     that leaves the bracket (or is not finite) bisects it; done within ``tol``, at most 100 steps.
+    ``frame``: :func:`_frame` at ``far`` when the caller has it (the bracket's last point).
     """
     r = far
     for _ in range(_SAFE_NEWTON_STEPS):
-        x, y, dx, dy = _frame(c, plain, r)
+        x, y, dx, dy = frame or _frame(c, plain, r)
+        frame = None
         ex, ey = x - px, y - py
         d = sqrt(ex * ex + ey * ey)
         if d >= L:
@@ -260,6 +262,11 @@ def _safe_newton(c, plain, far, near, px, py, L, tol):
         if done:
             break
     return r
+
+
+def _same(a: float, b: float) -> bool:
+    """``a`` and ``b`` are the same float (so a function of one is bit for bit the function of the other)."""
+    return a == b and a != 0.0  # ±0 compare equal and may not give the same result
 
 
 def _bracketed(t: PolarTable, cs, hi, lo, px, py, L, step_fraction):
@@ -526,11 +533,11 @@ def _ahead(t: PolarTable, q, px, py, L, max_bracket):
     """``ratios._ahead`` for one point: ``(ok, q', x, y, dx, dy)`` at chord ``L`` ahead of ``q``."""
     c, plain, q_end = t.coef[0], t.plain_frame, t.q_end[0]
     lo, hi = q, q + _step_back(c, t.plain_back, q, L)
-    ok = True
+    ok, at = True, None
     for _ in range(max_bracket):
         if hi > q_end:
             hi = q_end
-        x, y, _, _ = _frame(c, plain, hi)
+        x, y, _, _ = frame = _frame(c, plain, at := hi)
         h = math.hypot(x - px, y - py)
         if abs(h - L) <= 1e-12 * L:  # a near tie: numpy's hypot (the C library's), whose last bit may differ
             h = float(np.hypot(x - px, y - py))
@@ -541,6 +548,7 @@ def _ahead(t: PolarTable, q, px, py, L, max_bracket):
             break
         lo = hi
         hi = hi + 0.25 * L / _speed(c, hi)
-    r = _safe_newton(c, plain, hi, lo, px, py, L, 1e-13 * t.q_scale)  # ratios._chord_newton
+    frame = frame if at is not None and _same(at, hi) else None  # the Newton's first point: the bracket's last
+    r = _safe_newton(c, plain, hi, lo, px, py, L, 1e-13 * t.q_scale, frame)  # ratios._chord_newton
     x, y, dx, dy = _frame(c, plain, r)
     return ok, r, x, y, dx, dy
