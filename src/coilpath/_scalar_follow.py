@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from math import cos, sin, sqrt
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -80,9 +80,10 @@ def exact_scalars() -> bool:
     return _EXACT[0]
 
 
-@dataclass(frozen=True)
-class PolarTable:
+class PolarTable(NamedTuple):
     """A polar path's numbers as Python floats, with the branches numpy's polar functions take.
+
+    A named tuple, not a frozen dataclass (whose creation would cost ~1 ms of every command's start-up).
 
     Attributes
     ----------

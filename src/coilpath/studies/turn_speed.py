@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -168,8 +169,7 @@ class MaxLeadSpeedResult:
         return out
 
 
-@dataclass(frozen=True)
-class _SpeedPlan:
+class _SpeedPlan(NamedTuple):  # not a dataclass: a frozen dataclass costs ~1 ms of the command's start-up
     formation: Formation
     turn: Turnaround
     limit: float
