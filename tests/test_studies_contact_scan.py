@@ -8,8 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from coilpath.collision import Clearance, pair_separations
 from coilpath.errors import InputError
 from coilpath.formation import Formation, bench_dragon
+from coilpath.kinematics import place_chain
 from coilpath.studies.contact_scan import (
     CHUNK_HANDLE_SAMPLES,
     DS_SCAN,
@@ -18,6 +20,7 @@ from coilpath.studies.contact_scan import (
     contact_scan,
     contact_scans,
     front,
+    positions,
 )
 from coilpath.studies.trajectory import default_spiral_path
 
@@ -106,9 +109,6 @@ def test_chunk_samples_bound_the_handle_samples():
 def test_the_verification_times_placed_one_by_one_are_one_placements(vectorised):
     # The verification places t* and t* ± 1e-6 s each on its own: the state and the verdict of one
     # placement of the three times.
-    from coilpath.collision import Clearance, pair_separations
-    from coilpath.kinematics import place_chain
-
     f = bench_dragon()
     path = default_spiral_path(f, 0.55)
     out = contact_scan(path, f, 1.0, 400.0, 420.0, dt_scan=2.0, rate=0.1, vectorised=vectorised)
@@ -119,3 +119,16 @@ def test_the_verification_times_placed_one_by_one_are_one_placements(vectorised)
     h = out.clearance.horizon
     cv = Clearance.from_pairs(3, pair_separations(st3.xy, f, h, vectorised=vectorised), h)
     assert out.verified and cv.value[1] > 0 >= cv.value[2]
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    t=st.lists(st.floats(0.0, 440.0), min_size=1, max_size=40),
+    n_bodies=st.integers(1, 223),
+    vectorised=st.sampled_from([True, None]),
+)
+def test_the_scans_positions_are_place_chains(t, n_bodies, vectorised):
+    f = front(bench_dragon(), n_bodies)
+    path, t = default_spiral_path(bench_dragon(), 0.55), np.array(t)
+    want = place_chain(path, f, 1.0 * t, lead_speed=1.0, t=t, vectorised=vectorised).xy
+    assert positions(path, f, 1.0, t, vectorised).tobytes() == want.tobytes()

@@ -42,7 +42,7 @@ from ..budget import Cost, require
 from ..checks import check_positive, check_range
 from ..collision import Clearance, pair_separation, pair_separations
 from ..formation import Formation
-from ..kinematics import ChainState, format_count, place_chain
+from ..kinematics import ChainState, check_resolution, follow_handles, format_count, place_chain, placement_cost
 from ..paths import CompositePath
 from ..roots import RTOL_MIN, brentq
 
@@ -60,6 +60,7 @@ __all__ = [
     "contact_scan",
     "contact_scans",
     "front",
+    "positions",
     "scan_cost",
 ]
 
@@ -342,8 +343,7 @@ def _scan_chunk(c: _Chunk):
     the chunks may run anywhere (Dask tasks) with the same result.
     """
     tc, v, vec = c.tc, c.v, c.vectorised
-    st = place_chain(c.path, c.formation, v * tc, lead_speed=v, t=tc, vectorised=vec)
-    ps = pair_separations(st.xy, c.formation, c.horizon, vectorised=vec)
+    ps = pair_separations(positions(c.path, c.formation, v, tc, vec), c.formation, c.horizon, vectorised=vec)
     cl = Clearance.from_pairs(tc.size, ps, c.horizon)
     value, pair = (cl.value, cl.pair) if c.first else (cl.value[1:], cl.pair[1:])
     if (c.first and cl.value[0] <= 0.0) or (c.levels == 0 and np.any(cl.value <= 0.0)):
@@ -351,6 +351,35 @@ def _scan_chunk(c: _Chunk):
         return value, pair, (float(tc[k]), (int(cl.pair[k, 0]), int(cl.pair[k, 1])))
     hit = None if c.levels == 0 else _zoom(c.path, c.formation, v, tc, ps, c.horizon, c.K, c.zoom, c.levels, vec)
     return value, pair, hit
+
+
+def positions(path: CompositePath, formation: Formation, v: float, t: np.ndarray, vec: bool | None) -> np.ndarray:
+    """Handle positions ``(T, H, 2)`` (m) with the lead at ``v·t``: :func:`~coilpath.kinematics.place_chain`'s ``xy``.
+
+    With the numpy solver (``vec`` True) the handles are followed here
+    (:func:`~coilpath.kinematics.follow_handles`, place_chain's steps and checks, the same floats) without
+    the arc lengths, tangents and speeds the scan never reads (~4 ms of the default run's level 0).
+
+    Examples
+    --------
+    >>> from coilpath.formation import bench_dragon
+    >>> from coilpath.studies.trajectory import default_spiral_path
+    >>> f = bench_dragon()
+    >>> path, t = default_spiral_path(f, 0.55), np.array([300.0, 400.0])
+    >>> np.array_equal(positions(path, f, 1.0, t, True), place_chain(path, f, t, t=t, vectorised=True).xy)
+    True
+    """
+    if vec is not True:
+        return place_chain(path, formation, v * t, lead_speed=v, t=t, vectorised=vec).xy
+    T, H = t.size, formation.n_handles
+    require(placement_cost(T, H, field="s_lead" if T >= H else "formation"))
+    check_resolution(path, formation)
+    x, y = np.empty((H, T)), np.empty((H, T))
+    seg, q = path.locate(v * t)
+    x[0], y[0], _, _ = path.frame_q(seg, q)
+    for k, (_, _, xk, yk) in enumerate(follow_handles(path, formation.links, seg, q, x[0], y[0], t), start=1):
+        x[k], y[k] = xk, yk
+    return np.stack((x.T, y.T), axis=-1)
 
 
 def _outcome(path, formation, v, t_start, t_end, t_grid, horizon, parts, verify, vec=None) -> ScanOutcome:
@@ -443,8 +472,7 @@ def _zoom(path, formation, v, tc, ps, horizon, K, zoom, levels, vec=None):
         times = ta_[owner] + (tb_ - ta_)[owner] * (kk / n[owner])
         tu, inv = np.unique(times, return_inverse=True)
         f = front(formation, int(pj_.max()) + 1)
-        st = place_chain(path, f, v * tu, lead_speed=v, t=tu, vectorised=vec)
-        sep = pair_separation(st, f, pi_[owner], pj_[owner], inv)
+        sep = pair_separation(positions(path, f, v, tu, vec), f, pi_[owner], pj_[owner], inv)
         big = owner.size
         first_neg = np.minimum.reduceat(np.where(sep <= 0.0, np.arange(big), big), starts)
         has_neg = first_neg < big
