@@ -84,7 +84,7 @@ _PLUGINS = (
     "import os, sys\nfrom coilpath.cli import main\nimport pydantic.plugin._loader as loader\n"
     "sys.argv = ['coilpath', 'max-speed', '-q', '-o', 'out']\n"
     "try:\n    main()\nexcept SystemExit:\n    pass\n"
-    "print(repr(os.environ.get('PYDANTIC_DISABLE_PLUGINS')), loader._plugins is None)"
+    "import gc\nprint(repr(os.environ.get('PYDANTIC_DISABLE_PLUGINS')), loader._plugins is None, gc.get_threshold())"
 )
 
 
@@ -97,15 +97,24 @@ def test_the_console_script_skips_the_pydantic_plugin_scan_unless_told(given, ex
     out = subprocess.run(
         [sys.executable, "-c", _PLUGINS], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120, check=True
     )
-    assert out.stdout.strip().splitlines()[-1] == expected
+    import gc
+
+    from coilpath.cli import GC_ALLOCATIONS
+
+    # The console script's process also collects cycles less often (its start-up's containers live to its end).
+    assert out.stdout.strip().splitlines()[-1] == f"{expected} {(GC_ALLOCATIONS, *gc.get_threshold()[1:])}"
     assert (tmp_path / "out" / "summary.json").is_file()
 
 
 def test_main_called_as_a_library_leaves_the_environment_alone(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("PYDANTIC_DISABLE_PLUGINS", raising=False)
+    import gc
+
+    before = gc.get_threshold()
     assert main(["--version"]) == 0
     assert "PYDANTIC_DISABLE_PLUGINS" not in os.environ
+    assert gc.get_threshold() == before
 
 
 def test_help_loads_no_numpy(tmp_path):

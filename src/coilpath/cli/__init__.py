@@ -23,7 +23,10 @@ except ImportError:  # pragma: no cover - older typer on the real click
     from click.exceptions import ClickException
 from typer import Abort, Exit
 
-__all__ = ["app", "main"]
+__all__ = ["GC_ALLOCATIONS", "app", "main"]
+
+#: The console script's young-generation threshold of the cycle collector (:func:`gc.set_threshold`).
+GC_ALLOCATIONS = 50_000
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,9 +43,15 @@ def main(argv: list[str] | None = None) -> int:
         # a validation a plugin (tracing, metrics) is meant to observe, and the scan reads every
         # installed distribution's entry points (~15 ms of each command). An explicit value (e.g.
         # empty: scan) is kept; child processes (Dask workers) inherit the choice.
+        import gc
         import os
 
         os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+        # Reference cycles collected every GC_ALLOCATIONS container allocations, not Python's 700: a
+        # command's imports allocate ~70,000 containers that live to its end, and ~100 young-generation
+        # passes over them cost ~15 ms of every command while finding a few hundred cycles. Cycles are
+        # still collected (the older generations' thresholds are Python's); only this process's setting.
+        gc.set_threshold(GC_ALLOCATIONS, *gc.get_threshold()[1:])
     received: list[int] = []
     try:
         with warnings.catch_warnings(), _interruptible(received):  # both restore the caller's settings
