@@ -68,7 +68,8 @@ def test_a_study_command_on_the_default_scenario_builds_no_scenario_validator(co
     code = (
         f"from coilpath.cli import main\nmain([{command!r}, '-q', '-o', 'out'])\n"
         "from coilpath.scenario import model\n"
-        "assert not any(getattr(model, n).__pydantic_complete__ for n in ('Scenario', 'StudiesSpec', 'TurnSpec'))\n"
+        "names = ('Scenario', 'StudiesSpec', 'TurnSpec', 'SpeedProfileStudy', 'DesignSpec')\n"
+        "assert not any(getattr(model, n).__pydantic_complete__ for n in names)\n"
         "model.Scenario()\nassert model.Scenario.__pydantic_complete__\n"  # (what the check sees when one is built)
     )
     _modules_after(code, tmp_path)

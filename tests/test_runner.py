@@ -64,6 +64,22 @@ def test_a_turn_the_formation_cannot_follow_names_the_turn_field():
     assert "must hold the longest link" in str(e.value)
 
 
+def test_the_speed_profile_and_design_arguments_are_their_sections_fields():
+    sc = Scenario().with_overrides(
+        {"studies.speed_profile.ds": 0.25, "studies.speed_profile.method": "toppra", "design.population": 40}
+    )
+    sp = study_arguments(sc, "speed_profile")
+    dumped = sc.studies.speed_profile.model_dump(exclude={"enabled"})
+    fields = {f: p for p, f in STUDY_FIELDS["speed_profile"].items() if f.startswith("studies.speed_profile.")}
+    assert fields and {f.rsplit(".", 1)[1]: sp[p] for f, p in fields.items()} == {
+        k: v for k, v in dumped.items() if f"studies.speed_profile.{k}" in fields
+    }
+    assert sp[fields["studies.speed_profile.method"]] == "toppra"
+    ga = study_arguments(sc, "design")
+    design = {p: f for p, f in STUDY_FIELDS["design"].items() if f.startswith("design.")}
+    assert design and {p: ga[p] for p in design} == {p: sc.design.model_dump()[f[7:]] for p, f in design.items()}
+
+
 def test_arguments_come_from_the_scenario():
     sc = Scenario().with_values({"studies.trajectory.dt": 0.5, "path.start_turns": 10.0, "turn.radius": 4.0})
     kw = study_arguments(sc, "trajectory")

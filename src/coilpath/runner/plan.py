@@ -145,6 +145,11 @@ _TURN_FIELDS = ("pitch", "turn_radius", "ratio", "entry_radius")
 _CONSTRAINT_FIELDS = (*_VEHICLE_LIMITS, "lead_speed", "clearance_margin", "sigma", "p_max")
 
 
+def _fields(section) -> dict:
+    """A flat section's fields by name: its ``model_dump()`` without building its serialiser (~5 ms each)."""
+    return {k: getattr(section, k) for k in type(section).model_fields}
+
+
 def study_arguments(sc: Scenario, name: str) -> dict:
     """The keyword arguments of study ``name`` (besides the formation), read from the scenario.
 
@@ -172,7 +177,7 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "limits.max_yaw_rate": sc.limits.max_yaw_rate,
         "limits.min_turn_radius": sc.limits.min_turn_radius,
         **{f"studies.agility.{k}": getattr(w.agility, k) for k in ("t_start", "t_end", "dt")},
-        **{f"studies.speed_profile.{k}": v for k, v in w.speed_profile.model_dump(exclude={"enabled"}).items()},
+        **{f"studies.speed_profile.{k}": v for k, v in _fields(w.speed_profile).items() if k != "enabled"},
         "studies.trajectory.t_start": w.trajectory.t_start,
         "studies.trajectory.t_end": w.trajectory.t_end,
         "studies.trajectory.dt": w.trajectory.dt,
@@ -188,7 +193,7 @@ def study_arguments(sc: Scenario, name: str) -> dict:
         "uncertainty.seed": sc.uncertainty.seed,
         "uncertainty.probability_bound": sc.uncertainty.probability_bound,
         "safety.margin": sc.safety.margin,
-        **{f"design.{k}": v for k, v in sc.design.model_dump().items()},
+        **{f"design.{k}": v for k, v in _fields(sc.design).items()},
     }
     kwargs = {param: values[field] for param, field in STUDY_FIELDS[name].items()}
     if name in _TURN_STUDIES:
