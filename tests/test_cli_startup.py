@@ -59,6 +59,7 @@ def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, wri
     # Quiet: nothing printed through rich, so rich is never imported; the default scenario reads no TOML.
     assert {m for m in mods if m == "rich" or m.startswith("rich.")} == set()
     assert "tomllib" not in mods
+    assert "secrets" not in mods and "hashlib" not in mods  # the output folder's names from os.urandom
 
 
 @pytest.mark.parametrize("command", ["max-speed", "contact"])

@@ -58,7 +58,6 @@ import errno
 import json
 import os
 import re
-import secrets
 import shutil
 import socket
 import stat
@@ -175,6 +174,12 @@ _AT_FDCWD = -100
 _RENAME_NOREPLACE = 1
 _RENAME_EXCHANGE = 2
 _UNSUPPORTED = {errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP, getattr(errno, "ENOTSUP", errno.EOPNOTSUPP)}
+
+
+def _token() -> str:
+    """16 random hex digits naming a run's private files: ``secrets.token_hex(8)``'s ``os.urandom``
+    without importing :mod:`secrets` (hashlib and OpenSSL, ~3 ms of every command's start-up)."""
+    return os.urandom(8).hex()
 
 
 def _load_renameat2():
@@ -500,7 +505,7 @@ def _probe_writable(folder: Path) -> str | None:
     """``None`` if a file can be created in ``folder`` (tried, then removed), else the reason."""
     if not os.access(folder, os.W_OK | os.X_OK):
         return "permission denied"
-    probe = folder / f".coilpath-probe-{secrets.token_hex(8)}"
+    probe = folder / f".coilpath-probe-{_token()}"
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     except OSError as e:
@@ -705,7 +710,7 @@ def staged_output(out_dir: Path | str | OutputTarget, *, command: str | None = N
     target = check_output(out_dir)
     out, parent = target.path, target.path.parent
     shown = _show(target.given)
-    token = secrets.token_hex(8)
+    token = _token()
     lock = parent / f".coilpath-{token}.lock"
     stage = parent / f".coilpath-{token}.stage"
     old = parent / f".coilpath-{token}.old"
