@@ -60,6 +60,7 @@ def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, wri
     assert {m for m in mods if m == "rich" or m.startswith("rich.")} == set()
     assert "tomllib" not in mods
     assert "secrets" not in mods and "hashlib" not in mods  # the output folder's names from os.urandom
+    assert {"coilpath.paths.clothoid", "coilpath.paths.route"} & mods == set()  # the paper's paths need neither
 
 
 @pytest.mark.parametrize("command", ["max-speed", "contact"])
@@ -84,7 +85,8 @@ def test_a_study_command_that_prints_uses_rich(tmp_path):
 
 _PLUGINS = (
     "import os, sys\nfrom coilpath.cli import main\nimport pydantic.plugin._loader as loader\n"
-    "sys.argv = ['coilpath', 'max-speed', '-q', '-o', 'out']\n"
+    # A flag: its scenario is validated (the default scenario alone never is, so no plugin could observe it).
+    "sys.argv = ['coilpath', 'max-speed', '--radius', '4.5', '-q', '-o', 'out']\n"
     "try:\n    main()\nexcept SystemExit:\n    pass\n"
     "import gc\nprint(repr(os.environ.get('PYDANTIC_DISABLE_PLUGINS')), loader._plugins is None, gc.get_threshold())"
 )
@@ -197,6 +199,15 @@ def test_lazy_packages_keep_their_names(tmp_path):
         "assert collision.clearance.__module__ == 'coilpath.collision.exact'\n"
     )
     assert "coilpath.studies.probability" in _modules_after(code, tmp_path)
+    # The paths package: its clothoids and routes on first use, under the same names.
+    code = (
+        "import coilpath.paths as p\n"
+        "assert 'coilpath.paths.route' not in __import__('sys').modules\n"
+        "from coilpath.paths import route_path, Clothoid\n"
+        "assert route_path.__module__ == 'coilpath.paths.route' and Clothoid.__module__ == 'coilpath.paths.clothoid'\n"
+        "assert set(p.__all__) <= set(dir(p)) and all(getattr(p, n) is not None for n in p.__all__)\n"
+    )
+    assert {"coilpath.paths.route", "coilpath.paths.clothoid"} <= _modules_after(code, tmp_path)
     # A clearance alone loads neither the probability's scipy.special nor its module.
     mods = _modules_after("from coilpath.collision import clearance", tmp_path)
     assert mods & {"scipy.special", "coilpath.collision.probability"} == set()

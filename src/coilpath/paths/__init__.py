@@ -27,18 +27,10 @@ Examples
 (8.8, -11.0)
 """
 
-from .clothoid import Clothoid, ClothoidTable, clothoid_family
+import sys
+
+from ..lazy import lazy_exports
 from .composite import CompositePath, SegmentTable
-from .route import (
-    RoutePath,
-    biarc,
-    check_g2,
-    clothoid_corners,
-    route_path,
-    segment_route,
-    waypoint_headings,
-    with_leads,
-)
 from .segments import (
     G1_ANGLE_TOL,
     G1_POSITION_TOL,
@@ -56,6 +48,16 @@ from .segments import (
     polar_step_back,
 )
 from .spiral import ArchimedeanSpiral, inward_spiral, spiral_arc_length, spiral_arc_length_inverse, spiral_resolution
+
+# Clothoids and routes on first use: the paper's spiral and S-curve need neither (~5 ms of every
+# study command's start-up, numpy's Gauss-Legendre nodes and the route builders).
+_EXPORTS = lazy_exports(
+    sys.modules[__name__],
+    {
+        ".clothoid": "Clothoid ClothoidTable clothoid_family",
+        ".route": "RoutePath biarc check_g2 clothoid_corners route_path segment_route waypoint_headings with_leads",
+    },
+)
 
 __all__ = [
     "G1_ANGLE_TOL",
@@ -91,3 +93,11 @@ __all__ = [
     "waypoint_headings",
     "with_leads",
 ]
+
+
+def __getattr__(name: str) -> object:  # a def: readers of the source see the names are lazy
+    return _EXPORTS.load(name)
+
+
+def __dir__() -> list[str]:
+    return _EXPORTS.dir()
