@@ -59,7 +59,6 @@ def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, wri
     # Quiet: nothing printed through rich, so rich is never imported; the default scenario reads no TOML.
     assert {m for m in mods if m == "rich" or m.startswith("rich.")} == set()
     assert "tomllib" not in mods
-    assert "secrets" not in mods and "hashlib" not in mods  # the output folder's names from os.urandom
     assert {"coilpath.paths.clothoid", "coilpath.paths.route"} & mods == set()  # the paper's paths need neither
 
 
@@ -76,6 +75,11 @@ def test_a_study_command_on_the_default_scenario_builds_no_scenario_validator(co
     )
     _modules_after(code, tmp_path)
     assert (tmp_path / "out" / "summary.json").is_file()
+
+
+def test_the_output_folders_take_their_names_from_os_urandom_without_secrets(tmp_path):
+    # coilpath.output alone (recent pydantic versions import secrets themselves): no hashlib and OpenSSL for a name.
+    assert {"secrets", "hashlib"} & _modules_after("import coilpath.output", tmp_path) == set()
 
 
 def test_a_study_command_that_prints_uses_rich(tmp_path):
