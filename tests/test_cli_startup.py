@@ -92,7 +92,8 @@ _PLUGINS = (
     # A flag: its scenario is validated (the default scenario alone never is, so no plugin could observe it).
     "sys.argv = ['coilpath', 'max-speed', '--radius', '4.5', '-q', '-o', 'out']\n"
     "try:\n    main()\nexcept SystemExit:\n    pass\n"
-    "import gc\nprint(repr(os.environ.get('PYDANTIC_DISABLE_PLUGINS')), loader._plugins is None, gc.get_threshold())"
+    "import gc\nprint(repr(os.environ.get('PYDANTIC_DISABLE_PLUGINS')), loader._plugins is None, gc.get_threshold(),"
+    " gc.get_freeze_count() > 0)"
 )
 
 
@@ -109,8 +110,9 @@ def test_the_console_script_skips_the_pydantic_plugin_scan_unless_told(given, ex
 
     from coilpath.cli import GC_ALLOCATIONS
 
-    # The console script's process also collects cycles less often (its start-up's containers live to its end).
-    assert out.stdout.strip().splitlines()[-1] == f"{expected} {(GC_ALLOCATIONS, *gc.get_threshold()[1:])}"
+    # The console script's process also collects cycles less often (its start-up's containers live to its end)
+    # and leaves what it made to the process's end (frozen: no collection walks it at shutdown).
+    assert out.stdout.strip().splitlines()[-1] == f"{expected} {(GC_ALLOCATIONS, *gc.get_threshold()[1:])} True"
     assert (tmp_path / "out" / "summary.json").is_file()
 
 
@@ -119,10 +121,10 @@ def test_main_called_as_a_library_leaves_the_environment_alone(tmp_path, monkeyp
     monkeypatch.delenv("PYDANTIC_DISABLE_PLUGINS", raising=False)
     import gc
 
-    before = gc.get_threshold()
+    before, frozen = gc.get_threshold(), gc.get_freeze_count()
     assert main(["--version"]) == 0
     assert "PYDANTIC_DISABLE_PLUGINS" not in os.environ
-    assert gc.get_threshold() == before
+    assert gc.get_threshold() == before and gc.get_freeze_count() == frozen
 
 
 def test_help_loads_no_numpy(tmp_path):

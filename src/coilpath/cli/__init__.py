@@ -145,6 +145,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 def _exit(code: int, argv: list[str] | None) -> int:
     if argv is None:  # called as the console script
+        import gc
+
+        # Interpreter shutdown's cycle collections walk every object the command made, ~50 ms of a
+        # study command; frozen, those objects are left for the process's end to free. Nothing is
+        # pending by now (the results are published or left as they were, every file closed), and
+        # Python still runs the atexit handlers and flushes stdout and stderr.
+        gc.freeze()
         sys.exit(code)
     return code
 
