@@ -647,7 +647,10 @@ class Scenario(_Model):
         for name in names:
             parts = tuple(name.split(".")) if isinstance(name, str) else ()
             ann, _ = resolve(Scenario, parts)
-            if ann is not bool or not is_leaf_path(Scenario, parts):
+            section = out
+            for part in parts[:-1]:  # an optional section left out (no [route]) has no field to turn off
+                section = getattr(section, part, None) if section is not None else None
+            if ann is not bool or not is_leaf_path(Scenario, parts) or section is None:
                 raise ScenarioError([f"scenario: {name!r}: not a boolean field"])
             out = _replaced(out, parts, False)
         return out
