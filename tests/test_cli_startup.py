@@ -116,14 +116,45 @@ def test_the_console_script_skips_the_pydantic_plugin_scan_unless_told(given, ex
     assert (tmp_path / "out" / "summary.json").is_file()
 
 
+_BLAS = (
+    "import os, sys\nfrom coilpath.cli import main\nsys.argv = ['coilpath', 'max-speed', '-q', '-o', 'out']\n"
+    "try:\n    main()\nexcept SystemExit:\n    pass\n"
+    # numpy is loaded and the command done: the process's threads are OpenBLAS's (numba never started).
+    "assert 'numpy' in sys.modules and 'numba' not in sys.modules\n"
+    "print(os.environ.get('OPENBLAS_NUM_THREADS'), len(os.listdir('/proc/self/task')))"
+)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts the threads in /proc (Linux)")
+@pytest.mark.parametrize(
+    ("given", "expected"),
+    [({}, "1 1"), ({"OPENBLAS_NUM_THREADS": "2"}, "2 2"), ({"OMP_NUM_THREADS": "2"}, "None 2")],
+)
+def test_the_console_script_runs_one_openblas_thread_unless_told(given, expected, tmp_path):
+    from coilpath.cli import BLAS_THREAD_VARIABLES
+
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARIABLES}
+    env |= {"PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", ""), **given}
+    out = subprocess.run(
+        [sys.executable, "-c", _BLAS], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120, check=True
+    )
+    value, threads = expected.split()
+    # The user's choice is kept (OpenMP's variable is OpenBLAS's too); two threads only where there are 2 cores.
+    assert out.stdout.strip().splitlines()[-1] == f"{value} {min(int(threads), os.cpu_count() or 1)}"
+
+
 def test_main_called_as_a_library_leaves_the_environment_alone(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("PYDANTIC_DISABLE_PLUGINS", raising=False)
     import gc
 
+    from coilpath.cli import BLAS_THREAD_VARIABLES
+
+    blas = {k: os.environ.get(k) for k in BLAS_THREAD_VARIABLES}
     before, frozen = gc.get_threshold(), gc.get_freeze_count()
     assert main(["--version"]) == 0
     assert "PYDANTIC_DISABLE_PLUGINS" not in os.environ
+    assert all(os.environ.get(k) == v for k, v in blas.items())  # unset ones stay unset
     assert gc.get_threshold() == before and gc.get_freeze_count() == frozen
 
 

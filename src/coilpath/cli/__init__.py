@@ -23,7 +23,11 @@ except ImportError:  # pragma: no cover - older typer on the real click
     from click.exceptions import ClickException
 from typer import Abort, Exit
 
-__all__ = ["GC_ALLOCATIONS", "app", "main"]
+__all__ = ["BLAS_THREAD_VARIABLES", "GC_ALLOCATIONS", "app", "main"]
+
+#: The variables by which a user sets OpenBLAS's thread count (its own first, then OpenMP's): the console script
+#: sets ``OPENBLAS_NUM_THREADS=1`` when none is set.
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 
 #: The console script's young-generation threshold of the cycle collector (:func:`gc.set_threshold`).
 GC_ALLOCATIONS = 50_000
@@ -47,6 +51,14 @@ def main(argv: list[str] | None = None) -> int:
         import os
 
         os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+        # One OpenBLAS thread unless the user chose a number: coilpath's matrix products are of 2-vectors
+        # and narrow stacks (its parallelism is its own processes and numba's kernels), while OpenBLAS's
+        # threads, started at numpy's import, spin waiting for work: ~0.07 s of CPU at each command's
+        # start, and in `coilpath run` 0.4-1.3 s of ~5 s taken from its figure and study processes on
+        # 2 cores. numpy is not imported yet here (`import coilpath.cli` loads none); Dask workers
+        # started from here inherit the choice.
+        if not any(os.environ.get(k) for k in BLAS_THREAD_VARIABLES):
+            os.environ["OPENBLAS_NUM_THREADS"] = "1"
         # Reference cycles collected every GC_ALLOCATIONS container allocations, not Python's 700: a
         # command's imports allocate ~70,000 containers that live to its end, and ~100 young-generation
         # passes over them cost ~15 ms of every command while finding a few hundred cycles. Cycles are
