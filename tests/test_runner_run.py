@@ -130,29 +130,41 @@ class Jobs:
     def finish(self): pass
 
 figures.FigureDrawer = Jobs
-forked = []
+forked, shared = [], []
 real = stages.Run.fork
 
 def fork(self, name, cost):  # whether it forked, with numba started here (shared) and no thread of it started
     import os
-    from coilpath.forked import may_fork_compiled
     threads = len(os.listdir("/proc/self/task"))
     done = real(self, name, cost)
     new_threads = max(0, len(os.listdir("/proc/self/task")) - threads)  # native ones too (OpenMP's)
-    forked.append((name, done, "numba" in sys.modules, may_fork_compiled(), new_threads))
+    forked.append((name, done, "numba" in sys.modules, at_fork[-1], new_threads))
+    import numba
+    from coilpath.budget import machine_cores
+    shared.append((numba.get_num_threads(), max(1, machine_cores() - 1)))  # the cores the forked study leaves
     return done
 
 stages.Run.fork = fork
+at_fork, real_share = [], stages.Run._share_cores
+
+def share(self):  # called just after the fork: whether the copy was forked before numba's threads started
+    from coilpath.forked import may_fork_compiled
+    at_fork.append(may_fork_compiled())
+    real_share(self)
+
+stages.Run._share_cores = share
 sc = parse_scenario(sys.argv[1]).with_overrides({"outputs.figures": True})
 got = {}
 real_study = stages.Run.study
 stages.Run.study = lambda self, name: got.setdefault(name, real_study(self, name))
 report = run_scenario(sc, sys.argv[2])
+import numba
+restored = numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS  # (asking before would start its threads)
 mp, here = got["min_pitch"], run_study(sc, sc.build_formation(), "min_pitch", None, None)
 same = all(np.array_equal(getattr(mp, k), getattr(here, k)) for k in vars(here))
 print(json.dumps({"forked": forked, "same": same, "pitch": mp.pitch_m, "summary": list(report.summary),
                   "headlines": [h[0] for h in report.headlines], "jobs": len(Jobs.names),
-                  "matplotlib": "matplotlib" in sys.modules}))
+                  "matplotlib": "matplotlib" in sys.modules, "shared": shared, "restored": restored}))
 """
 
 
@@ -172,6 +184,8 @@ def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reporte
     got = json.loads(done.stdout.splitlines()[-1])
     # Forked once numba had started here (the copy inherits it: one start for both), before any of its threads.
     assert got["forked"] == [["min_pitch", True, True, True, 0]] and got["same"]
+    # Meanwhile numba's kernels here ran on the cores the copy left (at least one), and as before once it was done.
+    assert [a == b for a, b in got["shared"]] == [True] and got["restored"]
     assert got["jobs"] == 11 and not got["matplotlib"]  # every figure's job made here, matplotlib left to their process
     assert round(got["pitch"], 6) == 0.450337  # the front's minimum pitch is the echelon's (docs/validation.md)
     # The stages' order, not the order they ran in: the minimum pitch's rows between first contact's and the turn's.

@@ -82,7 +82,7 @@ def run_scenario(
         planned = {name: cost.seconds for name, cost in preflight(sc, formation, animate=animate)}
         report = RunReport()
         with output.staged_output(out_dir, command=command) as stage, _drawer(sc, stage) as drawer:
-            r = Run(sc, formation, stage, report, map_fn=map_fn)
+            r = Run(sc, formation, stage, report, map_fn=map_fn, helpers=int(getattr(drawer, "pid", None) is not None))
             try:
                 _run_stages(r, planned, step, drawer)
             finally:

@@ -60,6 +60,8 @@ class Run:
     map_fn: object = None  # runs the chunked studies' time chunks as tasks (a DaskPool), or None: here
     rank: int = 0  # the running stage's place in STUDY_STAGES: the report's rows are put in that order
     forked: dict = field(default_factory=dict)  # study -> (ForkedCall, longest wait in s): computed meanwhile
+    helpers: int = 0  # the run's other processes computing meanwhile (its figure process, forked studies)
+    threads: int | None = None  # numba's thread count here before the forks changed it (restored by cancel)
     ranks: list[int] = field(default_factory=list)  # the rank of each headline
 
     # Computed once per run: every stage asks, and the labels of a large formation are many.
@@ -110,13 +112,40 @@ class Run:
         work = partial(_one_thread, partial(run_study, self.sc, self.formation, name, state))
         call = ForkedCall(work, what=f"the {name} study's process")
         self.forked[name] = (call, max(600.0, 20.0 * cost_s))
+        self.helpers += 1
+        self._share_cores()
         return True
 
+    def _share_cores(self) -> None:
+        """numba's parallel kernels here on the cores the run's other processes leave (at least one).
+
+        Called after the forks (it may start numba's threading layer, after which a forked child
+        could not run its parallel kernels). On 2 cores beside a figure process and a forked study,
+        a second thread only waits at the kernels' barriers (the default run: 0.3 s less CPU, 0.1-0.3 s
+        less wall on one); each kernel's loop is over independent items, so the results are the same.
+        """
+        import sys
+
+        if "numba" not in sys.modules:
+            return
+        import numba
+
+        from ..budget import machine_cores
+
+        if self.threads is None:
+            self.threads = numba.get_num_threads()
+        numba.set_num_threads(max(1, min(self.threads, machine_cores() - self.helpers)))
+
     def cancel(self) -> None:
-        """End the forked studies not taken (a failed run)."""
+        """End the forked studies not taken (a failed run); numba's threads here as they were before the forks."""
         for call, _ in self.forked.values():
             call.cancel()
         self.forked.clear()
+        if self.threads is not None:
+            import numba
+
+            numba.set_num_threads(self.threads)
+            self.threads = None
 
     def headline(self, quantity: str, value: str, reference: str = "") -> None:
         self.report.headlines.append((quantity, value, reference))
