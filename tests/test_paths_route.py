@@ -65,6 +65,13 @@ def test_segment_errors_name_the_route_field():
         route_path({"segments": [{"kind": "helix"}]})
     with pytest.raises(InputError, match=r"route\.segments\[0\]\.turns"):
         route_path({"segments": [{"kind": "spiral", "pitch": 1.0, "turns": 3.0, "start_radius": 2.0}]})
+    # An arc's angle is refused in the degrees given: none, one too small to have a length, one past 1e6 rad.
+    for angle in (0.0, 5e-324, -1e-301, 6e7):
+        arc = {"segments": [{"kind": "line", "length": 1.0}, {"kind": "arc", "radius": 3.0, "angle": angle}]}
+        with pytest.raises(InputError, match=r"^route\.segments\[1\]\.angle = .*<= 5\.72958e\+07 deg") as err:
+            route_path(arc)
+        assert err.value.value == angle and "1e-300 <= |angle|" in str(err.value)
+    assert route_path({"segments": [{"kind": "arc", "radius": 3.0, "angle": 1e-300}]}).length > 0.0
 
 
 def test_a_spiral_segment_continues_the_pose():
@@ -163,7 +170,8 @@ def _random_route(data):
                 kappa = 0.0
             elif k == "arc":
                 r = data.draw(st.floats(3.0, 30.0))
-                parts.append({"kind": "arc", "radius": r, "angle": data.draw(st.floats(-120.0, 120.0).filter(bool))})
+                angle = data.draw(st.floats(-120.0, 120.0).filter(lambda a: abs(a) >= 1e-3))  # an arc of some length
+                parts.append({"kind": "arc", "radius": r, "angle": angle})
                 kappa = math.copysign(1 / r, parts[-1]["angle"])
             else:
                 L = data.draw(st.floats(2.0, 15.0))

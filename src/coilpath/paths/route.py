@@ -207,6 +207,10 @@ def _spiral_part(p, heading, spec, field):
     return PlacedSpiral(pitch, th0, th1, clockwise=cw, rotation=rot, offset=(p[0] - start[0], p[1] - start[1]))
 
 
+#: The largest arc angle of a route segment (deg): 1e6 rad.
+_MAX_ARC_DEG = math.degrees(1e6)
+
+
 def _segment_part(p, heading, kappa_end, spec, field) -> Segment:
     """One explicit route segment starting at point ``p`` with ``heading`` (rad)."""
     kind = _get(spec, "kind")
@@ -216,9 +220,11 @@ def _segment_part(p, heading, kappa_end, spec, field) -> Segment:
         return LineSegment(tuple(p), (p[0] + L * t[0], p[1] + L * t[1]))
     if kind == "arc":
         R = check_length(f"{field}.radius", _get(spec, "radius"))
-        angle = math.radians(check_finite(f"{field}.angle", _get(spec, "angle")))
-        if angle == 0 or abs(angle) > 1e6:
-            raise InputError(f"{field}.angle", "a signed angle != 0 deg (positive left), |angle| <= 1e6 rad", angle)
+        deg = check_finite(f"{field}.angle", _get(spec, "angle"))
+        angle = math.radians(deg)
+        # Refused in the user's degrees: below 1e-300 deg an arc has no length (its radians underflow to 0).
+        if not 1e-300 <= abs(deg) <= _MAX_ARC_DEG:
+            raise InputError(f"{field}.angle", f"a signed angle, 1e-300 <= |angle| <= {_MAX_ARC_DEG:.6g} deg", deg)
         sg = 1.0 if angle > 0 else -1.0
         c = (p[0] - sg * R * t[1], p[1] + sg * R * t[0])
         return CircularArc(c, R, math.atan2(p[1] - c[1], p[0] - c[0]), angle)
