@@ -6,6 +6,7 @@ import pytest
 import shapely
 
 from coilpath import plot
+from coilpath.budget import machine_cores
 from coilpath.collision import clearance_all_pairs, pointset_grid
 from coilpath.errors import InputError
 from coilpath.formation import Formation
@@ -208,6 +209,33 @@ def _sleeps():
     time.sleep(30.0)
 
 
+def _records(path, delay):  # a figure job that notes which process drew it
+    import os
+    import time
+
+    time.sleep(delay)
+    with open(path, "a") as fh:
+        fh.write(f"{os.getpid()}\n")
+    return _heatmap(0)()
+
+
+def _children(pid: int) -> list[int]:
+    """The processes ``pid`` has forked (Linux's /proc), [] once it has ended."""
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(p) for p in fh.read().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _ended(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"  # a zombie not yet reaped by its adopter
+    except FileNotFoundError:
+        return True
+
+
 def _drawer_leftovers():
     import multiprocessing
 
@@ -232,6 +260,25 @@ def test_the_drawer_writes_what_draw_figures_writes_whenever_jobs_come(tmp_path)
         same = (tmp_path / "drawn" / n).read_bytes() == (tmp_path / "all" / n).read_bytes()
         assert same == (not n.startswith("f4")), n  # ... so f4 is job 99's picture
     assert _drawer_leftovers() == [] and drawer.pid is None
+
+
+@pytest.mark.fresh_process
+@pytest.mark.skipif(machine_cores() < 2, reason="the second drawer is made on more than one core")
+def test_finish_wakes_a_second_drawer_that_takes_jobs_beside_the_figure_process(tmp_path):
+    import os
+    from functools import partial
+
+    from coilpath import figures
+
+    pids = tmp_path / "pids"
+    with figures.FigureDrawer(tmp_path / "drawn", ("png",)) as drawer:
+        standby = _children(drawer.pid)
+        drawer.submit([("slow", partial(_records, pids, 1.0)), ("quick", partial(_records, pids, 0.0))])
+        drawer.finish()  # the figure process sleeps in "slow" (or "quick"): the woken drawer takes the other
+    drew = [int(p) for p in pids.read_text().split()]
+    assert len(drew) == 2 and len(set(drew)) == 2 and os.getpid() not in drew
+    assert sorted(p.name for p in (tmp_path / "drawn").iterdir()) == ["quick.png", "slow.png"]
+    assert _drawer_leftovers() == [] and all(_ended(p) for p in standby)
 
 
 def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_path, monkeypatch):
@@ -303,8 +350,14 @@ def test_leaving_the_drawer_on_an_error_ends_its_process_and_draws_nothing_more(
     with pytest.raises(KeyboardInterrupt), figures.FigureDrawer(tmp_path / "figs", ("png",)) as drawer:
         folder = drawer._dir
         drawer.submit([("slow", _sleeps), ("never", _heatmap(0))])
+        for _ in range(400):  # its second drawer (on more than one core), forked once matplotlib is loaded
+            if (standby := _children(drawer.pid)) or machine_cores() < 2:
+                break
+            time.sleep(0.025)
+        assert standby or machine_cores() < 2
         raise KeyboardInterrupt  # a study failed (or ^C) while the figure process draws
     assert _drawer_leftovers() == [] and not folder.exists()
+    assert all(_ended(p) for p in standby)  # the second drawer ended with it, before the folder was removed
     time.sleep(0.3)
     assert not (tmp_path / "figs").exists()  # nothing written into a staging folder about to be removed
 

@@ -57,3 +57,75 @@ def test_forking_is_refused_with_another_thread_or_once_numbas_threads_run(monke
     assert forked.may_fork() and not forked.may_fork_compiled()
     monkeypatch.setattr(numba, "threading_layer", lambda: (_ for _ in ()).throw(ValueError("not initialized")))
     assert forked.may_fork_compiled()
+
+
+# Standby: a forked copy asleep until told, which never outlives the process that made it.
+
+
+def _standby_writing(out_w):
+    return lambda: os.write(out_w, b"worked")
+
+
+def test_a_standby_sleeps_until_told_then_works_and_its_error_is_raised_here():
+    (go_r, go_w), (out_r, out_w) = os.pipe(), os.pipe()
+    try:
+        standby = forked.Standby(_standby_writing(out_w), go_r, (go_w,))
+        time.sleep(0.2)
+        os.set_blocking(out_r, False)
+        with pytest.raises(BlockingIOError):  # asleep: nothing done yet
+            os.read(out_r, 16)
+        os.write(go_w, b".")
+        standby.wait(30.0)
+        assert os.read(out_r, 16) == b"worked" and standby.pid is None
+        failing = forked.Standby(_fails, go_r, (go_w,))
+        os.write(go_w, b".")
+        with pytest.raises(InputError, match="pitch_lo") as err:
+            failing.wait(30.0)
+        assert err.value.field == "studies.min_pitch.pitch_lo"
+        # Its pipe closed with no byte: it ends without working.
+        idle = forked.Standby(_standby_writing(out_w), go_r, (go_w,))
+        os.close(go_w)
+        go_w = None
+        idle.wait(30.0)
+        with pytest.raises(BlockingIOError):
+            os.read(out_r, 16)
+    finally:
+        for fd in (go_r, go_w, out_r, out_w):
+            if fd is not None:
+                os.close(fd)
+
+
+def test_end_kills_a_standby_and_a_standby_dies_with_the_process_that_made_it(tmp_path):
+    go_r, go_w = os.pipe()
+    standby = forked.Standby(lambda: None, go_r, (go_w,))
+    pid = standby.pid
+    standby.end()
+    assert standby.pid is None
+    with pytest.raises(ChildProcessError):  # killed and waited for: no such child any more
+        os.waitpid(pid, os.WNOHANG)
+    os.close(go_r)
+    os.close(go_w)
+    # A process that makes a standby and is then killed outright: the standby goes too (parent-death signal).
+    import subprocess
+    import sys
+
+    code = (
+        "import os, signal\nfrom coilpath import forked\n"
+        "go_r, go_w = os.pipe()\ns = forked.Standby(lambda: None, go_r)\n"
+        "print(s.pid, flush=True)\nos.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == -signal.SIGKILL
+    orphan = int(done.stdout.strip())
+
+    def alive() -> bool:  # a zombie (not yet reaped by whoever adopted it) has ended
+        try:
+            with open(f"/proc/{orphan}/stat") as fh:
+                return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+        except FileNotFoundError:
+            return False
+
+    deadline = time.monotonic() + 10.0
+    while alive() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive()

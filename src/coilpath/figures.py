@@ -8,6 +8,7 @@ no path is built or evaluated here.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .budget import Cost, machine_cores
-from .forked import child_main, collect, end_process, may_fork, sent_error
+from .forked import Standby, child_main, collect, end_process, may_fork, sent_error
 
 if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), the planner that imports this does not
     from .scenario import Scenario
@@ -383,12 +384,15 @@ class FigureDrawer:
     Made before the first study (a fork of this process, with no study thread or pool yet):
     the figure process loads matplotlib while this one computes, then draws each job
     :meth:`submit` hands it (pickled into a private temporary folder, its number through a
-    pipe) as soon as it comes. :meth:`finish` draws the jobs it has not taken yet here, beside
-    it, and waits for it: the first error of a job, there or here, is raised by :meth:`finish`
-    (or by a later :meth:`submit`) as if it had been drawn here, and a process that ends
-    otherwise, or draws nothing for ``stall_s`` seconds, is an error too. Leaving the ``with``
-    block ends the figure process and removes its folder in any case, so nothing is written
-    into the run's staging folder once it is left (a failed run publishes nothing).
+    pipe) as soon as it comes. On more than one core it forks a second drawer once matplotlib is
+    loaded, asleep until :meth:`finish` (this process's studies done, a core free) wakes it to
+    take jobs beside it; :meth:`finish` then waits for both (and draws here only what could not be
+    handed over, or beside them if matplotlib is loaded here). The first error of a job, there or
+    here, is raised by :meth:`finish` (or by a later :meth:`submit`) as if it had been drawn here,
+    and a process that ends otherwise, or draws nothing for ``stall_s`` seconds, is an error too.
+    Leaving the ``with`` block ends the figure process (and its second drawer, which never outlives
+    it) and removes its folder in any case, so nothing is written into the run's staging folder
+    once it is left (a failed run publishes nothing).
     Without a figure process (not Linux, other threads running, ``fork=False``) the jobs wait
     and :meth:`finish` draws them all (:func:`draw_figures`): the same files.
 
@@ -451,7 +455,8 @@ class FigureDrawer:
         self._tokens_r, self._tokens_w = os.pipe()
         self._done_r, done_w = os.pipe()
         self._err_r, err_w = os.pipe()
-        ours = (self._tokens_w, self._done_r)  # the child closes this process's ends (and child_main the error's)
+        go_r, self._go_w = os.pipe()  # a byte: the standby drawer joins in (finish)
+        ours = (self._tokens_w, self._done_r, self._go_w)  # the child closes this process's ends (child_main: errors)
 
         parent = os.getpid()
 
@@ -460,7 +465,16 @@ class FigureDrawer:
                 for fd in ours:
                     os.close(fd)
                 _warm_up()  # while the first study runs: matplotlib, the figure modules, a font
-                self._draw_each(lambda: os.write(done_w, b"."))
+                drawn = partial(os.write, done_w, b".")
+                # A second drawer forked now (matplotlib loaded, shared), asleep until this process's
+                # studies are done and a core is free: the figures' tail is then drawn on both cores.
+                standby = Standby(partial(self._draw_each, drawn), go_r) if machine_cores() > 1 else None
+                os.close(go_r)
+                if standby is not None:  # ended (killed and waited for) with this process, by close()
+                    signal.signal(signal.SIGTERM, lambda *_: (standby.end(), os._exit(128 + signal.SIGTERM)))
+                self._draw_each(drawn)
+                if standby is not None:
+                    standby.wait(self.stall_s)
             finally:  # a run killed outright (SIGKILL) cannot remove the jobs' folder: its figure process does
                 if os.getppid() != parent:
                     import shutil
@@ -474,6 +488,7 @@ class FigureDrawer:
         finally:
             os.close(done_w)
             os.close(err_w)
+            os.close(go_r)
 
     def _draw_each(self, drawn: Callable[[], object]) -> None:
         """Draw the job of each number read from the pipe until it is closed and empty."""
@@ -522,10 +537,12 @@ class FigureDrawer:
             jobs, self._here = self._here, []
             draw_figures(self.out, jobs, self.formats)
             return
-        os.close(self._tokens_w)
-        self._tokens_w = None
+        os.write(self._go_w, b".")  # this process is done with its studies: the standby drawer joins in
+        for name in ("_go_w", "_tokens_w"):
+            os.close(getattr(self, name))
+            setattr(self, name, None)
         try:
-            if self._here or "matplotlib" in sys.modules or _waiting(self._tokens_r) >= _HELP_FROM:
+            if self._here or "matplotlib" in sys.modules:
                 self._draw_each(lambda: None)  # the jobs not taken yet, beside the figure process
             for name, make in self._here:
                 from . import plot
@@ -556,7 +573,7 @@ class FigureDrawer:
         if child is None:
             return
         end_process(child)
-        for name in ("_tokens_w", "_tokens_r", "_done_r", "_err_r"):
+        for name in ("_tokens_w", "_go_w", "_tokens_r", "_done_r", "_err_r"):
             fd = getattr(self, name)
             if fd is not None:
                 os.close(fd)
@@ -571,11 +588,6 @@ def _warm_up() -> None:
     fig = base.new_figure((1.0, 1.0), layout=None)
     fig.text(0.5, 0.5, "0.5 m/s")
     fig.canvas.draw()  # on its Agg canvas, in memory
-
-
-#: Jobs left for the figure process from which :meth:`FigureDrawer.finish` draws beside it even when this
-#: process has no matplotlib loaded yet (its import, ~0.4 s, costs about as much as a figure).
-_HELP_FROM = 3
 
 
 def _waiting(fd: int) -> int:

@@ -6,7 +6,8 @@ with no other thread running (a fork copies the calling thread alone) and before
 runtime has started its threads in this process (numba's ``omp`` layer ends a forked child that
 uses it: "fork() called from a process already using GNU OpenMP"). :func:`may_fork` and
 :func:`may_fork_compiled` say so; :func:`child_main` runs a child's work and sends its error back,
-:func:`sent_error` rebuilds it here; :class:`ForkedCall` is one function computed in a child.
+:func:`sent_error` rebuilds it here; :class:`ForkedCall` is one function computed in a child;
+:class:`Standby` a child that waits for a signal to start its work.
 
 Examples
 --------
@@ -26,6 +27,7 @@ from .errors import CoilpathError
 
 __all__ = [
     "ForkedCall",
+    "Standby",
     "child_main",
     "collect",
     "end_process",
@@ -229,3 +231,100 @@ class ForkedCall:
         end_process(child)
         os.close(self._out_r)
         os.close(self._err_r)
+
+
+class Standby:
+    """A forked copy of this process that waits for a byte on ``go_fd``, then runs ``work()``.
+
+    Forked now, it sleeps in a read of ``go_fd`` (costing nothing) and shares what this process has
+    loaded (its pages are copied only where written). A byte there starts ``work()``; the pipe closed
+    with no byte ends it without running it. It dies with this process (Linux's parent-death signal,
+    SIGKILL), so it never outlives the one that waits for it; :meth:`end` kills it and waits.
+    Made with :func:`os.fork`, not multiprocessing, so that a forked (daemon) process may have one.
+
+    Parameters
+    ----------
+    work : callable
+        Takes nothing; its error is sent back (:func:`child_main`) and raised by :meth:`wait`.
+    go_fd : int
+        The read end of a pipe whose write end another process holds (e.g. the run's process).
+    close_fds : tuple of int, optional
+        Descriptors of this process the standby closes first: the write end of ``go_fd``'s pipe if
+        this process holds it (open in the standby too, the pipe would never close for it).
+
+    Examples
+    --------
+    >>> if may_fork():
+    ...     (go_r, go_w), (out_r, out_w) = os.pipe(), os.pipe()
+    ...     standby = Standby(lambda: os.write(out_w, b"done"), go_r, (go_w,))  # waits ...
+    ...     _ = os.write(go_w, b".")  # ... until told
+    ...     standby.wait(30.0)
+    ...     print(os.read(out_r, 4))
+    ...     for fd in (go_r, go_w, out_r, out_w):
+    ...         os.close(fd)
+    ... else:
+    ...     print(b"done")
+    b'done'
+    """
+
+    def __init__(self, work: Callable[[], object], go_fd: int, close_fds: tuple[int, ...] = ()):
+        parent = os.getpid()
+        self._err_r, err_w = os.pipe()
+        self.pid: int | None = os.fork()
+        if self.pid == 0:  # the standby: never returns into the caller's stack
+            status = 1
+            try:
+                _die_with(parent)
+                for fd in close_fds:
+                    os.close(fd)
+                if os.read(go_fd, 1):
+                    child_main(work, self._err_r, err_w)
+                else:
+                    os.close(self._err_r)
+                status = 0
+            except SystemExit as e:  # child_main's exit on an error (sent already)
+                status = e.code if isinstance(e.code, int) else 1
+            finally:
+                os._exit(status)
+        os.close(err_w)
+
+    def wait(self, timeout_s: float) -> None:
+        """Wait for it to end (``timeout_s`` at most without a byte from it); raise its error, or how it ended."""
+        if self.pid is None:
+            return
+        try:
+            sent = read_pipes([self._err_r], timeout_s, "a standby process")[self._err_r]
+            _, status = os.waitpid(self.pid, 0)
+            self.pid = None
+            code = os.waitstatus_to_exitcode(status)
+            if sent or code != 0:
+                raise sent_error(sent, code)
+        finally:
+            self.end()
+
+    def end(self) -> None:
+        """Kill it if it still runs and wait for it (idempotent)."""
+        pid, self.pid = self.pid, None
+        if pid is not None:
+            import signal
+
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):  # already ended and waited for
+                pass
+        if self._err_r is not None:
+            os.close(self._err_r)
+            self._err_r = None
+
+
+def _die_with(parent: int) -> None:
+    """This process is killed when ``parent`` (its parent) ends; it ends now if that has happened already."""
+    import ctypes
+    import signal
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(1, signal.SIGKILL, 0, 0, 0) != 0:  # PR_SET_PDEATHSIG = 1
+        os._exit(1)
+    if os.getppid() != parent:  # ended before the signal was set
+        os._exit(1)
