@@ -19,6 +19,7 @@ import pytest
 
 from coilpath import kinematics
 from coilpath.cli import main
+from coilpath.studies.min_pitch import NUMPY_PITCH_HANDLES
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
@@ -50,7 +51,13 @@ _HEAVY |= {"matplotlib", "dask", "distributed", "pymoo"}
 
 @pytest.mark.parametrize(
     ("command", "written"),
-    [("trajectory", "result1.xlsx"), ("contact", "result2.xlsx"), ("turnaround", "result4.xlsx"), ("max-speed", None)],
+    [
+        ("trajectory", "result1.xlsx"),
+        ("contact", "result2.xlsx"),
+        ("turnaround", "result4.xlsx"),
+        ("max-speed", None),
+        ("min-pitch", None),
+    ],
 )
 def test_the_study_commands_load_no_numba_scipy_optimize_or_figures(command, written, tmp_path):
     mods = _modules_after(f"from coilpath.cli import main\nmain([{command!r}, '-q', '-o', 'out'])", tmp_path)
@@ -283,17 +290,32 @@ def test_the_small_studies_choose_numpy_by_their_size():
     H = 224
     for cost in (first_contact_cost(), turn_motion_cost(), max_lead_speed_cost(n_profile=0)):
         assert cost.seconds <= kinematics.NUMPY_STUDY_SECONDS and kinematics.vectorised_formation(H, cost.seconds)
-    # With the figures' speed-ratio profile the maximum-speed study is over the threshold: compiled, as in a run.
-    assert kinematics.vectorised_formation(H, max_lead_speed_cost().seconds) is None
+    # With the figures' speed-ratio profile too (a run's), and the minimum pitch's scans by their own rule.
+    assert kinematics.vectorised_formation(H, max_lead_speed_cost().seconds)
+    assert H <= NUMPY_PITCH_HANDLES < kinematics.NUMPY_FORMATION_HANDLES
     assert kinematics.vectorised_formation(kinematics.NUMPY_FORMATION_HANDLES + 1, 0.0) is None
 
 
-def test_numpy_and_compiled_studies_agree_to_rounding_and_with_the_references(monkeypatch):
-    from coilpath.studies import first_contact, max_lead_speed
+def test_the_default_run_starts_no_numba(tmp_path):
+    # Every study of the default run, its viewer and figures in numpy: numba's start (~0.5 s) is never paid.
+    mods = _modules_after("from coilpath.cli import main\nmain(['run', '-q', '-o', 'out'])", tmp_path)
+    out = tmp_path / "out"
+    assert (out / "viewer.html").is_file() and (out / "figures" / "pitch_margin.png").is_file()
+    assert {"numba", "coilpath._chain_kernel", "coilpath.collision._grid"} & mods == set()
 
-    fc, ms = first_contact(), max_lead_speed(n_profile=0)  # the numpy solver (small studies)
+
+def test_numpy_and_compiled_studies_agree_to_rounding_and_with_the_references(monkeypatch):
+    import importlib
+
+    from coilpath.studies import first_contact, max_lead_speed, min_pitch
+
+    fc, ms, mp = first_contact(), max_lead_speed(n_profile=0), min_pitch()  # the numpy solver (small studies)
     monkeypatch.setattr(kinematics, "NUMPY_FORMATION_HANDLES", 0)  # now compiled
-    fc_c, ms_c = first_contact(), max_lead_speed(n_profile=0)
+    monkeypatch.setattr(importlib.import_module("coilpath.studies.min_pitch"), "NUMPY_PITCH_HANDLES", 0)
+    fc_c, ms_c, mp_c = first_contact(), max_lead_speed(n_profile=0), min_pitch()
+    # The minimum pitch: the same bracket of the same contact, its root to the root finder's 1e-9 m.
+    assert round(mp.pitch_m, 6) == round(mp_c.pitch_m, 6) == 0.450337 and abs(mp.pitch_m - mp_c.pitch_m) <= 1e-9
+    assert mp.contact_bodies == mp_c.contact_bodies and np.array_equal(mp.scan_feasible, mp_c.scan_feasible)
     assert (round(fc.time_s, 6), fc.bodies) == (412.473838, (0, 8)) and fc.verified  # docs/validation.md
     assert fc.bodies == fc_c.bodies and abs(fc.time_s - fc_c.time_s) <= 1e-9
     np.testing.assert_allclose(fc.state.xy, fc_c.state.xy, rtol=0, atol=1e-9)

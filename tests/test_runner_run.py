@@ -112,7 +112,8 @@ figures = false
 
 # In a fresh interpreter (numba's threads not started, so the run forks): the run's minimum pitch against the
 # study computed here afterwards, the report's order and whether it forked; the figures' jobs are made (not drawn)
-# and this process loads no matplotlib for them.
+# and this process loads no matplotlib for them. As it is (a small formation: the minimum pitch in numpy), or
+# with its scans compiled (argv[3]: numba started here before the fork, shared with the copy).
 _FORKED = """
 import json, sys
 import numpy as np
@@ -139,9 +140,10 @@ def fork(self, name, cost):  # whether it forked, with numba started here (share
     done = real(self, name, cost)
     new_threads = max(0, len(os.listdir("/proc/self/task")) - threads)  # native ones too (OpenMP's)
     forked.append((name, done, "numba" in sys.modules, at_fork[-1], new_threads))
-    import numba
-    from coilpath.budget import machine_cores
-    shared.append((numba.get_num_threads(), max(1, machine_cores() - 1)))  # the cores the forked study leaves
+    if "numba" in sys.modules:
+        import numba
+        from coilpath.budget import machine_cores
+        shared.append((numba.get_num_threads(), max(1, machine_cores() - 1)))  # the cores the forked study leaves
     return done
 
 stages.Run.fork = fork
@@ -153,6 +155,9 @@ def share(self):  # called just after the fork: whether the copy was forked befo
     real_share(self)
 
 stages.Run._share_cores = share
+if sys.argv[3] == "compiled":
+    import importlib
+    importlib.import_module("coilpath.studies.min_pitch").NUMPY_PITCH_HANDLES = 0
 sc = parse_scenario(sys.argv[1]).with_overrides({"outputs.figures": True})
 got = {}
 real_study = stages.Run.study
@@ -164,7 +169,8 @@ mp, here = got["min_pitch"], run_study(sc, sc.build_formation(), "min_pitch", No
 same = all(np.array_equal(getattr(mp, k), getattr(here, k)) for k in vars(here))
 print(json.dumps({"forked": forked, "same": same, "pitch": mp.pitch_m, "summary": list(report.summary),
                   "headlines": [h[0] for h in report.headlines], "jobs": len(Jobs.names),
-                  "matplotlib": "matplotlib" in sys.modules, "shared": shared, "restored": restored}))
+                  "matplotlib": "matplotlib" in sys.modules, "shared": shared, "restored": restored,
+}))
 """
 
 
@@ -172,19 +178,22 @@ def _report_order(report) -> tuple[list[str], list[str]]:
     return list(report.summary), [h[0] for h in report.headlines]
 
 
-def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reported_in_its_place(tmp_path):
+@pytest.mark.parametrize("scans", ["numpy", "compiled"])
+def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reported_in_its_place(scans, tmp_path):
     import json
     import subprocess
     import sys
 
     done = subprocess.run(
-        [sys.executable, "-c", _FORKED, MIN_PITCH_RUN, str(tmp_path / "out")],
+        [sys.executable, "-c", _FORKED, MIN_PITCH_RUN, str(tmp_path / "out"), scans],
         capture_output=True, text=True, timeout=300, check=True,
     )  # fmt: skip
     got = json.loads(done.stdout.splitlines()[-1])
-    # Forked once numba had started here (the copy inherits it: one start for both), before any of its threads.
+    # Forked before numba's threads started here (numba itself is loaded: this short trajectory is placed
+    # compiled), no thread started by the fork; compiled, numba is started here first (the copy inherits it:
+    # one start for both). Meanwhile numba's kernels here ran on the cores the copy left (at least one),
+    # and as before once it was done.
     assert got["forked"] == [["min_pitch", True, True, True, 0]] and got["same"]
-    # Meanwhile numba's kernels here ran on the cores the copy left (at least one), and as before once it was done.
     assert [a == b for a, b in got["shared"]] == [True] and got["restored"]
     assert got["jobs"] == 11 and not got["matplotlib"]  # every figure's job made here, matplotlib left to their process
     assert round(got["pitch"], 6) == 0.450337  # the front's minimum pitch is the echelon's (docs/validation.md)

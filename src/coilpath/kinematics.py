@@ -91,12 +91,12 @@ NUMPY_MIN = 128
 
 #: A study of a formation of up to NUMPY_FORMATION_HANDLES handles whose estimated (compiled) time is at most
 #: NUMPY_STUDY_SECONDS places it with the numpy solver throughout (:func:`vectorised_formation`): numba's import and
-#: its CPU target's start cost a command ~0.8 s; the numpy first contact (estimated 0.15 s), turn table (0.03 s)
-#: and maximum speed without its profile (0.36 s) take 0.06, 0.04 and 0.15 s more CPU than compiled, the maximum
-#: speed with the figures' profile (0.56 s) 0.4 s more: in `coilpath run`, where other studies start numba anyway,
-#: that one stays compiled (docs/performance.md, "Start-up").
+#: its CPU target's start cost a command ~0.6-0.8 s; the numpy first contact (estimated 0.15 s) and turn table
+#: (0.03 s) take about the compiled time, the maximum speed with the figures' profile (estimated 0.56 s) 0.25 s
+#: against 0.15 s warm (0.33 s in `coilpath run` with its kernels' load), so a default run starts no numba at all
+#: (docs/performance.md, "Start-up" and "A run without numba").
 NUMPY_FORMATION_HANDLES = 512
-NUMPY_STUDY_SECONDS = 0.5
+NUMPY_STUDY_SECONDS = 1.0
 #: The numpy solver's time per handle and call beside the per-step time (s): ~100 array operations on the
 #: call's times, 0.15–0.35 ms each handle measured for 200-position calls at load 1–3 (docs/performance.md).
 NUMPY_SECONDS_PER_HANDLE = 2e-4
@@ -119,7 +119,7 @@ def vectorised_formation(n_handles: int, seconds: float) -> bool | None:
     :func:`vectorised_placement`) beyond. A study decides once, from its size, so all its placements
     (and each chunk of it, wherever it runs) take the same solver.
 
-    >>> vectorised_formation(224, 0.15), vectorised_formation(224, 3.0), vectorised_formation(10_001, 0.15)
+    >>> vectorised_formation(224, 0.56), vectorised_formation(224, 3.0), vectorised_formation(10_001, 0.15)
     (True, None, None)
     """
     return True if n_handles <= NUMPY_FORMATION_HANDLES and seconds <= NUMPY_STUDY_SECONDS else None

@@ -101,13 +101,14 @@ class Run:
         (20 times it, at least 10 minutes). Returns whether it was started.
         """
         from ..forked import ForkedCall, may_fork_compiled
-        from ..studies.min_pitch import start_compiled
+        from ..studies.min_pitch import NUMPY_PITCH_HANDLES, start_compiled
 
         if self.map_fn is not None or not may_fork_compiled():
             return False
-        # numba started here once, for the copy and for this process's later compiled stages (the
-        # maximum lead speed): each would pay its ~0.9 s of CPU otherwise. Serial: no thread starts.
-        start_compiled()
+        if self.formation.n_handles > NUMPY_PITCH_HANDLES:  # its scans compiled (a small formation's: numpy)
+            # numba started here once, for the copy and for this process's later compiled stages (the
+            # maximum lead speed): each would pay its ~0.9 s of CPU otherwise. Serial: no thread starts.
+            start_compiled()
         state = self.results.get("trajectory_state")
         work = partial(_one_thread, partial(run_study, self.sc, self.formation, name, state))
         call = ForkedCall(work, what=f"the {name} study's process")

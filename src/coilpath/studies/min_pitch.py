@@ -18,7 +18,7 @@ from ..checks import check_finite, check_int, check_positive, check_range
 from ..collision import clearance, pair_separation
 from ..errors import CoilpathError, InputError
 from ..formation import Formation
-from ..kinematics import format_count, place_chain
+from ..kinematics import NUMPY_MIN, format_count, place_chain
 from ..paths import check_length, spiral_arc_length
 from ..roots import brentq, fminbound
 from .contact_scan import LEVELS, MapFn, ScanOutcome, check_scan, chunk_samples, contact_scans, front, scan_cost
@@ -26,6 +26,7 @@ from .probability import safety_envelope
 from .trajectory import DEFAULT_THETA_LEAD, blame, check_formation, check_theta_lead, default_spiral_path
 
 __all__ = [
+    "NUMPY_PITCH_HANDLES",
     "SPLIT_BODIES",
     "WAY_IN_SECONDS_PER_HANDLE_SAMPLE",
     "MinPitchResult",
@@ -41,6 +42,13 @@ _MAX_SCAN = 100_000  # most scan pitches of min_pitch
 #: Bodies from which a way in of equal followers is scanned as its lead's front and a short end
 #: window of the lengthened chain (see ``_split_scans``); shorter chains: the full scan.
 SPLIT_BODIES = 2_000
+#: Formations of up to this many handles whose way in has at least NUMPY_MIN level-0 samples are scanned in numpy
+#: (the study never starts numba). Vectorised over the samples, the numpy scans take about the compiled kernel's
+#: time on one thread: the default min_pitch (224 handles, ~300 samples) 1.00 s against 1.06 s, 512 handles
+#: 2.6 s against 2.0 s, besides numba's start (0.55 s); the command `coilpath min-pitch` 1.32 s against 1.70 s
+#: (its kernels on 2 threads). Past ~300 handles the compiled kernels on 2 cores win; fewer samples mean more
+#: numpy calls per sample (docs/performance.md, "The minimum pitch in numpy").
+NUMPY_PITCH_HANDLES = 256
 #: Time of the way-in scans of min_pitch per handle and level-0 sample (s; 1 s steps, no
 #: verification): 1.7 µs measured on the default min_pitch (about 14 scans of 300 samples ×
 #: 224 handles), rounded up.
@@ -131,13 +139,13 @@ def time_to_radius(pitch: float, theta_lead: float, radius: float, lead_speed: f
     return max(s, 0.0) / v
 
 
-def _way_in_scan(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS) -> dict:
+def _way_in_scan(formation, pitch, theta_lead, radius, v, dt, r, levels=LEVELS, vectorised=None) -> dict:
     """The arguments of the contact scan of the way in at one pitch (see :func:`_way_in`)."""
     path = default_spiral_path(formation, pitch, theta_lead)
     t_r = time_to_radius(pitch, theta_lead, radius, v)
     return dict(
         path=path, formation=formation, lead_speed=v, t_start=0.0, t_end=t_r, dt_scan=dt, rate=r, levels=levels,
-        verify=False,
+        verify=False, vectorised=vectorised,
     )  # fmt: skip
 
 
@@ -252,14 +260,15 @@ def _contact_at_start(formation, path, v, lead):
     return False, min(float(lead.clearance.value.min()), float(cl.value[0])), out
 
 
-def _way_in(formation, pitches, theta_lead, radius, v, dt, r, map_fn=None):
+def _way_in(formation, pitches, theta_lead, radius, v, dt, r, map_fn=None, vectorised=None):
     """Contact scans of the way in at each pitch: ``[(feasible, margin, outcome), ...]``.
 
     ``margin`` is the minimum level-0 clearance (m), saturated at the scan horizon. A long
     chain of equal followers is first scanned split (``_split_scans``: its lead's front and a
     short end window of the lengthened chain); a pitch with a contact there, or one that
     cannot be split, gets the full scan, which finds the first contact in time.
-    With ``map_fn`` the chunks of all the pitches' scans are tasks at once.
+    With ``map_fn`` the chunks of all the pitches' scans are tasks at once; ``vectorised``: the
+    full scans' solver (True: numpy; None: each placement by its size).
     """
     split = [_split_scans(formation, p, theta_lead, radius, v, dt, r) for p in pitches]
     flat = [kw for parts in split if parts is not None for kw in parts]
@@ -288,7 +297,7 @@ def _way_in(formation, pitches, theta_lead, radius, v, dt, r, map_fn=None):
         if out.time_s is None:
             res[k] = (False, float(lead_of[k].clearance.value.min()), lead_of[k])
     full = [k for k in range(len(pitches)) if res[k] is None]
-    scans = [_way_in_scan(formation, pitches[k], theta_lead, radius, v, dt, r) for k in full]
+    scans = [_way_in_scan(formation, pitches[k], theta_lead, radius, v, dt, r, vectorised=vectorised) for k in full]
     for k, out in zip(full, contact_scans(scans, map_fn), strict=True):
         res[k] = (out.time_s is None, float(out.clearance.value.min()), out)
     return res
@@ -307,6 +316,7 @@ class _PitchPlan:
     rate: float
     theta_lead: float
     cost: Cost
+    vectorised: bool | None = None  # the scans' solver: True numpy (NUMPY_PITCH_HANDLES), None by size
 
 
 def _min_pitch_plan(
@@ -372,7 +382,8 @@ def _min_pitch_plan(
     cost = scan_cost(H, window, dt, scans, field, WAY_IN_SECONDS_PER_HANDLE_SAMPLE)
     if _splits(formation):  # the split scans (see _split_scans): the lead's front and a short end window
         cost = _split_cost(cost, formation, window, dt, scans, v, hi * theta_lead / (2 * math.pi), r)
-    return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_lead, cost)
+    small = H <= NUMPY_PITCH_HANDLES and window / dt + 1.0 >= NUMPY_MIN and not _splits(formation)
+    return _PitchPlan(formation, R, lo, hi, n_scan, tol, v, dt, r, theta_lead, cost, True if small else None)
 
 
 def min_pitch(
@@ -456,7 +467,7 @@ def min_pitch(
         return probe_all([p])[0]
 
     def probe_all(ps):
-        res = _way_in(formation, ps, theta_lead, R, v, dt, r, map_fn=map_fn)
+        res = _way_in(formation, ps, theta_lead, R, v, dt, r, map_fn=map_fn, vectorised=plan.vectorised)
         probes.extend((p, m, out.clearance.horizon) for p, (_, m, out) in zip(ps, res, strict=True))
         return res
 
@@ -500,7 +511,7 @@ def min_pitch(
     for _ in range(20):
         # Depth of the contact found at a, as a smooth function of pitch: the minimum
         # over a window around that contact of the contacting pair's separation.
-        d = _dip_depth(formation, theta_lead, R, v, out_a.pair, out_a.time_s)
+        d = _dip_depth(formation, theta_lead, R, v, out_a.pair, out_a.time_s, vectorised=plan.vectorised)
         da, db = d(a), d(b)
         if not (da <= 0.0 < db):
             break
@@ -578,7 +589,7 @@ def min_pitch_cost(*args, **kwargs) -> Cost:
     return _min_pitch_plan(**arguments(min_pitch, args, kwargs)).cost
 
 
-def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0)):
+def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0), vectorised=None):
     """``d(p)``: minimum of pair ``(i, j)``'s separation over lead travel around ``t_contact`` at pitch p."""
     i, j = pair
     f = front(formation, max(i, j) + 1)
@@ -592,12 +603,12 @@ def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0)):
         if hi_t <= lo_t:
             return math.inf
         ts = np.linspace(lo_t, hi_t, 61)
-        st = place_chain(path, f, v * ts, lead_speed=v)
+        st = place_chain(path, f, v * ts, lead_speed=v, vectorised=vectorised)
         sep = pair_separation(st, f, ii, jj)[:, 0]
         k = int(np.argmin(sep))
 
         def h(t: float) -> float:
-            s1 = place_chain(path, f, np.array([v * t]), lead_speed=v)
+            s1 = place_chain(path, f, np.array([v * t]), lead_speed=v, vectorised=vectorised)
             return float(pair_separation(s1, f, ii, jj)[0, 0])
 
         a_t, b_t = ts[max(k - 1, 0)], ts[min(k + 1, ts.size - 1)]

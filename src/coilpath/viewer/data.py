@@ -26,7 +26,7 @@ from ..collision import Clearance, clearance_cost, pair_separations
 from ..errors import InputError
 from ..formation import Formation
 from ..geometry import body_corners
-from ..kinematics import ChainState, placement_cost, simulate
+from ..kinematics import ChainState, placement_cost, simulate, vectorised_formation
 from ..plot import body_speeds
 
 __all__ = [
@@ -204,6 +204,7 @@ def scene_from_state(
     phase: tuple[str, ...] | None = None,
     horizon: float = VIEWER_HORIZON,
     outlines=(),
+    vectorised: bool | None = None,
 ) -> ViewerScene:
     """A scene of every frame of ``state``: corners, body speeds, exact clearance and nearest bodies.
 
@@ -225,6 +226,9 @@ def scene_from_state(
         m.
     outlines : sequence of array_like, shapes (P_k, 2)
         The site's polylines (m), drawn as they are.
+    vectorised : bool, optional
+        The clearance's broad phase in numpy (True, a small formation's: no numba) or compiled
+        (default); the same pairs and separations (:func:`coilpath.collision.pair_separations`).
 
     Returns
     -------
@@ -243,7 +247,7 @@ def scene_from_state(
     ([0.2, 0.2], [[0, 2], [0, 2]])
     """
     T, N = state.n_times, formation.n_bodies
-    ps = pair_separations(state.xy, formation, horizon)
+    ps = pair_separations(state.xy, formation, horizon, vectorised=vectorised)
     near, near_sep = nearest_bodies(ps, T, N, horizon)
     k = np.argmax(state.speed, axis=1)
     if contact is not None:
@@ -275,7 +279,7 @@ def _path_polyline(path, state: ChainState, n: int = 2000) -> FloatArray:
     return path.point(np.linspace(lo, hi, n))
 
 
-def _coil_in(formation, trajectory, first_contact, most: int) -> ChainState | None:
+def _coil_in(formation, trajectory, first_contact, most: int, vectorised: bool | None = None) -> ChainState | None:
     """The trajectory's frames (sampled), the approach to the first contact and the contact instant, in time order."""
     contact = first_contact if first_contact is not None and first_contact.found else None
     parts = []
@@ -289,7 +293,8 @@ def _coil_in(formation, trajectory, first_contact, most: int) -> ChainState | No
             span = contact.time_s - float(st.t[-1])
             n = min(APPROACH_FRAMES, max(1, math.ceil(span / dt) - 1))
             t = float(st.t[-1]) + span * np.arange(1, n + 1) / (n + 1)
-            parts.append(simulate(trajectory.path, formation, t, lead_speed=trajectory.lead_speed))
+            v = trajectory.lead_speed
+            parts.append(simulate(trajectory.path, formation, t, lead_speed=v, vectorised=vectorised))
     if contact is not None:
         parts.append(contact.state)
     if not parts:
@@ -353,7 +358,11 @@ def viewer_data(
     n_scenes = (trajectory is not None or first_contact is not None) + (turn is not None)
     most = max(2, MAX_BODY_FRAMES // (N * max(n_scenes, 1)) - APPROACH_FRAMES * (first_contact is not None))
     scenes = []
-    coil = _coil_in(formation, trajectory, first_contact, most)
+    # A small formation's placements and clearance in numpy, as its studies': a run of it then never starts numba.
+    shown = sum(min(r.state.n_times, most) for r in (trajectory, turn) if r is not None)
+    approach = first_contact is not None and first_contact.found
+    vec = vectorised_formation(formation.n_handles, viewer_cost(formation, shown, approach=approach).seconds)
+    coil = _coil_in(formation, trajectory, first_contact, most, vec)
     if coil is not None:
         fc = first_contact if first_contact is not None and first_contact.found else None
         path = trajectory.path if trajectory is not None else None
@@ -369,6 +378,7 @@ def viewer_data(
                 turn_radius,
                 contact=None if fc is None else {"time_s": fc.time_s, "bodies": fc.bodies},
                 outlines=outlines,
+                vectorised=vec,
             )
         )
     if turn is not None:
@@ -384,6 +394,7 @@ def viewer_data(
                 turn.turn.turn_radius,
                 phase=tuple(PHASES[min(int(g), 3)] for g in st.segment[:, 0]),
                 outlines=outlines,
+                vectorised=vec,
             )
         )
     return ViewerData(title=title, labels=labels[:N], scenes=tuple(scenes))
