@@ -209,16 +209,6 @@ def _sleeps():
     time.sleep(30.0)
 
 
-def _records(path, delay):  # a figure job that notes which process drew it
-    import os
-    import time
-
-    time.sleep(delay)
-    with open(path, "a") as fh:
-        fh.write(f"{os.getpid()}\n")
-    return _heatmap(0)()
-
-
 def _children(pid: int) -> list[int]:
     """The processes ``pid`` has forked (Linux's /proc), [] once it has ended."""
     try:
@@ -262,23 +252,56 @@ def test_the_drawer_writes_what_draw_figures_writes_whenever_jobs_come(tmp_path)
     assert _drawer_leftovers() == [] and drawer.pid is None
 
 
-@pytest.mark.fresh_process
+# In a fresh interpreter without matplotlib (so the run's process never draws beside them): which process drew
+# each job, the figure process's children, and whether the second drawer is gone at the end.
+_TWO_DRAWERS = """
+import json, os, sys, time
+from functools import partial
+from coilpath import figures
+
+def records(path, delay):  # a figure job that notes which process drew it
+    time.sleep(delay)
+    with open(path, "a") as fh:
+        fh.write(f"{os.getpid()}\\n")
+    from coilpath.plot.base import single_axes
+    return single_axes(None, (2.0, 1.5))[0]
+
+def children(pid):
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(p) for p in fh.read().split()]
+    except FileNotFoundError:
+        return []
+
+out, pids = sys.argv[1], sys.argv[1] + ".pids"
+with figures.FigureDrawer(out, ("png",)) as drawer:
+    primary = drawer.pid
+    for _ in range(400):  # forked once matplotlib is loaded there
+        if standby := children(primary):
+            break
+        time.sleep(0.025)
+    drawer.submit([("slow", partial(records, pids, 1.0)), ("quick", partial(records, pids, 0.0))])
+    drawer.finish()  # the figure process sleeps in "slow": the woken drawer takes "quick"
+drew = [int(p) for p in open(pids).read().split()]
+print(json.dumps({"drew": drew, "primary": primary, "standby": standby, "files": sorted(os.listdir(out)),
+                  "matplotlib": "matplotlib" in sys.modules}))
+"""
+
+
 @pytest.mark.skipif(machine_cores() < 2, reason="the second drawer is made on more than one core")
 def test_finish_wakes_a_second_drawer_that_takes_jobs_beside_the_figure_process(tmp_path):
-    import os
-    from functools import partial
+    import json
+    import subprocess
+    import sys
 
-    from coilpath import figures
-
-    pids = tmp_path / "pids"
-    with figures.FigureDrawer(tmp_path / "drawn", ("png",)) as drawer:
-        standby = _children(drawer.pid)
-        drawer.submit([("slow", partial(_records, pids, 1.0)), ("quick", partial(_records, pids, 0.0))])
-        drawer.finish()  # the figure process sleeps in "slow" (or "quick"): the woken drawer takes the other
-    drew = [int(p) for p in pids.read_text().split()]
-    assert len(drew) == 2 and len(set(drew)) == 2 and os.getpid() not in drew
-    assert sorted(p.name for p in (tmp_path / "drawn").iterdir()) == ["quick.png", "slow.png"]
-    assert _drawer_leftovers() == [] and all(_ended(p) for p in standby)
+    done = subprocess.run(
+        [sys.executable, "-c", _TWO_DRAWERS, str(tmp_path / "drawn")],
+        capture_output=True, text=True, timeout=120, check=True,
+    )  # fmt: skip
+    got = json.loads(done.stdout.splitlines()[-1])
+    assert not got["matplotlib"] and len(got["standby"]) == 1  # the run's process never loaded it
+    assert sorted(got["drew"]) == sorted([got["primary"], got["standby"][0]])  # one job each
+    assert got["files"] == ["quick.png", "slow.png"] and all(_ended(p) for p in got["standby"])
 
 
 def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_path, monkeypatch):

@@ -531,16 +531,25 @@ class FigureDrawer:
         if self._child is not None and self._child.exitcode not in (None, 0):
             self._collect()
 
+    def release(self) -> None:
+        """Wake the second drawer (this process is about to wait: a core is free); once, and again harmless."""
+        if self._child is not None and self._go_w is not None:
+            try:
+                os.write(self._go_w, b".")
+            except BrokenPipeError:  # no second drawer reads it (one core, or it has ended): nothing to wake
+                pass
+            os.close(self._go_w)
+            self._go_w = None
+
     def finish(self) -> None:
         """Draw what is left (here and there), wait for the figure process and raise its first error."""
         if self._child is None:
             jobs, self._here = self._here, []
             draw_figures(self.out, jobs, self.formats)
             return
-        os.write(self._go_w, b".")  # this process is done with its studies: the standby drawer joins in
-        for name in ("_go_w", "_tokens_w"):
-            os.close(getattr(self, name))
-            setattr(self, name, None)
+        self.release()  # this process is done with its studies: the second drawer joins in
+        os.close(self._tokens_w)
+        self._tokens_w = None
         try:
             if self._here or "matplotlib" in sys.modules:
                 self._draw_each(lambda: None)  # the jobs not taken yet, beside the figure process
