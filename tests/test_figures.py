@@ -304,6 +304,24 @@ def test_finish_wakes_a_second_drawer_that_takes_jobs_beside_the_figure_process(
     assert got["files"] == ["quick.png", "slow.png"] and all(_ended(p) for p in got["standby"])
 
 
+@pytest.mark.fresh_process
+def test_on_one_core_the_figure_process_draws_alone(tmp_path, monkeypatch):
+    import time
+
+    from coilpath import figures
+
+    monkeypatch.setattr(figures, "machine_cores", lambda: 1)  # the figure process (a fork) sees one core too
+    with figures.FigureDrawer(tmp_path, ("png",)) as drawer:
+        drawer.submit([(f"f{k}", _heatmap(k)) for k in range(2)])
+        for _ in range(400):  # both taken: matplotlib is loaded there (where a second drawer would be forked)
+            if drawer.waiting == 0:
+                break
+            time.sleep(0.025)
+        standby = _children(drawer.pid)
+        drawer.finish()  # nobody to wake: no error
+    assert standby == [] and sorted(p.name for p in tmp_path.iterdir()) == ["f0.png", "f1.png"]
+
+
 def test_without_a_figure_process_the_drawer_draws_everything_at_the_end(tmp_path, monkeypatch):
     import os
 
