@@ -174,11 +174,16 @@ def test_help_loads_no_numpy(tmp_path):
 
 def test_a_placement_past_the_threshold_is_compiled(tmp_path):
     code = (
-        "from coilpath.studies import trajectory\n"
-        "trajectory(t_end=300.0, dt=300.0)\n"  # 2 lead positions: compiled (too few for the vectorised loop)
+        "from coilpath.formation import bench_dragon\nfrom coilpath.kinematics import place_chain\n"
+        "from coilpath.studies import default_spiral_path\nf = bench_dragon()\n"
+        "place_chain(default_spiral_path(f), f, [0.0, 1.0])\n"  # 2 lead positions: compiled (too few to vectorise)
     )
     assert "coilpath._chain_kernel" in _modules_after(code, tmp_path)
     code = "from coilpath.studies import trajectory\ntrajectory()\n"  # 301 × 224: vectorised
+    assert "numba" not in _modules_after(code, tmp_path)
+    # A study decides for all its placements: a small trajectory of 2 instants, or of a short chain, in numpy.
+    code = "from coilpath.studies import trajectory\nfrom coilpath.formation import Formation\n"
+    code += "trajectory(t_end=300.0, dt=300.0)\ntrajectory(Formation.uniform(8, 2.2, 0.3, 0.275), t_end=20.0)\n"
     assert "numba" not in _modules_after(code, tmp_path)
 
 

@@ -189,12 +189,12 @@ def test_the_minimum_pitch_of_a_forked_copy_is_the_one_computed_here_and_reporte
         capture_output=True, text=True, timeout=300, check=True,
     )  # fmt: skip
     got = json.loads(done.stdout.splitlines()[-1])
-    # Forked before numba's threads started here (numba itself is loaded: this short trajectory is placed
-    # compiled), no thread started by the fork; compiled, numba is started here first (the copy inherits it:
-    # one start for both). Meanwhile numba's kernels here ran on the cores the copy left (at least one),
-    # and as before once it was done.
-    assert got["forked"] == [["min_pitch", True, True, True, 0]] and got["same"]
-    assert [a == b for a, b in got["shared"]] == [True] and got["restored"]
+    # Forked before numba's threads started here, no thread started by the fork. In numpy numba is never
+    # loaded; compiled, it is started here first (the copy inherits it: one start for both), and meanwhile
+    # numba's kernels here ran on the cores the copy left (at least one), and as before once it was done.
+    compiled = scans == "compiled"
+    assert got["forked"] == [["min_pitch", True, compiled, True, 0]] and got["same"]
+    assert [a == b for a, b in got["shared"]] == [True] * compiled and got["restored"]
     assert got["jobs"] == 11 and not got["matplotlib"]  # every figure's job made here, matplotlib left to their process
     assert round(got["pitch"], 6) == 0.450337  # the front's minimum pitch is the echelon's (docs/validation.md)
     # The stages' order, not the order they ran in: the minimum pitch's rows between first contact's and the turn's.

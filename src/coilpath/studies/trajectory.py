@@ -16,7 +16,15 @@ from ..budget import Cost, arguments, require, same_parameters
 from ..checks import check_bool, check_finite, check_positive
 from ..errors import InputError
 from ..formation import Formation, bench_dragon
-from ..kinematics import RESOLUTION_FRACTION, ChainState, placement_cost, simulate, time_grid, time_grid_size
+from ..kinematics import (
+    RESOLUTION_FRACTION,
+    ChainState,
+    placement_cost,
+    simulate,
+    time_grid,
+    time_grid_size,
+    vectorised_formation,
+)
 from ..paths import CompositePath, check_length, inward_spiral, spiral_resolution
 
 __all__ = [
@@ -310,7 +318,9 @@ def trajectory(
     plan = _plan(formation, pitch, lead_speed, theta_lead, t_start, t_end, dt, clockwise, path)
     require(plan.cost)
     t = time_grid(t_start, t_end, dt)
-    state = simulate(plan.path, plan.formation, t, lead_speed=plan.lead_speed)
+    # A small table in numpy whatever its shape (a few handles or instants: numba's start, ~0.6 s, is most of it).
+    vec = vectorised_formation(plan.formation.n_handles, plan.cost.seconds)
+    state = simulate(plan.path, plan.formation, t, lead_speed=plan.lead_speed, vectorised=vec)
     return TrajectoryResult(state, plan.formation, plan.path, plan.pitch, plan.lead_speed, plan.theta_lead)
 
 
