@@ -45,9 +45,9 @@ SPLIT_BODIES = 2_000
 #: Formations of up to this many handles whose way in has at least NUMPY_MIN level-0 samples are scanned in numpy
 #: (the study never starts numba). Vectorised over the samples, the numpy scans take about the compiled kernel's
 #: time on one thread: the default min_pitch (224 handles, ~300 samples) 1.00 s against 1.06 s, 512 handles
-#: 2.6 s against 2.0 s, besides numba's start (0.55 s); the command `coilpath min-pitch` 1.32 s against 1.70 s
+#: 2.6 s against 2.0 s, besides numba's start (0.55 s); the command `coilpath min-pitch` 1.48 s against 1.83 s
 #: (its kernels on 2 threads). Past ~300 handles the compiled kernels on 2 cores win; fewer samples mean more
-#: numpy calls per sample (docs/performance.md, "The minimum pitch in numpy").
+#: numpy calls per sample (docs/performance.md, "The run on two cores").
 NUMPY_PITCH_HANDLES = 256
 #: Time of the way-in scans of min_pitch per handle and level-0 sample (s; 1 s steps, no
 #: verification): 1.7 µs measured on the default min_pitch (about 14 scans of 300 samples ×
