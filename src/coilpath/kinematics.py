@@ -94,7 +94,7 @@ NUMPY_MIN = 128
 #: its CPU target's start cost a command ~0.6-0.8 s; the numpy first contact (estimated 0.15 s) and turn table
 #: (0.03 s) take about the compiled time, the maximum speed with the figures' profile (estimated 0.56 s) 0.25 s
 #: against 0.15 s warm (0.33 s in `coilpath run` with its kernels' load), so a default run starts no numba at all
-#: (docs/performance.md, "Start-up" and "A run without numba").
+#: (docs/performance.md, "Start-up" and "The run on two cores").
 NUMPY_FORMATION_HANDLES = 512
 NUMPY_STUDY_SECONDS = 1.0
 #: The numpy solver's time per handle and call beside the per-step time (s): ~100 array operations on the
