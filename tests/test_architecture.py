@@ -31,10 +31,8 @@ LONG_MODULES = {
     # The numba kernel keeps its loops in one compiled unit (inlining across modules is not possible).
     "_chain_kernel.py": "compiled kernel",
 }
-#: Underscore names that are public APIs of the standard library (namedtuple, enum; os._exit, a forked child's
-#: exit that runs none of its parent's clean-up).
+#: Underscore names that are public APIs of the standard library (namedtuple, enum).
 PUBLIC_UNDERSCORE = {"_asdict", "_replace", "_fields", "_field_defaults", "_make", "_missing_", "_value_", "_name_"}
-PUBLIC_UNDERSCORE |= {"_exit"}
 #: Calls whose second argument names an attribute of the first.
 ATTR_CALLS = {"getattr", "setattr", "hasattr", "delattr", "__setattr__", "__getattribute__", "__delattr__"}
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .budget import Cost, machine_cores
-from .forked import Standby, child_main, collect, end_process, may_fork, sent_error
+from .forked import Standby, child_main, collect, end_process, exit_now, may_fork, sent_error
 
 if TYPE_CHECKING:  # the figures need matplotlib (imported on first drawing), the planner that imports this does not
     from .scenario import Scenario
@@ -471,7 +471,7 @@ class FigureDrawer:
                 standby = Standby(partial(self._draw_each, drawn), go_r) if machine_cores() > 1 else None
                 os.close(go_r)
                 if standby is not None:  # ended (killed and waited for) with this process, by close()
-                    signal.signal(signal.SIGTERM, lambda *_: (standby.end(), os._exit(128 + signal.SIGTERM)))
+                    signal.signal(signal.SIGTERM, lambda *_: (standby.end(), exit_now(128 + signal.SIGTERM)))
                 self._draw_each(drawn)
                 if standby is not None:
                     standby.wait(self.stall_s)

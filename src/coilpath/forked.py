@@ -22,6 +22,8 @@ import os
 import sys
 import threading
 from collections.abc import Callable
+from os import _exit as _os_exit  # os._exit: documented, the underscore only marks it "no clean-up"
+from typing import NoReturn
 
 from .errors import CoilpathError
 
@@ -31,6 +33,7 @@ __all__ = [
     "child_main",
     "collect",
     "end_process",
+    "exit_now",
     "may_fork",
     "may_fork_compiled",
     "read_pipes",
@@ -285,7 +288,7 @@ class Standby:
             except SystemExit as e:  # child_main's exit on an error (sent already)
                 status = e.code if isinstance(e.code, int) else 1
             finally:
-                os._exit(status)
+                exit_now(status)
         os.close(err_w)
 
     def wait(self, timeout_s: float) -> None:
@@ -325,6 +328,15 @@ def _die_with(parent: int) -> None:
 
     libc = ctypes.CDLL(None, use_errno=True)
     if libc.prctl(1, signal.SIGKILL, 0, 0, 0) != 0:  # PR_SET_PDEATHSIG = 1
-        os._exit(1)
+        exit_now(1)
     if os.getppid() != parent:  # ended before the signal was set
-        os._exit(1)
+        exit_now(1)
+
+
+def exit_now(status: int) -> NoReturn:
+    """End this process at once with ``status``: what a forked child does instead of returning.
+
+    No ``finally`` block, atexit handler or buffer flush of the process it was forked from runs
+    (:func:`os._exit`), so a child never repeats its parent's clean-up (or removes its files).
+    """
+    _os_exit(status)
