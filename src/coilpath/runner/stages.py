@@ -101,11 +101,12 @@ class Run:
         (20 times it, at least 10 minutes). Returns whether it was started.
         """
         from ..forked import ForkedCall, may_fork_compiled
-        from ..studies.min_pitch import NUMPY_PITCH_HANDLES, start_compiled
+        from ..studies.min_pitch import min_pitch_in_numpy, start_compiled
 
         if self.map_fn is not None or not may_fork_compiled():
             return False
-        if self.formation.n_handles > NUMPY_PITCH_HANDLES:  # its scans compiled (a small formation's: numpy)
+        numpy = name == "min_pitch" and min_pitch_in_numpy(self.formation, **study_arguments(self.sc, name))
+        if not numpy:  # its scans compiled (a small formation's are in numpy: no numba at all)
             # numba started here once, for the copy and for this process's later compiled stages (the
             # maximum lead speed): each would pay its ~0.9 s of CPU otherwise. Serial: no thread starts.
             start_compiled()

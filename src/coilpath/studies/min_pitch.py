@@ -32,6 +32,7 @@ __all__ = [
     "MinPitchResult",
     "min_pitch",
     "min_pitch_cost",
+    "min_pitch_in_numpy",
     "start_compiled",
     "time_to_radius",
 ]
@@ -587,6 +588,21 @@ def min_pitch_cost(*args, **kwargs) -> Cost:
     'n_scan'
     """
     return _min_pitch_plan(**arguments(min_pitch, args, kwargs)).cost
+
+
+@same_parameters(min_pitch)
+def min_pitch_in_numpy(*args, **kwargs) -> bool:
+    """Whether :func:`min_pitch` with the same arguments scans in numpy (and so never starts numba).
+
+    Up to :data:`NUMPY_PITCH_HANDLES` handles, with a way in of at least ``NUMPY_MIN`` level-0
+    samples and not scanned split; the same validation (and errors) as :func:`min_pitch`.
+
+    Examples
+    --------
+    >>> min_pitch_in_numpy(), min_pitch_in_numpy(Formation.uniform(300, 2.2, 0.3, 0.275))
+    (True, False)
+    """
+    return _min_pitch_plan(**arguments(min_pitch, args, kwargs)).vectorised is True
 
 
 def _dip_depth(formation, theta_lead, R, v, pair, t_contact, window=(3.0, 3.0), vectorised=None):
