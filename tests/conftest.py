@@ -47,6 +47,15 @@ def pytest_pyfunc_call(pyfuncitem):
     return True
 
 
+def process_ended(pid: int) -> bool:
+    """Whether process ``pid`` has ended: gone, or a zombie not yet reaped by whoever adopted it (Linux's /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
 def read_sheets(path):
     """All sheets of a workbook as ``{name: [row tuples]}``, closing the file."""
     wb = openpyxl.load_workbook(path, read_only=True)

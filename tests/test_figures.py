@@ -12,6 +12,7 @@ from coilpath.errors import InputError
 from coilpath.formation import Formation
 from coilpath.studies import first_contact, min_pitch
 from coilpath.studies.approach import approach, approach_cost
+from conftest import process_ended
 
 # The front of the paper's echelon: its first contact (412.473838 s, the lead against body 8) and its minimum pitch
 # (0.450337 m, the lead against body 19) are the full echelon's (docs/validation.md).
@@ -218,14 +219,6 @@ def _children(pid: int) -> list[int]:
         return []
 
 
-def _ended(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"  # a zombie not yet reaped by its adopter
-    except FileNotFoundError:
-        return True
-
-
 def _drawer_leftovers():
     import multiprocessing
 
@@ -301,7 +294,7 @@ def test_finish_wakes_a_second_drawer_that_takes_jobs_beside_the_figure_process(
     got = json.loads(done.stdout.splitlines()[-1])
     assert not got["matplotlib"] and len(got["standby"]) == 1  # the run's process never loaded it
     assert sorted(got["drew"]) == sorted([got["primary"], got["standby"][0]])  # one job each
-    assert got["files"] == ["quick.png", "slow.png"] and all(_ended(p) for p in got["standby"])
+    assert got["files"] == ["quick.png", "slow.png"] and all(process_ended(p) for p in got["standby"])
 
 
 @pytest.mark.fresh_process
@@ -356,7 +349,7 @@ def test_a_figure_that_fails_in_the_figure_process_is_raised_here_with_its_field
 
 
 @pytest.mark.fresh_process
-def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tmp_path):
+def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_isprocess_ended(tmp_path):
     import os
     import signal
     import time
@@ -398,7 +391,7 @@ def test_leaving_the_drawer_on_an_error_ends_its_process_and_draws_nothing_more(
         assert standby or machine_cores() < 2
         raise KeyboardInterrupt  # a study failed (or ^C) while the figure process draws
     assert _drawer_leftovers() == [] and not folder.exists()
-    assert all(_ended(p) for p in standby)  # the second drawer ended with it, before the folder was removed
+    assert all(process_ended(p) for p in standby)  # the second drawer ended with it, before the folder was removed
     time.sleep(0.3)
     assert not (tmp_path / "figs").exists()  # nothing written into a staging folder about to be removed
 

@@ -10,6 +10,7 @@ import pytest
 
 from coilpath import forked
 from coilpath.errors import CoilpathError, InputError
+from conftest import process_ended
 
 
 def _fails():
@@ -118,14 +119,7 @@ def test_end_kills_a_standby_and_a_standby_dies_with_the_process_that_made_it(tm
     assert done.returncode == -signal.SIGKILL
     orphan = int(done.stdout.strip())
 
-    def alive() -> bool:  # a zombie (not yet reaped by whoever adopted it) has ended
-        try:
-            with open(f"/proc/{orphan}/stat") as fh:
-                return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
-        except FileNotFoundError:
-            return False
-
     deadline = time.monotonic() + 10.0
-    while alive() and time.monotonic() < deadline:
+    while not process_ended(orphan) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not alive()
+    assert process_ended(orphan)
