@@ -349,7 +349,7 @@ def test_a_figure_that_fails_in_the_figure_process_is_raised_here_with_its_field
 
 
 @pytest.mark.fresh_process
-def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_isprocess_ended(tmp_path):
+def test_a_figure_process_that_dies_fails_the_run_and_one_that_hangs_is_ended(tmp_path):
     import os
     import signal
     import time
