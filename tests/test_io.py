@@ -255,26 +255,50 @@ def test_decimal_text_reads_back_exactly(values):
             assert all(not t.endswith("0") or "." not in t for t in texts)
 
 
-def test_a_sheet_written_in_the_background_raises_its_error_here(tmp_path, monkeypatch):
-    # The workbook compresses each sheet in a thread while the next is laid out: its failure is the writer's.
-    import threading
-
-    from coilpath import io as cio
+def _two_handles():
     from coilpath.formation import Formation
     from coilpath.kinematics import simulate
     from coilpath.paths import CompositePath, LineSegment
 
     f = Formation.uniform(2, 2.0, 0.3, 0.2)
-    state = simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0)
-    real = zipfile.ZipFile.writestr
+    return simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0), f.labels()
 
-    def failing(self, info, data, *args, **kwargs):
-        if str(getattr(info, "filename", info)).endswith("sheet1.xml"):
+
+def test_a_sheet_deflated_in_the_background_raises_its_error_here(tmp_path, monkeypatch):
+    # The workbook deflates each sheet in a thread while the next is laid out: its failure is the writer's.
+    import threading
+
+    state, labels = _two_handles()
+    real = io.deflate
+
+    def failing(data, *args, **kwargs):
+        if b'<sheetView tabSelected="1"' in data[:1000]:  # the first sheet
             raise OSError("disk full")
-        return real(self, info, data, *args, **kwargs)
+        return real(data, *args, **kwargs)
 
-    monkeypatch.setattr(zipfile.ZipFile, "writestr", failing)
+    monkeypatch.setattr(io, "deflate", failing)
     before = set(threading.enumerate())  # other tests may have left threads of their own (Dask's offload thread)
     with pytest.raises(OSError, match="disk full"):
-        cio.write_table_workbook(tmp_path / "result1.xlsx", state, f.labels())
+        io.write_table_workbook(tmp_path / "result1.xlsx", state, labels)
     assert set(threading.enumerate()) <= before  # no writer thread left behind
+
+
+def test_a_sheet_that_fails_waits_for_the_one_being_deflated(tmp_path, monkeypatch):
+    # The second sheet's layout refuses a NaN while the first sheet is still deflating in its thread.
+    import threading
+    import time
+
+    state, labels = _two_handles()
+    state.speed[0, 0] = np.nan
+    real = io.deflate
+
+    def slow(data, *args, **kwargs):
+        if b'<sheetView tabSelected="1"' in data[:1000]:
+            time.sleep(0.3)
+        return real(data, *args, **kwargs)
+
+    monkeypatch.setattr(io, "deflate", slow)
+    before = set(threading.enumerate())
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        io.write_table_workbook(tmp_path / "result1.xlsx", state, labels)
+    assert set(threading.enumerate()) <= before  # waited for, not left running

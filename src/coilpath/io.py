@@ -32,13 +32,13 @@ import datetime
 import json
 import re
 import threading
-import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from io import StringIO
 from pathlib import Path
 
 import numpy as np
 
+from .archive import Deflated, deflate, write_zip
 from .kinematics import ChainState
 
 __all__ = [
@@ -362,8 +362,9 @@ def write_snapshot_workbook(path: Path, state: ChainState, names: Sequence[str],
     )
 
 
-# The workbooks' files (Office Open XML, ECMA-376 part 1), as XlsxWriter lays them out, with the cells of a
-# sheet written from whole columns at once (:func:`_decimal_text`): the same cells, labels and column widths.
+# The workbooks' files (Office Open XML, ECMA-376 part 1), as XlsxWriter lays them out, in a ZIP archive of
+# coilpath.archive dated as XlsxWriter dates its members, with the cells of a sheet written from whole columns
+# at once (:func:`_decimal_text`): the same cells, labels and column widths.
 _XML = '<?xml version="1.0" encoding="UTF-8" standalone="yes"?>\n'
 _MAIN = "http://schemas.openxmlformats.org/spreadsheetml/2006/main"
 _REL = "http://schemas.openxmlformats.org/officeDocument/2006/relationships"
@@ -536,50 +537,56 @@ def _write_workbook(path: Path, sheets: list[tuple[str, Sequence[str], Sequence[
             + '</sheets><calcPr calcId="124519" fullCalcOnLoad="1"/></workbook>'
         ),
     }
-    # Level 1 deflate: a fifth larger than XlsxWriter's level 6 and several times faster to write.
-    with zipfile.ZipFile(path, "w") as zf:
-        for name, text in parts.items():
-            zf.writestr(_zip_entry(name), text.encode("utf-8"), compresslevel=1)
-        writing = None  # the previous sheet, compressed (zlib releases the GIL) while the next one is laid out
-        try:
-            for i, (_, labels, header, values) in enumerate(sheets, start=1):
-                xml = _sheet_xml(labels, header, np.asarray(values, dtype=float), label_width, first=i == 1)
-                if writing is not None:
-                    writing.finish()  # one thread at a time writes into the zip, in sheet order: the same bytes
-                writing = _Write(zf, _zip_entry(f"xl/worksheets/sheet{i}.xml"), xml)
-                writing.start()
-        finally:
-            if writing is not None:
-                writing.join()
-        if writing is not None:
-            writing.finish()
+    members = _members(parts, sheets, label_width)
+    try:
+        write_zip(path, members)
+    finally:
+        members.close()  # a failed write: the sheet being deflated is waited for (no thread left behind)
 
 
-class _Write(threading.Thread):
-    """``zf.writestr(info, data)`` in a thread; its error kept for the writer to raise."""
+def _members(parts: dict[str, str], sheets: list, label_width: float) -> Iterator[tuple[str, Deflated]]:
+    """The workbook's members in order, deflated: each sheet in a thread while the next one is laid out.
 
-    def __init__(self, zf: zipfile.ZipFile, info: zipfile.ZipInfo, data: bytes) -> None:
+    Level 1, where XlsxWriter deflates at zlib's level 6: ISA-L's level 1 (:mod:`coilpath.archive`) is about
+    as small, and several times faster to write.
+    """
+    for name, text in parts.items():
+        yield name, deflate(text.encode("utf-8"))
+    pending = None  # the previous sheet, deflating (both engines release the GIL)
+    try:
+        for i, (_, labels, header, values) in enumerate(sheets, start=1):
+            xml = _sheet_xml(labels, header, np.asarray(values, dtype=float), label_width, first=i == 1)
+            if pending is not None:
+                yield pending.result()
+            pending = _Deflate(f"xl/worksheets/sheet{i}.xml", xml)
+            pending.start()
+        if pending is not None:
+            yield pending.result()
+    finally:
+        if pending is not None:
+            pending.join()
+
+
+class _Deflate(threading.Thread):
+    """``deflate(data)`` in a thread; :meth:`result` waits for it and raises its error in the caller's."""
+
+    def __init__(self, name: str, data: bytes) -> None:
         super().__init__(name="coilpath-workbook", daemon=True)
-        self.zf, self.info, self.data, self.error = zf, info, data, None
+        self.member, self.data, self.out, self.error = name, data, None, None
 
     def run(self) -> None:
         try:
-            self.zf.writestr(self.info, self.data, compresslevel=1)
-        except BaseException as e:  # raised in the writer's thread (finish)
+            self.out = deflate(self.data)
+        except BaseException as e:  # raised in the writer's thread (result)
             self.error = e
+        finally:
+            self.data = None  # the sheet's text is not kept past its deflating
 
-    def finish(self) -> None:
-        """Wait for the write; raise its error here."""
+    def result(self) -> tuple[str, Deflated]:
         self.join()
         if self.error is not None:
             raise self.error
-
-
-def _zip_entry(name: str) -> zipfile.ZipInfo:
-    # A fixed date, as XlsxWriter's: the same tables give the same files.
-    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-    info.compress_type = zipfile.ZIP_DEFLATED
-    return info
+        return self.member, self.out
 
 
 def write_summary(path: Path, summary: dict) -> None:
