@@ -148,9 +148,9 @@ def _route_contact(r) -> None:
     rc = r.study("route_contact")
     r.report.summary["route_contact"] = s = rc.summary()
     if r.sc.outputs.csv:
-        io.write_rows_csv(r.stage / "route_clearance.csv", rc.rows())
+        r.write(io.write_rows_csv, "route_clearance.csv", rc.rows())
         if rc.found:
-            io.write_state_csv(r.stage / "route_contact.csv", rc.state, r.names)
+            r.write(io.write_state_csv, "route_contact.csv", rc.state, r.names)
     if s["min_clearance_m"] < rc.clearance_horizon_m:
         at = f"{s['min_clearance_m']:.6f} m at t = {s['min_clearance_at_s']:g} s, bodies {s['min_clearance_bodies']}"
     else:  # saturated: no pair came closer than the horizon

@@ -85,6 +85,7 @@ def run_scenario(
             r = Run(sc, formation, stage, report, map_fn=map_fn, helpers=int(getattr(drawer, "pid", None) is not None))
             try:
                 _run_stages(r, planned, step, drawer)
+                r.writes.wait()  # a failed write fails the run here
             finally:
                 r.cancel()
             if drawer is not None:

@@ -91,7 +91,7 @@ def space_stage(r) -> None:
     r.results["space_clearance"] = out
     r.report.summary["space_clearance"] = s = out.summary()
     if sc.outputs.csv:
-        io.write_rows_csv(r.stage / "space_clearance.csv", out.rows())
+        r.write(io.write_rows_csv, "space_clearance.csv", out.rows())
     if s["boundary"] is not None:
         b = s["boundary"]
         r.headline(

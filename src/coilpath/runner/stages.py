@@ -18,6 +18,7 @@ from ..scenario import Scenario
 from .plan import in_scenario_terms, in_window_terms, probability_motion, run_study, study_arguments, video_studies
 from .route import ROUTE_STAGES
 from .space import space_stage
+from .writes import Writes
 
 __all__ = ["EXPORT_MOTIONS", "REFERENCES", "STUDY_STAGES", "Run", "RunReport"]
 
@@ -63,6 +64,7 @@ class Run:
     helpers: int = 0  # the run's other processes computing meanwhile (its figure process, forked studies)
     threads: int | None = None  # numba's thread count here before the forks changed it (restored by cancel)
     ranks: list[int] = field(default_factory=list)  # the rank of each headline
+    writes: Writes = field(default_factory=Writes)  # the stages' files, written in threads meanwhile
 
     # Computed once per run: every stage asks, and the labels of a large formation are many.
     @cached_property
@@ -77,6 +79,13 @@ class Run:
     def books(self) -> bool:
         wb = self.sc.outputs.workbooks
         return wb == "always" or (wb == "auto" and self.contest)
+
+    def write(self, writer, name: str, *args) -> None:
+        """``writer(stage / name, *args)`` (a writer of :mod:`coilpath.io`) in a thread while the run goes on.
+
+        The run waits for its writes before it forks and before it publishes (:meth:`Writes.wait`).
+        """
+        self.writes.submit(writer, self.stage / name, *args)
 
     def ref(self, key: str) -> str:
         """The published reference for the contest geometry, else nothing."""
@@ -103,7 +112,10 @@ class Run:
         from ..forked import ForkedCall, may_fork_compiled
         from ..studies.min_pitch import min_pitch_in_numpy, start_compiled
 
-        if self.map_fn is not None or not may_fork_compiled():
+        if self.map_fn is not None:
+            return False
+        self.writes.wait()  # a fork copies only this thread: none may be in the middle of a write (may_fork)
+        if not may_fork_compiled():
             return False
         numpy = name == "min_pitch" and min_pitch_in_numpy(self.formation, **study_arguments(self.sc, name))
         if not numpy:  # its scans compiled (a small formation's are in numpy: no numba at all)
@@ -139,7 +151,8 @@ class Run:
         numba.set_num_threads(max(1, min(self.threads, machine_cores() - self.helpers)))
 
     def cancel(self) -> None:
-        """End the forked studies not taken (a failed run); numba's threads here as they were before the forks."""
+        """End the forked studies not taken (a failed run) and wait for the writes; numba's threads as they were."""
+        self.writes.close()
         for call, _ in self.forked.values():
             call.cancel()
         self.forked.clear()
@@ -175,9 +188,9 @@ def _trajectory(r: Run) -> None:
     r.results["trajectory_state"] = traj.state
     r.report.summary["trajectory"] = traj.summary()
     if r.sc.outputs.csv:
-        io.write_state_csv(r.stage / "trajectory.csv", traj.state, r.names)
+        r.write(io.write_state_csv, "trajectory.csv", traj.state, r.names)
     if r.books:
-        io.write_table_workbook(r.stage / "result1.xlsx", traj.state, r.names)
+        r.write(io.write_table_workbook, "result1.xlsx", traj.state, r.names)
     w = r.sc.studies.trajectory
     default_window = (w.t_start, w.t_end, w.dt) == (0.0, 300.0, 1.0)
     t_end = traj.t[-1]
@@ -204,7 +217,7 @@ def _collision_probability(r: Run) -> None:
     r.results["collision_probability"] = peak
     r.report.summary["collision_probability"] = peak.summary()
     if r.sc.outputs.csv:
-        io.write_probability_csv(r.stage / "collision_probability.csv", peak.rows())
+        r.write(io.write_probability_csv, "collision_probability.csv", peak.rows())
     (i, j), (lo, hi) = peak.bodies, peak.mc_ci95
     r.headline(
         f"peak collision probability bound (σ = {peak.sigma_m:g} m)",
@@ -218,9 +231,9 @@ def _first_contact(r: Run) -> None:
     r.report.summary["first_contact"] = fc.summary()
     if fc.found:
         if r.books:
-            io.write_snapshot_workbook(r.stage / "result2.xlsx", fc.state, r.names)
+            r.write(io.write_snapshot_workbook, "result2.xlsx", fc.state, r.names)
         if r.sc.outputs.csv:
-            io.write_state_csv(r.stage / "first_contact.csv", fc.state, r.names)
+            r.write(io.write_state_csv, "first_contact.csv", fc.state, r.names)
         i, j = fc.bodies
         r.headline(
             f"first contact (pitch {r.sc.path.pitch:g} m)", f"{fc.time_s:.6f} s, bodies {i}–{j}", r.ref("contact")
@@ -247,9 +260,9 @@ def _turnaround(r: Run) -> None:
     tm = r.study("turn_motion")
     r.report.summary["turnaround"] = geo.summary()
     if r.sc.outputs.csv:
-        io.write_state_csv(r.stage / "turnaround.csv", tm.state, r.names)
+        r.write(io.write_state_csv, "turnaround.csv", tm.state, r.names)
     if r.books:
-        io.write_table_workbook(r.stage / "result4.xlsx", tm.state, r.names)
+        r.write(io.write_table_workbook, "result4.xlsx", tm.state, r.names)
     r.headline("turnaround length", f"{geo.length:.6f} m", r.ref("length"))
     r.headline("turnaround arc radii", f"{geo.radii[0]:.6f} / {geo.radii[1]:.6f} m", r.ref("radii"))
     if r.sc.outputs.figures:
@@ -289,7 +302,7 @@ def _entry_radius(r: Run) -> None:
     summary = study.summary()
     r.report.summary["entry_radius_study"] = summary
     if r.sc.outputs.csv:
-        io.write_rows_csv(r.stage / "entry_radius.csv", summary["rows"])
+        r.write(io.write_rows_csv, "entry_radius.csv", summary["rows"])
     for row in study.rows:
         clear = "—" if not np.isfinite(row.min_clearance) else f"{row.min_clearance:.6f} m"
         verdict = "feasible" if row.feasible else "infeasible"
@@ -307,9 +320,9 @@ def _speed_profile(r: Run) -> None:
     sp = r.study("speed_profile")
     r.report.summary["speed_profile"] = sp.summary()
     if r.sc.outputs.csv:
-        io.write_rows_csv(r.stage / "speed_profile.csv", sp.rows())
+        r.write(io.write_rows_csv, "speed_profile.csv", sp.rows())
         if sp.state is not None:  # every agent along the schedule, in the trajectory's tidy format
-            io.write_state_csv(r.stage / "speed_profile_motion.csv", sp.state, r.names)
+            r.write(io.write_state_csv, "speed_profile_motion.csv", sp.state, r.names)
     const = f"{sp.constant_speed_time_s:.6f} s at the constant {sp.constant_speed_mps:.6f} m/s"
     r.headline("time-optimal traversal", f"{sp.time_s:.6f} s ({const}: {sp.saving_pct:.2f} % less)")
     top = ", ".join(f"{b['constraint']} of handle {b['agent']}" for b in sp.binding_lengths()[:3])
@@ -320,7 +333,7 @@ def _agility(r: Run) -> None:
     ag = r.study("agility")
     r.report.summary["agility"] = ag.summary()
     if r.sc.outputs.csv:
-        io.write_rows_csv(r.stage / "agility.csv", ag.rows())
+        r.write(io.write_rows_csv, "agility.csv", ag.rows())
     for name, p in ag.peaks.items():
         verdict = "" if p.holds is None else f" (limit {p.limit:g}: {'holds' if p.holds else 'exceeded'})"
         r.headline(
