@@ -335,7 +335,11 @@ def time_call(fn: Callable[[], object], repeats: int) -> list[float]:
 
 @dataclass
 class CliEntry:
-    """A command timed as a whole process: ``coilpath ARGS`` (with ``--out`` and ``--quiet`` where ``out``)."""
+    """A command timed as a whole process, as a user types it: ``coilpath ARGS`` (with ``--out`` where ``out``).
+
+    Not ``--quiet``: the results table is printed (to a discarded stdout) and the progress bar drawn where
+    the run lasts long enough for one (to a pipe), as at a terminal.
+    """
 
     name: str
     args: list[str]
@@ -370,11 +374,15 @@ def time_commands(entries: list[CliEntry], repeats: int) -> dict[str, list[tuple
     with tempfile.TemporaryDirectory() as d:
         for r in range(repeats + 1):
             for e in entries:
-                extra = ["--out", os.path.join(d, "results"), "--quiet"] if e.out else []
+                extra = ["--out", os.path.join(d, "results")] if e.out else []
                 before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
                 subprocess.run(
-                    [sys.executable, "-m", "coilpath", *e.args, *extra], check=True, stdout=subprocess.DEVNULL, env=env
+                    [sys.executable, "-m", "coilpath", *e.args, *extra],
+                    check=True,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.PIPE,
+                    env=env,
                 )
                 wall = time.perf_counter() - t0
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -11,11 +11,41 @@ from coilpath.scenario import ScenarioError
 
 def test_the_stage_bar_runs_no_refresh_thread(capsys):
     before = threading.active_count()
-    with Stages(("trajectory", "figures"), enabled=True) as bar:
+    with Stages(("trajectory", "figures"), enabled=True, delay_s=0.0) as bar:
         bar.step("trajectory")
         bar.step("figures")
         assert threading.active_count() == before  # redrawn at each stage instead
     assert "done" in capsys.readouterr().err  # the last state is drawn
+
+
+def test_the_stage_bar_appears_with_the_first_stage_past_its_delay(capsys, monkeypatch):
+    import time
+
+    clock = [100.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    with Stages(("trajectory", "first contact", "figures"), enabled=True, delay_s=0.5) as bar:
+        bar.step("trajectory")
+        clock[0] += 0.4
+        bar.step("first contact")  # 0.4 s after the first stage: still nothing drawn
+        assert bar.progress is None
+        clock[0] += 0.2
+        bar.step("figures")  # 0.6 s: drawn from here
+        assert bar.progress is not None
+    err = capsys.readouterr().err
+    assert "done" in err
+
+
+def test_a_command_that_ends_within_the_delay_prints_no_bar_and_loads_no_progress_display():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\nfrom coilpath.cli.common import Stages\n"
+        "with Stages(('trajectory',), enabled=True) as bar:\n    bar.step('trajectory')\n"
+        "print('rich.progress' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
+    assert done.stdout.strip() == "False" and done.stderr == ""
 
 
 def _as_before(file, flags, values, only):

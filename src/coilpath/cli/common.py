@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from rich.table import Table
 
 __all__ = [
+    "BAR_DELAY_S",
     "BUDGET_FLAGS",
     "TOGGLES",
     "CountBar",
@@ -51,6 +52,9 @@ app = typer.Typer(
 )
 
 _CONSOLES: dict[bool, "Console"] = {}
+
+#: A run's progress bar is drawn from the first stage that starts this long after the first one (s).
+BAR_DELAY_S = 0.5
 
 
 def console(stderr: bool = False) -> "Console":
@@ -110,16 +114,29 @@ ScenarioArg = Annotated[
 
 
 class Stages:
-    """A rich progress bar over named stages (on stderr), or nothing when quiet.
+    """A rich progress bar over named stages (on stderr) once the work has run ``delay_s``, or nothing when quiet.
 
-    The bar appears with the first stage, so that input refused by the pre-flight
-    checks prints its one line and nothing else.
+    A stage that starts within ``delay_s`` of the first one draws nothing: a command that ends
+    sooner (a study command: one stage of a fraction of a second) prints its results only, and
+    does not load rich's progress display (~20 ms of its start-up) for a bar that would flash.
+    The bar appears with the first stage that starts later, so that input refused by the
+    pre-flight checks prints its one line and nothing else.
+
+    Examples
+    --------
+    >>> bar = Stages(("trajectory", "figures"), enabled=True, delay_s=60.0)
+    >>> with bar:
+    ...     bar.step("trajectory")
+    >>> bar.progress is None  # ended before its delay: never drawn
+    True
     """
 
-    def __init__(self, names: tuple[str, ...], enabled: bool) -> None:
+    def __init__(self, names: tuple[str, ...], enabled: bool, delay_s: float = BAR_DELAY_S) -> None:
         self.enabled = enabled
         self.names = names
+        self.delay_s = delay_s
         self.progress = None
+        self.started: float | None = None  # time.monotonic() at the first stage
 
     def __enter__(self):
         return self
@@ -128,6 +145,12 @@ class Stages:
         if not self.enabled:
             return
         if self.progress is None:
+            import time
+
+            now = time.monotonic()
+            self.started = now if self.started is None else self.started
+            if now - self.started < self.delay_s:
+                return
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             # Redrawn at each stage, with no refresh thread: the figures stage forks its drawing
