@@ -11,6 +11,7 @@ from coilpath import io
 from coilpath.runner import run_scenario
 from coilpath.runner.writes import Writes
 from coilpath.scenario import parse_scenario
+from test_runner_run import MIN_PITCH_RUN
 
 
 def _writer_threads() -> list[threading.Thread]:
@@ -106,21 +107,9 @@ report = run_scenario(sc, sys.argv[2])
 print(json.dumps({"alive": alive, "forked": forked, "files": report.files}))
 """
 
-_SCENARIO = """
-[formation]
-bodies = [
-    { count = 1, length = 3.41, width = 0.30, hole = 0.275 },
-    { count = 20, length = 2.20, width = 0.30, hole = 0.275 },
-]
-[studies.trajectory]
-t_end = 20.0
-[studies.min_pitch]
-pitch_lo = 0.44
-pitch_hi = 0.46
-[outputs]
-workbooks = "never"
-figures = false
-"""
+# The forked-min-pitch run of tests/test_runner_run.py, with its CSVs written.
+_SCENARIO = MIN_PITCH_RUN.replace("csv = false\n", "")
+assert _SCENARIO != MIN_PITCH_RUN
 
 
 def test_the_run_waits_for_its_writes_before_it_forks(tmp_path):
