@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as hs
 
 from coilpath import archive
+from coilpath.errors import InputError
 
 names = hs.text(hs.characters(blacklist_categories=("Cs", "Cc"), blacklist_characters="/\\"), min_size=1, max_size=12)
 members = hs.dictionaries(names, hs.binary(max_size=3000) | hs.text(max_size=2000).map(str.encode), max_size=6)
@@ -67,3 +68,17 @@ def test_non_ascii_names_are_flagged_utf8(tmp_path):
     archive.write_zip(tmp_path / "u.zip", [("位置.xml", archive.deflate(b"x")), ("a.xml", archive.deflate(b"y"))])
     with zipfile.ZipFile(tmp_path / "u.zip") as z:
         assert [(i.filename, bool(i.flag_bits & 0x800)) for i in z.infolist()] == [("位置.xml", True), ("a.xml", False)]
+
+
+@pytest.mark.parametrize(
+    ("members", "field"),
+    [
+        ([("", archive.deflate(b"x"))], r"members\[0\] name"),
+        ([("a.xml", archive.deflate(b"x")), ("b" * 70_000, archive.deflate(b"y"))], r"members\[1\] name"),
+        ([(b"a.xml", archive.deflate(b"x"))], r"members\[0\] name"),
+        ([("a.xml", b"not deflated")], r"members\[0\] data"),
+    ],
+)
+def test_a_bad_member_is_refused_naming_it(tmp_path, members, field):
+    with pytest.raises(InputError, match=field):
+        archive.write_zip(tmp_path / "bad.zip", members)

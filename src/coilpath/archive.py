@@ -30,6 +30,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .errors import InputError
+
 try:  # ISA-L's deflate: 3.5x zlib's level 1 on the workbooks' XML, smaller output
     from isal import isal_zlib as _engine
 
@@ -66,8 +68,11 @@ class Deflated:
     data: bytes
 
 
-def deflate(data: bytes, level: int = 1) -> Deflated:
-    """``data`` deflated at ``level`` (1: fastest) by ISA-L where installed, else by zlib.
+def deflate(data: bytes) -> Deflated:
+    """``data`` deflated at level 1 by ISA-L where installed, else by zlib's level 1.
+
+    ISA-L's level 1 is its second fastest, about the size of zlib's default level (6) on the
+    workbooks' XML; zlib's level 1 its fastest.
 
     Examples
     --------
@@ -76,7 +81,7 @@ def deflate(data: bytes, level: int = 1) -> Deflated:
     >>> d.size, d.crc32 == zlib.crc32(b"abc" * 1000), zlib.decompress(d.data, -15) == b"abc" * 1000
     (3000, True, True)
     """
-    c = _engine.compressobj(level, _engine.DEFLATED, -15)
+    c = _engine.compressobj(1, _engine.DEFLATED, -15)
     return Deflated(zlib.crc32(data), len(data), c.compress(data) + c.flush())
 
 
@@ -85,7 +90,8 @@ def write_zip(path: Path | str, members: Iterable[tuple[str, Deflated]]) -> None
 
     ``members`` may be a generator: each member is written as it comes, and only the central
     directory's few bytes a member are kept. Names are stored in UTF-8 (flag bit 11 where a name
-    is not ASCII).
+    is not ASCII), 1 to 65,535 bytes; anything else raises :class:`~coilpath.errors.InputError`
+    naming the member.
 
     Examples
     --------
@@ -99,8 +105,12 @@ def write_zip(path: Path | str, members: Iterable[tuple[str, Deflated]]) -> None
     central: list[bytes] = []
     with open(path, "wb") as fh:
         offset = 0
-        for name, m in members:
-            raw = name.encode("utf-8")
+        for k, (name, m) in enumerate(members):
+            raw = name.encode("utf-8") if isinstance(name, str) else b""
+            if not 0 < len(raw) <= _MARK16:
+                raise InputError(f"members[{k}] name", "a str of 1 to 65535 bytes in UTF-8", name)
+            if not isinstance(m, Deflated):
+                raise InputError(f"members[{k}] data", "a Deflated (coilpath.archive.deflate)", type(m).__name__)
             flags = 0 if raw.isascii() else 0x800
             big = m.size >= _ZIP64_SIZE or len(m.data) >= _ZIP64_SIZE
             version = 45 if big or offset >= _ZIP64_SIZE else 20

@@ -559,6 +559,7 @@ def _members(parts: dict[str, str], sheets: list, label_width: float) -> Iterato
             if pending is not None:
                 yield pending.result()
             pending = _Deflate(f"xl/worksheets/sheet{i}.xml", xml)
+            del xml  # the thread's reference only: freed once deflated, not while the next sheet is laid out
             pending.start()
         if pending is not None:
             yield pending.result()
