@@ -35,6 +35,31 @@ def test_the_stage_bar_appears_with_the_first_stage_past_its_delay(capsys, monke
     assert "done" in err
 
 
+def test_work_planned_past_the_delay_draws_the_bar_from_its_first_stage(capsys):
+    bar = Stages(("min pitch",), enabled=True, delay_s=0.5)
+    with bar:
+        bar.plan({"min_pitch": 4.2})  # the pre-flight's estimate: a long single-stage command
+        bar.step("min pitch")
+        assert bar.progress is not None
+    assert "done" in capsys.readouterr().err
+
+
+def test_a_study_command_hands_its_plan_to_the_bar(tmp_path, monkeypatch, capsys):
+    from coilpath.cli import main
+
+    seen = []
+    real = Stages.plan
+
+    def plan(self, seconds):
+        seen.append(dict(seconds))
+        real(self, {name: 60.0 for name in seconds})  # as if long: the bar is drawn
+
+    monkeypatch.setattr(Stages, "plan", plan)
+    assert main(["trajectory", "-o", str(tmp_path / "out")]) == 0
+    assert [list(s) for s in seen] == [["trajectory"]] and 0 < seen[0]["trajectory"] < 1
+    assert "done" in capsys.readouterr().err
+
+
 def test_a_command_that_ends_within_the_delay_prints_no_bar_and_loads_no_progress_display():
     import subprocess
     import sys

@@ -216,3 +216,13 @@ def test_where_forking_is_unsafe_the_deferred_stage_runs_here_with_the_same_repo
     assert headlines[3:5] == ["lead (x, y) at first contact", "minimum pitch to reach R = 4.5 m"]
     saved = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert list(saved) == summary and round(saved["min_pitch"]["pitch_m"], 6) == 0.450337
+
+
+def test_on_plan_gets_each_planned_studys_estimate_before_the_first_stage(tmp_path):
+    from coilpath.runner import preflight
+
+    sc = parse_scenario(MIN_PITCH_RUN).with_switches_off(["studies.min_pitch.enabled", "studies.max_speed.enabled"])
+    events = []
+    run_scenario(sc, tmp_path / "out", step=lambda name: events.append(("step", name)), on_plan=events.append)
+    expected = {name: cost.seconds for name, cost in preflight(sc, sc.build_formation())}
+    assert events[0] == expected and all(e[0] == "step" for e in events[1:]) and len(events) > 1

@@ -114,13 +114,15 @@ ScenarioArg = Annotated[
 
 
 class Stages:
-    """A rich progress bar over named stages (on stderr) once the work has run ``delay_s``, or nothing when quiet.
+    """A rich progress bar over named stages (on stderr) for work of ``delay_s`` or more, or nothing when quiet.
 
-    A stage that starts within ``delay_s`` of the first one draws nothing: a command that ends
-    sooner (a study command: one stage of a fraction of a second) prints its results only, and
-    does not load rich's progress display (~20 ms of its start-up) for a bar that would flash.
-    The bar appears with the first stage that starts later, so that input refused by the
-    pre-flight checks prints its one line and nothing else.
+    The bar is drawn from the first stage when the run's estimated seconds (:meth:`plan`, the
+    pre-flight's cost estimates) reach ``delay_s``, else from the first stage that starts
+    ``delay_s`` after the first one: a command that ends sooner (a study command on a small
+    formation: one stage of a fraction of a second) prints its results only, and does not load
+    rich's progress display (~20 ms of its start-up) for a bar that would flash. Nothing is drawn
+    before the first stage, so that input refused by the pre-flight checks prints its one line
+    and nothing else.
 
     Examples
     --------
@@ -137,9 +139,14 @@ class Stages:
         self.delay_s = delay_s
         self.progress = None
         self.started: float | None = None  # time.monotonic() at the first stage
+        self.expected_s = 0.0  # the work's estimated seconds (plan)
 
     def __enter__(self):
         return self
+
+    def plan(self, seconds: dict[str, float]) -> None:
+        """The planned studies' estimated seconds (``run_scenario``'s ``on_plan``)."""
+        self.expected_s = float(sum(seconds.values()))
 
     def step(self, name: str) -> None:
         if not self.enabled:
@@ -149,7 +156,7 @@ class Stages:
 
             now = time.monotonic()
             self.started = now if self.started is None else self.started
-            if now - self.started < self.delay_s:
+            if self.expected_s < self.delay_s and now - self.started < self.delay_s:
                 return
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -323,7 +330,9 @@ def run_command(
     stages = STAGES if animate or sc.outputs.animation else tuple(s for s in STAGES if s != "animation")
     try:
         with Stages(stages, not quiet and not as_json) as bar:
-            report = run_scenario(sc, target, step=bar.step, animate=animate or None, command=command, map_fn=map_fn)
+            report = run_scenario(
+                sc, target, step=bar.step, animate=animate or None, command=command, map_fn=map_fn, on_plan=bar.plan
+            )
     except CoilpathError as e:
         raise in_flag_terms(e, flags, given) from None
     if as_json:

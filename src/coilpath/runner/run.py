@@ -43,6 +43,7 @@ def run_scenario(
     animate: bool | None = None,
     command: str = "run",
     map_fn=None,
+    on_plan: Callable[[dict[str, float]], None] | None = None,
 ) -> RunReport:
     """Run every enabled study of ``scenario`` and publish the outputs into ``out_dir``.
 
@@ -71,6 +72,9 @@ def run_scenario(
         ``map_fn(fn, chunks)`` in order, e.g. a :class:`coilpath.parallel.DaskPool`: the time
         chunks of the chunked studies (:data:`~coilpath.runner.plan.CHUNKED_STUDIES`) run as
         its tasks, with the same results; an error it raises (e.g. lost tasks) publishes nothing.
+    on_plan : callable, optional
+        Called once the pre-flight has passed, before any study runs, with each planned study's
+        estimated seconds (``{name: seconds}``): a progress display can tell a long run from a short one.
     """
     from ..budget import limit
 
@@ -80,6 +84,8 @@ def run_scenario(
     with limit(**sc.budget_limits()):
         formation = sc.build_formation()
         planned = {name: cost.seconds for name, cost in preflight(sc, formation, animate=animate)}
+        if on_plan is not None:
+            on_plan(dict(planned))
         report = RunReport()
         with output.staged_output(out_dir, command=command) as stage, _drawer(sc, stage) as drawer:
             r = Run(sc, formation, stage, report, map_fn=map_fn, helpers=int(getattr(drawer, "pid", None) is not None))
