@@ -53,7 +53,8 @@ app = typer.Typer(
 
 _CONSOLES: dict[bool, "Console"] = {}
 
-#: A run's progress bar is drawn from the first stage that starts this long after the first one (s).
+#: A command's progress bar is drawn only for work this long (s): so estimated by the pre-flight, or found so
+#: by a stage that starts this long after the first (Stages).
 BAR_DELAY_S = 0.5
 
 
