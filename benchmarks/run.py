@@ -397,6 +397,7 @@ def run_cli(k: str, repeats: int) -> bool:
     rows = [e for e in CLI_ENTRIES if k in e.name]
     if not rows:
         return True
+    before = python_start_s()
     print(f"\n| command (whole process, {repeats} warm runs) | wall median | wall min | CPU median | target | |")
     print("|---|---:|---:|---:|---:|---|")
     ok = True
@@ -410,7 +411,22 @@ def run_cli(k: str, repeats: int) -> bool:
         row = f"| {e.name} | {med:.2f} s | {min(walls):.2f} s | {statistics.median(cpus):.2f} s | {tgt} |"
         print(f"{row} {'ok' if good else 'MISSED'} |")
     print(f"\nload average after: {_load()}")
+    print(f"the host's gauge, `python -c pass` (median of 9): {before:.3f} s before, {python_start_s():.3f} s after")
     return ok
+
+
+def python_start_s(n: int = 9) -> float:
+    """Median wall time (s) of ``python -c pass``: how fast the host runs now (a shared machine's speed drifts).
+
+    Every command's time includes this start-up; beside the table it tells a slow minute of the host
+    (0.05–0.06 s on the machine of docs/performance.md) from a slow command.
+    """
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
 
 def _load() -> str:
