@@ -2,8 +2,11 @@
 
 import csv
 import os
+import threading
+import time
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 
 import numpy as np
 import openpyxl
@@ -13,6 +16,7 @@ from hypothesis import strategies as hs
 
 from coilpath import io, output
 from coilpath.formation import bench_dragon
+from coilpath.kinematics import ChainState
 from coilpath.studies import trajectory
 from conftest import read_sheets
 
@@ -213,7 +217,7 @@ def test_workbook_awkward_values_labels_and_chunks(tmp_path, monkeypatch):
     _oracle_workbook(tmp_path / "old.xlsx", sheets, 18)
     expected = _cells(tmp_path / "old.xlsx")
     assert _cells(tmp_path / "new.xlsx") == expected
-    monkeypatch.setattr(io, "_CHUNK_ROWS", 5)  # rows formatted five at a time: the same sheets
+    monkeypatch.setattr(io, "_SHEET_CHUNK_CELLS", 7)  # a row or a few formatted at a time: the same sheets
     io.write_table_workbook(tmp_path / "chunks.xlsx", state, labels)
     assert _cells(tmp_path / "chunks.xlsx") == expected
     state.xy[0, 0, 0] = 5e9  # beyond the vectorised text: XlsxWriter's %.16G, the same cells
@@ -264,41 +268,77 @@ def _two_handles():
     return simulate(CompositePath([LineSegment((0.0, 0.0), (10.0, 0.0))]), f, [0.0, 1.0], 0.5, s0=4.0), f.labels()
 
 
-def test_a_sheet_deflated_in_the_background_raises_its_error_here(tmp_path, monkeypatch):
-    # The workbook deflates each sheet in a thread while the next is laid out: its failure is the writer's.
-    import threading
+class _Engine:
+    """A deflate engine like isal's and zlib's whose compress is slow, or fails, on some chunks."""
+
+    DEFLATED = zlib.DEFLATED
+
+    def __init__(self, slow=lambda chunk: False, fail=lambda chunk: False):
+        self.slow, self.fail = slow, fail
+
+    def compressobj(self, *args):
+        real, engine = zlib.compressobj(*args), self
+
+        class Compress:
+            def compress(self, chunk):
+                if engine.slow(chunk):
+                    time.sleep(0.3)
+                if engine.fail(chunk):
+                    raise OSError("disk full")
+                return real.compress(chunk)
+
+            def flush(self):
+                return real.flush()
+
+        return Compress()
+
+
+def test_a_chunk_deflated_in_the_background_raises_its_error_here(tmp_path, monkeypatch):
+    # Each chunk of a sheet deflates in a thread while the next is laid out: its failure is the writer's.
+    from coilpath import archive
 
     state, labels = _two_handles()
-    real = io.deflate
-
-    def failing(data, *args, **kwargs):
-        if b'<sheetView tabSelected="1"' in data[:1000]:  # the first sheet
-            raise OSError("disk full")
-        return real(data, *args, **kwargs)
-
-    monkeypatch.setattr(io, "deflate", failing)
+    monkeypatch.setattr(archive, "_engine", _Engine(fail=lambda chunk: b'tabSelected="1"' in bytes(chunk[:1000])))
     before = set(threading.enumerate())  # other tests may have left threads of their own (Dask's offload thread)
     with pytest.raises(OSError, match="disk full"):
         io.write_table_workbook(tmp_path / "result1.xlsx", state, labels)
     assert set(threading.enumerate()) <= before  # no writer thread left behind
 
 
-def test_a_sheet_that_fails_waits_for_the_one_being_deflated(tmp_path, monkeypatch):
-    # The second sheet's layout refuses a NaN while the first sheet is still deflating in its thread.
-    import threading
-    import time
+def test_a_sheet_that_fails_waits_for_the_chunk_being_deflated(tmp_path, monkeypatch):
+    # The second sheet's layout refuses a NaN while its first chunk is still deflating in its thread.
+    from coilpath import archive
 
     state, labels = _two_handles()
     state.speed[0, 0] = np.nan
-    real = io.deflate
-
-    def slow(data, *args, **kwargs):
-        if b'<sheetView tabSelected="1"' in data[:1000]:
-            time.sleep(0.3)
-        return real(data, *args, **kwargs)
-
-    monkeypatch.setattr(io, "deflate", slow)
+    monkeypatch.setattr(archive, "_engine", _Engine(slow=lambda chunk: True))
     before = set(threading.enumerate())
     with pytest.raises(ValueError, match="NaN or infinite"):
         io.write_table_workbook(tmp_path / "result1.xlsx", state, labels)
     assert set(threading.enumerate()) <= before  # waited for, not left running
+
+
+def test_a_large_sheet_is_written_with_a_chunks_worth_of_memory(tmp_path, monkeypatch):
+    # 2,000 handles x 301 instants: 1.2 million cells, ~60 MB of XML. Formatted 32,768 cells at a time, the
+    # writer holds a few chunks (~3 MB each while formatted), not the sheet; the cells read back as written.
+    import tracemalloc
+
+    rng = np.random.default_rng(1)
+    T, H = 301, 2000
+    state = ChainState(
+        np.arange(T, dtype=float), np.zeros((T, H)), rng.uniform(-50, 50, (T, H, 2)), np.zeros((T, H, 2)),
+        rng.uniform(0, 2, (T, H)), np.zeros((T, H), dtype=int),
+    )  # fmt: skip
+    labels = [f"b{i}" for i in range(H)]
+    tracemalloc.start()
+    io.write_table_workbook(tmp_path / "big.xlsx", state, labels)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 40e6, peak  # the whole sheet's XML alone would be ~60 MB, formatted at once ~400 MB
+    with zipfile.ZipFile(tmp_path / "big.xlsx") as z:
+        assert z.testzip() is None
+    wb = openpyxl.load_workbook(tmp_path / "big.xlsx", read_only=True)
+    rows = list(wb["速度"].iter_rows(min_row=H + 1, max_row=H + 1, values_only=True))
+    # the last row, read back exactly: each value is written as the shortest text of its rounding
+    assert rows[0][0] == io.speed_labels(labels)[-1] and list(rows[0][1:]) == io._round(state.speed[:, -1]).tolist()
+    wb.close()

@@ -31,14 +31,13 @@ import csv
 import datetime
 import json
 import re
-import threading
 from collections.abc import Iterator, Sequence
 from io import StringIO
 from pathlib import Path
 
 import numpy as np
 
-from .archive import Deflated, deflate, write_zip
+from .archive import ZIP64_SIZE, Member, write_zip
 from .kinematics import ChainState
 
 __all__ = [
@@ -380,8 +379,12 @@ _STYLES = (
     '<tableStyles count="0" defaultTableStyle="TableStyleMedium9" defaultPivotStyle="PivotStyleLight16"/>'
     "</styleSheet>"
 )
-#: Rows of a sheet formatted at once (bounded memory whatever the formation).
-_CHUNK_ROWS = 4096
+#: Cells of a sheet formatted at once (~100 bytes each while formatted): bounded memory whatever the formation,
+#: and small enough that the deflating of one chunk hides behind the layout of the next (result1.xlsx:
+#: 106 ms in one chunk a sheet, 88-98 ms in chunks of 32,768 cells).
+_SHEET_CHUNK_CELLS = 1 << 15
+#: The most bytes a sheet's cell takes in its XML (a number beyond 1e9 as %.16G, in column XFD of row 1048576).
+_CELL_BYTES = 64
 
 
 def _column_letter(j: int) -> str:
@@ -410,8 +413,14 @@ def _string_cell(ref: str, text: str) -> str:
     return f'<c r="{ref}" t="inlineStr"><is>{_xml_text(text)}</is></c>'
 
 
-def _sheet_xml(labels: Sequence[str], header: Sequence[str], values: np.ndarray, width: float, first: bool) -> bytes:
-    """One sheet: ``header`` from B1, ``labels`` from A2, ``values`` (rows, columns) from B2."""
+def _sheet_xml(
+    labels: Sequence[str], header: Sequence[str], values: np.ndarray, width: float, first: bool
+) -> Iterator[bytes]:
+    """One sheet's XML in chunks of rows: ``header`` from B1, ``labels`` from A2, ``values`` (rows, columns) from B2.
+
+    At most :data:`_SHEET_CHUNK_CELLS` values are formatted at once, so a sheet of any size is
+    made with a chunk's worth of memory (its archive deflates each chunk as it comes).
+    """
     rows, ncols = values.shape
     letters = [_column_letter(j) for j in range(ncols + 1)]
     selected = 'tabSelected="1" ' if first else ""
@@ -424,9 +433,15 @@ def _sheet_xml(labels: Sequence[str], header: Sequence[str], values: np.ndarray,
     )
     out = [(head + "".join(_string_cell(f"{c}1", h) for c, h in zip(letters[1:], header, strict=True))).encode()]
     out.append(b"</row>")
+    tail = (
+        b'</sheetData><pageMargins left="0.7" right="0.7" top="0.75" bottom="0.75" header="0.3" footer="0.3"/>'
+        b"</worksheet>"
+    )
     finite = _covered(values)
-    for r0 in range(0, rows, _CHUNK_ROWS):
-        block = values[r0 : r0 + _CHUNK_ROWS]
+    parts = max(1, -(-rows * ncols // _SHEET_CHUNK_CELLS))  # chunks of equal rows, the head in the first
+    step = max(1, -(-rows // parts))
+    for r0 in range(0, rows, step):
+        block = values[r0 : r0 + step]
         n = block.shape[0]
         numbers = [f"{r0 + i + 2}" for i in range(n)]  # the sheet's row numbers
         if finite:
@@ -454,11 +469,10 @@ def _sheet_xml(labels: Sequence[str], header: Sequence[str], values: np.ndarray,
         for i in range(n):
             label = _string_cell(f"A{numbers[i]}", labels[r0 + i])
             out += [f'<row r="{numbers[i]}">{label}'.encode(), cells[i], b"</row>"]
-    out.append(
-        b'</sheetData><pageMargins left="0.7" right="0.7" top="0.75" bottom="0.75" header="0.3" footer="0.3"/>'
-        b"</worksheet>"
-    )
-    return b"".join(out)
+        if r0 + step < rows:
+            yield b"".join(out)
+            out = []
+    yield b"".join([*out, tail])
 
 
 def _number(v: float) -> str:
@@ -537,57 +551,18 @@ def _write_workbook(path: Path, sheets: list[tuple[str, Sequence[str], Sequence[
             + '</sheets><calcPr calcId="124519" fullCalcOnLoad="1"/></workbook>'
         ),
     }
-    members = _members(parts, sheets, label_width)
-    try:
-        write_zip(path, members)
-    finally:
-        members.close()  # a failed write: the sheet being deflated is waited for (no thread left behind)
-
-
-def _members(parts: dict[str, str], sheets: list, label_width: float) -> Iterator[tuple[str, Deflated]]:
-    """The workbook's members in order, deflated: each sheet in a thread while the next one is laid out.
-
-    Level 1, where XlsxWriter deflates at zlib's level 6: ISA-L's level 1 (:mod:`coilpath.archive`) is about
-    as small, and several times faster to write.
-    """
-    for name, text in parts.items():
-        yield name, deflate(text.encode("utf-8"))
-    pending = None  # the previous sheet, deflating (both engines release the GIL)
-    try:
-        for i, (_, labels, header, values) in enumerate(sheets, start=1):
-            xml = _sheet_xml(labels, header, np.asarray(values, dtype=float), label_width, first=i == 1)
-            if pending is not None:
-                yield pending.result()
-            pending = _Deflate(f"xl/worksheets/sheet{i}.xml", xml)
-            del xml  # the thread's reference only: freed once deflated, not while the next sheet is laid out
-            pending.start()
-        if pending is not None:
-            yield pending.result()
-    finally:
-        if pending is not None:
-            pending.join()
-
-
-class _Deflate(threading.Thread):
-    """``deflate(data)`` in a thread; :meth:`result` waits for it and raises its error in the caller's."""
-
-    def __init__(self, name: str, data: bytes) -> None:
-        super().__init__(name="coilpath-workbook", daemon=True)
-        self.member, self.data, self.out, self.error = name, data, None, None
-
-    def run(self) -> None:
-        try:
-            self.out = deflate(self.data)
-        except BaseException as e:  # raised in the writer's thread (result)
-            self.error = e
-        finally:
-            self.data = None  # the sheet's text is not kept past its deflating
-
-    def result(self) -> tuple[str, Deflated]:
-        self.join()
-        if self.error is not None:
-            raise self.error
-        return self.member, self.out
+    members = [Member(name, [text.encode("utf-8")]) for name, text in parts.items()]
+    for i, (_, labels, header, values) in enumerate(sheets, start=1):
+        values = np.asarray(values, dtype=float)
+        # Whether the sheet may reach 4 GiB (then ZIP64 records): each cell and label at its longest (an escaped
+        # character is at most 6 bytes, a UTF-8 one 4), with a deflate's worst case of 5 bytes every 16 KiB.
+        longest = max((len(t) for t in (*labels, *header)), default=0) * 6 + 120
+        bound = (values.shape[0] + 1) * (values.shape[1] * _CELL_BYTES + longest) + len(header) * longest + 4096
+        xml = _sheet_xml(labels, header, values, label_width, first=i == 1)
+        members.append(Member(f"xl/worksheets/sheet{i}.xml", xml, large=bound * 1.001 >= ZIP64_SIZE))
+    # Level 1, where XlsxWriter deflates at zlib's level 6: ISA-L's level 1 (coilpath.archive) is about as small
+    # and several times faster; each sheet's chunk deflates in a thread while the next is laid out.
+    write_zip(path, members)
 
 
 def write_summary(path: Path, summary: dict) -> None:
