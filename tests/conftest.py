@@ -56,6 +56,25 @@ def process_ended(pid: int) -> bool:
         return True
 
 
+def wait_until(condition, timeout_s: float, every_s: float = 0.05) -> bool:
+    """Poll ``condition()`` every ``every_s`` until it holds or ``timeout_s`` has passed; its last value."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(every_s)
+    return bool(condition())
+
+
+def output_of_self_killed(code: str, timeout_s: float) -> str:
+    """The stdout of ``python -c code``, a script that ends by SIGKILL-ing itself (asserted)."""
+    import signal
+
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s, check=False)
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    return done.stdout.strip()
+
+
 def read_sheets(path):
     """All sheets of a workbook as ``{name: [row tuples]}``, closing the file."""
     wb = openpyxl.load_workbook(path, read_only=True)

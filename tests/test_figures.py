@@ -12,7 +12,7 @@ from coilpath.errors import InputError
 from coilpath.formation import Formation
 from coilpath.studies import first_contact, min_pitch
 from coilpath.studies.approach import approach, approach_cost
-from conftest import process_ended
+from conftest import output_of_self_killed, process_ended, wait_until
 
 # The front of the paper's echelon: its first contact (412.473838 s, the lead against body 8) and its minimum pitch
 # (0.450337 m, the lead against body 19) are the full echelon's (docs/validation.md).
@@ -399,10 +399,6 @@ def test_leaving_the_drawer_on_an_error_ends_its_process_and_draws_nothing_more(
 def test_a_run_killed_outright_leaves_no_figure_jobs_behind(tmp_path):
     # A run's process killed by SIGKILL removes nothing itself: its figure process, seeing the jobs'
     # pipe closed by a parent that is gone, removes the jobs' private folder before it ends.
-    import signal
-    import subprocess
-    import sys
-    import time
     from pathlib import Path
 
     script = (
@@ -416,11 +412,6 @@ def test_a_run_killed_outright_leaves_no_figure_jobs_behind(tmp_path):
         "print(d._dir, flush=True)\n"
         "os.kill(os.getpid(), signal.SIGKILL)\n"
     )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False)
-    assert done.returncode == -signal.SIGKILL
-    jobs = Path(done.stdout.strip())
+    jobs = Path(output_of_self_killed(script, 120))
     assert jobs.name.startswith("coilpath-figures-")
-    deadline = time.monotonic() + 60.0
-    while jobs.exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not jobs.exists()
+    assert wait_until(lambda: not jobs.exists(), 60.0, every_s=0.1)

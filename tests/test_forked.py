@@ -10,7 +10,7 @@ import pytest
 
 from coilpath import forked
 from coilpath.errors import CoilpathError, InputError
-from conftest import process_ended
+from conftest import output_of_self_killed, process_ended, wait_until
 
 
 def _fails():
@@ -107,19 +107,10 @@ def test_end_kills_a_standby_and_a_standby_dies_with_the_process_that_made_it(tm
     os.close(go_r)
     os.close(go_w)
     # A process that makes a standby and is then killed outright: the standby goes too (parent-death signal).
-    import subprocess
-    import sys
-
     code = (
         "import os, signal\nfrom coilpath import forked\n"
         "go_r, go_w = os.pipe()\ns = forked.Standby(lambda: None, go_r)\n"
         "print(s.pid, flush=True)\nos.kill(os.getpid(), signal.SIGKILL)\n"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
-    assert done.returncode == -signal.SIGKILL
-    orphan = int(done.stdout.strip())
-
-    deadline = time.monotonic() + 10.0
-    while not process_ended(orphan) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert process_ended(orphan)
+    orphan = int(output_of_self_killed(code, 60))
+    assert wait_until(lambda: process_ended(orphan), 10.0)

@@ -40,6 +40,7 @@ from coilpath.parallel import (
 )
 from coilpath.scenario import load_scenario, parse_scenario
 from coilpath.sweep import SweepIncomplete, SweepResult, evaluate_point, run_sweep, sweep_points
+from conftest import wait_until
 from dask_processes import dask_cluster
 
 STUDIES = ("turnaround", "max_speed")
@@ -245,10 +246,7 @@ def test_clearance_chunks_on_a_real_scheduler_and_two_workers_are_the_one_proces
     want = clearance_chunked(path, f, t, chunk=8)
     assert want.contact.any() and not want.contact.all()
     with dask_cluster(tmp_path, n_workers=2) as (address, _, _), dask_pool(scheduler=address) as pool:
-        deadline = time.monotonic() + 60.0
-        while pool.n_workers < 2 and time.monotonic() < deadline:  # both workers registered, or fail below
-            time.sleep(0.2)
-        assert pool.n_workers == 2
+        assert wait_until(lambda: pool.n_workers == 2, 60.0, every_s=0.2)  # both workers registered
         from distributed import get_task_stream
 
         with get_task_stream(client=pool.client) as stream:

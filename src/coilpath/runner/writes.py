@@ -39,7 +39,9 @@ class Writes:
     order); :meth:`close` waits for every write and drops their errors (the run failed
     already, and its staging folder is about to be removed: nothing is written into it after).
     Fork only after :meth:`wait`: a forked child must not copy a process whose threads are
-    in the middle of writes (Python 3.12 warns of it).
+    in the middle of writes (Python 3.12 warns of it). Plain threads and a semaphore rather than
+    :mod:`concurrent.futures`, whose import alone (~5 ms) is a tenth of what the writes save a
+    study command.
     """
 
     def __init__(self, threads: int = WRITE_THREADS) -> None:
